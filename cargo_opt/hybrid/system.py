@@ -1,0 +1,206 @@
+"""Model-agnostic description of a hybrid dynamical system.
+
+A hybrid system here is a set of *modes*, each with one smooth vector field
+(its *flow*) and a list of *guards*. A guard is a scalar function of time,
+state and parameters; the mode is left when a guard crosses zero in its
+declared direction (scipy's ``solve_ivp`` event convention: ``direction = -1``
+fires on a falling crossing, ``+1`` on a rising one, ``0`` on both).
+Crossing a guard applies one of its *outcomes*: a reset map ``x+ = R(t, x-, p)``
+and the mode entered. Where the physics needs a case distinction at the
+event (an impact ending in roll or in slip, a stick/slip switch), a guard
+lists several outcomes, each with an *admissibility* function whose entries
+must all be non-negative at the event for the outcome to hold; the first
+admissible outcome is taken, which is the enumeration of LCP cases the Cargo
+paper uses, written generically.
+
+Every function has the signature ``(t, x, p) -> value`` with ``t`` a scalar,
+``x`` the state (column vector) and ``p`` the parameter vector, so that the
+event-driven simulator, the multiple-shooting solver and the saltation
+matrices all consume the same CasADi ``Function`` objects and can never
+disagree about the physics. Time derivatives of guards along the flow and
+the Jacobians the saltation matrix needs are generated here, once, by CasADi.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+#: Names of the three inputs every function of a hybrid system takes.
+SIGNATURE = ("t", "x", "p")
+
+
+def make_function(name: str, t: ca.SX, x: ca.SX, p: ca.SX, expr: ca.SX, out: str) -> ca.Function:
+    """Wrap ``expr(t, x, p)`` as a CasADi Function with the hybrid signature."""
+    return ca.Function(name, [t, x, p], [expr], list(SIGNATURE), [out])
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """One possible result of crossing a guard.
+
+    ``reset`` maps the state just before the event to the state just after;
+    ``admissible`` (optional) returns a vector that is element-wise
+    non-negative exactly when this outcome is the physically consistent one.
+    """
+
+    target: str
+    reset: ca.Function
+    admissible: ca.Function | None = None
+    label: str = ""
+
+
+@dataclass(frozen=True)
+class Guard:
+    """A zero-crossing that ends the current mode.
+
+    ``kind`` names the event for logs and metrics (``touchdown``, ``liftoff``,
+    ``slip_onset``, ``roll_onset``, ...); ``direction`` follows scipy.
+    """
+
+    kind: str
+    function: ca.Function
+    outcomes: tuple[Outcome, ...]
+    direction: int = -1
+
+    def __post_init__(self):
+        if self.direction not in (-1, 0, 1):
+            raise ValueError(f"guard {self.kind!r}: direction must be -1, 0 or +1")
+        if not self.outcomes:
+            raise ValueError(f"guard {self.kind!r}: needs at least one outcome")
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One smooth phase of motion: its vector field and the guards that end it."""
+
+    name: str
+    flow: ca.Function
+    guards: tuple[Guard, ...] = ()
+    #: Extra named outputs evaluated along the flow (contact forces, ...).
+    outputs: ca.Function | None = None
+    #: Integrands (t, x, p) -> rates of the system's quadratures (energy
+    #: flows, power, ...), integrated alongside the state; one entry per
+    #: ``HybridSystem.quadrature_names``. None means all zero in this mode.
+    quadratures: ca.Function | None = None
+
+
+@dataclass
+class HybridSystem:
+    """A hybrid system: modes, flows, guards and resets over one state space.
+
+    ``translation_invariant`` lists state indices along which the dynamics are
+    invariant (a forward position); periodic orbits are periodic modulo a
+    shift in those coordinates, which the shooting solver must be told.
+    """
+
+    name: str
+    state_names: tuple[str, ...]
+    parameter_names: tuple[str, ...]
+    default_parameters: np.ndarray
+    modes: dict[str, Mode]
+    translation_invariant: tuple[int, ...] = ()
+    #: Names of the quantities integrated along the flow (see Mode.quadratures).
+    quadrature_names: tuple[str, ...] = ()
+    #: Derived, built in __post_init__: guard rate dg/dt along each mode's flow.
+    _guard_rates: dict[tuple[str, int], ca.Function] = field(default_factory=dict, repr=False)
+
+    def __post_init__(self):
+        self.default_parameters = np.asarray(self.default_parameters, dtype=float).ravel()
+        if self.default_parameters.size != len(self.parameter_names):
+            raise ValueError("default_parameters must have one value per parameter name")
+        for mode in self.modes.values():
+            for guard in mode.guards:
+                for outcome in guard.outcomes:
+                    if outcome.target not in self.modes:
+                        raise ValueError(
+                            f"mode {mode.name!r}, guard {guard.kind!r}: unknown target {outcome.target!r}"
+                        )
+
+    @property
+    def nx(self) -> int:
+        """State dimension."""
+        return len(self.state_names)
+
+    @property
+    def np(self) -> int:
+        """Parameter dimension."""
+        return len(self.parameter_names)
+
+    def parameters(self, **overrides: float) -> np.ndarray:
+        """Default parameter vector with named entries replaced."""
+        p = self.default_parameters.copy()
+        for key, value in overrides.items():
+            if key not in self.parameter_names:
+                raise KeyError(f"{self.name}: unknown parameter {key!r}; known: {', '.join(self.parameter_names)}")
+            p[self.parameter_names.index(key)] = value
+        return p
+
+    def symbols(self) -> tuple[ca.SX, ca.SX, ca.SX]:
+        """Fresh symbols (t, x, p) of this system's dimensions."""
+        return ca.SX.sym("t"), ca.SX.sym("x", self.nx), ca.SX.sym("p", self.np)
+
+    def guard_rate(self, mode: str, index: int) -> ca.Function:
+        """dg/dt = ∂g/∂t + ∂g/∂x · f along the flow of ``mode`` for its guard ``index``."""
+        key = (mode, index)
+        if key not in self._guard_rates:
+            m = self.modes[mode]
+            g = m.guards[index].function
+            t, x, p = self.symbols()
+            gx = g(t, x, p)
+            rate = ca.jacobian(gx, t) + ca.mtimes(ca.jacobian(gx, x), m.flow(t, x, p))
+            self._guard_rates[key] = make_function(f"{mode}_{m.guards[index].kind}_rate", t, x, p, rate, "rate")
+        return self._guard_rates[key]
+
+    def select_outcome(self, guard: Guard, t: float, x: np.ndarray, p: np.ndarray, tol: float = 1e-10) -> Outcome:
+        """The first outcome of ``guard`` whose admissibility holds at (t, x, p).
+
+        Raises ``RuntimeError`` when none is admissible (an inconsistent
+        contact problem), naming the guard and the violations.
+        """
+        worst = []
+        for outcome in guard.outcomes:
+            if outcome.admissible is None:
+                return outcome
+            values = np.asarray(outcome.admissible(t, x, p)).ravel()
+            if np.all(values >= -tol):
+                return outcome
+            worst.append(f"{outcome.label or outcome.target}: min {values.min():.3e}")
+        raise RuntimeError(f"guard {guard.kind!r}: no admissible outcome at t={t:.9g} ({'; '.join(worst)})")
+
+
+def saltation_matrix(
+    system: HybridSystem,
+    mode_before: str,
+    guard_index: int,
+    outcome: Outcome,
+    t: float,
+    x_before: np.ndarray,
+    p: np.ndarray,
+) -> np.ndarray:
+    """Saltation matrix of one event, mapping state perturbations across it.
+
+    Ξ = DR + (f⁺ − DR·f⁻ − ∂R/∂t) · ∇gᵀ / (∇g·f⁻ + ∂g/∂t), with R the reset,
+    g the guard and f± the flows before and after (Kong et al., 2023,
+    arXiv 2306.06862, Eq. 8, with time-dependent guard and reset).
+    """
+    before = system.modes[mode_before]
+    after = system.modes[outcome.target]
+    guard = before.guards[guard_index]
+    ts, xs, ps = system.symbols()
+    reset = outcome.reset(ts, xs, ps)
+    g = guard.function(ts, xs, ps)
+    jac = ca.Function(
+        "saltation_parts",
+        [ts, xs, ps],
+        [ca.jacobian(reset, xs), ca.jacobian(reset, ts), ca.jacobian(g, xs), ca.jacobian(g, ts), reset],
+    )
+    dR_dx, dR_dt, dg_dx, dg_dt, x_after = (np.asarray(v) for v in jac(t, x_before, p))
+    f_minus = np.asarray(before.flow(t, x_before, p)).reshape(-1, 1)
+    f_plus = np.asarray(after.flow(t, x_after, p)).reshape(-1, 1)
+    denominator = float(dg_dx @ f_minus + dg_dt)
+    if abs(denominator) < 1e-12:
+        raise RuntimeError(f"grazing event {guard.kind!r} at t={t:.9g}: saltation matrix undefined")
+    return dR_dx + (f_plus - dR_dx @ f_minus - dR_dt) @ dg_dx / denominator
