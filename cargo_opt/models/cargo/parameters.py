@@ -1,0 +1,203 @@
+"""Every physical quantity of the Cargo model, in one validated structure.
+
+Defaults are Table I and Table II of the seed paper plus the reconstruction
+constants of ``shared/design/model.md``; SI units and radians throughout.
+Any subset can be overridden from a mapping (e.g. a YAML problem file);
+unknown keys and impossible values are rejected with a message naming the key
+and the accepted range.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+
+class ParameterError(ValueError):
+    """A parameter override that is unknown or outside its accepted range.
+
+    ``key`` is the offending key (dotted path inside the mapping it came
+    from); the message says what was expected.
+    """
+
+    def __init__(self, key: str, message: str):
+        super().__init__(f"{key}: {message}")
+        self.key = key
+        self.detail = message
+
+
+def _spec(default, unit: str, description: str, source: str, low=None, high=None,
+          low_open=False, high_open=False, length: int | None = None):
+    """A dataclass field carrying its unit, meaning, source and accepted range."""
+    meta = dict(unit=unit, description=description, source=source, low=low, high=high,
+                low_open=low_open, high_open=high_open, length=length)
+    return field(default=default, metadata=meta)
+
+
+POSITIVE = dict(low=0.0, low_open=True)
+NON_NEGATIVE = dict(low=0.0)
+FRACTION = dict(low=0.0, low_open=True, high=1.0)
+
+
+@dataclass(frozen=True)
+class CargoParameters:
+    """Table I/II quantities and the geometric reconstruction of model.md.
+
+    Points given in body frames: ``e1`` is the upper-body frame (origin at the
+    hip H, x-axis along the upper body); ``e2`` is the lower-body frame (origin
+    at the foot reference point F, aligned with the world at θ2 = 0).
+    """
+
+    # masses and inertias
+    upper_body_mass: float = _spec(19.287, "kg", "m1, upper body (without payload)", "Table I", **POSITIVE)
+    lower_body_mass: float = _spec(13.687, "kg", "m2, lower body (leg and foot)", "Table I", **POSITIVE)
+    payload_mass: float = _spec(100.0, "kg", "m_pl, point mass at the payload point", "Table I (0..200)", **NON_NEGATIVE)
+    upper_body_inertia_hip: float = _spec(2.890, "kg m^2", "J_1,hj, upper body inertia about the hip", "Table I", **POSITIVE)
+    lower_body_inertia_hip: float = _spec(0.627, "kg m^2", "J_2,hj, lower body inertia about the hip", "Table I", **POSITIVE)
+    motor_inertia_hip: float = _spec(0.396, "kg m^2", "J_mot,hj, reflected motor inertia, energy 1/2 J (dphi_hip)^2", "Table I", **NON_NEGATIVE)
+    # geometry
+    upper_body_com: tuple[float, float] = _spec((0.355, 0.002), "m", "upper body COM in e1", "Table I", length=2)
+    lower_body_com: tuple[float, float] = _spec((-0.171, 0.308), "m", "lower body COM in e2", "Table I", length=2)
+    payload_point: tuple[float, float] = _spec((0.229, -0.043), "m", "payload point P in e1", "Table I", length=2)
+    hip_length: float = _spec(0.441, "m", "l_hip, distance F to hip H", "Table I", **POSITIVE)
+    foot_angle: float = _spec(2.123, "rad", "phi_foot, direction of H from F in e2", "Table I", low=0.0, high=math.pi)
+    foot_radius: float = _spec(0.42, "m", "R_foot, radius of the foot circle", "Table I", **POSITIVE)
+    rest_leg_length: float = _spec(0.36, "m", "L_leg,rest, contact point to COM (informational)", "Table I", **POSITIVE)
+    # hip: spring, damper
+    spring_stiffness: float = _spec(2276.0, "N m/rad", "c, hip spring stiffness", "Table I", **POSITIVE)
+    hip_damping: float = _spec(1.3, "N m s/rad", "d, hip damping", "Table I", **NON_NEGATIVE)
+    spring_rest_angle: float = _spec(1.763, "rad", "phi_hip,rest, hip angle with the spring at rest", "Table I", low=0.0, high=2 * math.pi)
+    hip_angle_offset: float = _spec(1.6962, "rad", "phi_hip0, hip angle at theta1 = theta2 = 0", "model.md calibration", low=0.0, high=2 * math.pi)
+    # ground contact
+    friction_coefficient: float = _spec(0.28, "-", "mu, Coulomb friction (static = dynamic)", "Table I", **NON_NEGATIVE)
+    normal_restitution: float = _spec(0.0, "-", "epsilon_N; only plastic impacts (0) are modelled", "Table I", low=0.0, high=0.0)
+    tangential_restitution: float = _spec(0.0, "-", "epsilon_T; only plastic impacts (0) are modelled", "Table I", low=0.0, high=0.0)
+    gravity: float = _spec(9.81, "m/s^2", "g", "standard", **POSITIVE)
+    # drivetrain (Eqs. 11-14 as model.md reads them)
+    gear_ratio: float = _spec(148.0, "-", "i_gear", "Table I", **POSITIVE)
+    gear_efficiency: float = _spec(0.95, "-", "eta_gear", "Table I", **FRACTION)
+    motor_torque_constant: float = _spec(0.0302, "N m/A", "k_m", "Table I", **POSITIVE)
+    motor_resistance: float = _spec(0.3, "ohm", "R_mot", "Table I", **NON_NEGATIVE)
+    controller_efficiency: float = _spec(0.9, "-", "eta_c", "Sec. II-C", **FRACTION)
+    controller_idle_power: float = _spec(2.0, "W", "P_idle, motor controller idle (the text; Table I swaps the labels)", "Sec. II-C", **NON_NEGATIVE)
+    computer_power: float = _spec(0.1, "W", "P_comp, on-board computer", "Sec. II-C", **NON_NEGATIVE)
+    # limits of the prototype (Table II)
+    max_motor_speed: float = _spec(1257.0, "rad/s", "n_max, |dphi_hip| * i_gear", "Table II", **POSITIVE)
+    max_continuous_current: float = _spec(8.27, "A", "I_mot,max, bound on the cycle mean of |I|", "Table II", **POSITIVE)
+    max_hip_deflection: float = _spec(0.52, "rad", "|phi_hip - phi_hip,rest| bound", "Table II", **POSITIVE)
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            _check(f, getattr(self, f.name), f.name)
+
+    # derived quantities -------------------------------------------------
+    @property
+    def total_mass(self) -> float:
+        """m = m1 + m2 + m_pl [kg]."""
+        return self.upper_body_mass + self.lower_body_mass + self.payload_mass
+
+    @property
+    def upper_body_inertia_com(self) -> float:
+        """Upper body inertia about its own COM [kg m²] (parallel-axis theorem)."""
+        x, y = self.upper_body_com
+        return self.upper_body_inertia_hip - self.upper_body_mass * (x * x + y * y)
+
+    @property
+    def hip_point(self) -> tuple[float, float]:
+        """Hip H in e2 [m]: l_hip·(cos φ_foot, sin φ_foot)."""
+        return (self.hip_length * math.cos(self.foot_angle), self.hip_length * math.sin(self.foot_angle))
+
+    @property
+    def lower_body_inertia_com(self) -> float:
+        """Lower body inertia about its own COM [kg m²] (parallel-axis theorem)."""
+        hx, hy = self.hip_point
+        cx, cy = self.lower_body_com
+        return self.lower_body_inertia_hip - self.lower_body_mass * ((cx - hx) ** 2 + (cy - hy) ** 2)
+
+    @property
+    def motor_current_per_torque(self) -> float:
+        """I / T_mot [A/(N m)], with T_mot on the hip side: 1/(i_gear·k_m)."""
+        return 1.0 / (self.gear_ratio * self.motor_torque_constant)
+
+    # construction ---------------------------------------------------------
+    def replace(self, **overrides: Any) -> "CargoParameters":
+        """A copy with some values replaced (validated)."""
+        return CargoParameters.from_mapping(overrides, base=self)
+
+    @classmethod
+    def from_mapping(cls, overrides: Mapping[str, Any] | None, base: "CargoParameters | None" = None,
+                     where: str = "") -> "CargoParameters":
+        """Defaults (or ``base``) with ``overrides`` applied and validated.
+
+        ``where`` prefixes the key in error messages (e.g. ``model.parameters``).
+        """
+        base = base or cls()
+        if overrides is None:
+            return base
+        if not isinstance(overrides, Mapping):
+            raise ParameterError(where or "parameters", f"expected a mapping of parameter names to values, got {type(overrides).__name__}")
+        known = {f.name: f for f in dataclasses.fields(cls)}
+        values = {}
+        for key, value in overrides.items():
+            path = f"{where}.{key}" if where else str(key)
+            if key not in known:
+                raise ParameterError(path, f"unknown parameter; known: {', '.join(sorted(known))}")
+            values[key] = _check(known[key], value, path)
+        return dataclasses.replace(base, **values)
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain-Python dict of every value (tuples as lists), for JSON/YAML."""
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(self).items()}
+
+    @classmethod
+    def describe(cls) -> list[dict[str, Any]]:
+        """One record per parameter: name, default, unit, meaning, source, range."""
+        rows = []
+        for f in dataclasses.fields(cls):
+            rows.append(dict(name=f.name, default=f.default, unit=f.metadata["unit"],
+                             description=f.metadata["description"], source=f.metadata["source"],
+                             accepted=_range_text(f.metadata)))
+        return rows
+
+
+def _range_text(meta: Mapping[str, Any]) -> str:
+    """Human-readable accepted range, e.g. '(0, 1]' or '[0, inf)'."""
+    if meta["length"]:
+        return f"list of {meta['length']} numbers"
+    low = meta["low"]
+    high = meta["high"]
+    if low is not None and high is not None and low == high:
+        return f"exactly {low:g}"
+    left = "(" if meta["low_open"] or low is None else "["
+    right = ")" if meta["high_open"] or high is None else "]"
+    lo = "-inf" if low is None else f"{low:g}"
+    hi = "inf" if high is None else f"{high:g}"
+    return f"{left}{lo}, {hi}{right}"
+
+
+def _number(value: Any, path: str, expected: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(path, f"expected a number in {expected}, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ParameterError(path, f"expected a finite number in {expected}, got {value!r}")
+    return value
+
+
+def _check(f: dataclasses.Field, value: Any, path: str):
+    """Validate one value against its field's range; returns the normalised value."""
+    meta = f.metadata
+    expected = _range_text(meta)
+    if meta["length"]:
+        if not isinstance(value, (list, tuple)) or len(value) != meta["length"]:
+            raise ParameterError(path, f"expected a {expected}, got {value!r}")
+        return tuple(_number(v, path, "(-inf, inf)") for v in value)
+    value = _number(value, path, expected)
+    low, high = meta["low"], meta["high"]
+    too_low = low is not None and (value < low or (meta["low_open"] and value == low))
+    too_high = high is not None and (value > high or (meta["high_open"] and value == high))
+    if too_low or too_high:
+        raise ParameterError(path, f"{value:g} {meta['unit']} is outside the accepted range {expected} ({meta['description']})")
+    return value

@@ -1,0 +1,191 @@
+"""Static equilibrium and natural frequencies of the standing robot.
+
+- :func:`equilibrium`: the robot at rest on its foot, rolling contact, no hip
+  torque: the total COM is over the contact point and the hip spring carries
+  the upper body (the paper's initial posture and fixed point q*).
+- :func:`calibrate_hip_angle_offset`: the one calibrated constant of
+  model.md, φ_hip0, from the paper's q4* = θ1* = −0.022 rad at 100 kg.
+- :func:`eq17_frequency`: Eq. 17 with the upper body + payload inertia about
+  the hip (model.md explains why not Eq. 3 as printed).
+- :func:`linearised_frequencies`: the full model linearised about the
+  equilibrium in rolling stance (two degrees of freedom θ2, θ1, with
+  x_C = x_C* − R·(θ2 − θ2*) and y_C = R).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import scipy.linalg
+import scipy.optimize
+
+from cargo_opt.models.cargo.model import CargoModel
+from cargo_opt.models.cargo.parameters import CargoParameters
+
+
+@dataclass
+class Equilibrium:
+    """The standing equilibrium of one payload (SI units, radians)."""
+
+    state: np.ndarray  # x = (x_C, y_C, θ2, θ1, 0, 0, 0, 0), x_C = 0
+    q_paper: np.ndarray  # (q1, q2, q3, q4) of the paper
+    hip_angle: float
+    spring_torque: float  # −c·(φ_hip − φ_hip,rest) [N m]
+    com: np.ndarray  # total COM (x, y) [m]
+    contact: np.ndarray  # contact point (x, y) [m]
+    normal_force: float  # λ_N [N], equals m·g
+    tangential_force: float  # λ_T [N], zero
+
+    @property
+    def com_offset(self) -> float:
+        """Horizontal distance COM − contact point [m] (zero at equilibrium)."""
+        return float(self.com[0] - self.contact[0])
+
+    def as_dict(self) -> dict:
+        return {
+            "theta2": float(self.state[2]),
+            "theta1": float(self.state[3]),
+            "q_paper": [float(v) for v in self.q_paper],
+            "hip_angle": self.hip_angle,
+            "spring_torque": self.spring_torque,
+            "com": [float(v) for v in self.com],
+            "com_height": float(self.com[1]),
+            "com_offset_from_contact": self.com_offset,
+            "normal_force": self.normal_force,
+        }
+
+
+def _potential_derivatives(model: CargoModel, include_spring: bool = True) -> ca.Function:
+    """Function (θ2, θ1, p) -> (∂V/∂(θ2, θ1), ∂²V/∂(θ2, θ1)²) in rolling contact.
+
+    V is the gravitational (plus, by default, spring) energy; it does not
+    depend on x_C, so the rolling constraint x_C = x_C* − R·(θ2 − θ2*) does
+    not enter it.
+    """
+    angles = ca.SX.sym("angles", 2)
+    p = ca.SX.sym("p", len(model.parameter_names))
+    radius = p[model.parameter_names.index("foot_radius")]
+    x = ca.vertcat(0, radius, angles, ca.SX.zeros(4))
+    energy = model.energy(0, x, p)
+    potential = energy[1] + energy[2] if include_spring else energy[1]
+    hessian, gradient = ca.hessian(potential, angles)
+    return ca.Function("potential_derivatives", [angles, p], [gradient, hessian])
+
+
+def equilibrium(model: CargoModel, p: np.ndarray | None = None, guess=(0.04, -0.02)) -> Equilibrium:
+    """Static equilibrium in rolling contact for parameter vector ``p`` (payload etc.).
+
+    Newton's method on ∂V/∂(θ2, θ1) = 0 from ``guess`` [rad]; the result is
+    checked to be a minimum of V (a stable standing posture) only by
+    :func:`linearised_frequencies`, which reports imaginary frequencies
+    otherwise.
+    """
+    p = model.parameter_vector() if p is None else np.asarray(p, float)
+    derivatives = _potential_derivatives(model)
+    angles = np.asarray(guess, float)
+    for _ in range(50):
+        gradient, hessian = (np.asarray(v) for v in derivatives(angles, p))
+        step = np.linalg.solve(hessian, gradient.ravel())
+        angles = angles - step
+        if np.max(np.abs(step)) < 1e-13:
+            break
+    else:
+        raise RuntimeError(f"static equilibrium not found: Newton did not converge from {guess} (last step {step})")
+    radius = p[model.parameter_names.index("foot_radius")]
+    x = np.array([0.0, radius, *angles, 0, 0, 0, 0])
+    hip = model.evaluate(model.hip, x, p)
+    pts = model.evaluate(model.points, x, p)
+    forces = model.evaluate(model.contact_forces["roll"], x, p)
+    names = model.point_names
+    return Equilibrium(
+        state=x,
+        q_paper=model.evaluate(model.paper_q, x, p),
+        hip_angle=float(hip[0]),
+        spring_torque=float(hip[3]),
+        com=pts[:, names.index("total_com")],
+        contact=pts[:, names.index("contact")],
+        normal_force=float(forces[0]),
+        tangential_force=float(forces[1]),
+    )
+
+
+def calibrate_hip_angle_offset(parameters: CargoParameters | None = None, payload_mass: float = 100.0,
+                               theta1: float = -0.022) -> float:
+    """φ_hip0 [rad] such that the equilibrium at ``payload_mass`` has θ1 = ``theta1``.
+
+    At equilibrium the total COM is over the contact point (∂V_grav/∂θ2 +
+    ∂V_grav/∂θ1 = 0, the spring terms cancel), which fixes θ2 for the given
+    θ1; the spring then carries the upper body's gravity torque,
+    c·(φ_hip − φ_hip,rest) = −∂V_grav/∂θ1, which fixes φ_hip, and
+    φ_hip0 = φ_hip − θ1 + θ2.
+    """
+    parameters = parameters or CargoParameters()
+    model = CargoModel(parameters)
+    p = model.parameter_vector(payload_mass=payload_mass)
+    gravity = _potential_derivatives(model, include_spring=False)
+
+    def gravity_gradient(theta2: float) -> np.ndarray:
+        return np.asarray(gravity([theta2, theta1], p)[0]).ravel()
+
+    # the posture near θ2 = 0 (lower body roughly upright), found by the secant method
+    theta2 = scipy.optimize.root_scalar(lambda th2: float(np.sum(gravity_gradient(th2))), x0=0.0, x1=0.05,
+                                        xtol=1e-15).root
+    hip_angle = parameters.spring_rest_angle - gravity_gradient(theta2)[1] / parameters.spring_stiffness
+    return hip_angle - theta1 + theta2
+
+
+def eq17_frequency(parameters: CargoParameters, payload_mass: float | None = None,
+                   with_motor_inertia: bool = False) -> float:
+    """Eq. 17, f = √(c/J)/(2π) [Hz], J = J_1,hj + m_pl·|r_pl|² (+ J_mot,hj)."""
+    payload = parameters.payload_mass if payload_mass is None else payload_mass
+    inertia = parameters.upper_body_inertia_hip + payload * float(np.sum(np.square(parameters.payload_point)))
+    if with_motor_inertia:
+        inertia += parameters.motor_inertia_hip
+    return math.sqrt(parameters.spring_stiffness / inertia) / (2 * math.pi)
+
+
+@dataclass
+class LinearModes:
+    """Small oscillations of the standing robot about its equilibrium."""
+
+    frequencies: np.ndarray  # undamped natural frequencies [Hz], ascending (NaN where unstable)
+    shapes: np.ndarray  # columns: mode shapes in (θ2, θ1), unit norm
+    damping_ratios: np.ndarray  # with the hip damper d, per mode
+    hip_mode: int  # index of the mode dominated by hip deflection
+
+    @property
+    def hip_frequency(self) -> float:
+        """Natural frequency of the hip (upper-body bouncing) mode [Hz]."""
+        return float(self.frequencies[self.hip_mode])
+
+    @property
+    def rocking_frequency(self) -> float:
+        """Natural frequency of the whole-robot rocking mode [Hz]."""
+        return float(self.frequencies[1 - self.hip_mode])
+
+
+def linearised_frequencies(model: CargoModel, eq: Equilibrium, p: np.ndarray | None = None) -> LinearModes:
+    """Natural frequencies of the standing model linearised about ``eq``.
+
+    Reduced coordinates r = (θ2, θ1) with rolling contact: ∂q/∂r = G with
+    rows (−R, 0), (0, 0), (1, 0), (0, 1); mass Gᵀ M G, stiffness ∂²V/∂r²,
+    damping d·(∂φ/∂r)ᵀ(∂φ/∂r).
+    """
+    p = model.parameter_vector() if p is None else np.asarray(p, float)
+    radius = p[model.parameter_names.index("foot_radius")]
+    damping = p[model.parameter_names.index("hip_damping")]
+    G = np.array([[-radius, 0.0], [0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    mass = G.T @ model.evaluate(model.mass_matrix, eq.state, p) @ G
+    stiffness = np.asarray(_potential_derivatives(model)(eq.state[2:4], p)[1])
+    eigenvalues, shapes = scipy.linalg.eigh(stiffness, mass)
+    omega = np.sqrt(np.where(eigenvalues > 0, eigenvalues, np.nan))
+    shapes = shapes / np.linalg.norm(shapes, axis=0)
+    hip_direction = np.array([-1.0, 1.0])
+    hip_mode = int(np.argmax(np.abs(hip_direction @ shapes)))
+    modal_damping = np.array([damping * (hip_direction @ shapes[:, k]) ** 2 / (shapes[:, k] @ mass @ shapes[:, k])
+                              for k in range(2)])
+    ratios = modal_damping / (2 * omega)
+    return LinearModes(omega / (2 * math.pi), shapes, ratios, hip_mode)
