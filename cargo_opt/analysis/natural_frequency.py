@@ -1,0 +1,103 @@
+"""Natural frequency of the standing robot against payload (the paper's Fig. 8).
+
+For each payload: Eq. 17 (the upper body + payload as a rotational
+spring-mass system about the hip, with and without the reflected motor
+inertia) beside the full model linearised about its static equilibrium in
+rolling contact, whose hip mode is the natural frequency the paper's
+simulation measures and whose second, slow mode is the whole robot rocking
+on its foot. One :class:`~cargo_opt.models.cargo.CargoModel` serves every
+payload (the payload is a symbolic parameter).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Iterable
+
+import numpy as np
+
+from cargo_opt.models.cargo import CargoModel, CargoParameters
+from cargo_opt.models.cargo.statics import Equilibrium, LinearModes, eq17_frequency, equilibrium, linearised_frequencies
+
+
+class AnalysisError(RuntimeError):
+    """A computation that failed for the given inputs (e.g. no standing posture found)."""
+
+
+@dataclass(frozen=True)
+class Column:
+    """One column of the payload table: key, unit, short label, meaning."""
+
+    name: str
+    unit: str
+    label: str
+    description: str
+
+
+COLUMNS = (
+    Column("payload_mass", "kg", "payload", "payload mass m_pl"),
+    Column("eq17", "Hz", "Eq. 17", "f = sqrt(c/J)/(2 pi), upper body + payload about the hip, J = J_1,hj + m_pl |r_pl|^2"),
+    Column("eq17_with_motor", "Hz", "Eq. 17 + motor", "the same with the reflected motor inertia J_mot,hj added to J"),
+    Column("linearised", "Hz", "linearised", "full model linearised about the standing equilibrium: hip mode"),
+    Column("linearised_rocking", "Hz", "rocking", "full model linearised: the slow mode of the robot rocking on its foot"),
+    Column("theta1", "rad", "theta1", "upper body angle at the equilibrium (the paper's q4)"),
+    Column("theta2", "rad", "theta2", "lower body angle at the equilibrium"),
+    Column("q3", "rad", "q3", "the paper's q3 = phi_hip0 - theta2 at the equilibrium"),
+)
+
+#: Units of the quantities of :meth:`Equilibrium.as_dict` (vectors: of each entry).
+EQUILIBRIUM_UNITS = {
+    "theta2": "rad", "theta1": "rad", "q_paper": "m, m, rad, rad", "hip_angle": "rad", "spring_torque": "N m",
+    "com": "m", "com_height": "m", "com_offset_from_contact": "m", "normal_force": "N",
+}
+
+
+@dataclass(frozen=True)
+class StandingAnalysis:
+    """Equilibrium and natural frequencies of the standing robot with one payload."""
+
+    payload_mass: float  # [kg]
+    eq17: float  # [Hz]
+    eq17_with_motor: float  # [Hz]
+    equilibrium: Equilibrium
+    modes: LinearModes
+
+    @property
+    def natural_frequencies(self) -> dict[str, float]:
+        """Eq. 17 with/without motor inertia and the linearised hip and rocking modes [Hz]."""
+        return {"eq17": self.eq17, "eq17_with_motor": self.eq17_with_motor,
+                "linearised": self.modes.hip_frequency, "linearised_rocking": self.modes.rocking_frequency}
+
+    def row(self) -> dict[str, float]:
+        """The table row: one value per entry of :data:`COLUMNS`."""
+        state = self.equilibrium.state
+        return {"payload_mass": self.payload_mass, **self.natural_frequencies,
+                "theta1": float(state[3]), "theta2": float(state[2]), "q3": float(self.equilibrium.q_paper[2])}
+
+
+def analyse_payload(model: CargoModel, payload_mass: float) -> StandingAnalysis:
+    """Equilibrium, Eq. 17 and linearised frequencies at one payload [kg].
+
+    Raises :class:`AnalysisError` when no standing posture is found (Newton
+    diverges, or the linearisation is singular), which only happens for
+    parameters far from the robot's.
+    """
+    p = model.parameter_vector(payload_mass=payload_mass)
+    try:
+        eq = equilibrium(model, p)
+        modes = linearised_frequencies(model, eq, p)
+    except (RuntimeError, np.linalg.LinAlgError) as err:
+        raise AnalysisError(f"no standing equilibrium found at payload {payload_mass:g} kg: {err}") from None
+    return StandingAnalysis(
+        payload_mass=float(payload_mass),
+        eq17=eq17_frequency(model.parameters, payload_mass),
+        eq17_with_motor=eq17_frequency(model.parameters, payload_mass, with_motor_inertia=True),
+        equilibrium=eq,
+        modes=modes,
+    )
+
+
+def payload_sweep(parameters: CargoParameters, payloads: Iterable[float]) -> list[StandingAnalysis]:
+    """:func:`analyse_payload` for each payload [kg], with one model built for all."""
+    model = CargoModel(parameters)
+    return [analyse_payload(model, m) for m in payloads]
