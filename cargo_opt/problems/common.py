@@ -1,0 +1,104 @@
+"""Keys shared by every problem kind, and specs for Cargo quantities that several kinds use.
+
+Every problem file may carry ``description``, ``model`` and ``outputs``
+besides ``kind``; :data:`COMMON_KEYS` defines them. :data:`PAYLOADS` (a list
+of payload masses, or a ``{start, stop, step}`` range) is here because every
+payload study (natural frequency, running maps, design sweeps) reads it the
+same way. Ranges of Cargo quantities come from
+:class:`~cargo_opt.models.cargo.parameters.CargoParameters`, never restated.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+from typing import Any
+
+from cargo_opt.models.cargo.parameters import CargoParameters, ParameterError
+from cargo_opt.problems.schema import Cursor, Key, ListOf, Number, OneOf, Record, Spec, Text, shape
+from cargo_opt.problems.source import format_path
+
+#: Most payloads a range may expand to (guards against a mistyped step).
+MAX_RANGE_LENGTH = 10_000
+
+#: Figure formats the report writers accept (matplotlib backends without a display).
+FIGURE_FORMATS = ("png", "svg", "pdf")
+
+
+_PARAMETER_FIELDS = {f.name: f for f in dataclasses.fields(CargoParameters)}
+PARAMETER_NAMES = tuple(_PARAMETER_FIELDS)
+
+
+def parameter_number(name: str) -> Number:
+    """A :class:`Number` spec with the unit and accepted range of Cargo parameter ``name``."""
+    meta = _PARAMETER_FIELDS[name].metadata
+    return Number(low=meta["low"], high=meta["high"], low_open=meta["low_open"], high_open=meta["high_open"],
+                  unit=meta["unit"])
+
+
+class ParameterOverrides(Spec):
+    """A mapping of Cargo parameter names to values, validated by :class:`CargoParameters`.
+
+    Normalises to the overrides only (numbers as floats, points as lists), so
+    the problem stays a record of what the user changed.
+    """
+
+    expected = "a mapping of Cargo parameter names to values (`cargo-opt info` lists them)"
+
+    def check(self, value: Any, at: Cursor) -> dict[str, Any]:
+        if value is not None and not isinstance(value, dict):
+            raise at.error(f"expected {self.expected}, got {shape(value)}")
+        for name in value or {}:
+            if name not in PARAMETER_NAMES:
+                close = difflib.get_close_matches(name, PARAMETER_NAMES, n=1)
+                hint = f"did you mean {close[0]!r}? " if close else ""
+                raise at.child(name).error(f"unknown parameter; {hint}`cargo-opt info` lists them all")
+        where = format_path(at.path)
+        try:
+            parameters = CargoParameters.from_mapping(value, where=where)
+        except ParameterError as err:  # err.key is "<where>.<name>": report at that key's line
+            name = err.key[len(where) + 1:] if where else err.key
+            raise at.child(name).error(err.detail) from None
+        values = parameters.as_dict()
+        return {name: values[name] for name in (value or {})}
+
+
+def _expand_range(values: dict[str, float], at: Cursor) -> list[float]:
+    """``{start, stop, step}`` -> [start, start + step, ..., ≤ stop] (stop included when on the grid)."""
+    start, stop, step = values["start"], values["stop"], values["step"]
+    if stop < start:
+        raise at.child("stop").error(f"expected stop ≥ start = {start:g}, got {stop:g}")
+    count = math.floor((stop - start) / step + 1e-9) + 1
+    if count > MAX_RANGE_LENGTH:
+        raise at.child("step").error(f"the range has {count} entries; at most {MAX_RANGE_LENGTH} are accepted")
+    return [round(start + i * step, 12) for i in range(count)]
+
+
+def number_range(item: Number) -> Record:
+    """A ``{start, stop, step}`` section expanding to a list of ``item`` values."""
+    return Record({
+        "start": Key(item, "first value"),
+        "stop": Key(item, "last value (included when it lies on the grid)"),
+        "step": Key(Number(low=0.0, low_open=True, unit=item.unit), "spacing"),
+    }, convert=_expand_range)
+
+
+PAYLOAD_MASS = parameter_number("payload_mass")
+PAYLOADS = OneOf((ListOf(PAYLOAD_MASS), number_range(PAYLOAD_MASS)))
+
+MODEL = Record({
+    "parameters": Key(ParameterOverrides(), "overrides of the Cargo parameters (defaults: Table I)", default={}),
+})
+
+OUTPUTS = Record({
+    "directory": Key(Text(), "output folder, relative to the working directory (default results/<file stem>)",
+                     default=None),
+    "formats": Key(ListOf(Text(FIGURE_FORMATS)), "figure formats to write", default=["png", "svg"]),
+})
+
+COMMON_KEYS = {
+    "description": Key(Text(), "what the problem is for (shown by `cargo-opt list`)", default=None),
+    "model": Key(MODEL, "the robot model", default=None),
+    "outputs": Key(OUTPUTS, "where and how results are written", default=None),
+}

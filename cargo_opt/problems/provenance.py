@@ -1,0 +1,60 @@
+"""Where a result came from: the problem as written, the parameters used, versions, timings.
+
+Every result file of a solved problem embeds :func:`provenance`, so that a
+number found months later can be traced to its input and code.
+"""
+
+from __future__ import annotations
+
+import datetime
+import platform
+import subprocess
+from pathlib import Path
+from typing import Any
+
+import casadi
+import numpy
+
+import cargo_opt
+from cargo_opt.problems.loader import Problem
+
+
+def source_revision() -> str | None:
+    """``git describe --always --dirty`` of the package's checkout, or None outside one."""
+    try:
+        result = subprocess.run(["git", "-C", str(Path(cargo_opt.__file__).parent), "describe", "--always", "--dirty"],
+                                capture_output=True, text=True, timeout=10, check=False)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    revision = result.stdout.strip()
+    return revision if result.returncode == 0 and revision else None
+
+
+def versions() -> dict[str, str | None]:
+    return {"cargo_opt": cargo_opt.__version__, "source_revision": source_revision(), "casadi": casadi.__version__,
+            "numpy": numpy.__version__, "python": platform.python_version()}
+
+
+def provenance(problem: Problem, timings: dict[str, float]) -> dict[str, Any]:
+    """The record stored with every result; ``timings`` are wall-clock seconds per stage."""
+    return {
+        "problem": {"file": str(problem.file), "kind": problem.kind.name, "text": problem.text, "data": problem.data},
+        "parameters": problem.parameters.as_dict(),
+        "versions": versions(),
+        "platform": platform.platform(),
+        "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "timings_s": timings,
+    }
+
+
+def provenance_lines(record: dict[str, Any]) -> list[str]:
+    """A few human-readable lines of a :func:`provenance` record, for reports."""
+    v = record["versions"]
+    overrides = record["problem"]["data"]["model"]["parameters"]
+    changed = ", ".join(f"{k} = {value}" for k, value in overrides.items()) or "none (Table I defaults)"
+    total = sum(record["timings_s"].values())
+    return [f"problem file: `{record['problem']['file']}` (kind `{record['problem']['kind']}`)",
+            f"parameter overrides: {changed}",
+            f"cargo_opt {v['cargo_opt']} ({v['source_revision'] or 'no git revision'}), casadi {v['casadi']}, "
+            f"numpy {v['numpy']}, Python {v['python']}",
+            f"created {record['created']}, computed in {total:.2f} s"]

@@ -1,0 +1,280 @@
+"""A small schema language for problem files: what each key must be, and its docs.
+
+A schema is built from *specs*, each of which checks one value and returns
+it normalised (defaults filled in, ranges expanded), or raises a
+:class:`~cargo_opt.problems.errors.ProblemError` at the value's line:
+
+- :class:`Number` — a real number, optionally an integer, in an interval, with a unit;
+- :class:`Text` — a string, optionally one of a fixed set of choices;
+- :class:`ListOf` — a list of values of one spec;
+- :class:`Record` — a mapping with named :class:`Key` s (each with its spec, a
+  doc string and a default, or required); unknown keys are rejected;
+- :class:`OneOf` — alternatives told apart by their YAML shape (e.g. a list
+  of payloads, or a ``{start, stop, step}`` range).
+
+A problem kind (see :mod:`cargo_opt.problems.registry`) is a set of keys
+built from these; :func:`describe` turns a record into the documentation
+printed by ``cargo-opt kinds``. Specs are immutable and hold no state, so one
+spec object can serve every kind that needs it.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import math
+from dataclasses import dataclass
+from typing import Any, Callable, Mapping
+
+from cargo_opt.problems.errors import ProblemError
+from cargo_opt.problems.source import Document, KeyPath
+
+
+@dataclass(frozen=True)
+class Cursor:
+    """Where in a document a value sits: the document and the key path to it."""
+
+    document: Document
+    path: KeyPath = ()
+
+    def child(self, key: str | int) -> "Cursor":
+        return Cursor(self.document, self.path + (key,))
+
+    def error(self, message: str) -> ProblemError:
+        """A :class:`ProblemError` at this value's line and key path."""
+        return self.document.error(self.path, message)
+
+
+def shape(value: Any) -> str:
+    """The YAML name of a value's type, for messages."""
+    if value is None:
+        return "nothing (null)"
+    if isinstance(value, bool):
+        return f"the boolean {value}"
+    if isinstance(value, dict):
+        return "a mapping"
+    if isinstance(value, list):
+        return "a list"
+    return repr(value)
+
+
+class Spec:
+    """What one value must be. Subclasses set :attr:`expected` and implement :meth:`check`."""
+
+    expected: str = "a value"
+
+    def check(self, value: Any, at: Cursor) -> Any:
+        """``value`` normalised, or a :class:`ProblemError` raised at ``at``."""
+        raise NotImplementedError
+
+    def matches(self, value: Any) -> bool:
+        """Whether ``value`` has this spec's YAML shape (used by :class:`OneOf`)."""
+        return True
+
+
+@dataclass(frozen=True)
+class Number(Spec):
+    """A finite real number in an interval; ``unit`` is shown in messages and docs."""
+
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+    unit: str = ""
+    integer: bool = False
+
+    @property
+    def expected(self) -> str:
+        kind = "an integer" if self.integer else "a number"
+        if self.low is None and self.high is None:
+            return kind + (f" [{self.unit}]" if self.unit else "")
+        left = "(" if self.low_open or self.low is None else "["
+        right = ")" if self.high_open or self.high is None else "]"
+        low = "-inf" if self.low is None else f"{self.low:g}"
+        high = "inf" if self.high is None else f"{self.high:g}"
+        return f"{kind} in {left}{low}, {high}{right}" + (f" {self.unit}" if self.unit else "")
+
+    def matches(self, value: Any) -> bool:
+        return not isinstance(value, (dict, list))
+
+    def check(self, value: Any, at: Cursor) -> float | int:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise at.error(f"expected {self.expected}, got {shape(value)}{_number_hint(value)}")
+        if not math.isfinite(value):
+            raise at.error(f"expected {self.expected}, got {value!r}")
+        if self.integer and not float(value).is_integer():
+            raise at.error(f"expected {self.expected}, got {value!r}")
+        too_low = self.low is not None and (value < self.low or (self.low_open and value == self.low))
+        too_high = self.high is not None and (value > self.high or (self.high_open and value == self.high))
+        if too_low or too_high:
+            raise at.error(f"expected {self.expected}, got {value:g}")
+        return int(value) if self.integer else float(value)
+
+
+def _number_hint(value: Any) -> str:
+    """Why a number-looking text was not read as a number (YAML 1.1 needs '1.0e+3', not '1e3')."""
+    if isinstance(value, str):
+        try:
+            number = float(value)
+        except ValueError:
+            return ""
+        return f" (YAML reads {value} as text; write {number!r} or {number:.1e})"
+    return ""
+
+
+@dataclass(frozen=True)
+class Text(Spec):
+    """A non-empty string, optionally one of ``choices``."""
+
+    choices: tuple[str, ...] = ()
+
+    @property
+    def expected(self) -> str:
+        return f"one of: {', '.join(self.choices)}" if self.choices else "a text"
+
+    def matches(self, value: Any) -> bool:
+        return not isinstance(value, (dict, list))
+
+    def check(self, value: Any, at: Cursor) -> str:
+        if not isinstance(value, str) or not value.strip():
+            raise at.error(f"expected {self.expected}, got {shape(value)}")
+        if self.choices and value not in self.choices:
+            close = difflib.get_close_matches(value, self.choices, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise at.error(f"expected {self.expected}, got {value!r}{hint}")
+        return value
+
+
+@dataclass(frozen=True)
+class ListOf(Spec):
+    """A list of at least ``min_length`` values of spec ``item``."""
+
+    item: Spec
+    min_length: int = 1
+
+    @property
+    def expected(self) -> str:
+        return f"a list, each entry {self.item.expected}"
+
+    def matches(self, value: Any) -> bool:
+        return isinstance(value, list)
+
+    def check(self, value: Any, at: Cursor) -> list:
+        if not isinstance(value, list):
+            raise at.error(f"expected {self.expected}, got {shape(value)}")
+        if len(value) < self.min_length:
+            entries = "entry" if self.min_length == 1 else "entries"
+            raise at.error(f"expected {self.expected}, with at least {self.min_length} {entries}; got {len(value)}")
+        return [self.item.check(v, at.child(i)) for i, v in enumerate(value)]
+
+
+#: Marks a :class:`Key` without default: the key must be given.
+REQUIRED = object()
+
+
+@dataclass(frozen=True)
+class Key:
+    """One key of a :class:`Record`: its spec, what it means, and its default.
+
+    ``default=REQUIRED`` makes the key mandatory; ``default=None`` makes it
+    optional with no value (the runner decides, e.g. a default output folder).
+    An optional key whose spec is a :class:`Record` (a section) needs no
+    default: when absent it is read as an empty section, so the defaults of
+    its own keys apply.
+    """
+
+    spec: Spec
+    doc: str
+    default: Any = REQUIRED
+
+    @property
+    def required(self) -> bool:
+        return self.default is REQUIRED
+
+
+@dataclass(frozen=True)
+class Record(Spec):
+    """A mapping with the given keys; unknown keys are errors, missing ones get defaults.
+
+    ``convert(values, at)`` (optional) turns the checked mapping into the
+    normalised value and may raise ``at.error`` for checks that involve
+    several keys (e.g. stop ≥ start). A YAML section left empty (null)
+    counts as an empty mapping.
+    """
+
+    keys: Mapping[str, Key]
+    convert: Callable[[dict, Cursor], Any] | None = None
+
+    @property
+    def expected(self) -> str:
+        return f"a mapping with keys {', '.join(self.keys)}"
+
+    def matches(self, value: Any) -> bool:
+        return isinstance(value, dict)
+
+    def check(self, value: Any, at: Cursor) -> Any:
+        value = {} if value is None else value
+        if not isinstance(value, dict):
+            raise at.error(f"expected {self.expected}, got {shape(value)}")
+        for name in value:
+            if name not in self.keys:
+                close = difflib.get_close_matches(name, self.keys, n=1)
+                hint = f"did you mean {close[0]!r}? " if close else ""
+                raise at.child(name).error(f"unknown key; {hint}expected one of: {', '.join(self.keys)}")
+        result = {}
+        for name, key in self.keys.items():
+            if name in value:
+                result[name] = key.spec.check(value[name], at.child(name))
+            elif key.required:
+                raise at.child(name).error(f"required key missing: {key.doc} ({key.spec.expected})")
+            elif isinstance(key.spec, Record):  # an absent section is an empty one: its own defaults apply
+                result[name] = key.spec.check(None, at.child(name))
+            else:
+                result[name] = copy.deepcopy(key.default)
+        return self.convert(result, at) if self.convert else result
+
+
+@dataclass(frozen=True)
+class OneOf(Spec):
+    """The first alternative whose YAML shape matches the value checks it."""
+
+    alternatives: tuple[Spec, ...]
+
+    @property
+    def expected(self) -> str:
+        return " or ".join(spec.expected for spec in self.alternatives)
+
+    def check(self, value: Any, at: Cursor) -> Any:
+        for spec in self.alternatives:
+            if spec.matches(value):
+                return spec.check(value, at)
+        raise at.error(f"expected {self.expected}, got {shape(value)}")
+
+
+def describe(record: Record, indent: str = "  ") -> list[str]:
+    """Documentation lines of a record's keys, nested records indented beneath."""
+    lines = []
+    for name, key in record.keys.items():
+        if key.required:
+            status = "required"
+        elif isinstance(key.spec, Record):
+            status = "optional section"
+        elif key.default is None:
+            status = "optional"
+        else:
+            status = f"default {key.default!r}"
+        lines.append(f"{indent}{name} ({status}): {key.doc}; {key.spec.expected}")
+        for nested in _records_in(key.spec):
+            lines.extend(describe(nested, indent + "    "))
+    return lines
+
+
+def _records_in(spec: Spec) -> list[Record]:
+    """The records a spec is made of (itself, or inside lists and alternatives)."""
+    if isinstance(spec, Record):
+        return [spec]
+    if isinstance(spec, ListOf):
+        return _records_in(spec.item)
+    if isinstance(spec, OneOf):
+        return [record for alternative in spec.alternatives for record in _records_in(alternative)]
+    return []
