@@ -1,0 +1,261 @@
+"""The command line: info, solve, validate, list, kinds, and how bad input is reported.
+
+Most cases call :func:`cargo_opt.cli.main` in-process (fast); a few run the
+real ``python -m cargo_opt`` in a subprocess to prove that no traceback
+reaches the user and that the exit code is the process's.
+"""
+
+import csv
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from cargo_opt.cli import main
+
+REPO = Path(__file__).resolve().parents[1]
+PROBLEM = REPO / "problems" / "natural_frequency.yaml"
+
+
+def run(capsys, *argv):
+    """main(argv) in-process: (exit code, stdout, stderr)."""
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def run_process(*argv, cwd=REPO):
+    """``python -m cargo_opt argv`` in a subprocess, with this checkout importable."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
+    return subprocess.run([sys.executable, "-m", "cargo_opt", *argv], cwd=cwd, env=env, capture_output=True,
+                          text=True, timeout=120, stdin=subprocess.DEVNULL)
+
+
+# --- info -------------------------------------------------------------------
+
+def test_info_json_has_self_explanatory_keys_and_the_eq17_values(capsys):
+    code, out, _ = run(capsys, "info", "--payload", "100", "--json")
+    assert code == 0
+    record = json.loads(out)
+    assert set(record) >= {"payload_mass", "parameters", "equilibrium", "natural_frequency", "units"}
+    assert record["payload_mass"] == 100.0
+    assert record["parameters"]["payload_mass"] == 100.0
+    assert record["parameters"]["spring_stiffness"] == 2276.0
+    frequency = record["natural_frequency"]
+    assert frequency["eq17"] == pytest.approx(2.633, abs=5e-4)
+    assert frequency["eq17_with_motor"] == pytest.approx(2.572, abs=5e-4)
+    # the full model sits between Eq. 17 with and without motor inertia at 100 kg
+    assert frequency["eq17_with_motor"] < frequency["linearised"] < frequency["eq17"]
+    assert 0 < frequency["linearised_rocking"] < frequency["linearised"]
+    equilibrium = record["equilibrium"]
+    assert equilibrium["theta1"] == pytest.approx(-0.022, abs=1e-4)  # the paper's q4*
+    assert equilibrium["q_paper"][2] == pytest.approx(1.655, abs=5e-3)  # the paper's q3*
+    assert equilibrium["normal_force"] == pytest.approx((19.287 + 13.687 + 100) * 9.81)
+    assert record["units"]["natural_frequency"] == "Hz"
+    assert record["units"]["parameters"]["spring_stiffness"] == "N m/rad"
+
+
+def test_info_text_lists_parameters_equilibrium_and_frequencies(capsys):
+    code, out, _ = run(capsys, "info", "--payload", "0")
+    assert code == 0
+    assert "Cargo parameters (payload 0 kg)" in out
+    assert "spring_stiffness" in out and "N m/rad" in out
+    assert "Static equilibrium at 0 kg" in out and "paper's q" in out
+    assert "Natural frequency at 0 kg" in out and "4.466" in out  # Eq. 17 at 0 kg
+
+
+def test_info_reads_a_parameter_file_and_marks_overrides(capsys, tmp_path):
+    parameters = tmp_path / "softer.yaml"
+    parameters.write_text("spring_stiffness: 2000\n")
+    code, out, _ = run(capsys, "info", "--payload", "100", "--parameters", str(parameters), "--json")
+    assert code == 0
+    record = json.loads(out)
+    assert record["parameters"]["spring_stiffness"] == 2000.0
+    assert record["natural_frequency"]["eq17"] == pytest.approx(2.633 * (2000 / 2276) ** 0.5, abs=5e-4)
+    code, out, _ = run(capsys, "info", "--parameters", str(parameters))
+    assert any("spring_stiffness" in line and "override" in line for line in out.splitlines())
+
+
+@pytest.mark.parametrize("payload, reason", [("-5", "outside the accepted range"), ("heavy", "expected a number")])
+def test_info_rejects_a_bad_payload_in_one_message(payload, reason):
+    result = run_process("info", "--payload", payload)
+    assert result.returncode == 2
+    assert "--payload" in result.stderr and reason in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+# --- solve ------------------------------------------------------------------
+
+def test_solve_writes_table_result_figures_and_report(capsys, tmp_path):
+    out_dir = tmp_path / "nf"
+    code, out, _ = run(capsys, "solve", str(PROBLEM), "--out", str(out_dir))
+    assert code == 0
+    for name in ("table.csv", "result.json", "natural_frequency.png", "natural_frequency.svg", "report.md"):
+        assert (out_dir / name).stat().st_size > 0, name
+    with open(out_dir / "table.csv", newline="") as stream:
+        rows = list(csv.DictReader(stream))
+    assert [float(r["payload_mass_kg"]) for r in rows] == [25.0 * i for i in range(9)]
+    at_100 = rows[4]
+    assert float(at_100["eq17_Hz"]) == pytest.approx(2.633, abs=5e-4)
+    assert float(at_100["eq17_with_motor_Hz"]) == pytest.approx(2.572, abs=5e-4)
+    result = json.loads((out_dir / "result.json").read_text())
+    assert [r["payload_mass"] for r in result["rows"]] == [25.0 * i for i in range(9)]
+    provenance = result["provenance"]
+    assert provenance["problem"]["text"] == PROBLEM.read_text()
+    assert provenance["parameters"]["spring_stiffness"] == 2276.0
+    assert provenance["versions"]["casadi"] == "3.8.2"
+    assert set(provenance["timings_s"]) == {"analysis", "table_and_figures"}
+    assert (out_dir / "natural_frequency.png").read_bytes().startswith(b"\x89PNG")
+    assert "![natural frequency against payload](natural_frequency.png)" in (out_dir / "report.md").read_text()
+    # the printed summary: the table and where it went
+    assert "Eq. 17 + motor [Hz]" in out and "2.633" in out
+    assert f"wrote {out_dir.as_posix()}/" in out
+
+
+def test_the_readme_shows_what_the_main_job_prints(capsys, tmp_path, monkeypatch):
+    """The README's printed table is the main job's output, verbatim (run from a checkout's top level)."""
+    (tmp_path / "problems").mkdir()
+    (tmp_path / "problems" / PROBLEM.name).write_text(PROBLEM.read_text())
+    monkeypatch.chdir(tmp_path)
+    code, out, _ = run(capsys, "solve", "problems/natural_frequency.yaml")
+    assert code == 0
+    readme = (REPO / "README.md").read_text()
+    assert "cargo-opt solve problems/natural_frequency.yaml" in readme
+    assert f"```\n{out}```" in readme
+
+
+def test_solve_writes_to_results_stem_by_default_and_honours_outputs(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    problem = tmp_path / "light.yaml"
+    problem.write_text("kind: natural_frequency\npayloads: [0, 12.5]\noutputs:\n  formats: [pdf]\n")
+    code, out, _ = run(capsys, "solve", str(problem))
+    assert code == 0
+    written = sorted(p.name for p in (tmp_path / "results" / "light").iterdir())
+    assert written == ["natural_frequency.pdf", "report.md", "result.json", "table.csv"]
+    assert "wrote results/light/" in out
+    problem.write_text("kind: natural_frequency\npayloads: [0]\noutputs: {directory: elsewhere}\n")
+    assert run(capsys, "solve", str(problem))[0] == 0
+    assert (tmp_path / "elsewhere" / "table.csv").exists()
+
+
+def test_a_failed_computation_is_one_message_with_exit_code_1(capsys, monkeypatch):
+    import cargo_opt.analysis.natural_frequency as analysis
+
+    def no_equilibrium(*args, **kwargs):
+        raise RuntimeError("Newton did not converge")
+
+    monkeypatch.setattr(analysis, "equilibrium", no_equilibrium)
+    code, out, err = run(capsys, "info", "--payload", "75")
+    assert code == 1
+    assert err.strip() == "cargo-opt: info failed: no standing equilibrium found at payload 75 kg: Newton did not converge"
+
+
+# --- validate, list, kinds --------------------------------------------------
+
+def test_validate_accepts_the_shipped_problem(capsys):
+    code, out, err = run(capsys, "validate", str(PROBLEM))
+    assert code == 0 and err == ""
+    assert "ok (kind natural_frequency)" in out
+
+
+def test_list_shows_each_shipped_problem_with_its_description(capsys):
+    code, out, _ = run(capsys, "list")
+    assert code == 0
+    lines = out.splitlines()
+    assert len(lines) == len(list((REPO / "problems").glob("*.yaml")))
+    line = next(line for line in lines if "natural_frequency.yaml" in line)
+    assert "natural frequency against payload" in line
+
+
+def test_kinds_documents_every_key(capsys):
+    code, out, _ = run(capsys, "kinds")
+    assert code == 0
+    assert out.startswith("natural_frequency:")
+    for key in ("kind", "description", "model", "parameters", "outputs", "formats", "payloads", "start", "step"):
+        assert f"  {key} (" in out
+
+
+def test_python_dash_m_cargo_opt_runs_the_cli():
+    result = run_process("--version")
+    assert result.returncode == 0 and result.stdout.startswith("cargo-opt ")
+
+
+# --- typical mistakes: one message with file, line and key; exit code 2 ------
+
+MISTAKES = {
+    "unknown_key": ("kind: natural_frequency\npayloads: [0, 100]\npayload_step: 25\n", 3, "payload_step",
+                    "unknown key"),
+    "wrong_type": ("kind: natural_frequency\npayloads: {start: 0, stop: lots, step: 25}\n", 2, "payloads.stop",
+                   "expected a number"),
+    "negative_payload_mass": ("kind: natural_frequency\nmodel:\n  parameters:\n    payload_mass: -3\npayloads: [0]\n",
+                              4, "model.parameters.payload_mass", "outside the accepted range [0, inf)"),
+    "efficiency_above_one": ("kind: natural_frequency\nmodel:\n  parameters:\n    spring_stiffness: 2000\n"
+                             "    gear_efficiency: 1.5\npayloads: [0]\n", 5, "model.parameters.gear_efficiency",
+                             "(0, 1]"),
+    "unknown_parameter": ("kind: natural_frequency\npayloads: [0]\nmodel:\n  parameters:\n    spring_stifness: 1\n",
+                          5, "model.parameters.spring_stifness", "did you mean 'spring_stiffness'"),
+    "yaml_syntax": ("kind: natural_frequency\npayloads: [0, 100\n", 3, "", "YAML syntax error"),
+    "unknown_kind": ("kind: running_mapp\npayloads: [0]\n", 1, "kind", "expected one of: natural_frequency"),
+    "missing_kind": ("description: no kind\npayloads: [0]\n", 1, "kind", "required key missing"),
+    "missing_payloads": ("# a comment\nkind: natural_frequency\ndescription: forgot them\n", 2, "payloads",
+                         "required key missing"),
+    "negative_payload_in_list": ("kind: natural_frequency\npayloads:\n  - 0\n  - -25\n", 4, "payloads[1]",
+                                 "expected a number in [0, inf) kg"),
+    "range_backwards": ("kind: natural_frequency\npayloads: {start: 100, stop: 0, step: 25}\n", 2, "payloads.stop",
+                        "stop ≥ start"),
+    "zero_step": ("kind: natural_frequency\npayloads:\n  start: 0\n  stop: 200\n  step: 0\n", 5, "payloads.step",
+                  "(0, inf) kg"),
+    "duplicate_key": ("kind: natural_frequency\npayloads: [0]\npayloads: [1]\n", 3, "payloads", "duplicate key"),
+    "bad_figure_format": ("kind: natural_frequency\npayloads: [0]\noutputs:\n  formats: [png, jpg]\n", 4,
+                          "outputs.formats[1]", "one of: png, svg, pdf"),
+    "exponent_as_text": ("kind: natural_frequency\npayloads: {start: 0, stop: 2e2, step: 25}\n", 2, "payloads.stop",
+                         "write 200.0"),
+    "section_not_a_mapping": ("kind: natural_frequency\npayloads: [0]\nmodel: [spring_stiffness]\n", 3, "model",
+                              "expected a mapping"),
+    "empty_file": ("", 1, "", "empty file"),
+}
+
+
+@pytest.mark.parametrize("name", MISTAKES)
+def test_a_mistake_gives_one_message_with_file_line_and_key(name, capsys, tmp_path):
+    text, line, key, expected = MISTAKES[name]
+    problem = tmp_path / f"{name}.yaml"
+    problem.write_text(text)
+    code, out, err = run(capsys, "validate", str(problem))
+    assert code == 2
+    assert out == ""
+    message = err.strip()
+    assert "\n" not in message and "Traceback" not in message
+    assert message.startswith(f"cargo-opt: error: {problem}:{line}: {key + ': ' if key else ''}")
+    assert expected in message
+
+
+@pytest.mark.parametrize("name", ["unknown_key", "negative_payload_mass", "yaml_syntax"])
+def test_solve_in_a_real_process_reports_a_mistake_without_traceback(name, tmp_path):
+    text, line, key, expected = MISTAKES[name]
+    problem = tmp_path / f"{name}.yaml"
+    problem.write_text(text)
+    result = run_process("solve", problem.name, cwd=tmp_path)
+    assert result.returncode == 2
+    assert result.stdout == ""
+    assert "Traceback" not in result.stderr
+    assert result.stderr.strip().startswith(f"cargo-opt: error: {problem.name}:{line}:")
+    assert key in result.stderr and expected in result.stderr
+    assert not (tmp_path / "results").exists()  # nothing is written for an invalid problem
+
+
+def test_a_bad_parameter_file_for_info_is_reported_at_its_line(capsys, tmp_path):
+    parameters = tmp_path / "robot.yaml"
+    parameters.write_text("# my robot\nspring_stiffness: 2000\nfoot_radius: -0.4\n")
+    code, _, err = run(capsys, "info", "--parameters", str(parameters))
+    assert code == 2
+    assert err.strip().startswith(f"cargo-opt: error: {parameters}:3: foot_radius: -0.4 m is outside")
+
+
+def test_a_missing_file_is_one_message(capsys, tmp_path):
+    code, _, err = run(capsys, "solve", str(tmp_path / "nowhere.yaml"))
+    assert code == 2
+    assert err.strip() == f"cargo-opt: error: {tmp_path / 'nowhere.yaml'}: cannot read the file: No such file or directory"
