@@ -199,5 +199,6 @@ def _check(f: dataclasses.Field, value: Any, path: str):
     too_low = low is not None and (value < low or (meta["low_open"] and value == low))
     too_high = high is not None and (value > high or (meta["high_open"] and value == high))
     if too_low or too_high:
-        raise ParameterError(path, f"{value:g} {meta['unit']} is outside the accepted range {expected} ({meta['description']})")
+        unit = "" if meta["unit"] == "-" else f" {meta['unit']}"
+        raise ParameterError(path, f"{value:g}{unit} is outside the accepted range {expected} ({meta['description']})")
     return value

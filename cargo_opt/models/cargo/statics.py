@@ -88,7 +88,10 @@ def equilibrium(model: CargoModel, p: np.ndarray | None = None, guess=(0.04, -0.
     angles = np.asarray(guess, float)
     for _ in range(50):
         gradient, hessian = (np.asarray(v) for v in derivatives(angles, p))
-        step = np.linalg.solve(hessian, gradient.ravel())
+        try:
+            step = np.linalg.solve(hessian, gradient.ravel())
+        except np.linalg.LinAlgError:
+            raise RuntimeError(f"static equilibrium not found: singular stiffness at angles {angles}") from None
         angles = angles - step
         if np.max(np.abs(step)) < 1e-13:
             break
