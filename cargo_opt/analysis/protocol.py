@@ -1,0 +1,182 @@
+"""The paper's running protocol (Section III-D) and its classification.
+
+Start at rest in the static equilibrium, apply the hip torque for
+``cycles`` torque cycles (50), analyse the last ``analysed`` (25). A run is
+*successful running* when
+
+1. the mean horizontal COM speed is positive in each analysed cycle,
+2. each analysed cycle has flight and every analysed step clears the ground
+   by at least ``min_clearance`` (2 mm),
+3. the Table II limits hold in all cycles (motor speed, cycle-mean current,
+   hip deflection), and
+4. the fastest analysed cycle is at most ``max_speed_ratio`` (1.2) times the
+   slowest.
+
+Otherwise the paper's labels: *in-place swinging* (1 fails: no forward
+motion), *sliding* (forward, never any flight), *unsteady running* (forward,
+too little flight or too much speed variation). A run whose motion passes
+1, 2 and 4 but breaks a limit is labelled *limits exceeded* (the paper's
+grid stops at 55 N m, where the current limit starts to bind); a run whose
+simulation failed (Zeno, integrator failure) is labelled *failed* with the
+simulator's message.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cargo_opt.analysis.metrics import CycleMetrics, StepMetrics, cycle_metrics, step_metrics, trajectory
+from cargo_opt.hybrid.simulate import SimulationResult, Simulator, simulator_for
+from cargo_opt.models.cargo.model import CargoModel
+from cargo_opt.models.cargo.statics import equilibrium
+
+CLASSES = ("successful_running", "in_place_swinging", "sliding", "unsteady_running", "limits_exceeded", "failed")
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """Settings of the paper's protocol and of the simulator that runs it."""
+
+    cycles: int = 50
+    analysed: int = 25
+    min_clearance: float = 0.002  # [m]
+    max_speed_ratio: float = 1.2
+    samples_per_cycle: int = 200  # output grid points per torque cycle
+    rtol: float = 1e-8
+    atol: float = 1e-10
+
+    def __post_init__(self):
+        if not 0 < self.analysed <= self.cycles:
+            raise ValueError("need 0 < analysed <= cycles")
+
+
+@dataclass
+class RunResult:
+    """One protocol run: inputs, summary numbers, per-step/per-cycle metrics, classification."""
+
+    payload_mass: float
+    amplitude: float
+    frequency: float
+    classification: str
+    reason: str
+    summary: dict
+    steps: list[StepMetrics]
+    cycles: list[CycleMetrics]
+    simulation: SimulationResult | None = field(default=None, repr=False)
+    wall_time: float = 0.0
+
+    @property
+    def successful(self) -> bool:
+        return self.classification == "successful_running"
+
+    def as_dict(self) -> dict:
+        """JSON-ready summary (no time series)."""
+        return {
+            "payload_mass": self.payload_mass,
+            "amplitude": self.amplitude,
+            "frequency": self.frequency,
+            "classification": self.classification,
+            "reason": self.reason,
+            **self.summary,
+            "wall_time": self.wall_time,
+        }
+
+
+def _mean(values) -> float:
+    values = [v for v in values if np.isfinite(v)]
+    return float(np.mean(values)) if values else float("nan")
+
+
+def summarise(steps: list[StepMetrics], cycles: list[CycleMetrics], analysed: int) -> dict:
+    """Run-level numbers: means over analysed steps (TCOT as Eq. 16), D_c (Eq. 15), limit maxima."""
+    last = cycles[-analysed:]
+    q3 = [s.q3_touchdown for s in steps]
+    q4 = [s.q4_touchdown for s in steps]
+    return {
+        "tcot": _mean(s.tcot for s in steps),
+        "cot_mech": _mean(s.cot_mech for s in steps),
+        "speed": float(np.mean([c.speed for c in last])),
+        "cyclic_deviation": float(np.std(q3) + np.std(q4)) if len(steps) > 1 else float("nan"),
+        "steps_analysed": len(steps),
+        "duty_factor": _mean(s.duty_factor for s in steps),
+        "hop_height_min": float(min((s.hop_height for s in steps), default=0.0)),
+        "liftoff_angle": _mean(s.liftoff_angle for s in steps),
+        "rolling_distance": _mean(s.rolling_distance for s in steps),
+        "sliding_distance": _mean(s.sliding_distance for s in steps),
+        "effective_foot_length": float(max((s.effective_foot_length for s in steps), default=0.0)),
+        "peak_spring_torque": float(max((s.peak_spring_torque for s in steps), default=0.0)),
+        "peak_spring_energy": float(max((s.peak_spring_energy for s in steps), default=0.0)),
+        "hip_energy_per_step": _mean(s.hip_energy for s in steps),
+        "positive_work_share": _mean(s.positive_work_share for s in steps),
+        "max_mean_abs_current": float(max(c.mean_abs_current for c in cycles)),
+        "max_motor_speed": float(max(c.max_motor_speed for c in cycles)),
+        "max_hip_deflection": float(max(c.max_hip_deflection for c in cycles)),
+    }
+
+
+def classify(model: CargoModel, steps: list[StepMetrics], cycles: list[CycleMetrics],
+             protocol: Protocol) -> tuple[str, str]:
+    """The paper's label for a run, and the reason, from its metrics."""
+    last = cycles[-protocol.analysed:]
+    speeds = np.array([c.speed for c in last])
+    if np.any(speeds <= 0):
+        k = int(np.argmin(speeds))
+        return "in_place_swinging", f"cycle {last[k].index} has mean forward speed {speeds[k]:.4g} m/s <= 0"
+    flight = [c.has_flight for c in last]
+    if not any(flight):
+        return "sliding", "forward motion without any flight phase in the analysed cycles"
+    if not all(flight):
+        missing = [c.index for c in last if not c.has_flight]
+        return "unsteady_running", f"{len(missing)} analysed cycles without flight (first: cycle {missing[0]})"
+    low = [s for s in steps if s.hop_height < protocol.min_clearance]
+    if low:
+        return "unsteady_running", (f"{len(low)} steps with foot clearance below {protocol.min_clearance * 1e3:g} mm "
+                                    f"(lowest {min(s.hop_height for s in low) * 1e3:.3g} mm)")
+    ratio = speeds.max() / speeds.min()
+    if ratio > protocol.max_speed_ratio:
+        return "unsteady_running", f"fastest/slowest cycle speed {ratio:.3f} > {protocol.max_speed_ratio}"
+    par = model.parameters
+    limits = [
+        ("cycle-mean |current|", max(c.mean_abs_current for c in cycles), par.max_continuous_current, "A"),
+        ("motor speed", max(c.max_motor_speed for c in cycles), par.max_motor_speed, "rad/s"),
+        ("hip deflection", max(c.max_hip_deflection for c in cycles), par.max_hip_deflection, "rad"),
+    ]
+    broken = [f"{name} {value:.4g} {unit} > {bound:g}" for name, value, bound, unit in limits if value > bound]
+    if broken:
+        return "limits_exceeded", "; ".join(broken)
+    return "successful_running", f"all four conditions hold (speed ratio {ratio:.3f})"
+
+
+def run(model: CargoModel, payload_mass: float, amplitude: float, frequency: float,
+        protocol: Protocol | None = None, simulator: Simulator | None = None, keep_simulation: bool = False,
+        **actuation) -> RunResult:
+    """Run the paper's protocol for one (payload [kg], A [N m], f [Hz]).
+
+    ``actuation`` overrides further entries of the model's parameter vector
+    (e.g. Fourier coefficients or design parameters). ``amplitude`` is ignored
+    by profiles that have no such parameter.
+    """
+    protocol = protocol or Protocol()
+    started = time.perf_counter()
+    values = dict(payload_mass=payload_mass, frequency=frequency, **actuation)
+    if "amplitude" in model.parameter_names:
+        values["amplitude"] = amplitude
+    p = model.parameter_vector(**values)
+    start = equilibrium(model, p)
+    sim = simulator or simulator_for(model.system, rtol=protocol.rtol, atol=protocol.atol)
+    duration = protocol.cycles / frequency
+    result = sim.run(start.state, "roll", duration, p, output_step=1.0 / (frequency * protocol.samples_per_cycle))
+    keep = result if keep_simulation else None
+    if not result.ok:
+        return RunResult(payload_mass, amplitude, frequency, "failed", result.message, {}, [], [], keep,
+                         time.perf_counter() - started)
+    traj = trajectory(model, result, p)
+    t_from = (protocol.cycles - protocol.analysed) / frequency
+    steps = step_metrics(model, result, traj, p, t_from)
+    cycles = cycle_metrics(result, traj, frequency, protocol.cycles)
+    label, reason = classify(model, steps, cycles, protocol)
+    return RunResult(payload_mass, amplitude, frequency, label, reason, summarise(steps, cycles, protocol.analysed),
+                     steps, cycles, keep, time.perf_counter() - started)
