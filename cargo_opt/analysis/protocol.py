@@ -44,6 +44,9 @@ class Protocol:
     analysed: int = 25
     min_clearance: float = 0.002  # [m]
     max_speed_ratio: float = 1.2
+    #: A cycle "moves forward" when its mean COM speed exceeds this [m/s]; a
+    #: round-off floor, so that a robot at rest (A = 0) is not counted as moving.
+    min_speed: float = 1e-6
     samples_per_cycle: int = 200  # output grid points per torque cycle
     rtol: float = 1e-8
     atol: float = 1e-10
@@ -122,9 +125,10 @@ def classify(model: CargoModel, steps: list[StepMetrics], cycles: list[CycleMetr
     """The paper's label for a run, and the reason, from its metrics."""
     last = cycles[-protocol.analysed:]
     speeds = np.array([c.speed for c in last])
-    if np.any(speeds <= 0):
+    if np.any(speeds <= protocol.min_speed):
         k = int(np.argmin(speeds))
-        return "in_place_swinging", f"cycle {last[k].index} has mean forward speed {speeds[k]:.4g} m/s <= 0"
+        return "in_place_swinging", (f"cycle {last[k].index} has mean forward speed {speeds[k]:.4g} m/s "
+                                     f"<= {protocol.min_speed:g}")
     flight = [c.has_flight for c in last]
     if not any(flight):
         return "sliding", "forward motion without any flight phase in the analysed cycles"
