@@ -1,0 +1,67 @@
+"""Whole Cargo runs: energy accounting, tolerance convergence, the protocol's classification."""
+
+import numpy as np
+import pytest
+
+from cargo_opt.analysis.protocol import Protocol, run
+from cargo_opt.hybrid.simulate import simulate
+from cargo_opt.models.cargo.statics import equilibrium
+
+
+def test_energy_accounting_along_a_run(cargo):
+    """Hip work = ΔE_mech + damper loss + impact loss + friction loss, to 1e-6 relative."""
+    p = cargo.parameter_vector(payload_mass=100.0, amplitude=30.0, frequency=2.6)
+    start = equilibrium(cargo, p).state
+    result = simulate(cargo.system, start, "roll", 10 / 2.6, p, rtol=1e-11, atol=1e-13).raise_for_status()
+    kinds = {e.kind for e in result.events}
+    assert {"touchdown", "liftoff", "slip_onset_forward", "roll_onset"} <= kinds, kinds
+
+    def energy(x):
+        return float(cargo.evaluate(cargo.energy, x, p)[3])
+
+    impact_loss = sum(energy(e.x_before) - energy(e.x_after) for e in result.events)
+    q = result.quadratures
+    change = energy(result.x_final) - energy(start)
+    hip_work = q["hip_work"]
+    balance = change + q["damper_loss"] + impact_loss + q["friction_loss"]
+    assert impact_loss > 0 and q["friction_loss"] > 0 and q["damper_loss"] > 0
+    assert abs(hip_work - balance) <= 1e-6 * abs(hip_work)
+    # only touchdowns dissipate; the other resets are projections onto constraints
+    for e in result.events:
+        if e.kind != "touchdown":
+            assert abs(energy(e.x_before) - energy(e.x_after)) < 1e-6
+
+
+def test_tcot_and_speed_converge_with_tolerance(cargo):
+    """Halving both tolerances changes TCOT and mean speed of a 50-cycle run by < 1e-4 relative."""
+    coarse = run(cargo, 100.0, 30.0, 2.6, Protocol(rtol=1e-8, atol=1e-10))
+    fine = run(cargo, 100.0, 30.0, 2.6, Protocol(rtol=5e-9, atol=5e-11))
+    assert coarse.successful and fine.successful
+    for key in ("tcot", "speed", "cot_mech"):
+        assert fine.summary[key] == pytest.approx(coarse.summary[key], rel=1e-4)
+
+
+def test_successful_run_metrics_are_physical(cargo):
+    result = run(cargo, 100.0, 30.0, 2.6)
+    s = result.summary
+    assert result.classification == "successful_running", result.reason
+    assert s["steps_analysed"] >= 20
+    assert 0 < s["cot_mech"] < s["tcot"]  # the drivetrain loses energy
+    assert 0.5 < s["cot_mech"] / s["tcot"] < 0.9  # paper: 0.64-0.70
+    assert 0 < s["duty_factor"] < 1
+    assert s["hop_height_min"] >= 0.002
+    assert 0 < s["rolling_distance"] + s["sliding_distance"] < 1  # the rest is travelled in flight
+    assert 0 < s["positive_work_share"] <= 1
+    assert s["max_hip_deflection"] <= 0.52
+    # the step speeds average to the cycle speed (both are COM travel over time)
+    speeds = [step.speed for step in result.steps]
+    assert np.mean(speeds) == pytest.approx(s["speed"], rel=0.02)
+
+
+def test_robot_at_rest_is_in_place_swinging(cargo):
+    result = run(cargo, 100.0, 0.0, 2.6, Protocol(cycles=6, analysed=3))
+    assert result.classification == "in_place_swinging"
+    # the robot stays exactly in its equilibrium: the deflection is the static one
+    p = cargo.parameter_vector(payload_mass=100.0)
+    static = abs(equilibrium(cargo, p).hip_angle - cargo.parameters.spring_rest_angle)
+    assert result.summary["max_hip_deflection"] == pytest.approx(static, abs=1e-9)
