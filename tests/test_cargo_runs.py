@@ -65,3 +65,15 @@ def test_robot_at_rest_is_in_place_swinging(cargo):
     p = cargo.parameter_vector(payload_mass=100.0)
     static = abs(equilibrium(cargo, p).hip_angle - cargo.parameters.spring_rest_angle)
     assert result.summary["max_hip_deflection"] == pytest.approx(static, abs=1e-9)
+
+
+@pytest.mark.parametrize("payload", [0.0, 100.0, 200.0])
+def test_passive_swing_matches_linearisation(cargo, payload):
+    """The simulated free swing (the paper's Fig. 8 method) agrees with the linearised hip mode."""
+    from cargo_opt.analysis.natural_frequency import passive_swing_frequency
+    from cargo_opt.models.cargo.statics import linearised_frequencies
+
+    p = cargo.parameter_vector(payload_mass=payload)
+    eq = equilibrium(cargo, p)
+    swing = passive_swing_frequency(cargo, eq, p)
+    assert swing == pytest.approx(linearised_frequencies(cargo, eq, p).hip_frequency, rel=0.01)

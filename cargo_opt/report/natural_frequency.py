@@ -47,7 +47,8 @@ def write_table_csv(analyses: Sequence[StandingAnalysis], path: Path) -> Path:
 
 def plot_natural_frequency(analyses: Sequence[StandingAnalysis], stem: Path, formats: Iterable[str]) -> tuple[Path, ...]:
     """Frequency [Hz] against payload [kg]: Eq. 17 with and without motor inertia, and the
-    full model's linearised hip mode (the paper's Fig. 8 compares Eq. 17 with its simulation)."""
+    full model's linearised hip mode and its simulated passive swing (the paper's Fig. 8 compares
+    Eq. 17 with its simulation)."""
     ordered = sorted(analyses, key=lambda a: a.payload_mass)
     payload = [a.payload_mass for a in ordered]
     figure, axes = new_figure()
@@ -56,6 +57,8 @@ def plot_natural_frequency(analyses: Sequence[StandingAnalysis], stem: Path, for
               label="Eq. 17 with motor inertia")
     axes.plot(payload, [a.modes.hip_frequency for a in ordered], "o-", color="black", markersize=4,
               label="full model, linearised (hip mode)")
+    axes.plot(payload, [a.passive_swing for a in ordered], "s", color="tab:green", markersize=5,
+              markerfacecolor="none", label="full model, simulated passive swing")
     axes.set_xlabel("payload $m_{pl}$ [kg]")
     axes.set_ylabel("natural frequency $f_{nat}$ [Hz]")
     axes.set_title("Natural frequency of the standing robot against payload (cf. Fig. 8)")
@@ -71,7 +74,8 @@ def report_markdown(title: str, description: str, analyses: Sequence[StandingAna
              "Natural frequency of the standing robot for each payload: Eq. 17 of the paper, with the "
              "inertia taken about the hip (the printed Eq. 3 would move it to the combined COM and give "
              "8.8 Hz at 100 kg), and the full model linearised about its static equilibrium in rolling "
-             "contact (which includes the motor inertia).",
+             "contact (which includes the motor inertia), and the simulated passive swing the paper "
+             "uses.",
              table_markdown(analyses), columns]
     if figure:
         parts.append(f"![natural frequency against payload]({figure})")
