@@ -1,0 +1,39 @@
+"""One Cargo model per process and parameter set, built from plain data.
+
+Sweep workers receive the problem as JSON-able data (parameters as a dict,
+the torque profile by name), never CasADi objects: those pickle only partly
+and only within one CasADi version (``shared/design/casadi-notes.md``).
+:func:`cargo_model` builds the model on first use in each process and
+returns the same object afterwards, so a worker pays the build (~0.3 s) and
+its integrators' construction once, not once per point.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+from typing import Any, Mapping
+
+from cargo_opt.models.cargo import CargoModel, CargoParameters
+from cargo_opt.models.cargo.actuation import PROFILES
+
+#: The paper's actuation, T_hip = A·sin(2π f t) (Eq. 9).
+SINE = {"profile": "sine"}
+
+
+def actuation_profile(spec: Mapping[str, Any]):
+    """A torque profile from ``{"profile": name, **options}`` (names of ``actuation.PROFILES``)."""
+    options = dict(spec)
+    name = options.pop("profile")
+    return PROFILES[name](**options)
+
+
+@functools.lru_cache(maxsize=4)
+def _model(key: str) -> CargoModel:
+    spec = json.loads(key)
+    return CargoModel(CargoParameters.from_mapping(spec["parameters"]), actuation_profile(spec["actuation"]))
+
+
+def cargo_model(parameters: Mapping[str, Any], actuation: Mapping[str, Any] = SINE) -> CargoModel:
+    """The cached model of ``parameters`` (overrides of, or all, Cargo parameters) and ``actuation``."""
+    return _model(json.dumps({"parameters": dict(parameters), "actuation": dict(actuation)}, sort_keys=True))
