@@ -5,3 +5,6 @@
 kind: natural_frequency
 description: natural frequency against payload, 0-200 kg in 25 kg steps (Fig. 8)
 payloads: {start: 0, stop: 200, step: 25}
+# the quick form (cargo-opt solve --quick, and the tests): two payloads
+quick:
+  payloads: [0, 100]

@@ -259,3 +259,83 @@ def test_a_missing_file_is_one_message(capsys, tmp_path):
     code, _, err = run(capsys, "solve", str(tmp_path / "nowhere.yaml"))
     assert code == 2
     assert err.strip() == f"cargo-opt: error: {tmp_path / 'nowhere.yaml'}: cannot read the file: No such file or directory"
+
+
+# --- simulate -----------------------------------------------------------------
+
+def test_simulate_json_has_the_classification_and_the_summary(capsys):
+    code, out, _ = run(capsys, "simulate", "--payload", "100", "--amplitude", "18", "--frequency", "2.62",
+                       "--cycles", "8", "--json")
+    assert code == 0
+    record = json.loads(out)
+    assert record["classification"] in ("successful_running", "in_place_swinging", "sliding", "unsteady_running",
+                                        "limits_exceeded", "failed")
+    assert record["reason"] and record["amplitude"] == 18.0 and record["frequency"] == 2.62
+    assert {"tcot", "speed", "cyclic_deviation", "duty_factor", "max_mean_abs_current"} <= set(record)
+
+
+def test_simulate_prints_the_verdict_and_a_table_with_units(capsys):
+    code, out, _ = run(capsys, "simulate", "--payload", "100", "--amplitude", "18", "--frequency", "2.62",
+                       "--cycles", "6", "--analysed", "2")
+    assert code == 0
+    assert out.startswith("100 kg, A = 18 N m, f = 2.62 Hz, 6 torque cycles (last 2 analysed): ")
+    assert any(line.split()[:1] == ["speed"] and line.rstrip().endswith("m/s") for line in out.splitlines())
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--frequency", "0"], "--frequency: expected a number > 0 of Hz"),
+    (["--frequency", "2.6", "--cycles", "0"], "--cycles: expected a whole number of at least 1"),
+    (["--frequency", "2.6", "--cycles", "4", "--analysed", "5"], "--analysed 5 exceeds --cycles 4"),
+])
+def test_simulate_rejects_bad_options_in_one_message(argv, message, capsys):
+    try:
+        code = main(["simulate", "--payload", "100", "--amplitude", "18", *argv])
+    except SystemExit as exit:  # argparse's own checks
+        code = exit.code
+    assert code == 2
+    assert message in capsys.readouterr().err
+
+
+# --- the quick form, resume and executor options ----------------------------------
+
+@pytest.mark.parametrize("problem", sorted((REPO / "problems").glob("*.yaml")), ids=lambda p: p.stem)
+def test_every_shipped_problem_runs_in_its_quick_form(problem, capsys, tmp_path):
+    code, out, _ = run(capsys, "solve", str(problem), "--quick", "--out", str(tmp_path / problem.stem))
+    assert code == 0
+    assert "(quick form)" in out.splitlines()[0]
+    result = json.loads((tmp_path / problem.stem / "result.json").read_text())
+    assert result["provenance"]["problem"]["quick_form"] is True
+    expected = {"natural_frequency": ["table.csv"], "simulation": ["steps.csv", "cycles.csv"],
+                "running_map": ["map.jsonl", "map.csv", "map.npz", "patterns.png", "tcot.png", "speed.png"]}
+    for name in expected[result["kind"]]:
+        assert (tmp_path / problem.stem / name).exists(), name
+
+
+def test_the_quick_form_goes_to_its_own_folder_and_its_mistakes_are_reported_at_the_quick_line(capsys, tmp_path,
+                                                                                               monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    problem = tmp_path / "light.yaml"
+    problem.write_text("kind: natural_frequency\npayloads: [0, 100]\nquick:\n  payloads: [0]\n")
+    assert run(capsys, "solve", str(problem), "--quick")[0] == 0
+    assert (tmp_path / "results" / "light_quick" / "table.csv").read_text().count("\n") == 2
+    problem.write_text("kind: natural_frequency\npayloads: [0, 100]\nquick:\n  payloads: [-1]\n")
+    code, _, err = run(capsys, "validate", str(problem))
+    assert code == 2
+    assert err.strip().startswith(f"cargo-opt: error: {problem}:4: payloads[0]: expected a number in [0, inf) kg")
+    assert err.strip().endswith("(in the quick form)")
+    problem.write_text("kind: simulation\npayload: 100\namplitude: 18\nfrequency: 2.6\nprotocol: {analysed: 25}\n"
+                       "quick:\n  protocol: {cycles: 8}\n")
+    code, _, err = run(capsys, "validate", str(problem))
+    assert code == 2 and f"{problem}:5: protocol.analysed: expected at most cycles = 8, got 25" in err
+    problem.write_text("kind: natural_frequency\npayloads: [0]\nquick:\n  kind: simulation\n")
+    assert "quick.kind: the quick form cannot change this key" in run(capsys, "validate", str(problem))[2]
+    problem.write_text("kind: natural_frequency\npayloads: [0]\n")
+    code, _, err = run(capsys, "solve", str(problem), "--quick")
+    assert code == 2 and "has no quick section" in err
+
+
+def test_resume_and_executor_options_apply_only_to_sweeps(capsys):
+    code, _, err = run(capsys, "solve", str(PROBLEM), "--resume")
+    assert code == 2 and "--resume applies to the kinds that log their progress (running_map)" in err
+    code, _, err = run(capsys, "solve", str(PROBLEM), "--workers", "2")
+    assert code == 2 and "apply to sweep kinds, not to natural_frequency" in err

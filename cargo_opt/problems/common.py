@@ -1,11 +1,14 @@
 """Keys shared by every problem kind, and specs for Cargo quantities that several kinds use.
 
-Every problem file may carry ``description``, ``model`` and ``outputs``
-besides ``kind``; :data:`COMMON_KEYS` defines them. :data:`PAYLOADS` (a list
-of payload masses, or a ``{start, stop, step}`` range) is here because every
-payload study (natural frequency, running maps, design sweeps) reads it the
-same way. Ranges of Cargo quantities come from
-:class:`~cargo_opt.models.cargo.parameters.CargoParameters`, never restated.
+Every problem file may carry ``description``, ``model``, ``outputs`` and
+``quick`` besides ``kind``; :data:`COMMON_KEYS` defines them. :data:`PAYLOADS`
+(a list of payload masses, or a ``{start, stop, step}`` range) is here
+because every payload study (natural frequency, running maps, design sweeps)
+reads it the same way; so are :data:`PROTOCOL` (the paper's running
+protocol, for every kind that runs it) and :data:`EXECUTION` (where the
+points of a sweep run). Ranges of Cargo quantities come from
+:class:`~cargo_opt.models.cargo.parameters.CargoParameters`, and protocol
+defaults from :class:`~cargo_opt.analysis.protocol.Protocol`, never restated.
 """
 
 from __future__ import annotations
@@ -15,6 +18,8 @@ import difflib
 import math
 from typing import Any
 
+from cargo_opt.analysis.protocol import Protocol
+from cargo_opt.analysis.sweep import EXECUTORS, Executor
 from cargo_opt.models.cargo.parameters import CargoParameters, ParameterError
 from cargo_opt.problems.schema import Cursor, Key, ListOf, Number, OneOf, Record, Spec, Text, shape
 from cargo_opt.problems.source import format_path
@@ -86,6 +91,9 @@ def number_range(item: Number) -> Record:
 
 PAYLOAD_MASS = parameter_number("payload_mass")
 PAYLOADS = OneOf((ListOf(PAYLOAD_MASS), number_range(PAYLOAD_MASS)))
+#: The sine hip torque T = A·sin(2π f t): amplitude [N m] and frequency [Hz].
+AMPLITUDE = Number(low=0.0, unit="N m")
+FREQUENCY = Number(low=0.0, low_open=True, unit="Hz")
 
 MODEL = Record({
     "parameters": Key(ParameterOverrides(), "overrides of the Cargo parameters (defaults: Table I)", default={}),
@@ -97,8 +105,73 @@ OUTPUTS = Record({
     "formats": Key(ListOf(Text(FIGURE_FORMATS)), "figure formats to write", default=["png", "svg"]),
 })
 
+class QuickOverrides(Spec):
+    """The ``quick`` section: keys of the same file with reduced values (checked in the merged file).
+
+    :func:`~cargo_opt.problems.loader.load_problem` merges it over the file
+    (sections key by key, anything else replaced) when asked for the quick
+    form, and validates that form whenever it validates the file.
+    """
+
+    expected = "a mapping of this file's keys to the values of its quick form"
+
+    def check(self, value: Any, at: Cursor) -> dict[str, Any]:
+        if not isinstance(value, dict):
+            raise at.error(f"expected {self.expected}, got {shape(value)}")
+        for name in ("kind", "quick"):
+            if name in value:
+                raise at.child(name).error("the quick form cannot change this key")
+        return value
+
+
 COMMON_KEYS = {
     "description": Key(Text(), "what the problem is for (shown by `cargo-opt list`)", default=None),
     "model": Key(MODEL, "the robot model", default=None),
     "outputs": Key(OUTPUTS, "where and how results are written", default=None),
+    "quick": Key(QuickOverrides(), "reduced settings that `cargo-opt solve --quick` (and the tests) apply, "
+                 "e.g. `quick: {protocol: {cycles: 8, analysed: 4}}`", default=None),
 }
+
+_PROTOCOL = Protocol()
+
+
+def _protocol(values: dict[str, Any], at: Cursor) -> dict[str, Any]:
+    if values["analysed"] > values["cycles"]:
+        raise at.child("analysed").error(f"expected at most cycles = {values['cycles']}, got {values['analysed']}")
+    return values
+
+
+PROTOCOL = Record({
+    "cycles": Key(Number(low=1, integer=True), "torque cycles applied from rest (the paper: 50)",
+                  default=_PROTOCOL.cycles),
+    "analysed": Key(Number(low=1, integer=True), "last cycles analysed and classified (the paper: 25)",
+                    default=_PROTOCOL.analysed),
+    "min_clearance": Key(Number(low=0.0, unit="m"), "least foot clearance of every analysed step",
+                         default=_PROTOCOL.min_clearance),
+    "max_speed_ratio": Key(Number(low=1.0), "fastest/slowest analysed cycle speed at most this",
+                           default=_PROTOCOL.max_speed_ratio),
+    "samples_per_cycle": Key(Number(low=2, integer=True), "output grid points per torque cycle",
+                             default=_PROTOCOL.samples_per_cycle),
+    "rtol": Key(Number(low=0.0, low_open=True), "integrator relative tolerance", default=_PROTOCOL.rtol),
+    "atol": Key(Number(low=0.0, low_open=True), "integrator absolute tolerance", default=_PROTOCOL.atol),
+}, convert=_protocol)
+
+
+def _execution(values: dict[str, Any], at: Cursor) -> dict[str, Any]:
+    if values["address"] is not None and values["executor"] != "dask":
+        raise at.child("address").error("an address is only used by `executor: dask`")
+    return values
+
+
+EXECUTION = Record({
+    "executor": Key(Text(EXECUTORS), "where the points run: local processes, or a dask cluster", default="local"),
+    "workers": Key(Number(low=1, integer=True), "worker processes (default: all cores; for dask without an "
+                   "address, the size of the LocalCluster started for the run)", default=None),
+    "address": Key(Text(), "dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: start a LocalCluster)",
+                   default=None),
+}, convert=_execution)
+
+
+def executor_of(execution: dict[str, Any]) -> Executor:
+    """The sweep executor of a validated ``execution`` section."""
+    return Executor(kind=execution["executor"], workers=execution["workers"], address=execution["address"])

@@ -1,5 +1,13 @@
 """Loading a problem file: YAML with line marks -> schema of its kind -> :class:`Problem`.
 
+A file may carry a ``quick`` section: the same keys with reduced values
+(fewer torque cycles, a tiny grid) so that every shipped problem also runs
+in seconds, for ``cargo-opt solve --quick`` and the tests. Its *quick form*
+is the file with that section merged over it (sections key by key, any
+other value replaced); it is validated whenever the file is, with errors at
+the lines of the quick section, and solved into ``results/<stem>_quick/``
+by default so that it never mixes with the full run's results.
+
 Also loads plain parameter files (a mapping of Cargo parameter overrides,
 as ``cargo-opt info --parameters`` takes) with the same error reporting,
 and runs a problem into its output folder.
@@ -7,6 +15,7 @@ and runs a problem into its output folder.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -15,9 +24,9 @@ from typing import Any
 from cargo_opt.models.cargo.parameters import CargoParameters
 from cargo_opt.problems.common import ParameterOverrides
 from cargo_opt.problems.errors import ProblemError
-from cargo_opt.problems.registry import ProblemKind, Solved, get_kind, kind_names
+from cargo_opt.problems.registry import ProblemKind, Solved, get_kind, kind_names, kinds
 from cargo_opt.problems.schema import Cursor, Text, shape
-from cargo_opt.problems.source import read_document
+from cargo_opt.problems.source import Document, read_document
 
 
 @dataclass(frozen=True)
@@ -28,11 +37,16 @@ class Problem:
     text: str
     kind: ProblemKind
     data: dict[str, Any]
+    quick: bool = False  # the quick form (the ``quick`` section applied)
 
     @property
     def name(self) -> str:
         """The file's stem, which names the default output folder."""
         return self.file.stem
+
+    def with_data(self, **entries: Any) -> "Problem":
+        """A copy with some top-level entries of the validated data replaced (e.g. command-line overrides)."""
+        return dataclasses.replace(self, data={**self.data, **entries})
 
     @property
     def description(self) -> str:
@@ -44,8 +58,11 @@ class Problem:
         return CargoParameters.from_mapping(self.data["model"]["parameters"])
 
 
-def load_problem(path: str | Path) -> Problem:
-    """Read and validate a problem file; any mistake raises one :class:`ProblemError`."""
+def load_problem(path: str | Path, quick: bool = False) -> Problem:
+    """Read and validate a problem file (and its quick form); any mistake raises one :class:`ProblemError`.
+
+    ``quick``: return the quick form (a :class:`ProblemError` if the file has no ``quick`` section).
+    """
     document = read_document(path)
     root = Cursor(document)
     if not isinstance(document.data, dict):
@@ -55,7 +72,30 @@ def load_problem(path: str | Path) -> Problem:
         raise root.child("kind").error(f"required key missing: the problem kind, one of: {', '.join(kind_names())}")
     kind = get_kind(Text(kind_names()).check(document.data["kind"], root.child("kind")))
     data = kind.schema().check(document.data, root)
-    return Problem(file=Path(path), text=document.text, kind=kind, data=data)
+    quick_data = _quick_form(document, kind) if data["quick"] is not None else None
+    if quick and quick_data is None:
+        raise root.child("quick").error("the file has no quick section, so it has no quick form (--quick)")
+    return Problem(file=Path(path), text=document.text, kind=kind, data=quick_data if quick else data, quick=quick)
+
+
+def _merged(base: Any, overrides: Any) -> Any:
+    """``overrides`` over ``base``: mappings merged key by key, anything else replaced."""
+    if isinstance(base, dict) and isinstance(overrides, dict):
+        return {**base, **{key: _merged(base.get(key), value) for key, value in overrides.items()}}
+    return overrides
+
+
+def _quick_form(document: Document, kind: ProblemKind) -> dict[str, Any]:
+    """The validated quick form; its keys report the lines they were written on in the quick section."""
+    quick = document.data["quick"]
+    data = _merged({k: v for k, v in document.data.items() if k != "quick"}, quick)
+    lines = dict(document.lines)
+    lines.update({path[1:]: line for path, line in document.lines.items() if path[:1] == ("quick",) and path[1:]})
+    merged = Document(file=document.file, text=document.text, data=data, lines=lines)
+    try:
+        return kind.schema().check(data, Cursor(merged))
+    except ProblemError as err:
+        raise ProblemError(f"{err.detail} (in the quick form)", file=err.file, line=err.line, key=err.key) from None
 
 
 def load_parameters(path: str | Path) -> CargoParameters:
@@ -65,16 +105,27 @@ def load_parameters(path: str | Path) -> CargoParameters:
 
 
 def output_directory(problem: Problem, override: str | Path | None = None) -> Path:
-    """Where results go: ``override`` (``--out``), else ``outputs.directory``, else results/<stem>/."""
+    """Where results go: ``override`` (``--out``), else ``outputs.directory``, else results/<stem>/
+    (results/<stem>_quick/ for the quick form)."""
     chosen = override or problem.data["outputs"]["directory"]
-    return Path(chosen) if chosen else Path("results") / problem.name
+    return Path(chosen) if chosen else Path("results") / (problem.name + ("_quick" if problem.quick else ""))
 
 
-def solve(problem: Problem, out: str | Path | None = None) -> tuple[Path, Solved]:
-    """Solve ``problem`` into its output folder (created if needed); returns the folder and the result."""
+def solve(problem: Problem, out: str | Path | None = None, resume: bool = False) -> tuple[Path, Solved]:
+    """Solve ``problem`` into its output folder (created if needed); returns the folder and the result.
+
+    ``resume`` continues the logged work of an earlier, unfinished solve; only
+    kinds that keep such a log (``ProblemKind.resumable``) accept it.
+    """
+    if resume and not problem.kind.resumable:
+        resumable = ", ".join(k.name for k in kinds() if k.resumable)
+        raise ProblemError(f"--resume applies to the kinds that log their progress ({resumable}), "
+                           f"not to {problem.kind.name}")
     directory = output_directory(problem, out)
     try:
         directory.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise ProblemError(f"cannot create the output folder {directory}: {err.strerror or err}") from None
+    if problem.kind.resumable:
+        return directory, problem.kind.solve(problem, directory, resume=resume)
     return directory, problem.kind.solve(problem, directory)

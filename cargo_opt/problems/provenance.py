@@ -38,7 +38,8 @@ def versions() -> dict[str, str | None]:
 def provenance(problem: Problem, timings: dict[str, float]) -> dict[str, Any]:
     """The record stored with every result; ``timings`` are wall-clock seconds per stage."""
     return {
-        "problem": {"file": str(problem.file), "kind": problem.kind.name, "text": problem.text, "data": problem.data},
+        "problem": {"file": str(problem.file), "kind": problem.kind.name, "quick_form": problem.quick,
+                    "text": problem.text, "data": problem.data},
         "parameters": problem.parameters.as_dict(),
         "versions": versions(),
         "platform": platform.platform(),
@@ -53,7 +54,8 @@ def provenance_lines(record: dict[str, Any]) -> list[str]:
     overrides = record["problem"]["data"]["model"]["parameters"]
     changed = ", ".join(f"{k} = {value}" for k, value in overrides.items()) or "none (Table I defaults)"
     total = sum(record["timings_s"].values())
-    return [f"problem file: `{record['problem']['file']}` (kind `{record['problem']['kind']}`)",
+    form = ", quick form" if record["problem"]["quick_form"] else ""
+    return [f"problem file: `{record['problem']['file']}` (kind `{record['problem']['kind']}`{form})",
             f"parameter overrides: {changed}",
             f"cargo_opt {v['cargo_opt']} ({v['source_revision'] or 'no git revision'}), casadi {v['casadi']}, "
             f"numpy {v['numpy']}, Python {v['python']}",

@@ -13,7 +13,10 @@ A module defining a kind calls :func:`register` at import time, e.g.::
     ))
 
 and :mod:`cargo_opt.problems` imports the module so that the kind is known
-to the loader, ``cargo-opt validate``, ``solve`` and ``kinds``.
+to the loader, ``cargo-opt validate``, ``solve`` and ``kinds``. A kind that
+logs its finished work as it goes (a sweep) sets ``resumable=True``; its
+``solve`` then takes ``(problem, folder, resume=...)``, and ``resume=True``
+(``cargo-opt solve --resume``) continues an interrupted run.
 """
 
 from __future__ import annotations
@@ -44,7 +47,8 @@ class ProblemKind:
     name: str
     summary: str
     keys: Mapping[str, Key]
-    solve: Callable[["Problem", Path], Solved]
+    solve: Callable[..., Solved]  # (problem, output folder[, resume]) -> Solved
+    resumable: bool = False
 
     def schema(self) -> Record:
         """The full record a problem file of this kind must satisfy."""

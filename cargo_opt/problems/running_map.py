@@ -1,0 +1,150 @@
+"""Problem kind ``running_map``: the protocol over a grid of hip torque amplitude and frequency (Figs. 5-7).
+
+Keys (besides ``description``, ``model``, ``outputs``, ``quick``):
+``payload`` [kg]; ``grid``, either ``paper`` (Eqs. 18-19, the default) or
+``{amplitudes: ..., frequencies: ...}`` where amplitudes [N m] are a list or
+a ``{start, stop, step}`` range and frequencies [Hz] a list, a range, or
+``{centre: eq17 | eq17_with_motor | <Hz>, half_width: 1.0, step: 0.1}``;
+the ``protocol`` section; the ``execution`` section (executor, workers,
+address). Writes ``map.jsonl`` (the resumable log, one line per finished
+run), ``map.csv``, ``map.npz``, ``patterns``/``tcot``/``speed`` figures,
+``result.json`` (summary, per-amplitude lines, provenance) and ``report.md``.
+
+An existing ``map.jsonl`` is never overwritten: ``cargo-opt solve --resume``
+continues it (computing only the missing runs, then writing every output
+anew), and without ``--resume`` the solve stops and says so.
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+from pathlib import Path
+from typing import Any
+
+from cargo_opt.analysis.protocol import Protocol
+from cargo_opt.analysis.running_map import (CENTRES, PAPER_AMPLITUDES, PAPER_FREQUENCY_STEP, PAPER_HALF_WIDTH,
+                                            MapGrid, centred_frequencies, frequency_centre, running_map)
+from cargo_opt.problems.common import (AMPLITUDE, EXECUTION, FREQUENCY, PAYLOAD_MASS, PROTOCOL, executor_of,
+                                       number_range)
+from cargo_opt.problems.errors import ProblemError
+from cargo_opt.problems.loader import Problem
+from cargo_opt.problems.provenance import provenance, provenance_lines
+from cargo_opt.problems.registry import ProblemKind, Solved, register
+from cargo_opt.problems.schema import Cursor, Key, ListOf, Number, OneOf, Record, Spec, Text
+from cargo_opt.report.jsonfile import write_json
+from cargo_opt.report.maps import plot_running_map
+from cargo_opt.report.run_summary import units_of
+from cargo_opt.report.running_map import report_markdown, summary_text, write_map_csv, write_map_npz
+
+#: The resumable log in the output folder.
+LOG_NAME = "map.jsonl"
+
+PAPER_FREQUENCIES = {"centre": "eq17", "half_width": PAPER_HALF_WIDTH, "step": PAPER_FREQUENCY_STEP}
+PAPER_GRID = {"amplitudes": list(PAPER_AMPLITUDES), "frequencies": PAPER_FREQUENCIES}
+
+
+class _PaperGrid(Text):
+    """``paper``, normalised to the grid of Eqs. 18-19."""
+
+    def __init__(self):
+        super().__init__(("paper",))
+
+    def check(self, value: Any, at: Cursor) -> dict[str, Any]:
+        super().check(value, at)
+        return copy.deepcopy(PAPER_GRID)
+
+
+class _Centre(Spec):
+    """The f_nat a frequency grid is centred on: a name of :data:`CENTRES` or a frequency [Hz]."""
+
+    expected = f"one of {', '.join(CENTRES)}, or {FREQUENCY.expected}"
+
+    def check(self, value: Any, at: Cursor) -> str | float:
+        return Text(CENTRES).check(value, at) if isinstance(value, str) else FREQUENCY.check(value, at)
+
+
+class _Centred(Record):
+    """A ``{centre, half_width, step}`` mapping (told from a ``{start, stop, step}`` range by its ``centre``)."""
+
+    def matches(self, value: Any) -> bool:
+        return isinstance(value, dict) and "centre" in value
+
+
+CENTRED = _Centred({
+    "centre": Key(_Centre(), "f_nat: Eq. 17 without (eq17, the paper's Eq. 19) or with the motor inertia, or a "
+                  "frequency"),
+    "half_width": Key(Number(low=0.0, unit="Hz"), "frequencies reach centre ± this", default=PAPER_HALF_WIDTH),
+    "step": Key(Number(low=0.0, low_open=True, unit="Hz"), "spacing", default=PAPER_FREQUENCY_STEP),
+})
+
+GRID = OneOf((_PaperGrid(), Record({
+    "amplitudes": Key(OneOf((ListOf(AMPLITUDE), number_range(AMPLITUDE))), "hip torque amplitudes A_hip"),
+    "frequencies": Key(OneOf((ListOf(FREQUENCY), CENTRED, number_range(FREQUENCY))), "hip torque frequencies f_hip"),
+})))
+
+
+def map_grid(problem: Problem) -> tuple[MapGrid, float | None]:
+    """The grid of the problem (sorted, without repeats) and the frequency it is centred on [Hz], if any."""
+    spec = problem.data["grid"] or PAPER_GRID
+    frequencies, centre = spec["frequencies"], None
+    if isinstance(frequencies, dict):
+        centre = frequency_centre(problem.parameters, problem.data["payload"], frequencies["centre"])
+        frequencies = centred_frequencies(centre, frequencies["half_width"], frequencies["step"])
+    return MapGrid(tuple(sorted(set(spec["amplitudes"]))), tuple(sorted(set(frequencies)))), centre
+
+
+def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
+    """Run (or resume) the map and write every output file into ``directory``."""
+    data = problem.data
+    log = directory / LOG_NAME
+    if log.exists() and not resume:
+        raise ProblemError(f"{log} holds the runs of an earlier solve: pass --resume to continue it (finished runs "
+                           "are kept), or remove it or choose another --out to start afresh")
+    grid, centre = map_grid(problem)
+    protocol = Protocol(**data["protocol"])
+    executor = executor_of(data["execution"])
+    started = time.perf_counter()
+    result = running_map(problem.parameters, data["payload"], grid, protocol, log, executor, centre=centre)
+    computed = time.perf_counter()
+    formats = data["outputs"]["formats"]
+    figures = plot_running_map(result, directory, formats)
+    files = [log, write_map_csv(result, directory / "map.csv"), write_map_npz(result, directory / "map.npz"),
+             *figures]
+    record = provenance(problem, {"map": computed - started, "files_and_figures": time.perf_counter() - computed})
+    sweep = result.sweep
+    files.append(write_json(directory / "result.json", {
+        "kind": problem.kind.name,
+        "payload_mass": result.payload_mass,
+        "grid": {"amplitudes": list(grid.amplitudes), "frequencies": list(grid.frequencies), "centre": result.centre},
+        "protocol": data["protocol"],
+        "summary": result.summary(),
+        "sweep": {"runs": len(sweep.records), "computed": sweep.computed, "reused": sweep.reused,
+                  "failed": [{"point": r["point"], "error": r["error"]} for r in sweep.failed],
+                  "executor": executor.describe(), "log": LOG_NAME},
+        "units": units_of(("payload_mass", "amplitude", "frequency", *result.metric_names)),
+        "provenance": record,
+    }))
+    embedded = [f.name for f in figures if f.suffix == ".png"] or [f.name for f in figures if f.suffix == ".svg"]
+    report = report_markdown(f"Running map ({problem.file.name})", problem.description, result, embedded,
+                             provenance_lines(record))
+    report_path = directory / "report.md"
+    report_path.write_text(report, encoding="utf-8")
+    files.append(report_path)
+    return Solved(summary=summary_text(result), files=tuple(files))
+
+
+KIND = register(ProblemKind(
+    name="running_map",
+    summary="the protocol over hip torque amplitude x frequency at one payload: motion patterns, TCOT, speed "
+            "(Figs. 5-7)",
+    keys={
+        "payload": Key(PAYLOAD_MASS, "payload mass m_pl [kg]"),
+        "grid": Key(GRID, "the (A, f) grid: `paper` (Eqs. 18-19: A = 0..55 N m, f = f_nat ± 1 Hz in 0.1 Hz steps, "
+                    "f_nat from Eq. 17 without motor inertia), or amplitudes and frequencies", default=None),
+        "protocol": Key(PROTOCOL, "the paper's running protocol (Section III-D), for every run", default=None),
+        "execution": Key(EXECUTION, "where the runs are computed", default=None),
+    },
+    solve=solve,
+    resumable=True,
+))
