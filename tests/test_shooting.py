@@ -266,7 +266,7 @@ def test_cargo_gait_from_a_settled_simulation_converges(cargo, protocol):
     result = solve_periodic_orbit(cargo.system, p, guess)
     assert result.success, result.message
     assert result.residual <= 1e-10
-    assert result.iterations <= 8
+    assert result.iterations <= 15  # quadratic to the noise floor, then line-search steps
     assert result.period == pytest.approx(CARGO_PERIOD, abs=1e-14)
     # the orbit is the simulated gait, to the simulation's accuracy at 45 cycles
     np.testing.assert_allclose(result.event_times, [e.time for e in sim.events

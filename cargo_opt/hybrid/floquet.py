@@ -1,0 +1,245 @@
+"""Floquet stability of a periodic orbit of a hybrid system, from saltation matrices.
+
+The monodromy matrix maps a state perturbation δx at the section back to the
+section one orbit period later. Along a fixed mode sequence it is the
+product of the segments' state-transition matrices Φ_j = ∂x(t_{j+1}⁻)/∂x(t_j⁺)
+(the Jacobian of each node interval's integrator, by CasADi's forward
+sensitivities, chained over the nodes of the segment) and the saltation
+matrix Ξ_j of every event,
+
+    M = Φ_{S−1} · Ξ_{S−2} · Φ_{S−2} ⋯ Ξ_0 · Φ_0                  (forced)
+    M = Ξ_{S−1} · Φ_{S−1} ⋯ Ξ_0 · Φ_0                            (autonomous)
+
+with Ξ = DR + (f⁺ − DR·f⁻ − ∂R/∂t)·∇gᵀ / (∇g·f⁻ + ∂g/∂t) (Kong, Payne,
+Council, Johnson, "Saltation Matrices: The Essential Tool for Linearizing
+Hybrid Dynamical Systems", arXiv 2306.06862, Eq. 8, here with the
+time-dependent guard and reset of a forced system). The Jacobian DR of a
+reset alone would be wrong: Ξ adds the effect of the event-time shift.
+:func:`saltation_function` builds Ξ(t, x⁻, p) once per transition as a
+symbolic CasADi Function (the formula of
+:func:`cargo_opt.hybrid.system.saltation_matrix`, which rebuilds its
+Jacobians on every call and, with numpy ≥ 2.4, fails on ``float`` of a 1×1
+array); being symbolic, Ξ and hence M can also be differentiated with
+respect to p.
+
+Section. For a forced orbit (period T, k periods) the section is
+stroboscopic, {t = t_section mod k·T}, and M is the derivative of the
+stroboscopic Poincaré map (up to the translation shift, a constant). Its
+eigenvalues, the Floquet multipliers, do not depend on the section phase:
+moving the section conjugates the map by the flow between the two phases,
+and A·B and B·A share their non-zero eigenvalues even when the flow between
+them is singular. For an autonomous orbit the section is the closing event;
+the flow direction f(x_0) at the start is then an eigenvector of M with
+multiplier 1, and the Poincaré map lives on the hyperplane through x_0
+normal to f(x_0), DP = Bᵀ·M_r·B with B an orthonormal basis of f_r⊥.
+
+Trivial multipliers. With translation invariance along the indices I
+(Cargo: x_C), a shift along them maps to itself: M·e_i = e_i exactly, one
+multiplier 1 per index (the drift direction), excluded from the verdict;
+how far the computed one is from 1 is reported. Because column i of M is
+e_i, the other multipliers are the eigenvalues of the reduced map M_r (rows
+and columns I deleted), which is the Poincaré map's derivative on the state
+without the translation coordinates.
+
+Zero multipliers. A plastic impact projects the velocities onto the contact
+constraint and the reset to the ground fixes the height: DR loses rank, so
+M does, and the lost directions are multipliers exactly 0 (up to
+round-off); they are counted, not a sign of a numerical problem.
+
+Verdict: stable iff every non-trivial multiplier has |μ| < 1; the margin is
+1 − (spectral radius of the non-trivial multipliers).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import scipy.linalg
+
+from cargo_opt.hybrid.shooting import ShootingResult
+from cargo_opt.hybrid.system import HybridSystem, Outcome, make_function
+
+
+@dataclass(frozen=True)
+class Linearisation:
+    """The factors of the monodromy: per segment its state-transition matrix, per event its saltation matrix.
+
+    ``event_times`` [s] and ``event_kinds`` belong to ``saltations``, in order.
+    """
+
+    transition_matrices: tuple[np.ndarray, ...]
+    saltations: tuple[np.ndarray, ...]
+    event_times: tuple[float, ...]
+    event_kinds: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class FloquetResult:
+    """Floquet analysis of one periodic orbit at its section.
+
+    ``monodromy`` M (nx × nx); ``multipliers`` its eigenvalues (descending
+    modulus) and ``eigenvectors`` the matching columns; ``trivial`` indexes
+    the structural multipliers in ``multipliers``, named by
+    ``trivial_labels`` (``"translation x_C"``, ``"flow direction"``), and
+    ``trivial_error`` = max |μ_trivial − 1|. ``nontrivial`` are the
+    eigenvalues of ``poincare_jacobian`` (descending modulus), the derivative
+    of the Poincaré map on the reduced state ``reduced_states`` (translation
+    coordinates removed; autonomous orbits: in an orthonormal basis of the
+    hyperplane normal to the flow). ``zero_multipliers`` counts non-trivial
+    ones with |μ| ≤ zero_tolerance·max(1, ‖M‖₂) (rank loss of plastic
+    impacts), ``rank`` is M's numerical rank at the same tolerance.
+    ``spectral_radius`` is max |μ| over the non-trivial ones, ``margin`` =
+    1 − spectral_radius, ``stable`` iff margin > 0. ``section_time`` [s].
+    """
+
+    monodromy: np.ndarray
+    multipliers: np.ndarray
+    eigenvectors: np.ndarray
+    trivial: tuple[int, ...]
+    trivial_labels: tuple[str, ...]
+    trivial_error: float
+    nontrivial: np.ndarray
+    zero_multipliers: int
+    rank: int
+    spectral_radius: float
+    margin: float
+    stable: bool
+    poincare_jacobian: np.ndarray
+    reduced_states: tuple[str, ...]
+    section_time: float
+    linearisation: Linearisation
+
+    @property
+    def verdict(self) -> str:
+        """One line: stable or unstable, the margin, the trivial and zero multipliers."""
+        word = "stable" if self.stable else "unstable"
+        return (f"{word}: spectral radius {self.spectral_radius:.6g} (margin {self.margin:+.3g}); "
+                f"{len(self.trivial)} trivial multiplier(s) within {self.trivial_error:.1e} of 1, "
+                f"{self.zero_multipliers} zero multiplier(s)")
+
+
+def saltation_function(system: HybridSystem, mode_before: str, guard_index: int, outcome: Outcome) -> ca.Function:
+    """Ξ(t, x⁻, p) of one transition as a CasADi Function (nx × nx), see the module docs.
+
+    Ξ = DR + (f⁺(t, R) − DR·f⁻ − ∂R/∂t)·∇gᵀ / (∇g·f⁻ + ∂g/∂t), with R the
+    outcome's reset, g the guard, f⁻ the flow of ``mode_before`` at x⁻ and f⁺
+    the flow of the outcome's mode at x⁺ = R(t, x⁻, p). Undefined (infinite)
+    at a grazing event, where the denominator vanishes.
+    """
+    t, x, p = system.symbols()
+    guard = system.modes[mode_before].guards[guard_index]
+    reset = outcome.reset(t, x, p)
+    g = guard.function(t, x, p)
+    dr_dx, dg_dx = ca.jacobian(reset, x), ca.jacobian(g, x)
+    f_minus = system.modes[mode_before].flow(t, x, p)
+    f_plus = system.modes[outcome.target].flow(t, reset, p)
+    rate = ca.mtimes(dg_dx, f_minus) + ca.jacobian(g, t)
+    jump = f_plus - ca.mtimes(dr_dx, f_minus) - ca.jacobian(reset, t)
+    return make_function(f"saltation_{mode_before}_{guard.kind}_{outcome.target}", t, x, p,
+                         dr_dx + ca.mtimes(jump, dg_dx) / rate, "saltation")
+
+
+def linearise(orbit: ShootingResult) -> Linearisation:
+    """State-transition matrices of every segment and saltation matrices of every event of ``orbit``."""
+    problem = orbit.problem
+    system, seq, lay = problem.system, problem.sequence, problem.layout
+    taus = problem.node_times(orbit.durations)
+    transition_matrices, saltations = [], []
+    for j, mode in enumerate(seq.modes):
+        stm_function = problem.flows.transition_matrix(mode)
+        h = orbit.durations[j] / lay.nodes
+        phi = np.eye(system.nx)
+        for i in range(lay.nodes):
+            out = stm_function(x0=orbit.nodes[j, i], p_aug=np.concatenate([orbit.p, [taus[j, i], h]]))
+            phi = np.asarray(out["stm"]) @ phi
+            x_end = np.asarray(out["xf"]).ravel()
+        transition_matrices.append(phi)
+        if j < len(seq.transitions):
+            xi = saltation_function(system, mode, seq.transitions[j].guard_index, problem.outcomes[j])
+            saltations.append(np.asarray(xi(orbit.event_times[j], x_end, orbit.p)))
+    return Linearisation(tuple(transition_matrices), tuple(saltations), tuple(float(t) for t in orbit.event_times),
+                         tuple(t.kind for t in seq.transitions))
+
+
+def monodromy_matrix(linearisation: Linearisation) -> np.ndarray:
+    """M = (Ξ_{S−1}) Φ_{S−1} ⋯ Ξ_0 Φ_0: every segment, then its event's saltation if it has one."""
+    nx = linearisation.transition_matrices[0].shape[0]
+    m = np.eye(nx)
+    for j, phi in enumerate(linearisation.transition_matrices):
+        m = phi @ m
+        if j < len(linearisation.saltations):
+            m = linearisation.saltations[j] @ m
+    return m
+
+
+def floquet(orbit: ShootingResult, zero_tolerance: float = 1e-8) -> FloquetResult:
+    """Floquet multipliers, eigenvectors and the stability verdict of a converged orbit (see the module docs)."""
+    if not orbit.success or orbit.problem is None:
+        raise ValueError(f"Floquet analysis needs a converged orbit: {orbit.message}")
+    lin = linearise(orbit)
+    m = monodromy_matrix(lin)
+    values, vectors = np.linalg.eig(m)
+    order = np.argsort(-np.abs(values), kind="stable")
+    values, vectors = values[order], vectors[:, order]
+    directions = _structural_directions(orbit)
+    trivial = _match_directions(vectors, [d for _, d in directions])
+    reduced, reduced_names = _poincare_jacobian(orbit, m, directions)
+    nontrivial = np.linalg.eigvals(reduced)
+    nontrivial = nontrivial[np.argsort(-np.abs(nontrivial), kind="stable")]
+    threshold = zero_tolerance * max(1.0, float(np.linalg.norm(m, 2)))
+    radius = float(np.max(np.abs(nontrivial))) if nontrivial.size else 0.0
+    return FloquetResult(
+        monodromy=m, multipliers=values, eigenvectors=vectors, trivial=tuple(trivial),
+        trivial_labels=tuple(label for label, _ in directions),
+        trivial_error=float(max((abs(values[k] - 1) for k in trivial), default=0.0)),
+        nontrivial=nontrivial, zero_multipliers=int(np.sum(np.abs(nontrivial) <= threshold)),
+        rank=int(np.sum(np.linalg.svd(m, compute_uv=False) > threshold)),
+        spectral_radius=radius, margin=1.0 - radius, stable=radius < 1.0,
+        poincare_jacobian=reduced, reduced_states=reduced_names, section_time=orbit.t_section,
+        linearisation=lin)
+
+
+def _structural_directions(orbit: ShootingResult) -> list[tuple[str, np.ndarray]]:
+    """(label, direction) of every eigenvector of M with multiplier 1 by construction.
+
+    One unit vector per translation index; for an autonomous orbit also the
+    flow f(t_section, x_section) at the start of segment 0.
+    """
+    system, seq = orbit.problem.system, orbit.sequence
+    directions = [(f"translation {system.state_names[i]}", np.eye(system.nx)[:, i]) for i in orbit.translation]
+    if seq.autonomous:
+        flow = system.modes[seq.modes[0]].flow(orbit.t_section, orbit.x_section, orbit.p)
+        directions.append(("flow direction", np.asarray(flow).ravel()))
+    return directions
+
+
+def _poincare_jacobian(orbit: ShootingResult, m: np.ndarray,
+                       directions: list[tuple[str, np.ndarray]]) -> tuple[np.ndarray, tuple[str, ...]]:
+    """DP on the reduced state and the names of its coordinates (see the module docs).
+
+    M_r: M without the translation rows and columns. Autonomous:
+    Bᵀ·M_r·B with B an orthonormal basis of the hyperplane normal to the
+    reduced flow direction.
+    """
+    system = orbit.problem.system
+    keep = [i for i in range(system.nx) if i not in orbit.translation]
+    reduced = m[np.ix_(keep, keep)]
+    if not orbit.sequence.autonomous:
+        return reduced, tuple(system.state_names[i] for i in keep)
+    flow = dict(directions)["flow direction"][keep]
+    basis = scipy.linalg.null_space(flow[None, :])
+    names = tuple(f"hyperplane normal to the flow, direction {k}" for k in range(basis.shape[1]))
+    return basis.T @ reduced @ basis, names
+
+
+def _match_directions(vectors: np.ndarray, directions: list[np.ndarray]) -> list[int]:
+    """For each known invariant direction, the eigenvector (column) most parallel to it, each used once."""
+    unit = vectors / np.linalg.norm(vectors, axis=0)
+    chosen: list[int] = []
+    for direction in directions:
+        cosines = np.abs(unit.conj().T @ (direction / np.linalg.norm(direction)))
+        cosines[chosen] = -1.0
+        chosen.append(int(np.argmax(cosines)))
+    return chosen
