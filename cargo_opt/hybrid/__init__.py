@@ -29,3 +29,26 @@ __all__ = [
     "simulate",
     "simulator_for",
 ]
+
+from cargo_opt.hybrid.floquet import FloquetResult, floquet  # noqa: E402
+from cargo_opt.hybrid.shooting import (  # noqa: E402
+    ModeSequence,
+    OrbitGuess,
+    ShootingOptions,
+    ShootingResult,
+    Transition,
+    sequence_from_simulation,
+    solve_periodic_orbit,
+)
+
+__all__ += [
+    "FloquetResult",
+    "ModeSequence",
+    "OrbitGuess",
+    "ShootingOptions",
+    "ShootingResult",
+    "Transition",
+    "floquet",
+    "sequence_from_simulation",
+    "solve_periodic_orbit",
+]
