@@ -32,8 +32,9 @@ from test_shooting import (
     table_state,
 )
 
-from cargo_opt.hybrid import saltation_matrix, simulate
-from cargo_opt.hybrid.floquet import floquet, saltation_function
+from cargo_opt.hybrid import simulate
+from cargo_opt.hybrid.floquet import floquet
+from cargo_opt.hybrid.system import saltation_function
 from cargo_opt.hybrid.shooting import ShootingOptions, sequence_from_simulation, solve_periodic_orbit
 from cargo_opt.models.bouncing_ball import bouncing_ball
 
@@ -97,21 +98,6 @@ def test_saltation_function_maps_perturbations_across_the_impact():
                          event_time_tol=1e-13).x_final for s in (step, -step)]
         numeric[:, j] = (ends[0] - ends[1]) / (2 * h)
     np.testing.assert_allclose(predicted, numeric, atol=1e-6)
-
-
-@pytest.mark.xfail(raises=TypeError, strict=False,
-                   reason="system.saltation_matrix calls float() on a 1×1 array, an error with numpy >= 2.4")
-def test_saltation_function_agrees_with_system_saltation_matrix():
-    orbit = table_orbits()["stable"]
-    system = bouncing_ball(G, E, A, F)
-    p, outcome = system.parameters(), system.modes["flight"].guards[0].outcomes[0]
-    x = table_state(orbit, T)
-    symbolic = np.asarray(saltation_function(system, "flight", 0, outcome)(orbit["impact_time"], x, p))
-    np.testing.assert_allclose(saltation_matrix(system, "flight", 0, outcome, orbit["impact_time"], x, p),
-                               symbolic, atol=1e-12)
-
-
-# --------------------------------------------------------------------------- autonomous
 
 
 def test_autonomous_hopper_trivial_and_nontrivial_multipliers():

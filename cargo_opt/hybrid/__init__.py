@@ -11,7 +11,8 @@ from cargo_opt.hybrid.simulate import (
     simulate,
     simulator_for,
 )
-from cargo_opt.hybrid.system import Guard, HybridSystem, Mode, Outcome, make_function, saltation_matrix
+from cargo_opt.hybrid.system import (Guard, HybridSystem, Mode, Outcome, make_function, saltation_function,
+                                     saltation_matrix)
 
 __all__ = [
     "Event",
@@ -25,6 +26,7 @@ __all__ = [
     "Simulator",
     "ZenoError",
     "make_function",
+    "saltation_function",
     "saltation_matrix",
     "simulate",
     "simulator_for",

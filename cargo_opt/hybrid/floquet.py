@@ -15,12 +15,9 @@ Council, Johnson, "Saltation Matrices: The Essential Tool for Linearizing
 Hybrid Dynamical Systems", arXiv 2306.06862, Eq. 8, here with the
 time-dependent guard and reset of a forced system). The Jacobian DR of a
 reset alone would be wrong: Ξ adds the effect of the event-time shift.
-:func:`saltation_function` builds Ξ(t, x⁻, p) once per transition as a
-symbolic CasADi Function (the formula of
-:func:`cargo_opt.hybrid.system.saltation_matrix`, which rebuilds its
-Jacobians on every call and, with numpy ≥ 2.4, fails on ``float`` of a 1×1
-array); being symbolic, Ξ and hence M can also be differentiated with
-respect to p.
+:func:`cargo_opt.hybrid.system.saltation_function` builds Ξ(t, x⁻, p) once
+per transition as a symbolic CasADi Function; being symbolic, Ξ and hence M
+can also be differentiated with respect to p.
 
 Section. For a forced orbit (period T, k periods) the section is
 stroboscopic, {t = t_section mod k·T}, and M is the derivative of the
@@ -59,7 +56,7 @@ import numpy as np
 import scipy.linalg
 
 from cargo_opt.hybrid.shooting import ShootingResult
-from cargo_opt.hybrid.system import HybridSystem, Outcome, make_function
+from cargo_opt.hybrid.system import saltation_function
 
 
 @dataclass(frozen=True)
@@ -118,27 +115,6 @@ class FloquetResult:
         return (f"{word}: spectral radius {self.spectral_radius:.6g} (margin {self.margin:+.3g}); "
                 f"{len(self.trivial)} trivial multiplier(s) within {self.trivial_error:.1e} of 1, "
                 f"{self.zero_multipliers} zero multiplier(s)")
-
-
-def saltation_function(system: HybridSystem, mode_before: str, guard_index: int, outcome: Outcome) -> ca.Function:
-    """Ξ(t, x⁻, p) of one transition as a CasADi Function (nx × nx), see the module docs.
-
-    Ξ = DR + (f⁺(t, R) − DR·f⁻ − ∂R/∂t)·∇gᵀ / (∇g·f⁻ + ∂g/∂t), with R the
-    outcome's reset, g the guard, f⁻ the flow of ``mode_before`` at x⁻ and f⁺
-    the flow of the outcome's mode at x⁺ = R(t, x⁻, p). Undefined (infinite)
-    at a grazing event, where the denominator vanishes.
-    """
-    t, x, p = system.symbols()
-    guard = system.modes[mode_before].guards[guard_index]
-    reset = outcome.reset(t, x, p)
-    g = guard.function(t, x, p)
-    dr_dx, dg_dx = ca.jacobian(reset, x), ca.jacobian(g, x)
-    f_minus = system.modes[mode_before].flow(t, x, p)
-    f_plus = system.modes[outcome.target].flow(t, reset, p)
-    rate = ca.mtimes(dg_dx, f_minus) + ca.jacobian(g, t)
-    jump = f_plus - ca.mtimes(dr_dx, f_minus) - ca.jacobian(reset, t)
-    return make_function(f"saltation_{mode_before}_{guard.kind}_{outcome.target}", t, x, p,
-                         dr_dx + ca.mtimes(jump, dg_dx) / rate, "saltation")
 
 
 def linearise(orbit: ShootingResult) -> Linearisation:

@@ -171,6 +171,29 @@ class HybridSystem:
         raise RuntimeError(f"guard {guard.kind!r}: no admissible outcome at t={t:.9g} ({'; '.join(worst)})")
 
 
+def saltation_function(system: HybridSystem, mode_before: str, guard_index: int, outcome: Outcome) -> ca.Function:
+    """Saltation matrix Ξ(t, x⁻, p) of one transition, as a CasADi Function (nx × nx).
+
+    Ξ = DR + (f⁺(t, R) − DR·f⁻ − ∂R/∂t)·∇gᵀ / (∇g·f⁻ + ∂g/∂t), with R the
+    outcome's reset, g the guard, f⁻ the flow of ``mode_before`` at x⁻ and f⁺
+    the flow of the outcome's mode at x⁺ = R(t, x⁻, p) (Kong et al., 2023,
+    arXiv 2306.06862, Eq. 8, with time-dependent guard and reset). It maps
+    state perturbations across the event; it is undefined (infinite) at a
+    grazing event, where the denominator vanishes.
+    """
+    t, x, p = system.symbols()
+    guard = system.modes[mode_before].guards[guard_index]
+    reset = outcome.reset(t, x, p)
+    g = guard.function(t, x, p)
+    dr_dx, dg_dx = ca.jacobian(reset, x), ca.jacobian(g, x)
+    f_minus = system.modes[mode_before].flow(t, x, p)
+    f_plus = system.modes[outcome.target].flow(t, reset, p)
+    rate = ca.mtimes(dg_dx, f_minus) + ca.jacobian(g, t)
+    jump = f_plus - ca.mtimes(dr_dx, f_minus) - ca.jacobian(reset, t)
+    return make_function(f"saltation_{mode_before}_{guard.kind}_{outcome.target}", t, x, p,
+                         dr_dx + ca.mtimes(jump, dg_dx) / rate, "saltation")
+
+
 def saltation_matrix(
     system: HybridSystem,
     mode_before: str,
@@ -180,27 +203,12 @@ def saltation_matrix(
     x_before: np.ndarray,
     p: np.ndarray,
 ) -> np.ndarray:
-    """Saltation matrix of one event, mapping state perturbations across it.
+    """Numeric saltation matrix of one event (see :func:`saltation_function`).
 
-    Ξ = DR + (f⁺ − DR·f⁻ − ∂R/∂t) · ∇gᵀ / (∇g·f⁻ + ∂g/∂t), with R the reset,
-    g the guard and f± the flows before and after (Kong et al., 2023,
-    arXiv 2306.06862, Eq. 8, with time-dependent guard and reset).
+    Raises ``RuntimeError`` at a grazing event (guard rate ≈ 0).
     """
-    before = system.modes[mode_before]
-    after = system.modes[outcome.target]
-    guard = before.guards[guard_index]
-    ts, xs, ps = system.symbols()
-    reset = outcome.reset(ts, xs, ps)
-    g = guard.function(ts, xs, ps)
-    jac = ca.Function(
-        "saltation_parts",
-        [ts, xs, ps],
-        [ca.jacobian(reset, xs), ca.jacobian(reset, ts), ca.jacobian(g, xs), ca.jacobian(g, ts), reset],
-    )
-    dR_dx, dR_dt, dg_dx, dg_dt, x_after = (np.asarray(v) for v in jac(t, x_before, p))
-    f_minus = np.asarray(before.flow(t, x_before, p)).reshape(-1, 1)
-    f_plus = np.asarray(after.flow(t, x_after, p)).reshape(-1, 1)
-    denominator = float(dg_dx @ f_minus + dg_dt)
-    if abs(denominator) < 1e-12:
+    guard = system.modes[mode_before].guards[guard_index]
+    rate = float(np.asarray(system.guard_rate(mode_before, guard_index)(t, x_before, p)).item())
+    if abs(rate) < 1e-12:
         raise RuntimeError(f"grazing event {guard.kind!r} at t={t:.9g}: saltation matrix undefined")
-    return dR_dx + (f_plus - dR_dx @ f_minus - dR_dt) @ dg_dx / denominator
+    return np.asarray(saltation_function(system, mode_before, guard_index, outcome)(t, x_before, p))
