@@ -8,8 +8,12 @@ mode entry at a guard, dips between grid points, quadratures and failures.
 
 from __future__ import annotations
 
+import json
 import math
+import os
 import shutil
+import subprocess
+import sys
 
 import casadi as ca
 import numpy as np
@@ -26,6 +30,7 @@ from cargo_opt.hybrid import (
     simulate,
     simulator_for,
 )
+from cargo_opt.hybrid import jit
 from cargo_opt.models.bouncing_ball import bouncing_ball, impact_times, period_one_orbits
 
 G = 9.81
@@ -326,7 +331,7 @@ def test_inconsistent_outcome_is_reported():
 
 def test_integrators_are_built_once_and_runs_are_repeatable():
     system = bouncing_ball(G, 0.8)
-    defaults = dict(rtol=1e-10, atol=1e-12, points_per_window=32, method="adams", max_num_steps=20000, jit=False)
+    defaults = dict(rtol=1e-10, atol=1e-12, points_per_window=60, method="adams", max_num_steps=20000, jit=None)
     first = simulate(system, [1.0, 0.0], "flight", 3.0)
     sim = simulator_for(system, **defaults)  # the simulator that simulate() built and cached
     assert simulator_for(system, **defaults) is sim and set(sim._integrators) == {"flight"}
@@ -339,10 +344,87 @@ def test_integrators_are_built_once_and_runs_are_repeatable():
     np.testing.assert_allclose(other.event_times(), first.event_times(), atol=1e-8)
 
 
-@pytest.mark.skipif(shutil.which("gcc") is None, reason="JIT needs the system C compiler")
-def test_jit_compiled_integrators_agree():
+# --------------------------------------------------------------------------- compiled evaluation, JIT cache
+
+needs_gcc = pytest.mark.skipif(shutil.which("gcc") is None, reason="JIT needs the system C compiler")
+
+#: Run in a fresh process: simulate the vibrating-table ball with every Function compiled, print the JIT counters.
+JIT_RUN = """
+import json
+from cargo_opt.hybrid import Simulator, jit
+from cargo_opt.hybrid import jit
+from cargo_opt.models.bouncing_ball import bouncing_ball
+sim = Simulator(bouncing_ball(9.81, 0.8, 0.01, 3.0), jit=True)
+result = sim.run([0.5, 0.0], "flight", 1.5)
+print(json.dumps({"stats": jit.stats, "compiled": sorted(sim.compiled), "events": result.event_times().tolist()}))
+"""
+
+
+def _jit_process(cache, wait=True):
+    env = {**os.environ, "CARGO_OPT_JIT_CACHE": str(cache), "CARGO_OPT_JIT": "1"}
+    process = subprocess.Popen([sys.executable, "-c", JIT_RUN], env=env, stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    return _jit_report(process) if wait else process
+
+
+def _jit_report(process):
+    out, err = process.communicate(timeout=120)
+    assert process.returncode == 0, err
+    return json.loads(out.strip().splitlines()[-1])
+
+
+@needs_gcc
+def test_jit_compiled_simulation_is_identical_to_the_virtual_machine(tmp_path, monkeypatch):
+    monkeypatch.setenv("CARGO_OPT_JIT_CACHE", str(tmp_path))
     system = bouncing_ball(G, 0.8, 0.01, 3.0)  # vibrating table: time-dependent guard and reset
-    plain = simulate(system, [0.5, 0.0], "flight", 3.0)
-    compiled = Simulator(system, jit=True).run([0.5, 0.0], "flight", 3.0)
+    plain = Simulator(system, jit=False).run([0.5, 0.0], "flight", 3.0, output_step=0.01)
+    sim = Simulator(system, jit=True)
+    compiled = sim.run([0.5, 0.0], "flight", 3.0, output_step=0.01)
+    assert {"bouncing_ball_flight_ode", "flight_guards", "flight_nudge"} <= sim.compiled
     assert compiled.ok and len(compiled.events) == len(plain.events) > 5
-    np.testing.assert_allclose(compiled.event_times(), plain.event_times(), rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(compiled.event_times(), plain.event_times())  # same floating point
+    np.testing.assert_array_equal(compiled.x, plain.x)
+    assert Simulator(system).compiled == set()  # jit=None: too small to be worth compiling
+
+
+@needs_gcc
+def test_jit_cache_is_shared_by_processes_and_a_corrupted_entry_is_recompiled(tmp_path):
+    first = _jit_process(tmp_path)
+    assert first["stats"]["compiled"] == len(first["compiled"]) >= 4 and first["stats"]["loaded"] == 0
+    second = _jit_process(tmp_path)  # a new process: everything from the cache, nothing compiled
+    assert second["stats"]["compiled"] == 0 and second["stats"]["loaded"] == len(first["compiled"])
+    assert second["events"] == first["events"]
+    libraries = sorted(tmp_path.glob("*.so"))
+    assert len(libraries) == len(first["compiled"])
+    libraries[0].write_bytes(libraries[0].read_bytes()[:1000])  # truncated, as by a crash or a full disk
+    libraries[1].write_bytes(b"not a shared library")
+    third = _jit_process(tmp_path)
+    assert third["stats"]["compiled"] == 2 and third["stats"]["failed"] == 0
+    assert third["events"] == first["events"]
+
+
+@needs_gcc
+def test_processes_compiling_at_once_compile_each_function_once(tmp_path):
+    processes = [_jit_process(tmp_path, wait=False) for _ in range(2)]
+    reports = [_jit_report(p) for p in processes]
+    assert reports[0]["events"] == reports[1]["events"]
+    assert sum(r["stats"]["compiled"] for r in reports) == len(reports[0]["compiled"])  # the other one waited
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith("build-")]  # no temporary files left
+
+
+def test_jit_falls_back_to_the_virtual_machine_with_one_warning(monkeypatch, caplog, tmp_path):
+    monkeypatch.setenv("CARGO_OPT_JIT_CACHE", str(tmp_path))
+    monkeypatch.setattr(jit, "compiler", lambda: "cargo-opt-no-such-compiler")
+    monkeypatch.setattr(jit, "_warned", False)
+    x = ca.SX.sym("x", 3)
+    functions = [ca.Function(f"fallback_{k}", [x], [ca.sin(x) * k]) for k in range(2)]
+    with caplog.at_level("WARNING", logger="cargo_opt.hybrid.jit"):
+        results = [jit.compile_function(f) for f in functions]
+    assert all(r is f for r, f in zip(results, functions))
+    assert len(caplog.records) == 1 and "virtual machine" in caplog.records[0].getMessage()
+
+
+def test_jit_can_be_switched_off(monkeypatch):
+    monkeypatch.setenv("CARGO_OPT_JIT", "0")
+    sim = Simulator(bouncing_ball(G, 0.8), jit=True)
+    assert sim.run([1.0, 0.0], "flight", 1.0).ok and sim.compiled == set()

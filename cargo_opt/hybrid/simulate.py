@@ -5,16 +5,25 @@ event logic instead of relying on CasADi's experimental integrator events
 (which silently ignore rising crossings, see ``shared/design/casadi-notes.md``).
 
 * **Flow.** Each mode's vector field is integrated by CVODES with adaptive
-  error control (``rtol``/``atol``, on the state and on the quadratures). One
-  integrator call covers a *window* of N = points_per_window equal intervals.
-  Time is scaled, dx/dσ = h·f(t_s + h·σ, x, p) for σ ∈ [0, N], so that the
-  window start t_s [s] and the interval h [s] are plain parameters and one
-  integrator per mode serves every window and every location trial; the
-  integrators are built on first use (optionally JIT-compiled) and cached in
-  :class:`Simulator`, and called through CasADi's buffer interface. CVODES
-  restarts at every call, so fewer, longer calls are both faster and more
-  accurate: the window length adapts (about 1.2× the last duration of the
-  mode, doubling while nothing happens, up to ``window``).
+  error control (``rtol``/``atol``); the quadratures are integrated as extra
+  states, zero at each call's start, under the same error control (one
+  right-hand side per step instead of two). One integrator call covers a
+  *window* of N = points_per_window equal intervals. Time is scaled,
+  dx/dσ = h·f(t_s + h·σ, x, p) for σ ∈ [0, N], so that the window start
+  t_s [s] and the interval h [s] are plain parameters and one integrator per
+  mode serves every window and every location trial; the integrators are
+  built on first use and cached in :class:`Simulator`, and called through
+  CasADi's buffer interface. CVODES restarts at every call, so fewer, longer
+  calls are both faster and more accurate: the first window of a segment
+  reaches about 1.1× the mode's last duration (where the event is expected;
+  on an output lattice, rounded up to whole lattice intervals that divide
+  N), then windows double while nothing happens, up to ``window``.
+* **Compiled evaluation.** The right-hand sides, guards, nudges and outcome
+  maps of a system whose expressions are large (Cargo's) are compiled to
+  machine code by gcc and cached on disk across processes
+  (:mod:`cargo_opt.hybrid.jit`; see :class:`Simulator` for ``jit``); the
+  results are the same floating-point numbers as with CasADi's virtual
+  machine.
 * **Detection.** The guards of the current mode are evaluated on the whole
   window grid by one mapped CasADi Function call and tested at once in numpy:
   a crossing in a guard's direction between two grid points, or a possible
@@ -30,7 +39,9 @@ event logic instead of relying on CasADi's experimental integrator events
   grid point, to within ``event_time_tol`` [s]. A final Newton correction
   shorter than 1/1000 of a grid interval is taken by one Runge–Kutta step
   instead of a new integration, so an event usually costs one trial.
-* **Jump.** :meth:`HybridSystem.select_outcome` picks the outcome, its reset
+* **Jump.** The first admissible outcome is taken, by the rule of
+  :meth:`HybridSystem.select_outcome`, from one evaluation of all outcomes'
+  admissibility vectors and resets (:meth:`Simulator.outcomes`); its reset
   gives the new state, and the new mode is entered (see :meth:`_Run._begin`
   for which guards fire at once on entry).
 * **Termination.** ``t_final`` reached, or ``max_events``, or Zeno
@@ -46,11 +57,12 @@ import math
 import time
 import weakref
 from collections import deque
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
+from cargo_opt.hybrid import jit
 from cargo_opt.hybrid.system import HybridSystem, Mode
 
 #: Status of a run that reached ``t_final``; anything else is a failure.
@@ -168,21 +180,34 @@ class Simulator:
 
     ``rtol``/``atol`` are CVODES' relative and absolute tolerances (state and
     quadratures); ``points_per_window`` is the number of grid intervals per
-    integrator call, at each of which the guards are checked; ``method`` is
+    integrator call, at each of which the guards are checked (60 by default:
+    with its many divisors, a window on an output lattice can cover nearly
+    any whole number of lattice intervals up to 60); ``method`` is
     ``"adams"`` (Adams–Moulton with functional iteration: cheapest for
     non-stiff mechanics, the Cargo flows included, about 2.5× faster than BDF
     there) or ``"bdf"`` (BDF with Newton iteration, for stiff flows, where
     Adams fails or crawls); ``max_num_steps`` caps CVODES steps per call and
     the minimum step (1e-14 of a grid interval) makes a flow that blows up
-    fail fast instead of stalling. ``jit=True`` compiles each mode's
-    integrator functions with the system C compiler (CasADi's "shell"
-    compiler): about 0.4 s per Cargo mode once, then about half the
-    integration time; worth it for long or repeated runs.
+    fail fast instead of stalling.
+
+    ``jit`` selects compiled evaluation of the flows, guards, nudges and
+    outcome maps (see :mod:`cargo_opt.hybrid.jit`: C code generated by CasADi,
+    compiled by gcc, cached on disk across processes): ``True`` compiles all
+    of them, ``False`` none (CasADi's SX virtual machine), ``None`` (default)
+    those with at least ``JIT_MIN_INSTRUCTIONS`` SX instructions, where the
+    compiled code is worth its one-time compilation (for Cargo: every
+    Function; for a bouncing ball: none). The environment variable
+    ``CARGO_OPT_JIT=0`` turns compilation off everywhere; a failing compiler
+    falls back to the virtual machine with one logged warning. Compiled and
+    virtual-machine evaluation give the same floating-point results.
     """
 
+    #: With jit=None, Functions with at least this many SX instructions are compiled.
+    JIT_MIN_INSTRUCTIONS = 200
+
     def __init__(self, system: HybridSystem, *, rtol: float = 1e-10, atol: float = 1e-12,
-                 points_per_window: int = 32, method: str = "adams", max_num_steps: int = 20000,
-                 jit: bool = False):
+                 points_per_window: int = 60, method: str = "adams", max_num_steps: int = 20000,
+                 jit: bool | None = None):
         if method not in ("adams", "bdf"):
             raise ValueError(f"method must be 'adams' or 'bdf', not {method!r}")
         if points_per_window < 1:
@@ -194,8 +219,33 @@ class Simulator:
         self.max_num_steps = int(max_num_steps)
         self.jit = jit
         self._integrators: dict[str, ca.Function] = {}
-        self._guards: dict[tuple, ca.Function] = {}  # guard and nudge Functions
+        self._guards: dict[tuple, ca.Function] = {}  # guard, nudge and outcome Functions
         self._evaluators: dict[tuple, _Evaluator] = {}
+        self.compiled: set[str] = set()  # names of the Functions evaluated by compiled code
+
+    def directions(self, mode: str) -> tuple[np.ndarray, np.ndarray]:
+        """(two-sided flags, directions) of the guards of ``mode``, as arrays (cached)."""
+        key = ("directions", mode)
+        if key not in self._guards:
+            guards = self.system.modes[mode].guards
+            self._guards[key] = (np.array([g.direction == 0 for g in guards], dtype=bool),
+                                 np.array([g.direction for g in guards], dtype=float))
+        return self._guards[key]
+
+    def _compiled(self, function: ca.Function, size: int | None = None, **options) -> ca.Function:
+        """``function`` compiled (see the class docstring for when), else itself.
+
+        ``size`` is the instruction count that decides with jit=None (by
+        default the Function's own; a map passes its mapped Function's).
+        """
+        if self.jit is False or not jit.enabled():
+            return function
+        if self.jit is None and (function.n_instructions() if size is None else size) < self.JIT_MIN_INSTRUCTIONS:
+            return function
+        compiled = jit.compile_function(function, options=options or None)
+        if compiled is not function:
+            self.compiled.add(function.name())
+        return compiled
 
     def guards(self, mode: str, n: int = 1, rates: bool = True) -> ca.Function:
         """(t, x, p) -> (values, rates) of the guards of ``mode`` at n points (rates along its flow).
@@ -208,27 +258,30 @@ class Simulator:
         """
         key = (mode, n, rates)
         if key not in self._guards:
-            if n == 1:
-                system = self.system
-                t, x, p = system.symbols()
-                guards = system.modes[mode].guards
-                outputs = [ca.vertcat(*[g.function(t, x, p) for g in guards])]
-                if rates:
-                    outputs.append(ca.vertcat(*[system.guard_rate(mode, i)(t, x, p) for i in range(len(guards))]))
-                self._guards[key] = ca.Function(f"{mode}_guards", [t, x, p], [ca.densify(o) for o in outputs],
-                                                ["t", "x", "p"], ["values", "rates"][:len(outputs)], {"cse": True})
-            else:
-                single = self.guards(mode, 1, rates)
-                self._guards[key] = single.map(f"{single.name()}_{n}", "serial", n, [2], [])  # p shared
+            single = self._guard_function(mode, rates)
+            mapped = single if n == 1 else single.map(f"{single.name()}_{n}", "serial", n, [2], [])  # p shared
+            self._guards[key] = self._compiled(mapped, size=single.n_instructions())
         return self._guards[key]
+
+    def _guard_function(self, mode: str, rates: bool) -> ca.Function:
+        system = self.system
+        t, x, p = system.symbols()
+        guards = system.modes[mode].guards
+        outputs = [ca.vertcat(*[g.function(t, x, p) for g in guards])]
+        if rates:
+            outputs.append(ca.vertcat(*[system.guard_rate(mode, i)(t, x, p) for i in range(len(guards))]))
+        names = ["values", "rates"][:len(outputs)]
+        return ca.Function(f"{mode}_guards" + ("" if rates else "_values"), [t, x, p],
+                           [ca.densify(o) for o in outputs], ["t", "x", "p"], names, {"cse": True})
 
     def integrator(self, mode: str) -> ca.Function:
         """CVODES integrator of ``mode`` over N = points_per_window intervals of h [s] from time t_s [s].
 
-        Inputs x0 (the state at t_s) and p = [p; t_s; h]; outputs xf
-        (nx × N), the states at t_s + k·h, k = 1..N, and qf (nq × N, empty
-        when the mode has no quadratures), the quadratures accumulated since
-        t_s.
+        The quadratures are integrated as nq extra states, zero at t_s (one
+        right-hand side per step instead of two, under the same error
+        control). Inputs x0 = [x; 0] (the state at t_s, then nq zeros) and
+        p = [p; t_s; h]; output xf ((nx + nq) × N), the states at
+        t_s + k·h, k = 1..N, over the quadratures accumulated since t_s.
         """
         if mode not in self._integrators:
             self._integrators[mode] = self._build_integrator(self.system.modes[mode])
@@ -257,18 +310,43 @@ class Simulator:
             k3, l3 = rates(t + delta / 2, x + delta / 2 * k2)
             k4, l4 = rates(t + delta, x + delta * k3)
             outputs = [x + delta / 6 * (k1 + 2 * k2 + 2 * k3 + k4), delta / 6 * (l1 + 2 * l2 + 2 * l3 + l4)]
-            self._guards[key] = ca.Function(f"{mode}_nudge", [t, x, p, delta], [ca.densify(o) for o in outputs],
-                                            ["t", "x", "p", "delta"], ["x_next", "dq"], {"cse": True})
+            self._guards[key] = self._compiled(ca.Function(
+                f"{mode}_nudge", [t, x, p, delta], [ca.densify(o) for o in outputs], ["t", "x", "p", "delta"],
+                ["x_next", "dq"], {"cse": True}))
+        return self._guards[key]
+
+    def outcomes(self, mode: str, index: int) -> ca.Function:
+        """(t, x, p) -> (admissibility, resets) of all outcomes of guard ``index`` of ``mode`` at once.
+
+        ``admissibility`` stacks the outcomes' admissibility vectors (none for
+        an outcome without one), ``resets`` (nx × outcomes) their post-event
+        states, so that an event costs one evaluation; the choice among them
+        is :meth:`HybridSystem.select_outcome`'s (see :meth:`_Run._apply`).
+        """
+        key = ("outcomes", mode, index)
+        if key not in self._guards:
+            t, x, p = self.system.symbols()
+            outcomes = self.system.modes[mode].guards[index].outcomes
+            checks = [o.admissible(t, x, p) for o in outcomes if o.admissible is not None]
+            admissibility = ca.vertcat(*checks) if checks else ca.SX(0, 1)
+            resets = ca.horzcat(*[o.reset(t, x, p) for o in outcomes])
+            self._guards[key] = self._compiled(ca.Function(
+                f"{mode}_guard{index}_outcomes", [t, x, p], [ca.densify(admissibility), ca.densify(resets)],
+                ["t", "x", "p"], ["admissibility", "resets"], {"cse": True}))
         return self._guards[key]
 
     def evaluator(self, kind: str, mode: str, n: int = 1, rates: bool = False) -> _Evaluator:
-        """Cached numpy evaluator of ``integrator(mode)`` ("flow"), ``nudge(mode)`` or ``guards(mode, n, rates)``."""
+        """Cached numpy evaluator of ``integrator(mode)`` ("flow"), ``nudge(mode)``, ``guards(mode, n, rates)``
+        or ``outcomes(mode, n)`` ("outcomes", n the guard index)."""
         key = (kind, mode, n, rates)
         if key not in self._evaluators:
             if kind == "flow":
-                self._evaluators[key] = _Evaluator(self.integrator(mode), ("x0", "p"), ("xf", "qf"))
+                self._evaluators[key] = _Evaluator(self.integrator(mode), ("x0", "p"), ("xf",))
             elif kind == "nudge":
                 self._evaluators[key] = _Evaluator(self.nudge(mode), ("t", "x", "p", "delta"), ("x_next", "dq"))
+            elif kind == "outcomes":
+                self._evaluators[key] = _Evaluator(self.outcomes(mode, n), ("t", "x", "p"),
+                                                   ("admissibility", "resets"))
             else:
                 outputs = ("values", "rates") if rates else ("values",)
                 self._evaluators[key] = _Evaluator(self.guards(mode, n, rates), ("t", "x", "p"), outputs)
@@ -277,18 +355,26 @@ class Simulator:
     def _build_integrator(self, mode: Mode) -> ca.Function:
         system = self.system
         t, x, p = system.symbols()
+        nq = len(system.quadrature_names)
+        q = ca.SX.sym("q", nq)
         sigma, t_s, h = ca.SX.sym("sigma"), ca.SX.sym("t_s"), ca.SX.sym("h")
         scaled_time = t_s + h * sigma
-        dae = {"t": sigma, "x": x, "p": ca.vertcat(p, t_s, h), "ode": h * mode.flow(scaled_time, x, p)}
+        rates = (mode.quadratures(scaled_time, x, p) if mode.quadratures is not None and nq
+                 else ca.SX.zeros(nq))
+        z, pz = ca.vertcat(x, q), ca.vertcat(p, t_s, h)
         opts = {"abstol": self.atol, "reltol": self.rtol, "max_num_steps": self.max_num_steps,
                 "min_step_size": 1e-14, "linear_multistep_method": self.method,
                 "nonlinear_solver_iteration": "functional" if self.method == "adams" else "newton",
                 "disable_internal_warnings": True, "show_eval_warnings": False}
-        if self.jit:
-            opts.update(jit=True, compiler="shell", jit_options={"flags": ["-O1"], "verbose": False})
-        if mode.quadratures is not None and system.quadrature_names:
-            dae["quad"] = h * mode.quadratures(scaled_time, x, p)
-            opts["quad_err_con"] = True  # without it CVODES quadratures can be off by percents
+        ode = ca.Function(f"{system.name}_{mode.name}_ode", [sigma, z, pz],
+                          [ca.densify(h * ca.vertcat(mode.flow(scaled_time, x, p), rates))],
+                          ["t", "x", "p"], ["ode"], {"cse": True})
+        compiled = self._compiled(ode, enable_fd=True)  # CVODES' set-up asks for a Jacobian (used by BDF only)
+        if compiled is ode:
+            dae = {"t": sigma, "x": z, "p": pz, "ode": ode(sigma, z, pz)}
+        else:
+            s, zz, pp = ca.MX.sym("sigma"), ca.MX.sym("z", z.numel()), ca.MX.sym("p", pz.numel())
+            dae = {"t": s, "x": zz, "p": pp, "ode": compiled(s, zz, pp)}
         grid = [float(k) for k in range(1, self.points_per_window + 1)]
         return ca.integrator(f"{system.name}_{mode.name}", "cvodes", dae, 0.0, grid, opts)
 
@@ -301,7 +387,7 @@ class Simulator:
         selects a fixed output grid (guards are then checked on a lattice that
         contains it, spaced at most window/points_per_window). ``window`` [s]
         is the longest stretch one integrator call covers (the first window of
-        a segment is about 1.2× the mode's last duration); guards are checked
+        a segment is about 1.1× the mode's last duration); guards are checked
         at points_per_window equally spaced points of each window.
         ``event_time_tol`` [s] bounds the error of each located event time
         relative to the computed trajectory (the trajectory itself carries the
@@ -353,7 +439,8 @@ def simulator_for(system: HybridSystem, **options) -> Simulator:
 def simulate(system: HybridSystem, x0, mode: str, t_final: float, p=None, *, t0: float = 0.0,
              rtol: float = 1e-10, atol: float = 1e-12, output_step: float | None = None,
              max_events: int = 10000, event_time_tol: float = 1e-10, window: float = 0.5,
-             points_per_window: int = 32, method: str = "adams", max_num_steps: int = 20000, jit: bool = False,
+             points_per_window: int = 60, method: str = "adams", max_num_steps: int = 20000,
+             jit: bool | None = None,
              zeno_events: int = 50, zeno_window: float = 1e-6, guard_zero_tol: float = 1e-9) -> SimulationResult:
     """Simulate ``system`` from ``x0`` in ``mode`` over [t0, t_final] [s]; see :meth:`Simulator.run`.
 
@@ -388,6 +475,8 @@ class _Evaluator:
                        for name in inputs]
         self.outputs = [self._bind(function.sparsity_out(name), self.buffer.set_res, function.index_out(name))
                         for name in outputs]
+        # per input: a flat view (column-major order, for scalars and vectors) and a (rows × columns) view
+        self._targets = [(array.reshape(-1), array.T) for array in self.inputs]
 
     @staticmethod
     def _bind(sparsity: ca.Sparsity, setter, index: int) -> np.ndarray:
@@ -399,8 +488,11 @@ class _Evaluator:
         return array
 
     def __call__(self, *values) -> list[np.ndarray]:
-        for array, value in zip(self.inputs, values):
-            array[...] = np.reshape(value, array.shape[::-1]).T
+        for (flat, matrix), value in zip(self._targets, values):
+            if np.ndim(value) <= 1:
+                flat[:] = value
+            else:
+                matrix[...] = value
         self.trigger()
         return [array.T.copy() for array in self.outputs]
 
@@ -433,8 +525,8 @@ class _FreeGrid:
     def __init__(self, t_final: float, n: int):
         self.t_final, self.n = t_final, n
 
-    def next_window(self, t: float, length: float) -> _Window:
-        """The window of about ``length`` [s] starting at ``t``."""
+    def next_window(self, t: float, length: float, at_most: bool = False) -> _Window:
+        """The window of about ``length`` [s] starting at ``t`` (``at_most``: see _FixedGrid)."""
         last = self.t_final - t <= 1.5 * length
         h = (self.t_final - t if last else length) / self.n
         times = t + h * np.arange(1, self.n + 1)
@@ -472,18 +564,26 @@ class _FixedGrid:
         self.times = times
         self.n = n
         self.divisors = [k for k in range(1, n + 1) if n % k == 0]
+        self.k = np.arange(1, n + 1)
         self.next_start_output = 0  # first lattice index a segment start may still output
 
     def _is_output(self, j):
         return (j % self.m == 0) | (j == len(self.times) - 1)
 
-    def next_window(self, t: float, length: float) -> _Window:
-        """The window of about ``length`` [s] starting at ``t`` (t0 ≤ t < t_final)."""
+    def next_window(self, t: float, length: float, at_most: bool = False) -> _Window:
+        """The window of about ``length`` [s] starting at ``t`` (t0 ≤ t < t_final).
+
+        Its lattice intervals are rounded up to a divisor of n (see
+        :meth:`_divisor`), or down with ``at_most`` (a retry after a failure,
+        which must be shorter than the failed window).
+        """
         i = int(np.searchsorted(self.times, t, side="right"))  # first lattice point after t
         last = len(self.times) - 1
         aligned = self.times[i - 1] == t and i < last
-        wanted = min(last - i, math.floor(length / self.spacing + 1e-9)) if aligned else 0
-        k = np.arange(1, self.n + 1)
+        intervals = length / self.spacing
+        wanted = math.floor(intervals + 1e-9) if at_most else math.ceil(intervals - 1e-9)
+        wanted = min(last - i, wanted) if aligned else 0
+        k = self.k
         if wanted == 0:
             end = self.times[i] if length >= self.times[i] - t else t + length
             h = (end - t) / self.n
@@ -491,13 +591,24 @@ class _FixedGrid:
             times[-1] = end
             output = (k == self.n) & (end == self.times[i]) & self._is_output(i)
             return _Window(t, h, times, output)
-        per = self.n // max(d for d in self.divisors if d <= wanted)  # grid intervals per lattice interval
+        divisor = max(d for d in self.divisors if d <= wanted) if at_most else self._divisor(wanted, last - i)
+        per = self.n // divisor  # grid intervals per lattice interval
         h = self.spacing / per
         times = t + h * k
         on_lattice = k % per == 0
         lattice = i - 1 + k // per
         times[on_lattice] = self.times[lattice[on_lattice]]
         return _Window(t, h, times, on_lattice & self._is_output(lattice))
+
+    def _divisor(self, wanted: int, available: int) -> int:
+        """Lattice intervals of a window: the smallest divisor of n ≥ wanted (n if none), at most ``available``.
+
+        Rounding up: integrating a few lattice intervals past the expected
+        event costs less than the extra window (a CVODES restart) that
+        rounding down would need to reach it.
+        """
+        up = next((d for d in self.divisors if d >= wanted), self.n)
+        return up if up <= available else max(d for d in self.divisors if d <= available)
 
     def records_start(self, t: float) -> bool:
         """Whether t (t0, or an event exactly on the lattice) is an output point not yet output."""
@@ -556,12 +667,14 @@ class _Run:
     #: Failing windows are retried 8× shorter down to this many event tolerances.
     MIN_FAILING_WINDOW = 100
     #: First window of a segment: this times the mode's last duration (clamped to [window/16, window]).
-    LENGTH_FACTOR = 1.2
+    LENGTH_FACTOR = 1.1
 
     def __init__(self, sim: Simulator, grid, settings: _Settings, p: np.ndarray):
         self.sim, self.system, self.grid, self.settings, self.p = sim, sim.system, grid, settings, p
-        self.p_dm = ca.DM(p)
         self.nq = len(self.system.quadrature_names)
+        self.nx = self.system.nx
+        self.z0 = np.zeros(self.nx + self.nq)  # integrator input: state, then the quadratures (zero)
+        self.pz = np.concatenate([p, [0.0, 0.0]])  # integrator parameters: p, t_s, h
         self.out_t, self.out_x, self.out_mode, self.out_q = [], [], [], []
         self.events: list[Event] = []
         self.segments: list[Segment] = []
@@ -599,7 +712,8 @@ class _Run:
             self.point = _Point(window.times[-1], X[:, -1], Q[:, -1], G[:, -1], None)
             self._accept_guards(G)
             span = window.times[-1] - start.t  # shorter than asked when aligning to the output grid
-            self.length = min(self.settings.window, max(2 * span, self.length - span))
+            remaining = self.length - span  # of the stretch asked for (where the event is expected)
+            self.length = min(self.settings.window, remaining if remaining > 0.05 * span else 2 * span)
             return
         _, left, candidates = hit
         self.point = left  # the last accepted point, should the location fail
@@ -619,9 +733,9 @@ class _Run:
         MIN_FAILING_WINDOW event tolerances fails: the flow itself is singular
         there, as close as that.
         """
-        length = self.length
+        length, retry = self.length, False
         while True:
-            window = self.grid.next_window(start.t, length)
+            window = self.grid.next_window(start.t, length, at_most=retry)
             span = window.times[-1] - start.t
             try:
                 X, Q = self._integrate(start, window.h)
@@ -629,7 +743,7 @@ class _Run:
                 if span <= self.MIN_FAILING_WINDOW * self.settings.event_time_tol:
                     raise
                 self.stats["retries"] += 1
-                length = span / 8
+                length, retry = span / 8, True
                 continue
             self.stats["windows"] += 1
             G = self.sim.evaluator("guards", self.mode, window.n)(window.times, X, self.p)[0]
@@ -643,15 +757,17 @@ class _Run:
         to stderr, which would be noise for the failures that retries with
         shorter windows expect.
         """
+        self.z0[:self.nx] = start.x
+        self.pz[-2:] = start.t, h
         try:
-            X, Q = self.sim.evaluator("flow", self.mode)(start.x, np.concatenate([self.p, [start.t, h]]))
+            Z, = self.sim.evaluator("flow", self.mode)(self.z0, self.pz)
         except RuntimeError as err:
             reason = str(err).strip().splitlines()[-1]
             hint = " (if the flow is stiff, try method='bdf')" if self.sim.method == "adams" else ""
             end = start.t + self.sim.points_per_window * h
             raise _Stop("integrator_failure", f"integrator failed in mode {self.mode!r} on [{start.t:.12g}, "
                                               f"{end:.12g}] s: {reason}{hint}") from None
-        return X, Q if Q.size else np.zeros((self.nq, X.shape[1]))
+        return Z[:self.nx], Z[self.nx:]
 
     def _step_to(self, start: _Point, t: float) -> _Point:
         """The point at time ``t`` [s] > start.t, with guard rates, integrating from ``start``."""
@@ -675,7 +791,8 @@ class _Run:
         rates = fun([points[k].t for k in missing], np.column_stack([points[k].x for k in missing]), self.p)[1]
         points = list(points)
         for column, k in enumerate(missing):
-            points[k] = replace(points[k], r=rates[:, column])
+            pt = points[k]
+            points[k] = _Point(pt.t, pt.x, pt.q, pt.g, rates[:, column])
         return points
 
     # -- segments, mode entry and jumps
@@ -715,8 +832,7 @@ class _Run:
         tau, eps = 10 * self.settings.event_time_tol, self.settings.guard_zero_tol
         significant = np.abs(r) * tau > eps
         at_zero = np.abs(g) <= eps + np.abs(r) * tau
-        two_sided = np.array([guard.direction == 0 for guard in self.system.modes[mode].guards], dtype=bool)
-        directions = np.array([guard.direction for guard in self.system.modes[mode].guards], dtype=float)
+        two_sided, directions = self.sim.directions(mode)
         entry_sign = np.where(np.where(at_zero, r, g) < 0, -1.0, 1.0)
         self.orientation = np.where(two_sided, entry_sign, -directions)
         w, rate = self.orientation * g, self.orientation * r
@@ -739,18 +855,34 @@ class _Run:
         """Close the segment at ``point``, apply guard ``index``'s outcome, open the next segment."""
         self.point = point
         guard = self.system.modes[self.mode].guards[index]
-        x = ca.DM(point.x)  # converted once for the few model calls below, not once per call
-        try:
-            outcome = self.system.select_outcome(guard, point.t, x, self.p_dm)
-        except RuntimeError as err:
-            raise _Stop("no_admissible_outcome", f"in mode {self.mode!r}: {err}") from None
-        x_plus = outcome.reset(point.t, x, self.p_dm).full().ravel()
+        outcome, x_plus = self._select_outcome(index, guard, point)
         self._close_segment()
         self.events.append(Event(point.t, guard.kind, index, self.mode, outcome.target,
                                  outcome.label or outcome.target, point.x, x_plus))
         fires = self._begin(outcome.target, point.t, x_plus)
         self._check_event_limits(point.t)
         return fires
+
+    def _select_outcome(self, index: int, guard, point: _Point, tol: float = 1e-10):
+        """(outcome, post-event state): the first outcome whose admissibility entries are all ≥ −tol.
+
+        As :meth:`HybridSystem.select_outcome` (same rule, tolerance and
+        message), from one evaluation of all outcomes' admissibility and resets.
+        """
+        admissibility, resets = self.sim.evaluator("outcomes", self.mode, index)(point.t, point.x, self.p)
+        admissibility = admissibility.ravel()
+        start, worst = 0, []
+        for k, outcome in enumerate(guard.outcomes):
+            if outcome.admissible is None:
+                return outcome, resets[:, k].copy()
+            size = outcome.admissible.numel_out(0)
+            values = admissibility[start:start + size]
+            start += size
+            if np.all(values >= -tol):
+                return outcome, resets[:, k].copy()
+            worst.append(f"{outcome.label or outcome.target}: min {values.min():.3e}")
+        raise _Stop("no_admissible_outcome", f"in mode {self.mode!r}: guard {guard.kind!r}: no admissible outcome "
+                                             f"at t={point.t:.9g} ({'; '.join(worst)})")
 
     def _check_event_limits(self, t: float):
         """Stop on Zeno (zeno_events events within zeno_window seconds) or after max_events."""
@@ -780,9 +912,13 @@ class _Run:
         if G.shape[0] == 0:
             return None
         w = self._detection_w(np.hstack([start.g[:, None], G]))
+        crossed = w[:, 1:] < 0  # an exact zero (a quantised gap, say) is a touch, not a crossing
+        suspect = _dip_suspects(w)
+        if not (crossed.any() or suspect.any()):
+            return None
         armed = np.logical_or.accumulate(np.hstack([self.armed[:, None], w[:, 1:] > 0]), axis=1)[:, :-1]
-        crossed = armed & (w[:, 1:] < 0)  # an exact zero (a quantised gap, say) is a touch, not a crossing
-        suspect = armed & _dip_suspects(w)
+        crossed &= armed
+        suspect &= armed
         if start.r is not None:  # known to rise at the start: no dip in the first interval
             suspect[:, 0] &= self.orientation * start.r < 0
         for k in np.flatnonzero((crossed | suspect).any(axis=0)):
@@ -945,6 +1081,9 @@ def _hermite_coefficients(w0, w1, m0, m1):
     return -3 * w0 - 2 * m0 + 3 * w1 - m1, 2 * w0 + m0 - 2 * w1 + m1
 
 
+_NINE = np.linspace(0.0, 1.0, 9)
+
+
 def _hermite_root(w0: float, w1: float, m0: float, m1: float) -> float:
     """θ ∈ [0, 1] of the first falling zero of the Hermite cubic going from w0 to w1 ≤ 0.
 
@@ -961,7 +1100,7 @@ def _hermite_root(w0: float, w1: float, m0: float, m1: float) -> float:
         roots = roots.real[(np.abs(roots.imag) <= 1e-9 * np.abs(roots)) & (roots.real > 0) & (roots.real <= 1)]
         falling = roots[m0 + 2 * b * roots + 3 * c * roots**2 <= 0]
         return float(falling.min()) if falling.size else 0.0
-    theta = np.linspace(0.0, 1.0, 9)
+    theta = _NINE
     values = w0 + theta * (m0 + theta * (b + theta * c))
     k = int(np.argmax(values <= 0))
     lo, hi = float(theta[k - 1]), float(theta[k])
@@ -1004,11 +1143,15 @@ def _dip_suspects(w: np.ndarray) -> np.ndarray:
     Infinite values (grazing two-sided guards) are never suspect.
     """
     with np.errstate(invalid="ignore"):  # ∞ − ∞
-        change = np.abs(np.diff(w, axis=1))
-    no_change = np.zeros((w.shape[0], 1))
-    no_neighbour = np.ones((w.shape[0], 1), dtype=bool)
-    lower_than_previous = np.hstack([no_neighbour, w[:, 1:] <= w[:, :-1]])
-    lower_than_next = np.hstack([w[:, :-1] <= w[:, 1:], no_neighbour])
-    nearby_change = np.maximum(np.hstack([no_change, change]), np.hstack([change, no_change]))
-    suspect = lower_than_previous & lower_than_next & (w > 0) & (w < 2 * nearby_change)
+        step = w[:, 1:] - w[:, :-1]
+        minimum = w > 0
+        minimum[:, 1:] &= step <= 0  # not above the previous point
+        minimum[:, :-1] &= step >= 0  # not above the next one
+        if not minimum.any():
+            return np.zeros(step.shape, dtype=bool)
+        change = np.abs(step)
+        nearby = np.empty(w.shape)
+        nearby[:, 0], nearby[:, -1] = change[:, 0], change[:, -1]
+        np.maximum(change[:, :-1], change[:, 1:], out=nearby[:, 1:-1])
+        suspect = minimum & (w < 2 * nearby)
     return suspect[:, :-1] | suspect[:, 1:]

@@ -1,0 +1,198 @@
+"""Compiled CasADi Functions with an on-disk cache shared by processes and runs.
+
+:func:`compile_function` turns a CasADi Function into an equivalent one
+evaluated by machine code: CasADi generates C for it, the system C compiler
+(``gcc``, as CasADi's "shell" JIT would use) builds a shared library, and
+``casadi.external`` loads it. The library is kept in a cache directory,
+keyed by a hash of the Function's serialized form, the CasADi version, the
+compiler and its flags, so that a Function built identically in another
+process (a sweep worker, the next run) is loaded in milliseconds instead of
+compiled again.
+
+* **Where.** ``$CARGO_OPT_JIT_CACHE`` if set, else
+  ``$XDG_CACHE_HOME/cargo_opt/jit``, else ``~/.cache/cargo_opt/jit``.
+* **Entries.** ``<key>.so`` and ``<key>.sha256`` (the library's checksum,
+  checked before every load, so that a truncated or corrupted library is
+  recompiled instead of being handed to the dynamic loader). Compilation
+  happens in a private temporary directory inside the cache; the library is
+  then renamed into place (atomic on one file system) and its checksum
+  written the same way, so that concurrent processes never see a partial
+  file. A per-key lock file (``fcntl.flock``) makes a second process wait for
+  the first one's compilation and reuse it rather than compile in parallel.
+* **Failure.** No compiler, a compiler error or a library that does not load:
+  :func:`compile_function` logs one warning per process and returns the
+  Function unchanged (CasADi's SX virtual machine evaluates it), so callers
+  never depend on a compiler being present.
+* **Off switch.** ``CARGO_OPT_JIT=0`` (or ``off``/``false``/``no``) disables
+  compilation everywhere (see :func:`enabled`).
+
+Floating-point results are identical to the virtual machine's for the flags
+used here (no ``-ffast-math``, no ``-march``: no contraction into fused
+multiply-adds), and the cache stays valid across machines of one
+architecture.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import logging
+import os
+import platform
+import shutil
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import casadi as ca
+
+log = logging.getLogger(__name__)
+
+#: Compiler flags. -O1 and -O3 were measured too (Cargo flows and guards):
+#: -O2 runs as fast as -O3 and compiles faster; -O1 is ~10 % slower.
+FLAGS: tuple[str, ...] = ("-O2",)
+#: Bumped whenever the generated code or the entry layout changes.
+FORMAT = "cargo_opt-jit-1"
+
+#: What this process did, for tests and benchmarks: counts and compile seconds.
+stats = {"compiled": 0, "loaded": 0, "failed": 0, "compile_time": 0.0}
+_warned = False
+_loaded: dict[str, ca.Function] = {}  # key -> external, loaded once per process
+
+
+def enabled() -> bool:
+    """False when the environment variable CARGO_OPT_JIT is 0/off/false/no."""
+    return os.environ.get("CARGO_OPT_JIT", "1").strip().lower() not in ("0", "off", "false", "no")
+
+
+def cache_dir() -> Path:
+    """The cache directory (created on first use), see the module docstring."""
+    explicit = os.environ.get("CARGO_OPT_JIT_CACHE")
+    if explicit:
+        return Path(explicit).expanduser()
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "cargo_opt" / "jit"
+
+
+def compiler() -> str:
+    """The C compiler command (``gcc``)."""
+    return "gcc"
+
+
+def cache_key(function: ca.Function, flags: tuple[str, ...] = FLAGS) -> str:
+    """Hex digest identifying the compiled form of ``function`` with these flags."""
+    digest = hashlib.sha256()
+    for part in (FORMAT, ca.__version__, platform.machine(), compiler(), " ".join(flags), function.name()):
+        digest.update(part.encode())
+        digest.update(b"\0")
+    digest.update(function.serialize().encode())
+    return digest.hexdigest()[:40]
+
+
+def compile_function(function: ca.Function, flags: tuple[str, ...] = FLAGS,
+                     options: dict | None = None) -> ca.Function:
+    """``function`` evaluated by compiled code, from the cache or compiled now; itself on failure.
+
+    ``options`` go to ``casadi.external`` (e.g. ``{"enable_fd": True}`` so
+    that CasADi can differentiate the external by finite differences, as
+    CVODES' initialisation needs).
+    """
+    key = cache_key(function, flags)
+    memo = key + repr(sorted((options or {}).items()))
+    if memo in _loaded:
+        return _loaded[memo]
+    try:
+        directory = cache_dir()
+        directory.mkdir(parents=True, exist_ok=True)
+        library = directory / f"{key}.so"
+        compiled = _load(function.name(), library, options)
+        if compiled is None:
+            with _locked(directory / f"{key}.lock"):
+                compiled = _load(function.name(), library, options)  # compiled meanwhile by another process?
+                if compiled is None:
+                    _compile(function, library, flags)
+                    compiled = _load(function.name(), library, options)
+                    if compiled is None:
+                        raise RuntimeError(f"{library} does not load after compilation")
+        else:
+            stats["loaded"] += 1
+    except Exception as err:  # noqa: BLE001 - any failure falls back to the virtual machine
+        stats["failed"] += 1
+        _warn(f"JIT compilation of CasADi function {function.name()!r} failed, using CasADi's virtual "
+              f"machine instead ({type(err).__name__}: {str(err).strip().splitlines()[-1] if str(err) else ''})")
+        return function
+    _loaded[memo] = compiled
+    return compiled
+
+
+def _warn(message: str):
+    global _warned
+    if not _warned:
+        _warned = True
+        log.warning(message)
+    else:
+        log.debug(message)
+
+
+def _checksum(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _load(name: str, library: Path, options: dict | None) -> ca.Function | None:
+    """The external Function from a verified cache entry, or None if absent, corrupted or unloadable."""
+    checksum = library.with_suffix(".sha256")
+    try:
+        expected = checksum.read_text().strip()
+        if _checksum(library) != expected:
+            return None
+    except OSError:
+        return None
+    try:
+        return ca.external(name, str(library), options or {})
+    except RuntimeError:
+        return None
+
+
+def _compile(function: ca.Function, library: Path, flags: tuple[str, ...]):
+    """Generate C, compile it in a private directory, move library and checksum into place."""
+    if shutil.which(compiler()) is None:
+        raise RuntimeError(f"no C compiler {compiler()!r} on PATH")
+    started = time.perf_counter()
+    work = Path(tempfile.mkdtemp(prefix="build-", dir=library.parent))
+    try:
+        source = work / f"{function.name()}.c"
+        generator = ca.CodeGenerator(source.name, {"with_header": False})
+        generator.add(function)
+        generator.generate(str(work) + os.sep)
+        built = work / "lib.so"
+        result = subprocess.run([compiler(), *flags, "-fPIC", "-shared", "-o", str(built), str(source), "-lm"],
+                                capture_output=True, text=True)
+        if result.returncode != 0:
+            raise RuntimeError(f"{compiler()} failed: {result.stderr.strip()[-500:]}")
+        digest = _checksum(built)
+        os.replace(built, library)
+        note = work / "sha256"
+        note.write_text(digest + "\n")
+        os.replace(note, library.with_suffix(".sha256"))
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    stats["compiled"] += 1
+    stats["compile_time"] += time.perf_counter() - started
+    log.debug("compiled %s into %s in %.2f s", function.name(), library, time.perf_counter() - started)
+
+
+@contextlib.contextmanager
+def _locked(path: Path):
+    """An exclusive advisory lock on ``path`` (a no-op where fcntl is unavailable)."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        yield
+        return
+    with open(path, "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
