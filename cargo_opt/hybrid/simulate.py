@@ -5,9 +5,8 @@ event logic instead of relying on CasADi's experimental integrator events
 (which silently ignore rising crossings, see ``shared/design/casadi-notes.md``).
 
 * **Flow.** Each mode's vector field is integrated by CVODES with adaptive
-  error control (``rtol``/``atol``); the quadratures are integrated as extra
-  states, zero at each call's start, under the same error control (one
-  right-hand side per step instead of two). One integrator call covers a
+  error control (``rtol``/``atol``, on the state and, by CVODES' separate
+  quadrature error test, on the quadratures). One integrator call covers a
   *window* of N = points_per_window equal intervals. Time is scaled,
   dx/dσ = h·f(t_s + h·σ, x, p) for σ ∈ [0, N], so that the window start
   t_s [s] and the interval h [s] are plain parameters and one integrator per
@@ -277,11 +276,10 @@ class Simulator:
     def integrator(self, mode: str) -> ca.Function:
         """CVODES integrator of ``mode`` over N = points_per_window intervals of h [s] from time t_s [s].
 
-        The quadratures are integrated as nq extra states, zero at t_s (one
-        right-hand side per step instead of two, under the same error
-        control). Inputs x0 = [x; 0] (the state at t_s, then nq zeros) and
-        p = [p; t_s; h]; output xf ((nx + nq) × N), the states at
-        t_s + k·h, k = 1..N, over the quadratures accumulated since t_s.
+        Inputs x0 (the state at t_s) and p = [p; t_s; h]; outputs xf
+        (nx × N), the states at t_s + k·h, k = 1..N, and qf (nq × N, empty
+        when the mode has no quadratures), the quadratures accumulated since
+        t_s, under CVODES' quadrature error test.
         """
         if mode not in self._integrators:
             self._integrators[mode] = self._build_integrator(self.system.modes[mode])
@@ -341,7 +339,7 @@ class Simulator:
         key = (kind, mode, n, rates)
         if key not in self._evaluators:
             if kind == "flow":
-                self._evaluators[key] = _Evaluator(self.integrator(mode), ("x0", "p"), ("xf",))
+                self._evaluators[key] = _Evaluator(self.integrator(mode), ("x0", "p"), ("xf", "qf"))
             elif kind == "nudge":
                 self._evaluators[key] = _Evaluator(self.nudge(mode), ("t", "x", "p", "delta"), ("x_next", "dq"))
             elif kind == "outcomes":
@@ -355,26 +353,27 @@ class Simulator:
     def _build_integrator(self, mode: Mode) -> ca.Function:
         system = self.system
         t, x, p = system.symbols()
-        nq = len(system.quadrature_names)
-        q = ca.SX.sym("q", nq)
         sigma, t_s, h = ca.SX.sym("sigma"), ca.SX.sym("t_s"), ca.SX.sym("h")
         scaled_time = t_s + h * sigma
-        rates = (mode.quadratures(scaled_time, x, p) if mode.quadratures is not None and nq
-                 else ca.SX.zeros(nq))
-        z, pz = ca.vertcat(x, q), ca.vertcat(p, t_s, h)
+        pz = ca.vertcat(p, t_s, h)
         opts = {"abstol": self.atol, "reltol": self.rtol, "max_num_steps": self.max_num_steps,
                 "min_step_size": 1e-14, "linear_multistep_method": self.method,
                 "nonlinear_solver_iteration": "functional" if self.method == "adams" else "newton",
                 "disable_internal_warnings": True, "show_eval_warnings": False}
-        ode = ca.Function(f"{system.name}_{mode.name}_ode", [sigma, z, pz],
-                          [ca.densify(h * ca.vertcat(mode.flow(scaled_time, x, p), rates))],
-                          ["t", "x", "p"], ["ode"], {"cse": True})
-        compiled = self._compiled(ode, enable_fd=True)  # CVODES' set-up asks for a Jacobian (used by BDF only)
-        if compiled is ode:
-            dae = {"t": sigma, "x": z, "p": pz, "ode": ode(sigma, z, pz)}
+        parts = {"ode": h * mode.flow(scaled_time, x, p)}
+        if mode.quadratures is not None and system.quadrature_names:
+            parts["quad"] = h * mode.quadratures(scaled_time, x, p)
+            opts["quad_err_con"] = True  # without it CVODES quadratures can be off by percents
+        # one Function per output: CVODES evaluates the state and the quadrature rates separately
+        functions = {key: ca.Function(f"{system.name}_{mode.name}_{key}", [sigma, x, pz], [ca.densify(expr)],
+                                      ["t", "x", "p"], [key], {"cse": True}) for key, expr in parts.items()}
+        compiled = {key: self._compiled(f, enable_fd=True)  # CVODES' set-up asks for Jacobians (used by BDF only)
+                    for key, f in functions.items()}
+        if all(compiled[key] is functions[key] for key in parts):
+            dae = {"t": sigma, "x": x, "p": pz, **parts}
         else:
-            s, zz, pp = ca.MX.sym("sigma"), ca.MX.sym("z", z.numel()), ca.MX.sym("p", pz.numel())
-            dae = {"t": s, "x": zz, "p": pp, "ode": compiled(s, zz, pp)}
+            s, xx, pp = ca.MX.sym("sigma"), ca.MX.sym("x", x.numel()), ca.MX.sym("p", pz.numel())
+            dae = {"t": s, "x": xx, "p": pp, **{key: f(s, xx, pp) for key, f in compiled.items()}}
         grid = [float(k) for k in range(1, self.points_per_window + 1)]
         return ca.integrator(f"{system.name}_{mode.name}", "cvodes", dae, 0.0, grid, opts)
 
@@ -672,8 +671,6 @@ class _Run:
     def __init__(self, sim: Simulator, grid, settings: _Settings, p: np.ndarray):
         self.sim, self.system, self.grid, self.settings, self.p = sim, sim.system, grid, settings, p
         self.nq = len(self.system.quadrature_names)
-        self.nx = self.system.nx
-        self.z0 = np.zeros(self.nx + self.nq)  # integrator input: state, then the quadratures (zero)
         self.pz = np.concatenate([p, [0.0, 0.0]])  # integrator parameters: p, t_s, h
         self.out_t, self.out_x, self.out_mode, self.out_q = [], [], [], []
         self.events: list[Event] = []
@@ -757,17 +754,16 @@ class _Run:
         to stderr, which would be noise for the failures that retries with
         shorter windows expect.
         """
-        self.z0[:self.nx] = start.x
         self.pz[-2:] = start.t, h
         try:
-            Z, = self.sim.evaluator("flow", self.mode)(self.z0, self.pz)
+            X, Q = self.sim.evaluator("flow", self.mode)(start.x, self.pz)
         except RuntimeError as err:
             reason = str(err).strip().splitlines()[-1]
             hint = " (if the flow is stiff, try method='bdf')" if self.sim.method == "adams" else ""
             end = start.t + self.sim.points_per_window * h
             raise _Stop("integrator_failure", f"integrator failed in mode {self.mode!r} on [{start.t:.12g}, "
                                               f"{end:.12g}] s: {reason}{hint}") from None
-        return Z[:self.nx], Z[self.nx:]
+        return X, Q if Q.size else np.zeros((self.nq, X.shape[1]))
 
     def _step_to(self, start: _Point, t: float) -> _Point:
         """The point at time ``t`` [s] > start.t, with guard rates, integrating from ``start``."""
@@ -1144,12 +1140,14 @@ def _dip_suspects(w: np.ndarray) -> np.ndarray:
     """
     with np.errstate(invalid="ignore"):  # ∞ − ∞
         step = w[:, 1:] - w[:, :-1]
+        change = np.abs(step)
+        if np.all(w.min(axis=1) >= 2 * change.max(axis=1)):  # the usual case: far from zero everywhere
+            return np.zeros(step.shape, dtype=bool)
         minimum = w > 0
         minimum[:, 1:] &= step <= 0  # not above the previous point
         minimum[:, :-1] &= step >= 0  # not above the next one
         if not minimum.any():
             return np.zeros(step.shape, dtype=bool)
-        change = np.abs(step)
         nearby = np.empty(w.shape)
         nearby[:, 0], nearby[:, -1] = change[:, 0], change[:, -1]
         np.maximum(change[:, :-1], change[:, 1:], out=nearby[:, 1:-1])
