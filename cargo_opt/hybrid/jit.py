@@ -49,9 +49,14 @@ import casadi as ca
 
 log = logging.getLogger(__name__)
 
-#: Compiler flags. -O1 and -O3 were measured too (Cargo flows and guards):
-#: -O2 runs as fast as -O3 and compiles faster; -O1 is ~10 % slower.
+#: Compiler flags for Functions evaluated tens of thousands of times per run
+#: (right-hand sides inside CVODES, guard values on every grid point). Measured
+#: on Cargo's: -O2 runs as fast as -O3, -O1 ~10 % and -O0 ~2x slower.
 FLAGS: tuple[str, ...] = ("-O2",)
+#: Flags for Functions evaluated a few hundred times per run (guard rates,
+#: outcome maps): -O0 compiles ~5x faster than -O2 (0.2 s instead of 1 s for
+#: Cargo's roll guard rates) and still runs ~2x faster than the virtual machine.
+LIGHT_FLAGS: tuple[str, ...] = ("-O0",)
 #: Bumped whenever the generated code or the entry layout changes.
 FORMAT = "cargo_opt-jit-1"
 
