@@ -331,7 +331,7 @@ def test_inconsistent_outcome_is_reported():
 
 def test_integrators_are_built_once_and_runs_are_repeatable():
     system = bouncing_ball(G, 0.8)
-    defaults = dict(rtol=1e-10, atol=1e-12, points_per_window=60, method="adams", max_num_steps=20000, jit=None)
+    defaults = dict(rtol=1e-10, atol=1e-12, points_per_window=120, method="adams", max_num_steps=20000, jit=None)
     first = simulate(system, [1.0, 0.0], "flight", 3.0)
     sim = simulator_for(system, **defaults)  # the simulator that simulate() built and cached
     assert simulator_for(system, **defaults) is sim and set(sim._integrators) == {"flight"}

@@ -179,9 +179,11 @@ class Simulator:
 
     ``rtol``/``atol`` are CVODES' relative and absolute tolerances (state and
     quadratures); ``points_per_window`` is the number of grid intervals per
-    integrator call, at each of which the guards are checked (60 by default:
-    with its many divisors, a window on an output lattice can cover nearly
-    any whole number of lattice intervals up to 60); ``method`` is
+    integrator call, at each of which the guards are checked (120 by
+    default: with its many divisors, a window on an output lattice can cover
+    nearly any whole number of lattice intervals up to 120, and fewer
+    windows mean fewer CVODES restarts, ~90 µs each on a Cargo run, while a
+    grid point costs ~0.5 µs); ``method`` is
     ``"adams"`` (Adams–Moulton with functional iteration: cheapest for
     non-stiff mechanics, the Cargo flows included, about 2.5× faster than BDF
     there) or ``"bdf"`` (BDF with Newton iteration, for stiff flows, where
@@ -205,7 +207,7 @@ class Simulator:
     JIT_MIN_INSTRUCTIONS = 200
 
     def __init__(self, system: HybridSystem, *, rtol: float = 1e-10, atol: float = 1e-12,
-                 points_per_window: int = 60, method: str = "adams", max_num_steps: int = 20000,
+                 points_per_window: int = 120, method: str = "adams", max_num_steps: int = 20000,
                  jit: bool | None = None):
         if method not in ("adams", "bdf"):
             raise ValueError(f"method must be 'adams' or 'bdf', not {method!r}")
@@ -441,7 +443,7 @@ def simulator_for(system: HybridSystem, **options) -> Simulator:
 def simulate(system: HybridSystem, x0, mode: str, t_final: float, p=None, *, t0: float = 0.0,
              rtol: float = 1e-10, atol: float = 1e-12, output_step: float | None = None,
              max_events: int = 10000, event_time_tol: float = 1e-10, window: float = 0.5,
-             points_per_window: int = 60, method: str = "adams", max_num_steps: int = 20000,
+             points_per_window: int = 120, method: str = "adams", max_num_steps: int = 20000,
              jit: bool | None = None,
              zeno_events: int = 50, zeno_window: float = 1e-6, guard_zero_tol: float = 1e-9) -> SimulationResult:
     """Simulate ``system`` from ``x0`` in ``mode`` over [t0, t_final] [s]; see :meth:`Simulator.run`.
