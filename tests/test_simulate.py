@@ -334,10 +334,11 @@ def test_integrators_are_built_once_and_runs_are_repeatable():
     defaults = dict(rtol=1e-10, atol=1e-12, points_per_window=120, method="adams", max_num_steps=20000, jit=None)
     first = simulate(system, [1.0, 0.0], "flight", 3.0)
     sim = simulator_for(system, **defaults)  # the simulator that simulate() built and cached
-    assert simulator_for(system, **defaults) is sim and set(sim._integrators) == {"flight"}
+    built = {"flight", ("flight", 1)}  # windows, and single intervals for event location
+    assert simulator_for(system, **defaults) is sim and set(sim._integrators) == built
     integrator = sim.integrator("flight")
     second = simulate(system, [1.0, 0.0], "flight", 3.0)
-    assert sim.integrator("flight") is integrator and set(sim._integrators) == {"flight"}
+    assert sim.integrator("flight") is integrator and set(sim._integrators) == built
     np.testing.assert_array_equal(first.event_times(), second.event_times())
     np.testing.assert_array_equal(first.x, second.x)
     other = Simulator(system, method="bdf").run([1.0, 0.0], "flight", 3.0)

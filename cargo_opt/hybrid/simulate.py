@@ -278,17 +278,18 @@ class Simulator:
         return ca.Function(f"{mode}_guards" + ("" if rates else "_values"), [t, x, p],
                            [ca.densify(o) for o in outputs], ["t", "x", "p"], names, {"cse": True})
 
-    def integrator(self, mode: str) -> ca.Function:
-        """CVODES integrator of ``mode`` over N = points_per_window intervals of h [s] from time t_s [s].
+    def integrator(self, mode: str, n: int | None = None) -> ca.Function:
+        """CVODES integrator of ``mode`` over N = n (default points_per_window) intervals of h [s] from t_s [s].
 
         Inputs x0 (the state at t_s) and p = [p; t_s; h]; outputs xf
         (nx × N), the states at t_s + k·h, k = 1..N, and qf (nq × N, empty
         when the mode has no quadratures), the quadratures accumulated since
         t_s, under CVODES' quadrature error test.
         """
-        if mode not in self._integrators:
-            self._integrators[mode] = self._build_integrator(self.system.modes[mode])
-        return self._integrators[mode]
+        key = mode if n is None or n == self.points_per_window else (mode, n)
+        if key not in self._integrators:
+            self._integrators[key] = self._build_integrator(self.system.modes[mode], n or self.points_per_window)
+        return self._integrators[key]
 
     def nudge(self, mode: str) -> ca.Function:
         """(t, x, p, δ) -> (x(t + δ), ∫ quadratures) by one classical Runge–Kutta step of δ [s].
@@ -339,12 +340,12 @@ class Simulator:
         return self._guards[key]
 
     def evaluator(self, kind: str, mode: str, n: int = 1, rates: bool = False) -> _Evaluator:
-        """Cached numpy evaluator of ``integrator(mode)`` ("flow"), ``nudge(mode)``, ``guards(mode, n, rates)``
+        """Cached numpy evaluator of ``integrator(mode, n)`` ("flow"), ``nudge(mode)``, ``guards(mode, n, rates)``
         or ``outcomes(mode, n)`` ("outcomes", n the guard index)."""
         key = (kind, mode, n, rates)
         if key not in self._evaluators:
-            if kind == "flow":
-                self._evaluators[key] = _Evaluator(self.integrator(mode), ("x0", "p"), ("xf", "qf"))
+            if kind == "flow":  # n: the number of intervals
+                self._evaluators[key] = _Evaluator(self.integrator(mode, n), ("x0", "p"), ("xf", "qf"))
             elif kind == "nudge":
                 self._evaluators[key] = _Evaluator(self.nudge(mode), ("t", "x", "p", "delta"), ("x_next", "dq"))
             elif kind == "outcomes":
@@ -355,7 +356,7 @@ class Simulator:
                 self._evaluators[key] = _Evaluator(self.guards(mode, n, rates), ("t", "x", "p"), outputs)
         return self._evaluators[key]
 
-    def _build_integrator(self, mode: Mode) -> ca.Function:
+    def _build_integrator(self, mode: Mode, n: int) -> ca.Function:
         system = self.system
         t, x, p = system.symbols()
         sigma, t_s, h = ca.SX.sym("sigma"), ca.SX.sym("t_s"), ca.SX.sym("h")
@@ -379,8 +380,9 @@ class Simulator:
         else:
             s, xx, pp = ca.MX.sym("sigma"), ca.MX.sym("x", x.numel()), ca.MX.sym("p", pz.numel())
             dae = {"t": s, "x": xx, "p": pp, **{key: f(s, xx, pp) for key, f in compiled.items()}}
-        grid = [float(k) for k in range(1, self.points_per_window + 1)]
-        return ca.integrator(f"{system.name}_{mode.name}", "cvodes", dae, 0.0, grid, opts)
+        grid = [float(k) for k in range(1, n + 1)]
+        name = f"{system.name}_{mode.name}" + ("" if n == self.points_per_window else f"_{n}")
+        return ca.integrator(name, "cvodes", dae, 0.0, grid, opts)
 
     def run(self, x0, mode: str, t_final: float, p=None, *, t0: float = 0.0, output_step: float | None = None,
             window: float = 0.5, max_events: int = 10000, event_time_tol: float = 1e-10,
@@ -740,7 +742,7 @@ class _Run:
             window = self.grid.next_window(start.t, length, at_most=retry)
             span = window.times[-1] - start.t
             try:
-                X, Q = self._integrate(start, window.h)
+                X, Q = self._integrate(start, window.h, window.n)
             except _Stop:
                 if span <= self.MIN_FAILING_WINDOW * self.settings.event_time_tol:
                     raise
@@ -751,8 +753,8 @@ class _Run:
             G = self.sim.evaluator("guards", self.mode, window.n)(window.times, X, self.p)[0]
             return window, X, Q, G
 
-    def _integrate(self, start: _Point, h: float):
-        """States X (nx × N) and quadratures Q since start (nq × N) at start.t + k·h [s], k = 1..N.
+    def _integrate(self, start: _Point, h: float, n: int):
+        """States X (nx × n) and quadratures Q since start (nq × n) at start.t + k·h [s], k = 1..n.
 
         The integrator is called on its own, not inside an MX Function with
         the guards, because CasADi prints the inputs of a failing nested call
@@ -761,11 +763,11 @@ class _Run:
         """
         self.pz[-2:] = start.t, h
         try:
-            X, Q = self.sim.evaluator("flow", self.mode)(start.x, self.pz)
+            X, Q = self.sim.evaluator("flow", self.mode, n)(start.x, self.pz)
         except RuntimeError as err:
             reason = str(err).strip().splitlines()[-1]
             hint = " (if the flow is stiff, try method='bdf')" if self.sim.method == "adams" else ""
-            end = start.t + self.sim.points_per_window * h
+            end = start.t + n * h
             raise _Stop("integrator_failure", f"integrator failed in mode {self.mode!r} on [{start.t:.12g}, "
                                               f"{end:.12g}] s: {reason}{hint}") from None
         return X, Q if Q.size else np.zeros((self.nq, X.shape[1]))
@@ -773,7 +775,7 @@ class _Run:
     def _step_to(self, start: _Point, t: float) -> _Point:
         """The point at time ``t`` [s] > start.t, with guard rates, integrating from ``start``."""
         self.stats["location_steps"] += 1
-        X, Q = self._integrate(start, (t - start.t) / self.sim.points_per_window)
+        X, Q = self._integrate(start, t - start.t, 1)  # one interval: only its end is needed
         g, r = self.sim.evaluator("guards", self.mode, rates=True)(t, X[:, -1], self.p)
         return _Point(t, X[:, -1], start.q + Q[:, -1], g.ravel(), r.ravel())
 
