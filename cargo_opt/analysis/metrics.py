@@ -10,8 +10,10 @@ taken over the fixed output grid plus the exact event states.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import asdict, dataclass
 
+import casadi as ca
 import numpy as np
 
 from cargo_opt.hybrid.simulate import SimulationResult
@@ -34,21 +36,29 @@ class Trajectory:
     quadratures: np.ndarray  # accumulated since t0, shape (n, nq)
 
 
+@functools.lru_cache(maxsize=8)
+def _sample_function(model: CargoModel, n: int) -> ca.Function:
+    """(t[1×n], X[8×n], p) -> stacked COM (4), paper q (4), hip (5), energies (4), contact (3) per sample.
+
+    One mapped Function per model and sample count, built once: a protocol
+    at fixed settings always has the same number of samples.
+    """
+    t, x, p = model.system.symbols()
+    stacked = ca.vertcat(model.total_com(t, x, p), model.paper_q(t, x, p), model.hip(t, x, p),
+                         model.energy(t, x, p), model.contact_kinematics(t, x, p))
+    return ca.Function("samples", [t, x, p], [stacked]).map(n)
+
+
 def trajectory(model: CargoModel, result: SimulationResult, p: np.ndarray) -> Trajectory:
     """Evaluate the model's output Functions on every sample of ``result`` (vectorised)."""
-    n = result.t.size
-    X = result.x.T
-    com = np.asarray(model.total_com.map(n)(result.t, X, p)).T
-    q_paper = np.asarray(model.paper_q.map(n)(result.t, X, p)).T
-    hip = np.asarray(model.hip.map(n)(result.t, X, p))
-    energy = np.asarray(model.energy.map(n)(result.t, X, p))
-    contact = np.asarray(model.contact_kinematics.map(n)(result.t, X, p))
+    values = np.asarray(_sample_function(model, result.t.size)(result.t, result.x.T, p))
+    com, q_paper, hip, energy, contact = np.split(values, [4, 8, 13, 17])
     rest = model.parameters.spring_rest_angle
     return Trajectory(
         t=result.t,
         mode=np.asarray(result.mode),
-        com=com,
-        q_paper=q_paper,
+        com=com.T,
+        q_paper=q_paper.T,
         gap=contact[0],
         hip_deflection=hip[model.hip_names.index("angle")] - rest,
         spring_torque=hip[model.hip_names.index("spring_torque")],
