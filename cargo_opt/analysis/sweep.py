@@ -379,7 +379,11 @@ def run_sweep(worker: Worker, points: Sequence[Mapping[str, Any]], context: Mapp
                             record(raw)
                     except KeyboardInterrupt:  # a second Ctrl-C: stop logging them
                         pass
-                    raise SweepInterrupted(sum(k in done for k in keys), len(points), log) from None
+                    # count what the log holds: a Ctrl-C between a record's write and its
+                    # bookkeeping above must not make the message disagree with the file
+                    stream.flush()
+                    saved = read_log(log, header)
+                    raise SweepInterrupted(sum(k in saved for k in keys), len(points), log) from None
         finally:
             bar.close()
             session.close()
