@@ -135,6 +135,7 @@ def step_metrics(model: CargoModel, result: SimulationResult, traj: Trajectory, 
             liftoff_angle = float(np.arctan2(v[1], v[0]))
         else:
             liftoff_angle = float("nan")
+        q_touchdown = model.evaluate(model.paper_q, first.x_before, p, first.time)
         work = quad[index["hip_work"]]
         positive = quad[index["positive_hip_work"]]
         absolute = 2 * positive - work
@@ -155,8 +156,8 @@ def step_metrics(model: CargoModel, result: SimulationResult, traj: Trajectory, 
             peak_spring_energy=float(traj.spring_energy[in_step].max()),
             hip_energy=float(work),
             positive_work_share=float(positive / absolute) if absolute > 0 else float("nan"),
-            q3_touchdown=float(model.evaluate(model.paper_q, first.x_before, p, first.time)[2]),
-            q4_touchdown=float(model.evaluate(model.paper_q, first.x_before, p, first.time)[3]),
+            q3_touchdown=float(q_touchdown[2]),
+            q4_touchdown=float(q_touchdown[3]),
         ))
     return steps
 
