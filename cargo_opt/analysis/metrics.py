@@ -51,12 +51,18 @@ def _sample_function(model: CargoModel, n: int) -> ca.Function:
 
 def trajectory(model: CargoModel, result: SimulationResult, p: np.ndarray) -> Trajectory:
     """Evaluate the model's output Functions on every sample of ``result`` (vectorised)."""
-    values = np.asarray(_sample_function(model, result.t.size)(result.t, result.x.T, p))
+    return sampled_trajectory(model, result.t, result.x, result.mode, result.q, p)
+
+
+def sampled_trajectory(model: CargoModel, t: np.ndarray, x: np.ndarray, mode, quadratures: np.ndarray,
+                       p: np.ndarray) -> Trajectory:
+    """The derived time series at samples t [s] of states x (n × 8) in modes ``mode`` (a run or an orbit)."""
+    values = np.asarray(_sample_function(model, t.size)(t, x.T, p))
     com, q_paper, hip, energy, contact = np.split(values, [4, 8, 13, 17])
     rest = model.parameters.spring_rest_angle
     return Trajectory(
-        t=result.t,
-        mode=np.asarray(result.mode),
+        t=t,
+        mode=np.asarray(mode),
         com=com.T,
         q_paper=q_paper.T,
         gap=contact[0],
@@ -64,7 +70,7 @@ def trajectory(model: CargoModel, result: SimulationResult, p: np.ndarray) -> Tr
         spring_torque=hip[model.hip_names.index("spring_torque")],
         spring_energy=energy[model.energy_names.index("spring")],
         motor_speed=hip[model.hip_names.index("rate")] * model.parameters.gear_ratio,
-        quadratures=result.q,
+        quadratures=quadratures,
     )
 
 

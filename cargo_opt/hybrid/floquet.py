@@ -121,7 +121,7 @@ def linearise(orbit: ShootingResult) -> Linearisation:
     """State-transition matrices of every segment and saltation matrices of every event of ``orbit``."""
     problem = orbit.problem
     system, seq, lay = problem.system, problem.sequence, problem.layout
-    taus = problem.node_times(orbit.durations)
+    taus = problem.node_times(orbit.durations, orbit.p)
     transition_matrices, saltations = [], []
     for j, mode in enumerate(seq.modes):
         stm_function = problem.flows.transition_matrix(mode)

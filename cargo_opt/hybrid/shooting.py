@@ -22,7 +22,11 @@ Constraints (c(z) = 0, square: as many as unknowns)
       X_{j+1,0} = R_j(t_{j+1}, x_j⁻, p);
     * forced (period T, k periods; the section is stroboscopic): the orbit
       starts at t_section and ends at t_section + k·T in m_0 = m_{S−1}, so
-      Σ_j h_j = k·T and x_{S−1}⁻ = X_{0,0} + E·s;
+      Σ_j h_j = k·T and x_{S−1}⁻ = X_{0,0} + E·s. When the system names its
+      forcing frequency parameter f, T = 1/f(p) and the section keeps its
+      phase in the forcing cycle, t_section = φ·T(p) with φ fixed by the
+      guess, so that c is a smooth function of f as well (continuation and
+      optimisation in the frequency);
     * autonomous (T = None, period free): the orbit is cut at an event, its
       last transition closes it, g_{S−1}(t_S, x_{S−1}⁻) = 0 and
       R_{S−1}(t_S, x_{S−1}⁻) = X_{0,0} + E·s, which also fixes the phase;
@@ -80,6 +84,7 @@ Consistency
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 import weakref
@@ -314,7 +319,8 @@ class FlowMaps:
     """Time-scaled flows of every mode over one node interval, as CasADi Functions.
 
     ``step(mode)``: (x0, p_aug) -> xf, the state after σ ∈ [0, 1] of
-    dx/dσ = h·f(τ + h·σ, x, p) with p_aug = (p, τ, h); ``transition_matrix``
+    dx/dσ = h·f(τ + h·σ, x, p) with p_aug = (p, τ, h), and qf, the system's
+    quadratures integrated over the interval (when it has any); ``transition_matrix``
     adds the state-transition matrix ∂xf/∂x0; ``sampler(mode, n)`` returns the
     states at σ = 1/n, 2/n, …, 1. Built on first use and cached. Holds the
     mode flows, not the system, so that the per-system cache can drop it.
@@ -323,16 +329,25 @@ class FlowMaps:
     def __init__(self, system: HybridSystem, rtol: float, atol: float, method: str, max_num_steps: int):
         self.name, self.nx, self.np = system.name, system.nx, system.np
         self.flows = {name: mode.flow for name, mode in system.modes.items()}
+        self.quadratures = {name: mode.quadratures for name, mode in system.modes.items()}
+        self.nq = len(system.quadrature_names)
         self.opts = {"abstol": atol, "reltol": rtol, "max_num_steps": max_num_steps,
                      "linear_multistep_method": method,
                      "nonlinear_solver_iteration": "newton" if method == "bdf" else "functional",
                      "disable_internal_warnings": True, "show_eval_warnings": False}
+        if self.nq:  # the integrands have kinks (|I|, positive parts): unchecked, they are off by 1e-5
+            self.opts["quad_err_con"] = True
         self._cache: dict[tuple, ca.Function] = {}
 
     def _dae(self, mode: str) -> dict:
         x, p = ca.SX.sym("x", self.nx), ca.SX.sym("p", self.np)
         tau, h, sigma = ca.SX.sym("tau"), ca.SX.sym("h"), ca.SX.sym("sigma")
-        return {"t": sigma, "x": x, "p": ca.vertcat(p, tau, h), "ode": h * self.flows[mode](tau + h * sigma, x, p)}
+        t = tau + h * sigma
+        dae = {"t": sigma, "x": x, "p": ca.vertcat(p, tau, h), "ode": h * self.flows[mode](t, x, p)}
+        if self.nq:
+            rates = self.quadratures[mode]
+            dae["quad"] = h * rates(t, x, p) if rates is not None else ca.SX.zeros(self.nq)
+        return dae
 
     def sampler(self, mode: str, n: int = 1) -> ca.Function:
         key = ("sample", mode, n)
@@ -427,7 +442,9 @@ class ShootingProblem:
         if guess.states.shape != (sequence.segments, system.nx) or guess.durations.shape != (sequence.segments,):
             raise ValueError(f"the guess needs {sequence.segments} start states of {system.nx} entries and "
                              f"{sequence.segments} durations")
-        self.system, self.sequence, self.t_section = system, sequence, float(guess.t_section)
+        self.system, self.sequence = system, sequence
+        self.section_phase = float(guess.t_section) / sequence.forcing_period if not sequence.autonomous else None
+        self.fixed_section_time = float(guess.t_section)
         self.translation = tuple(translation)
         self.pin = np.asarray(guess.states[0], float)[list(self.translation)]
         self.options = options
@@ -436,7 +453,19 @@ class ShootingProblem:
         self.outcomes = [sequence.outcome(system, j) for j in range(len(sequence.transitions))]
         self.z0, ends = self._initial(guess, p)
         self.guard_scales = self._guard_scales(guess, ends, p)
-        self.residual, self.blocks = self._build()
+        self.residual, self.blocks, self.quadratures = self._build()
+
+    # -- forcing period and section time (numeric or symbolic in p)
+
+    def period(self, p):
+        """Orbit period k·T [s] of a forced sequence at parameters p: T = 1/f(p) when the system names f."""
+        forcing = self.system.forcing_period(p)
+        return self.sequence.periods * (self.sequence.forcing_period if forcing is None else forcing)
+
+    def section_time(self, p):
+        """t_section [s] at parameters p: the guess's phase φ times T(p), or the guess's time."""
+        forcing = None if self.sequence.autonomous else self.system.forcing_period(p)
+        return self.fixed_section_time if forcing is None else self.section_phase * forcing
 
     # -- the guess
 
@@ -444,7 +473,7 @@ class ShootingProblem:
         """z0 and the integrated end state of every guessed segment (S × nx)."""
         lay, seq = self.layout, self.sequence
         z = np.zeros(lay.size)
-        starts = self.t_section + np.concatenate([[0.0], np.cumsum(guess.durations)])
+        starts = self.section_time(p) + np.concatenate([[0.0], np.cumsum(guess.durations)])
         ends = []
         for j, mode in enumerate(seq.modes):
             h = guess.durations[j] / lay.nodes
@@ -465,7 +494,7 @@ class ShootingProblem:
 
     def _guard_scales(self, guess: OrbitGuess, ends: np.ndarray, p: np.ndarray) -> np.ndarray:
         """1 / |dg_j/dt| [s per guard unit] at every guessed event; a grazing guess is an error."""
-        times = self.t_section + np.cumsum(guess.durations)
+        times = self.section_time(p) + np.cumsum(guess.durations)
         scales = []
         for j, transition in enumerate(self.sequence.transitions):
             rate = abs(float(self.system.guard_rate(self.sequence.modes[j], transition.guard_index)(
@@ -481,16 +510,18 @@ class ShootingProblem:
 
     # -- symbolic construction
 
-    def _build(self) -> tuple[ca.Function, list[tuple[str, int]]]:
-        """c(z, p) and its blocks [(name, length)] in order."""
+    def _build(self) -> tuple[ca.Function, list[tuple[str, int]], ca.Function]:
+        """c(z, p), its blocks [(name, length)] in order, and the orbit's quadratures q(z, p)."""
         lay, seq, system = self.layout, self.sequence, self.system
         z, p = ca.MX.sym("z", lay.size), ca.MX.sym("p", system.np)
         h = z[lay.durations]
         shift = self._embed(z[lay.shift])
-        starts = self.t_section + ca.vertcat(0, ca.cumsum(h))  # t_0 … t_S
+        starts = self.section_time(p) + ca.vertcat(0, ca.cumsum(h))  # t_0 … t_S
         parts: list[tuple[str, ca.MX]] = []
+        totals = ca.MX.zeros(len(system.quadrature_names))
         for j, mode in enumerate(seq.modes):
-            x_end = self._segment(parts, z, p, j, mode, starts[j], h[j])
+            x_end, q_segment = self._segment(parts, z, p, j, mode, starts[j], h[j])
+            totals += q_segment
             if j < len(seq.transitions):
                 guard = system.modes[mode].guards[seq.transitions[j].guard_index]
                 reset = self.outcomes[j].reset(starts[j + 1], x_end, p)
@@ -502,23 +533,28 @@ class ShootingProblem:
             else:
                 parts.append(("periodicity", x_end - z[lay.node(0, 0)] - shift))
         if not seq.autonomous:
-            parts.append(("total duration", ca.sum1(h) - seq.periods * seq.forcing_period))
+            parts.append(("total duration", ca.sum1(h) - self.period(p)))
         if self.translation:
             pinned = z[lay.node(0, 0)][list(self.translation)]
             parts.append(("pinned translation", pinned - ca.DM(self.pin)))
         blocks = [(name, expr.numel()) for name, expr in parts]
         residual = ca.vertcat(*[expr for _, expr in parts])
-        return ca.Function("shooting_residual", [z, p], [residual], ["z", "p"], ["c"]), blocks
+        return (ca.Function("shooting_residual", [z, p], [residual], ["z", "p"], ["c"]), blocks,
+                ca.Function("orbit_quadratures", [z, p], [totals], ["z", "p"], ["q"]))
 
     def _segment(self, parts, z, p, j: int, mode: str, t_start, h):
-        """Continuity constraints of segment j; returns its integrated end state."""
+        """Continuity constraints of segment j; returns its integrated end state and quadratures."""
         lay, step = self.layout, self.flows.step(mode)
         n = lay.nodes
+        totals = 0
         for i in range(n):
-            x_end = step(x0=z[lay.node(j, i)], p=ca.vertcat(p, t_start + i * h / n, h / n))["xf"]
+            out = step(x0=z[lay.node(j, i)], p=ca.vertcat(p, t_start + i * h / n, h / n))
+            x_end = out["xf"]
+            if self.system.quadrature_names:
+                totals = totals + out["qf"]
             if i < n - 1:
                 parts.append((f"continuity {j}.{i}", z[lay.node(j, i + 1)] - x_end))
-        return x_end
+        return x_end, totals
 
     def _embed(self, shift):
         """E·s: the shift placed in the translation-invariant coordinates."""
@@ -535,9 +571,9 @@ class ShootingProblem:
         nodes = np.asarray(z[:lay.durations.start]).reshape(lay.segments, lay.nodes, lay.nx)
         return {"nodes": nodes, "durations": np.asarray(z[lay.durations]), "shift": np.asarray(z[lay.shift])}
 
-    def node_times(self, durations: np.ndarray) -> np.ndarray:
-        """Start times τ_{j,i} [s] of every node interval (S × N)."""
-        starts = self.t_section + np.concatenate([[0.0], np.cumsum(durations)[:-1]])
+    def node_times(self, durations: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """Start times τ_{j,i} [s] of every node interval (S × N) at parameters p."""
+        starts = self.section_time(p) + np.concatenate([[0.0], np.cumsum(durations)[:-1]])
         return starts[:, None] + np.arange(self.layout.nodes)[None, :] * (durations / self.layout.nodes)[:, None]
 
     def worst_block(self, c: np.ndarray) -> str:
@@ -581,8 +617,11 @@ class ShootingResult:
     transition (the last forced one: the state at t_section + k·T before the
     shift is removed), ``shift`` the translation per orbit period along
     ``translation`` indices, ``period`` Σ h_j [s]. ``samples`` is the orbit over
-    one period for plotting. ``stats`` holds the solver name, the number of
-    unknowns and the wall times [s] of setup, solve and checks.
+    one period for plotting. ``quadratures`` are the system's quadratures
+    integrated over the orbit period (one entry per
+    ``system.quadrature_names``), ``z`` the solution vector of the shooting
+    problem. ``stats`` holds the solver name, the number of unknowns and the
+    wall times [s] of setup, solve and checks.
     """
 
     status: str
@@ -602,6 +641,8 @@ class ShootingResult:
     shift: np.ndarray
     samples: OrbitSamples
     violations: tuple[str, ...]
+    quadratures: np.ndarray
+    z: np.ndarray
     stats: dict = field(default_factory=dict)
     problem: ShootingProblem | None = field(default=None, repr=False)
 
@@ -720,21 +761,26 @@ def _assemble(problem: ShootingProblem, run: _SolverRun, p: np.ndarray) -> Shoot
     c = np.asarray(problem.residual(z, p)).ravel()
     finite = bool(np.all(np.isfinite(c)))
     residual = float(np.max(np.abs(c))) if finite else math.inf
-    starts = problem.t_section + np.concatenate([[0.0], np.cumsum(durations)])
+    starts = problem.section_time(p) + np.concatenate([[0.0], np.cumsum(durations)])
+    if not seq.autonomous:
+        seq = dataclasses.replace(seq, forcing_period=problem.period(p) / seq.periods)
     pieces = [_sample_segment(problem, j, nodes[j], starts[j], durations[j], p) for j in range(seq.segments)]
     ends = np.array([x[-1] for _, x in pieces])
     violations = [f"segment {j} has a negative duration {h:.3e} s" for j, h in enumerate(durations) if h < 0]
     if finite and not violations:
         violations += _check_guards(problem, pieces, starts, p) + _check_outcomes(problem, ends, starts, p)
+    quadratures = np.asarray(problem.quadratures(z, p)).ravel() if finite else np.full(
+        len(problem.system.quadrature_names), np.nan)
     samples = OrbitSamples(np.concatenate([t for t, _ in pieces]), np.vstack([x for _, x in pieces]),
                            tuple(mode for mode, (t, _) in zip(seq.modes, pieces) for _ in t))
     return ShootingResult(
         status="", message="", residual=residual,
         worst_constraint=problem.worst_block(c) if finite else "non-finite residual", iterations=run.iterations,
-        solver_status=run.status, sequence=seq, t_section=problem.t_section, p=p,
+        solver_status=run.status, sequence=seq, t_section=float(starts[0]), p=p,
         translation=problem.translation, nodes=nodes, durations=durations,
         event_times=starts[1:len(seq.transitions) + 1], segment_ends=ends, shift=parts["shift"],
-        samples=samples, violations=tuple(violations), problem=problem)
+        samples=samples, violations=tuple(violations), quadratures=quadratures, z=np.asarray(z, float),
+        problem=problem)
 
 
 def _sample_segment(problem: ShootingProblem, j: int, nodes: np.ndarray, t_start: float, duration: float,

@@ -94,6 +94,11 @@ class HybridSystem:
     ``translation_invariant`` lists state indices along which the dynamics are
     invariant (a forward position); periodic orbits are periodic modulo a
     shift in those coordinates, which the shooting solver must be told.
+    ``forcing_frequency`` names the parameter that sets the frequency f [Hz]
+    of a periodic forcing (Cargo's hip torque, a vibrating table), or is None
+    when the system is autonomous or its forcing has no such parameter. With
+    it a forced orbit's period 1/f follows p, so the shooting residual can be
+    differentiated in f (continuation, optimisation over the frequency).
     """
 
     name: str
@@ -104,6 +109,7 @@ class HybridSystem:
     translation_invariant: tuple[int, ...] = ()
     #: Names of the quantities integrated along the flow (see Mode.quadratures).
     quadrature_names: tuple[str, ...] = ()
+    forcing_frequency: str | None = None
     #: Derived, built in __post_init__: guard rate dg/dt along each mode's flow.
     _guard_rates: dict[tuple[str, int], ca.Function] = field(default_factory=dict, repr=False)
 
@@ -118,6 +124,8 @@ class HybridSystem:
                         raise ValueError(
                             f"mode {mode.name!r}, guard {guard.kind!r}: unknown target {outcome.target!r}"
                         )
+        if self.forcing_frequency is not None and self.forcing_frequency not in self.parameter_names:
+            raise ValueError(f"{self.name}: forcing frequency {self.forcing_frequency!r} is not a parameter")
 
     @property
     def nx(self) -> int:
@@ -137,6 +145,12 @@ class HybridSystem:
                 raise KeyError(f"{self.name}: unknown parameter {key!r}; known: {', '.join(self.parameter_names)}")
             p[self.parameter_names.index(key)] = value
         return p
+
+    def forcing_period(self, p):
+        """Forcing period 1/f [s] at parameters p (numeric or symbolic); None without ``forcing_frequency``."""
+        if self.forcing_frequency is None:
+            return None
+        return 1.0 / p[self.parameter_names.index(self.forcing_frequency)]
 
     def symbols(self) -> tuple[ca.SX, ca.SX, ca.SX]:
         """Fresh symbols (t, x, p) of this system's dimensions."""

@@ -52,6 +52,7 @@ def bouncing_ball(gravity: float = 9.81, restitution: float = 0.8, table_amplitu
         parameter_names=PARAMETER_NAMES,
         default_parameters=np.array([gravity, restitution, table_amplitude, table_frequency]),
         modes={"flight": mode},
+        forcing_frequency="table_frequency",
     )
 
 

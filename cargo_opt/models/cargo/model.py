@@ -185,6 +185,7 @@ class CargoModel:
             modes=modes,
             translation_invariant=(0,),
             quadrature_names=QUADRATURE_NAMES,
+            forcing_frequency="frequency",
         )
 
     def parameter_vector(self, **values: float) -> np.ndarray:
