@@ -109,7 +109,9 @@ def test_solve_writes_table_result_figures_and_report(capsys, tmp_path):
     assert provenance["versions"]["casadi"] == "3.8.2"
     assert set(provenance["timings_s"]) == {"analysis", "table_and_figures"}
     assert (out_dir / "natural_frequency.png").read_bytes().startswith(b"\x89PNG")
-    assert "![natural frequency against payload](natural_frequency.png)" in (out_dir / "report.md").read_text()
+    report = (out_dir / "report.md").read_text()
+    assert "![natural_frequency.png](natural_frequency.png)" in report
+    assert "**The check passed.**" in report
     # the printed summary: the table and where it went
     assert "Eq. 17 + motor [Hz]" in out and "2.633" in out
     assert f"wrote {out_dir.as_posix()}/" in out
@@ -309,6 +311,8 @@ def test_every_shipped_problem_runs_in_its_quick_form(problem, capsys, tmp_path)
                 "running_map": ["map.jsonl", "map.csv", "map.npz", "patterns.png", "tcot.png", "speed.png"]}
     for name in expected[result["kind"]]:
         assert (tmp_path / problem.stem / name).exists(), name
+    report = (tmp_path / problem.stem / "report.md").read_text()
+    assert all(f"{'pass' if c['passed'] else 'FAIL'}: {c['name']}" in report for c in result["checks"])
 
 
 def test_the_quick_form_goes_to_its_own_folder_and_its_mistakes_are_reported_at_the_quick_line(capsys, tmp_path,

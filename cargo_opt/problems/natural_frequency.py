@@ -18,7 +18,11 @@ from cargo_opt.problems.provenance import provenance, provenance_lines
 from cargo_opt.problems.registry import ProblemKind, Solved, register
 from cargo_opt.problems.schema import Key
 from cargo_opt.report.jsonfile import write_json
-from cargo_opt.report.natural_frequency import plot_natural_frequency, report_markdown, summary_table, write_table_csv
+from cargo_opt.report.markdown import Check, embedded_figures, write_report
+from cargo_opt.report.natural_frequency import plot_natural_frequency, report_body, summary_table, write_table_csv
+
+#: The passive swing is a small-amplitude oscillation: it should run at the linearised hip frequency.
+SWING_AGREEMENT = 0.02
 
 
 def solve(problem: Problem, directory: Path) -> Solved:
@@ -30,18 +34,21 @@ def solve(problem: Problem, directory: Path) -> Solved:
     figures = plot_natural_frequency(analyses, directory / "natural_frequency", problem.data["outputs"]["formats"])
     files += figures
     record = provenance(problem, {"analysis": computed - started, "table_and_figures": time.perf_counter() - computed})
+    worst = max(analyses, key=lambda a: abs(a.passive_swing / a.modes.hip_frequency - 1))
+    deviation = abs(worst.passive_swing / worst.modes.hip_frequency - 1)
+    checks = [Check(f"the simulated passive swing agrees with the linearised hip mode to {SWING_AGREEMENT:.0%}",
+                    deviation <= SWING_AGREEMENT,
+                    f"largest deviation {deviation:.2%} at {worst.payload_mass:g} kg")]
     files.append(write_json(directory / "result.json", {
         "kind": problem.kind.name,
         "columns": [{"name": c.name, "unit": c.unit, "description": c.description} for c in COLUMNS],
         "rows": [a.row() for a in analyses],
+        "checks": [c.as_dict() for c in checks],
         "provenance": record,
     }))
-    embedded = next((f.name for f in figures if f.suffix in (".png", ".svg")), None)
-    report = report_markdown(f"Natural frequency against payload ({problem.file.name})", problem.description, analyses, embedded,
-                             provenance_lines(record))
-    report_path = directory / "report.md"
-    report_path.write_text(report, encoding="utf-8")
-    files.append(report_path)
+    files.append(write_report(directory, f"Natural frequency against payload ({problem.file.name})",
+                              problem.description, report_body(analyses), embedded_figures(figures), checks,
+                              provenance_lines(record)))
     return Solved(summary=summary_table(analyses), files=tuple(files))
 
 

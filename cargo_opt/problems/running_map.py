@@ -35,7 +35,8 @@ from cargo_opt.problems.schema import Cursor, Key, ListOf, Number, OneOf, Record
 from cargo_opt.report.jsonfile import write_json
 from cargo_opt.report.maps import plot_running_map
 from cargo_opt.report.run_summary import units_of
-from cargo_opt.report.running_map import report_markdown, summary_text, write_map_csv, write_map_npz
+from cargo_opt.report.markdown import Check, embedded_figures, write_report
+from cargo_opt.report.running_map import report_body, summary_text, write_map_csv, write_map_npz
 
 #: The resumable log in the output folder.
 LOG_NAME = "map.jsonl"
@@ -113,6 +114,9 @@ def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
              *figures]
     record = provenance(problem, {"map": computed - started, "files_and_figures": time.perf_counter() - computed})
     sweep = result.sweep
+    checks = [Check("every grid point was computed", not sweep.failed,
+                    f"{len(sweep.failed)} of {len(sweep.records)} points failed" if sweep.failed
+                    else f"{len(sweep.records)} points")]
     files.append(write_json(directory / "result.json", {
         "kind": problem.kind.name,
         "payload_mass": result.payload_mass,
@@ -123,14 +127,11 @@ def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
                   "failed": [{"point": r["point"], "error": r["error"]} for r in sweep.failed],
                   "executor": executor.describe(), "log": LOG_NAME},
         "units": units_of(("payload_mass", "amplitude", "frequency", *result.metric_names)),
+        "checks": [c.as_dict() for c in checks],
         "provenance": record,
     }))
-    embedded = [f.name for f in figures if f.suffix == ".png"] or [f.name for f in figures if f.suffix == ".svg"]
-    report = report_markdown(f"Running map ({problem.file.name})", problem.description, result, embedded,
-                             provenance_lines(record))
-    report_path = directory / "report.md"
-    report_path.write_text(report, encoding="utf-8")
-    files.append(report_path)
+    files.append(write_report(directory, f"Running map ({problem.file.name})", problem.description,
+                              report_body(result), embedded_figures(figures), checks, provenance_lines(record)))
     return Solved(summary=summary_text(result), files=tuple(files))
 
 

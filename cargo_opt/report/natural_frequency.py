@@ -66,18 +66,12 @@ def plot_natural_frequency(analyses: Sequence[StandingAnalysis], stem: Path, for
     return save_figure(figure, stem, formats)
 
 
-def report_markdown(title: str, description: str, analyses: Sequence[StandingAnalysis],
-                    figure: str | None, provenance_lines: Sequence[str]) -> str:
-    """A short report: what was computed, the table, the figure, where the numbers came from."""
+def report_body(analyses: Sequence[StandingAnalysis]) -> list[str]:
+    """The report's body: what was computed, the table and its columns."""
     columns = "\n".join(f"- **{c.label}** [{c.unit}]: {c.description}" for c in COLUMNS)
-    parts = [f"# {title}", description,
-             "Natural frequency of the standing robot for each payload: Eq. 17 of the paper, with the "
-             "inertia taken about the hip (the printed Eq. 3 would move it to the combined COM and give "
-             "8.8 Hz at 100 kg), and the full model linearised about its static equilibrium in rolling "
-             "contact (which includes the motor inertia), and the simulated passive swing the paper "
-             "uses.",
-             table_markdown(analyses), columns]
-    if figure:
-        parts.append(f"![natural frequency against payload]({figure})")
-    parts.append("## Provenance\n\n" + "\n".join(f"- {line}" for line in provenance_lines))
-    return "\n\n".join(part for part in parts if part) + "\n"
+    return ["Natural frequency of the standing robot for each payload: Eq. 17 of the paper, with the "
+            "inertia taken about the hip (the printed Eq. 3 would move it to the combined COM and give "
+            "8.8 Hz at 100 kg), and the full model linearised about its static equilibrium in rolling "
+            "contact (which includes the motor inertia), and the simulated passive swing the paper "
+            "uses.",
+            table_markdown(analyses), columns]

@@ -75,15 +75,10 @@ def summary_text(running_map: RunningMap, indent: str = "  ") -> str:
     return "\n".join([head, table, *(indent + line for line in summary_lines(running_map))])
 
 
-def report_markdown(title: str, description: str, running_map: RunningMap, figures: Sequence[str],
-                    provenance_lines: Sequence[str]) -> str:
-    """A short report: the classes, the paper's numbers, the figures, the provenance."""
-    parts = [f"# {title}", description,
-             f"The paper's running protocol ({running_map.protocol.cycles} torque cycles from rest, the last "
-             f"{running_map.protocol.analysed} analysed) at every hip torque amplitude and frequency of the grid, "
-             f"payload {running_map.payload_mass:g} kg.",
-             markdown_table(["motion pattern", "runs"], _class_rows(running_map)),
-             "\n".join(f"- {line}" for line in summary_lines(running_map)),
-             *(f"![{name}]({name})" for name in figures),
-             "## Provenance\n\n" + "\n".join(f"- {line}" for line in provenance_lines)]
-    return "\n\n".join(part for part in parts if part) + "\n"
+def report_body(running_map: RunningMap) -> list[str]:
+    """The report's body: the protocol, the classes and the paper's numbers."""
+    return [f"The paper's running protocol ({running_map.protocol.cycles} torque cycles from rest, the last "
+            f"{running_map.protocol.analysed} analysed) at every hip torque amplitude and frequency of the grid, "
+            f"payload {running_map.payload_mass:g} kg.",
+            markdown_table(["motion pattern", "runs"], _class_rows(running_map)),
+            "\n".join(f"- {line}" for line in summary_lines(running_map))]
