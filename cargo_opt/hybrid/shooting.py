@@ -665,6 +665,10 @@ class ShootingResult:
         """Shift per unit time along the translation coordinates [m/s for a position]."""
         return self.shift / self.period
 
+    def as_guess(self) -> OrbitGuess:
+        """This orbit as the guess of another solve (other parameters, or a rebuilt problem)."""
+        return OrbitGuess(self.sequence, self.t_section, self.nodes[:, 0].copy(), self.durations.copy())
+
     def raise_for_status(self) -> ShootingResult:
         """Return self when converged, else raise RuntimeError with the message."""
         if not self.success:
@@ -691,12 +695,27 @@ def solve_periodic_orbit(system: HybridSystem, p, guess: OrbitGuess, *, translat
     built = time.perf_counter()
     run = _SOLVE[options.solver](problem, p)
     solved = time.perf_counter()
-    result = _assemble(problem, run, p)
+    result = orbit_at(problem, run.z, p, run.status, run.iterations)
     result.stats = {"solver": options.solver, "unknowns": problem.layout.size, "setup_time": built - started,
                     "solve_time": solved - built, "check_time": time.perf_counter() - solved}
+    return result
+
+
+def orbit_at(problem: ShootingProblem, z: np.ndarray, p: np.ndarray, solver_status: str = "given",
+             iterations: int = 0) -> ShootingResult:
+    """The orbit of ``problem`` at the point z for parameters p, with its status and consistency checks.
+
+    What :func:`solve_periodic_orbit` returns after its solver; also the way
+    a caller that solved c(z, p) = 0 itself (continuation) gets a checked
+    :class:`ShootingResult`. ``solver_status`` and ``iterations`` are only
+    recorded.
+    """
+    p = np.asarray(p, dtype=float).ravel()
+    options = problem.options
+    result = _assemble(problem, _SolverRun(np.asarray(z, float).ravel(), solver_status, iterations), p)
     if not result.residual <= options.max_residual:
         result.status = "not_converged"
-        result.message = (f"{options.solver} stopped ({run.status}) after {run.iterations} iterations at residual "
+        result.message = (f"{options.solver} stopped ({solver_status}) after {iterations} iterations at residual "
                           f"{result.residual:.3e} > {options.max_residual:.1e}, largest in "
                           f"{result.worst_constraint}")
     elif result.violations:
@@ -705,8 +724,8 @@ def solve_periodic_orbit(system: HybridSystem, p, guess: OrbitGuess, *, translat
                           + "; ".join(result.violations))
     else:
         result.status = CONVERGED
-        result.message = (f"converged: residual {result.residual:.3e} after {run.iterations} iterations "
-                          f"({options.solver}: {run.status})")
+        result.message = (f"converged: residual {result.residual:.3e} after {iterations} iterations "
+                          f"({options.solver}: {solver_status})")
     return result
 
 
