@@ -1,0 +1,538 @@
+"""Continuation of periodic orbits of a hybrid system in one parameter.
+
+A branch is the curve of solutions y = (z, λ̃) of the shooting equations
+c(z, p(λ)) = 0 (``hybrid.shooting``: node states, segment durations and the
+shift of one fixed mode sequence), with λ one entry of the parameter vector
+and λ̃ = λ / λ_scale its scaled value, so that a step of 0.05 means 5 % of
+the parameter's scale.
+
+Pseudo-arclength (Keller). At an accepted point y_k with unit tangent t_k
+(the null vector of the (n × n+1) Jacobian [c_z, c_λ̃], oriented like the
+previous tangent), the predictor is y_k + Δs·t_k and the corrector is Newton
+on the square system
+
+    c(z, p(λ)) = 0,    t_kᵀ (y − y_k) − Δs = 0,
+
+which stays regular through folds (turning points in λ), where natural
+parameter continuation fails. The Jacobians are CasADi's exact derivatives
+of the integrated flows (forward sensitivities). Step control: a corrector
+that converges within ``fast_iterations`` grows Δs by ``growth``; one that
+fails (no convergence, or an iterate outside the integrators' reach) halves
+it; below ``min_step`` the branch ends there. The last point is placed on
+λ = λ_stop exactly by replacing the arclength equation with λ − λ_stop = 0.
+
+Along the branch every accepted point is a checked orbit
+(:func:`hybrid.shooting.orbit_at`) with its Floquet multipliers
+(:func:`hybrid.floquet.floquet`). Between consecutive points the branch
+reports
+
+* **stability changes**: the spectral radius of the non-trivial multipliers
+  crosses 1; the multiplier that crosses is classified as leaving the unit
+  circle through +1 (a fold/saddle-node), through −1 (a period-doubling) or
+  as a complex pair (a Neimark–Sacker/torus bifurcation); its location is
+  interpolated linearly in λ between the two points;
+* **folds**: the λ-component of the tangent changes sign; beyond the fold
+  the orbit of this sequence does not exist, and the branch returns as a
+  second (generically unstable) orbit;
+* **mode-sequence changes**: the corrected point is a solution of c = 0 but
+  not an orbit of the hybrid system (a segment's duration goes negative, a
+  guard that must not fire crosses, the firing guard grazes, or an outcome
+  stops being admissible). The boundary is located by bisection in the
+  arclength step; just past it the sequence is re-detected by simulating
+  the hybrid system from the last orbit's section state for
+  ``redetect_periods`` forcing periods at the new parameter; the modes that
+  appear or vanish are reported (e.g. a flight phase vanishing), the orbit
+  of the new sequence is solved, and the continuation goes on with it. When
+  the simulation finds no periodic orbit of the same period (it settles to
+  another motion, or does not settle), the branch ends and says so.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Callable
+
+import casadi as ca
+import numpy as np
+
+from cargo_opt.hybrid.floquet import FloquetResult, floquet
+from cargo_opt.hybrid.shooting import (
+    ShootingOptions,
+    ShootingProblem,
+    ShootingResult,
+    orbit_at,
+    sequence_from_simulation,
+    solve_periodic_orbit,
+)
+from cargo_opt.hybrid.system import HybridSystem
+
+#: Largest change of the section state and durations [state units, s] across a sequence boundary that
+#: counts as "the same orbit" (the simulation returned to where the branch stopped).
+JUMP_TOLERANCE = 1e-6
+
+#: A chord iteration must shrink the corrector residual by this factor, or the Jacobian is re-evaluated.
+CHORD_CONTRACTION = 0.3
+
+#: Kinds of :class:`BranchEvent`.
+EVENT_KINDS = ("stability_loss", "stability_gain", "fold", "sequence_change", "end")
+
+
+@dataclass(frozen=True)
+class ContinuationOptions:
+    """Settings of :func:`continue_orbit` (steps in scaled units λ̃ = λ / parameter_scale).
+
+    ``parameter_scale`` defaults to max(|λ_start|, |λ_stop − λ_start|).
+    ``max_corrector_iterations`` bounds each Newton correction and
+    ``corrector_tolerance`` is its target max |c| (the shooting residual's
+    units: states, seconds). ``locate_iterations`` bisections place a
+    mode-sequence boundary; ``redetect_periods`` forcing periods are simulated
+    to find the sequence past it (``redetect_rtol`` its tolerance), at least
+    ``redetect_offset`` (scaled) beyond the boundary.
+    ``shooting`` configures the integrators and consistency checks of every
+    point.
+    """
+
+    step: float = 0.02
+    min_step: float = 1e-5
+    max_step: float = 0.2
+    growth: float = 1.5
+    fast_iterations: int = 4
+    max_points: int = 300
+    max_corrector_iterations: int = 12
+    corrector_tolerance: float = 1e-11
+    parameter_scale: float | None = None
+    locate_iterations: int = 12
+    redetect_offset: float = 0.005
+    redetect_periods: int = 60
+    redetect_rtol: float = 1e-10
+    shooting: ShootingOptions = field(default_factory=ShootingOptions)
+
+    def __post_init__(self):
+        if not 0 < self.min_step <= self.step <= self.max_step:
+            raise ValueError("need 0 < min_step <= step <= max_step")
+        if self.growth <= 1:
+            raise ValueError("growth must exceed 1")
+
+
+@dataclass
+class BranchPoint:
+    """One orbit on the branch: the parameter value, the orbit, its multipliers."""
+
+    parameter: float
+    orbit: ShootingResult
+    stability: FloquetResult
+    #: dλ/ds of the branch tangent here (its sign flips at a fold).
+    direction: float
+
+    @property
+    def spectral_radius(self) -> float:
+        return self.stability.spectral_radius
+
+
+@dataclass(frozen=True)
+class BranchEvent:
+    """Something that happens between two points of the branch (see the module docs).
+
+    ``parameter`` is the estimated location, ``bracket`` the two parameter
+    values it lies between, ``crossing`` for stability changes ``"+1"``,
+    ``"-1"`` or ``"complex pair"``; ``detail`` is a sentence for reports.
+    """
+
+    kind: str
+    parameter: float
+    bracket: tuple[float, float]
+    detail: str
+    crossing: str | None = None
+
+    def as_dict(self) -> dict:
+        return {"kind": self.kind, "parameter": self.parameter, "bracket": list(self.bracket),
+                "crossing": self.crossing, "detail": self.detail}
+
+
+@dataclass
+class Branch:
+    """A continued branch: its points in order, the events along it, and how it ended."""
+
+    parameter: str
+    points: list[BranchPoint]
+    events: list[BranchEvent]
+    status: str  # "reached_stop", "branch_ends", "left_interval", "max_points"
+    message: str
+
+    @property
+    def parameters(self) -> np.ndarray:
+        return np.array([pt.parameter for pt in self.points])
+
+
+# --------------------------------------------------------------------------- the augmented system
+
+
+class _Augmented:
+    """c(z, λ) and its Jacobian [c_z, c_λ] for one shooting problem and one parameter index."""
+
+    def __init__(self, problem: ShootingProblem, p: np.ndarray, index: int, scale: float):
+        self.problem, self.index, self.scale = problem, index, scale
+        self.p = np.asarray(p, float).copy()
+        z = ca.MX.sym("z", problem.layout.size)
+        lam = ca.MX.sym("lambda")
+        p_sym = ca.vertcat(ca.DM(self.p[:index]), lam * scale, ca.DM(self.p[index + 1:]))
+        c = problem.residual(z, p_sym)
+        self.jacobian_function = ca.Function("augmented_jacobian", [z, lam], [ca.jacobian(c, z),
+                                                                              ca.jacobian(c, lam)])
+
+    def params(self, lam: float) -> np.ndarray:
+        p = self.p.copy()
+        p[self.index] = lam * self.scale
+        return p
+
+    def residual(self, y: np.ndarray) -> np.ndarray:
+        """c at y = (z, λ̃) (one integration of every node interval, no sensitivities)."""
+        return np.asarray(self.problem.residual(y[:-1], self.params(y[-1]))).ravel()
+
+    def jacobian(self, y: np.ndarray) -> np.ndarray:
+        """[c_z, c_λ̃] at y (forward sensitivities of every node interval; ~40× the cost of c)."""
+        jz, jl = self.jacobian_function(y[:-1], y[-1])
+        return np.hstack([np.asarray(jz), np.asarray(jl)])
+
+
+def _tangent(jacobian: np.ndarray, previous: np.ndarray | None, forward: float) -> np.ndarray:
+    """Unit null vector of the (n × n+1) Jacobian, oriented along ``previous`` (or dλ̃ of sign ``forward``)."""
+    _, _, vt = np.linalg.svd(jacobian)
+    t = vt[-1]
+    sign = np.sign(t @ previous) if previous is not None else np.sign(t[-1]) * np.sign(forward)
+    return t * (sign if sign != 0 else 1.0)
+
+
+def _correct(aug: _Augmented, y0: np.ndarray, extra: Callable[[np.ndarray], tuple[float, np.ndarray]],
+             jacobian: np.ndarray, options: ContinuationOptions) -> tuple[np.ndarray | None, int]:
+    """Chord-Newton on [c(y); extra(y)] = 0 from y0; returns (y, iterations), y None on failure.
+
+    The iterations reuse ``jacobian`` (the branch Jacobian at the last point)
+    while the residual falls at least ``CHORD_CONTRACTION`` per iteration, and
+    re-evaluate it at the iterate when it does not (then plain Newton). The
+    point is accepted at max |r| ≤ corrector_tolerance, or when the residual
+    stops falling at max |r| ≤ the shooting solver's max_residual (the
+    integration noise floor stalls the last digits).
+    """
+    y, jac, fresh, previous = y0.copy(), jacobian, False, math.inf
+    norm = math.inf
+    for iteration in range(1, options.max_corrector_iterations + 1):
+        try:
+            c = aug.residual(y)
+        except RuntimeError:  # the integrator failed at this iterate
+            return None, iteration
+        e, de = extra(y)
+        residual = np.concatenate([c, [e]])
+        if not np.all(np.isfinite(residual)):
+            return None, iteration
+        norm = float(np.max(np.abs(residual)))
+        if norm <= options.corrector_tolerance:
+            return y, iteration - 1
+        if norm > CHORD_CONTRACTION * previous:
+            if fresh or norm <= options.shooting.max_residual:  # the integration noise floor, or a failure
+                break
+            try:
+                jac, fresh = aug.jacobian(y), True
+            except RuntimeError:
+                return None, iteration
+        else:
+            fresh = False
+        previous = norm
+        try:
+            y = y + np.linalg.solve(np.vstack([jac, de]), -residual)
+        except np.linalg.LinAlgError:
+            return None, iteration
+    ok = norm <= max(options.corrector_tolerance, options.shooting.max_residual)
+    return (y, options.max_corrector_iterations) if ok else (None, options.max_corrector_iterations)
+
+
+# --------------------------------------------------------------------------- the driver
+
+
+class _Continuation:
+    """State of one continuation run (see :func:`continue_orbit`)."""
+
+    def __init__(self, system: HybridSystem, parameter: str, stop: float, options: ContinuationOptions,
+                 redetect: Callable[[ShootingResult, np.ndarray], ShootingResult] | None):
+        self.system, self.parameter, self.stop, self.options = system, parameter, float(stop), options
+        self.index = system.parameter_names.index(parameter)
+        self.redetect = redetect or (lambda orbit, p: redetect_by_simulation(system, orbit, p, options))
+        self.points: list[BranchPoint] = []
+        self.events: list[BranchEvent] = []
+
+    # -- setting up a branch piece on one mode sequence
+
+    def start(self, orbit: ShootingResult) -> None:
+        start = float(orbit.p[self.index])
+        self.low, self.high = sorted((start, self.stop)) if self.stop != start else (start, start)
+        span = abs(self.stop - start)
+        self.scale = self.options.parameter_scale or max(abs(start), span, 1e-12)
+        self.forward = math.copysign(1.0, self.stop - start)
+        self.adopt(orbit, None)
+
+    def adopt(self, orbit: ShootingResult, previous_tangent: np.ndarray | None) -> None:
+        """Make ``orbit`` (converged, consistent) the current point, on its own shooting problem."""
+        problem = ShootingProblem(self.system, orbit.as_guess(), orbit.p, orbit.translation, self.options.shooting)
+        self.aug = _Augmented(problem, orbit.p, self.index, self.scale)
+        self.y = np.concatenate([orbit.z, [orbit.p[self.index] / self.scale]])
+        self.jac = jac = self.aug.jacobian(self.y)
+        if previous_tangent is not None and previous_tangent.size != self.y.size:
+            previous_tangent = None  # a new sequence has other unknowns: orient by the parameter direction
+        self.t = _tangent(jac, previous_tangent, self.forward if previous_tangent is None else 1.0)
+        if previous_tangent is None and self.points:
+            self.t *= math.copysign(1.0, self.t[-1]) * math.copysign(1.0, self.points[-1].direction)
+        self.record(orbit)
+
+    def record(self, orbit: ShootingResult) -> BranchPoint:
+        point = BranchPoint(float(orbit.p[self.index]), orbit, floquet(orbit), float(self.t[-1]))
+        if self.points:
+            self.compare(self.points[-1], point)
+        self.points.append(point)
+        return point
+
+    # -- events between two accepted points
+
+    def compare(self, a: BranchPoint, b: BranchPoint) -> None:
+        if a.stability.stable != b.stability.stable:
+            ra, rb = a.spectral_radius, b.spectral_radius
+            where = a.parameter + (1 - ra) / (rb - ra) * (b.parameter - a.parameter) if rb != ra else b.parameter
+            unstable = b if a.stability.stable else a
+            crossing = crossing_type(unstable.stability)
+            kind = "stability_loss" if a.stability.stable else "stability_gain"
+            verb = "loses" if kind == "stability_loss" else "regains"
+            self.events.append(BranchEvent(kind, where, (a.parameter, b.parameter),
+                                           f"the orbit {verb} stability at {self.parameter} ≈ {where:.6g}: "
+                                           f"a multiplier crosses the unit circle {_crossing_text(crossing)} "
+                                           f"(spectral radius {ra:.4f} → {rb:.4f})", crossing))
+        if a.direction * b.direction < 0:
+            where = max(a.parameter, b.parameter) if a.direction > 0 else min(a.parameter, b.parameter)
+            self.events.append(BranchEvent("fold", where, (a.parameter, b.parameter),
+                                           f"fold at {self.parameter} ≈ {where:.6g}: the orbit of this mode "
+                                           f"sequence does not exist beyond it; the branch turns back"))
+
+    # -- stepping
+
+    def arclength_step(self, step: float) -> tuple[np.ndarray | None, int]:
+        y_k, t_k = self.y, self.t
+
+        def arclength(y):
+            return float(t_k @ (y - y_k) - step), t_k
+
+        return _correct(self.aug, y_k + step * t_k, arclength, self.jac, self.options)
+
+    def parameter_step(self, lam: float) -> tuple[np.ndarray | None, int]:
+        """Correct at λ̃ = lam exactly (predictor along the tangent to that λ̃)."""
+        e = np.zeros_like(self.y)
+        e[-1] = 1.0
+        step = (lam - self.y[-1]) / self.t[-1] if abs(self.t[-1]) > 1e-12 else 0.0
+        return _correct(self.aug, self.y + step * self.t, lambda y: (float(y[-1] - lam), e), self.jac,
+                        self.options)
+
+    def orbit_of(self, y: np.ndarray, iterations: int) -> ShootingResult:
+        return orbit_at(self.aug.problem, y[:-1], self.aug.params(y[-1]), "continuation", iterations)
+
+    def advance(self, y: np.ndarray, orbit: ShootingResult) -> None:
+        self.jac = self.aug.jacobian(y)
+        self.t = _tangent(self.jac, self.t, 1.0)
+        self.y = y
+        self.record(orbit)
+
+    def locate_boundary(self, step: float, bad_orbit: ShootingResult) -> tuple[
+            tuple[np.ndarray, ShootingResult] | None, ShootingResult]:
+        """Bisect the arclength step between the current point and an inconsistent orbit ``step`` away.
+
+        Returns the last consistent (y, orbit) found (None if none beyond the
+        current point) and the first inconsistent orbit past it.
+        """
+        good, bad, last_good = 0.0, step, None
+        for _ in range(self.options.locate_iterations):
+            middle = (good + bad) / 2
+            y, iterations = self.arclength_step(middle)
+            if y is None:
+                bad = middle
+                continue
+            orbit = self.orbit_of(y, iterations)
+            if orbit.status == "converged":
+                good, last_good = middle, (y, orbit)
+            elif orbit.status == "inconsistent_sequence":
+                bad, bad_orbit = middle, orbit
+            else:
+                bad = middle
+        return last_good, bad_orbit
+
+    def run(self, orbit: ShootingResult) -> Branch:
+        options = self.options
+        self.start(orbit)
+        step = options.step
+        while len(self.points) < options.max_points:
+            lam_now = self.y[-1] * self.scale
+            stop_scaled = self.stop / self.scale
+            predicted = (self.y + step * self.t)[-1] * self.scale
+            if self.t[-1] * self.forward > 0 and (predicted - self.stop) * self.forward >= 0:
+                y, iterations = self.parameter_step(stop_scaled)
+                landing = True
+            else:
+                y, iterations = self.arclength_step(step)
+                landing = False
+            if y is None:
+                step /= 2
+                if step < options.min_step:
+                    return self.finish("branch_ends", f"the corrector fails below the least step near "
+                                                      f"{self.parameter} = {lam_now:.6g}")
+                continue
+            candidate = self.orbit_of(y, iterations)
+            if candidate.status == "not_converged":
+                step /= 2
+                if step < options.min_step:
+                    return self.finish("branch_ends", f"no converged orbit below the least step near "
+                                                      f"{self.parameter} = {lam_now:.6g}: {candidate.message}")
+                continue
+            if candidate.status == "inconsistent_sequence":
+                ended = self.change_sequence(step if not landing else abs(stop_scaled - self.y[-1]) /
+                                             max(abs(self.t[-1]), 1e-12), candidate)
+                if ended is not None:
+                    return ended
+                step = options.step
+                continue
+            self.advance(y, candidate)
+            if landing:
+                return self.finish("reached_stop", f"reached {self.parameter} = {self.stop:g}")
+            lam = self.points[-1].parameter
+            if not self.low - 1e-9 * self.scale <= lam <= self.high + 1e-9 * self.scale:
+                return self.finish("left_interval", f"the branch left [{self.low:g}, {self.high:g}] at "
+                                                    f"{self.parameter} = {lam:.6g} after a fold")
+            if iterations <= options.fast_iterations:
+                step = min(step * options.growth, options.max_step)
+        return self.finish("max_points", f"stopped after {options.max_points} points")
+
+    def change_sequence(self, step: float, candidate: ShootingResult) -> Branch | None:
+        """Locate the boundary, re-detect the sequence past it and continue there; a Branch if it ends."""
+        last_good, bad_orbit = self.locate_boundary(step, candidate)
+        if last_good is not None:
+            self.advance(*last_good)
+        boundary = self.points[-1].parameter
+        reason = bad_orbit.violations
+        direction = math.copysign(1.0, self.points[-1].direction)
+        offset = max(abs(float(bad_orbit.p[self.index]) - boundary), self.options.redetect_offset * self.scale)
+        lam_past = boundary + direction * offset
+        p_past = self.aug.params(lam_past / self.scale)
+        last = self.points[-1].orbit
+        old = last.sequence
+        try:
+            new_orbit = self.redetect(self.points[-1].orbit, p_past)
+        except (ValueError, RuntimeError) as err:
+            new_orbit, failure = None, _short(str(err))
+        else:
+            failure = _short(new_orbit.message) if not new_orbit.success else ""
+        bracket = (boundary, float(lam_past))
+        if new_orbit is None or not new_orbit.success:
+            detail = (f"the mode sequence breaks at {self.parameter} ≈ {boundary:.6g} "
+                      f"({_first(reason)}), and no periodic orbit of the same period follows: {failure}")
+            self.events.append(BranchEvent("end", boundary, bracket, detail))
+            return self.finish("branch_ends", detail)
+        if new_orbit.sequence == old:
+            moving = [i for i in range(self.system.nx) if i not in last.translation]
+            jump = float(np.max(np.abs(np.concatenate([new_orbit.x_section[moving] - last.x_section[moving],
+                                                        new_orbit.durations - last.durations]))))
+            if jump <= JUMP_TOLERANCE:
+                detail = (f"at {self.parameter} ≈ {boundary:.6g} the orbit becomes inconsistent "
+                          f"({_first(reason)}) while the simulation at {lam_past:.6g} settles on the same "
+                          f"orbit; the branch cannot be continued")
+                self.events.append(BranchEvent("end", boundary, bracket, detail))
+                return self.finish("branch_ends", detail)
+            change = (f"the orbit jumps to another orbit of the same mode sequence (section state and "
+                      f"durations change by up to {jump:.3g})")
+        else:
+            change = describe_sequence_change(old.modes, new_orbit.sequence.modes)
+        self.events.append(BranchEvent(
+            "sequence_change", boundary, bracket,
+            f"at {self.parameter} ≈ {boundary:.6g} ({_first(reason)}): {change}; "
+            f"now {new_orbit.sequence.describe()}"))
+        self.adopt(new_orbit, self.t)
+        return None
+
+    def finish(self, status: str, message: str) -> Branch:
+        return Branch(self.parameter, self.points, self.events, status, message)
+
+
+def continue_orbit(system: HybridSystem, orbit: ShootingResult, parameter: str, stop: float,
+                   options: ContinuationOptions | None = None,
+                   redetect: Callable[[ShootingResult, np.ndarray], ShootingResult] | None = None) -> Branch:
+    """Continue the converged ``orbit`` in ``parameter`` from its value in ``orbit.p`` towards ``stop``.
+
+    ``redetect(last_orbit, p)`` finds the orbit past a mode-sequence
+    boundary (default :func:`redetect_by_simulation`). Raises ``ValueError``
+    when the starting orbit is not converged or the parameter is unknown.
+    """
+    if not orbit.success:
+        raise ValueError(f"continuation needs a converged orbit to start from: {orbit.message}")
+    if parameter not in system.parameter_names:
+        raise ValueError(f"{system.name}: unknown parameter {parameter!r}; known: "
+                         f"{', '.join(system.parameter_names)}")
+    return _Continuation(system, parameter, stop, options or ContinuationOptions(), redetect).run(orbit)
+
+
+# --------------------------------------------------------------------------- re-detection and descriptions
+
+
+def redetect_by_simulation(system: HybridSystem, orbit: ShootingResult, p: np.ndarray,
+                           options: ContinuationOptions) -> ShootingResult:
+    """The periodic orbit the hybrid system settles into at p, simulated from ``orbit``'s section state.
+
+    Forced orbits only: simulates ``redetect_periods`` orbit periods from
+    (t_section, x_section) and shoots the last one. Raises ``ValueError``
+    when the simulation fails or its last period does not fit a sequence.
+    """
+    from cargo_opt.hybrid.simulate import simulate  # the simulator imports nothing from here
+
+    if orbit.sequence.autonomous:
+        raise ValueError("re-detection by simulation needs a forced orbit (a stroboscopic section)")
+    problem = orbit.problem
+    period = problem.period(p)
+    t0 = problem.section_time(p)
+    periods = options.redetect_periods
+    step = period / 200
+    sim = simulate(system, orbit.x_section, orbit.sequence.modes[0], t0 + periods * period, p, t0=t0,
+                   rtol=options.redetect_rtol, atol=options.redetect_rtol * 1e-2, output_step=step)
+    if not sim.ok:
+        raise ValueError(f"the simulation past the boundary failed: {sim.message}")
+    t_start = t0 + (periods - orbit.sequence.periods) * period
+    t_start = float(sim.t[np.argmin(np.abs(sim.t - t_start))])
+    guess = sequence_from_simulation(sim, t_start, orbit.sequence.periods, period / orbit.sequence.periods)
+    return solve_periodic_orbit(system, p, guess, translation=orbit.translation, options=options.shooting)
+
+
+def describe_sequence_change(old: tuple[str, ...], new: tuple[str, ...]) -> str:
+    """Which phases appear or vanish between two mode sequences, e.g. ``"a flight phase vanishes"``."""
+    before, after = Counter(old[:-1] or old), Counter(new[:-1] or new)
+    parts = [f"{'a' if n == 1 else n} {mode} phase{'s' if n > 1 else ''} vanish{'es' if n == 1 else ''}"
+             for mode, n in (before - after).items()]
+    parts += [f"{'a' if n == 1 else n} {mode} phase{'s' if n > 1 else ''} appear{'s' if n == 1 else ''}"
+              for mode, n in (after - before).items()]
+    return ", ".join(parts) or "the phases reorder"
+
+
+def crossing_type(stability: FloquetResult) -> str:
+    """How the largest non-trivial multiplier lies: ``"+1"``, ``"-1"`` or ``"complex pair"``."""
+    mu = stability.nontrivial[0]
+    if abs(mu.imag) > 1e-6 * max(abs(mu), 1e-300):
+        return "complex pair"
+    return "+1" if mu.real > 0 else "-1"
+
+
+def _crossing_text(crossing: str) -> str:
+    return {"+1": "through +1", "-1": "through -1", "complex pair": "as a complex pair"}[crossing]
+
+
+def _short(message: str) -> str:
+    """A solver message without CasADi's call-stack lines: its first line and its last line."""
+    lines = [line for line in message.splitlines() if line.strip()]
+    if len(lines) <= 2:
+        return message
+    return f"{lines[0]} … {lines[-1].split(': ')[-1]}"
+
+
+def _first(violations: tuple[str, ...]) -> str:
+    return violations[0] if violations else "no violation recorded"
