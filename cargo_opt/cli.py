@@ -1,9 +1,10 @@
-"""The ``cargo-opt`` command line: ``info``, ``simulate``, ``solve``, ``validate``, ``list``, ``kinds``.
+"""The ``cargo-opt`` command line: ``info``, ``simulate``, ``orbit``, ``solve``, ``validate``, ``list``, ``kinds``.
 
 Exit codes: 0 success; 2 bad input (a problem file, a parameter, an
 option), reported as one line on stderr without a traceback; 1 a
 computation that failed for valid input (e.g. no standing equilibrium for
-the given parameters, a sweep log that belongs to another problem); 130 a
+the given parameters, a sweep log that belongs to another problem, a
+periodic orbit the solver did not find); 130 a
 sweep stopped by Ctrl-C, with the command that resumes it.
 """
 
@@ -20,12 +21,15 @@ from typing import Sequence
 from cargo_opt import __version__
 from cargo_opt.analysis.model_cache import cargo_model
 from cargo_opt.analysis.natural_frequency import AnalysisError, analyse_payload
+from cargo_opt.analysis.gait import find_gait
 from cargo_opt.analysis.protocol import Protocol, run
 from cargo_opt.analysis.sweep import EXECUTORS, SweepError, SweepInterrupted
+from cargo_opt.hybrid.shooting import SOLVERS, ShootingOptions
 from cargo_opt.models.cargo import CargoModel, CargoParameters, ParameterError
 from cargo_opt.problems import ProblemError, kinds, load_parameters, load_problem, solve
 from cargo_opt.problems.schema import describe
 from cargo_opt.report.jsonfile import dumps
+from cargo_opt.report.orbit_summary import cli_record, gait_text
 from cargo_opt.report.run_summary import run_text
 from cargo_opt.report.standing import standing_record, standing_text
 
@@ -97,6 +101,20 @@ def run_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def run_orbit(args: argparse.Namespace) -> int:
+    parameters = load_parameters(args.parameters) if args.parameters else CargoParameters()
+    protocol = Protocol(cycles=args.cycles, analysed=max(1, args.cycles // 2))
+    model = cargo_model(parameters.as_dict())
+    gait = find_gait(model, args.payload, args.amplitude, args.frequency, protocol=protocol,
+                     options=ShootingOptions(nodes_per_segment=args.nodes, solver=args.solver))
+    print(dumps(cli_record(gait, model.parameter_names)) if args.json
+          else gait_text(gait, args.amplitude, args.frequency))
+    if not gait.success:
+        print(f"cargo-opt: orbit failed: {gait.status}: {gait.message}", file=sys.stderr)
+        return 1
+    return 0
+
+
 def _with_execution(problem, args: argparse.Namespace):
     """``problem`` with the ``--executor/--workers/--address`` options applied to its ``execution`` section."""
     given = {key: value for key, value in (("executor", args.executor), ("workers", args.workers),
@@ -131,6 +149,9 @@ def run_solve(args: argparse.Namespace) -> int:
     print(f"{args.file}: {problem.description or problem.kind.summary}" + (" (quick form)" if args.quick else ""))
     print(solved.summary)
     print(f"wrote {_shown(directory)}/: {', '.join(f.name for f in solved.files)}")
+    if solved.failure:
+        print(f"cargo-opt: solve failed: {solved.failure}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -177,6 +198,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Optimal design and periodic-orbit analysis of the Cargo one-legged hopper.",
         epilog="examples:\n  cargo-opt solve problems/natural_frequency.yaml\n  cargo-opt info --payload 100\n"
                "  cargo-opt simulate --payload 100 --amplitude 18 --frequency 2.62\n"
+               "  cargo-opt orbit --payload 100 --amplitude 30 --frequency 2.6\n"
                "  cargo-opt list\n\nRun 'cargo-opt COMMAND --help' for each command's options.")
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -215,6 +237,33 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--json", action="store_true",
                           help="print one JSON object (classification, reason, tcot, speed, ...) instead of a table")
     simulate.set_defaults(handler=run_simulate)
+
+    orbit = commands.add_parser(
+        "orbit", formatter_class=_FORMATTER, help="one gait as an exact periodic orbit: multipliers, stability, TCOT",
+        description="Run the paper's protocol from standstill; from its settled cycles take the gait's mode "
+                    "sequence and a guess, solve the periodic orbit by multiple shooting, its Floquet multipliers "
+                    "from saltation matrices, and print the status, residual, mode sequence, multipliers, "
+                    "stability verdict and exact per-period metrics (TCOT, speed, ...). Exit code 1 when there is "
+                    "no orbit (the protocol run does not settle into running, or the solver does not converge).",
+        epilog="examples:\n  cargo-opt orbit --payload 100 --amplitude 30 --frequency 2.6\n"
+               "  cargo-opt orbit --payload 100 --amplitude 30 --frequency 2.6 --nodes 3 --json\n"
+               "  cargo-opt solve problems/floquet_100kg.yaml   # the same gait with files, figures and checks")
+    orbit.add_argument("--payload", type=_payload, required=True, metavar="KG", help="payload mass [kg], >= 0")
+    orbit.add_argument("--amplitude", type=_number("N m"), required=True, metavar="NM",
+                       help="hip torque amplitude A [N m]")
+    orbit.add_argument("--frequency", type=_number("Hz", positive=True), required=True, metavar="HZ",
+                       help="hip torque frequency f [Hz]")
+    orbit.add_argument("--nodes", type=_positive_int, default=ShootingOptions.nodes_per_segment, metavar="N",
+                       help=f"shooting nodes per segment (default {ShootingOptions.nodes_per_segment})")
+    orbit.add_argument("--solver", choices=SOLVERS, default=ShootingOptions.solver,
+                       help=f"shooting solver (default {ShootingOptions.solver})")
+    orbit.add_argument("--cycles", type=_positive_int, default=Protocol.cycles, metavar="N",
+                       help=f"torque cycles of the protocol run that gives the guess (default {Protocol.cycles})")
+    orbit.add_argument("--parameters", metavar="FILE.yaml", help="YAML mapping of parameter overrides")
+    orbit.add_argument("--json", action="store_true",
+                       help="print one JSON object (status, residual, multipliers, stable, spectral_radius, tcot, "
+                            "speed, period, sequence, ...) instead of tables")
+    orbit.set_defaults(handler=run_orbit)
 
     solve_cmd = commands.add_parser(
         "solve", formatter_class=_FORMATTER, help="solve a problem file and write its results",

@@ -33,7 +33,8 @@ from test_shooting import (
 )
 
 from cargo_opt.hybrid import simulate
-from cargo_opt.hybrid.floquet import floquet
+from cargo_opt.hybrid.floquet import (floquet, moved_section, multiplier_distance, multipliers_at_sections,
+                                      poincare_map_finite_differences)
 from cargo_opt.hybrid.system import saltation_function
 from cargo_opt.hybrid.shooting import ShootingOptions, sequence_from_simulation, solve_periodic_orbit
 from cargo_opt.models.bouncing_ball import bouncing_ball
@@ -128,25 +129,15 @@ def gait(cargo):
     return run_result, p, orbit, floquet(orbit)
 
 
-def stroboscopic_jacobian(system, orbit, p, step: float = 3e-5) -> np.ndarray:
-    """Central differences of the event-driven simulator's map x(t_s) -> x(t_s + T), tight tolerances."""
-    columns = []
-    for j in range(system.nx):
-        delta = np.eye(system.nx)[j] * step
-        ends = [simulate(system, orbit.x_section + s, orbit.sequence.modes[0], orbit.t_section + CARGO_PERIOD, p,
-                         t0=orbit.t_section, rtol=1e-12, atol=1e-12, event_time_tol=1e-12) for s in (delta, -delta)]
-        assert all(e.ok for e in ends) and len({len(e.events) for e in ends}) == 1
-        columns.append((ends[0].x_final - ends[1].x_final) / (2 * step))
-    return np.column_stack(columns)
-
-
-def test_cargo_multipliers_agree_with_finite_differences_of_the_simulator(cargo, gait):
-    _, p, orbit, analysis = gait
-    numeric = stroboscopic_jacobian(cargo.system, orbit, p)
+def test_cargo_multipliers_agree_with_finite_differences_of_the_simulator(gait):
+    _, _, orbit, analysis = gait
+    numeric = poincare_map_finite_differences(orbit)
+    assert numeric.ok, numeric.problems
     scale = np.abs(analysis.monodromy).max()
-    assert np.abs(numeric - analysis.monodromy).max() <= 1e-5 * scale
-    numeric_multipliers = np.linalg.eigvals(numeric[1:, 1:])  # x_C removed
-    np.testing.assert_allclose(ordered(numeric_multipliers), ordered(analysis.nontrivial), atol=1e-5)
+    assert np.abs(numeric.jacobian - analysis.monodromy).max() <= 1e-5 * scale
+    assert numeric.multipliers.size == 7  # x_C removed
+    np.testing.assert_allclose(ordered(numeric.multipliers), ordered(analysis.nontrivial), atol=1e-5)
+    assert multiplier_distance(numeric.multipliers, analysis.nontrivial) <= 1e-5
 
 
 def test_cargo_gait_is_stable_with_one_drift_and_three_zero_multipliers(gait):
@@ -184,3 +175,68 @@ def test_simulation_approaches_the_gait_at_the_rate_of_the_leading_multiplier(ga
                 for k in cycles]
     rate = np.exp(np.polyfit(cycles, np.log(distance), 1)[0])
     assert rate == pytest.approx(analysis.spectral_radius, abs=0.03)
+
+
+# --------------------------------------------------------------------------- the independent checks as library functions
+
+
+@pytest.mark.parametrize("which", ["stable", "saddle"])
+def test_table_monodromy_equals_finite_differences_of_the_simulator(which):
+    """The reference model: M from saltation matrices against the simulator's own stroboscopic map."""
+    system = bouncing_ball(G, E, A, F)
+    result = solve_periodic_orbit(system, system.parameters(), table_guess(table_orbits()[which], 0.3))
+    assert result.success, result.message
+    analysis = floquet(result)
+    numeric = poincare_map_finite_differences(result, step=1e-6)
+    assert numeric.ok, numeric.problems
+    np.testing.assert_allclose(numeric.jacobian, analysis.monodromy, atol=1e-5 * np.abs(analysis.monodromy).max())
+    assert multiplier_distance(numeric.multipliers, analysis.nontrivial) <= 1e-5
+
+
+def test_finite_differences_name_a_perturbation_that_changes_the_event_count():
+    """A step large enough to skip the impact is reported, not silently differenced."""
+    system = bouncing_ball(G, E, A, F)
+    result = solve_periodic_orbit(system, system.parameters(), table_guess(table_orbits()["stable"], 0.3))
+    numeric = poincare_map_finite_differences(result, step=0.5)
+    assert not numeric.ok
+    assert any("events instead of 1" in problem for problem in numeric.problems)
+
+
+def test_multiplier_distance_pairs_the_closest_multipliers():
+    first = np.array([0.5 + 0.2j, 0.5 - 0.2j, 0.1, 0.0])
+    assert multiplier_distance(first, first[::-1] + 1e-9) == pytest.approx(1e-9, rel=1e-6)
+    assert multiplier_distance(first, np.array([0.5 + 0.2j, 0.5 - 0.2j, 0.1, 0.3])) == pytest.approx(0.3)
+    with pytest.raises(ValueError, match="cannot pair 4 multipliers with 3"):
+        multiplier_distance(first, first[:3])
+
+
+@pytest.mark.parametrize("offset", [0.2, 0.55, 0.9])
+def test_a_moved_section_of_the_table_orbit_is_the_same_orbit(offset):
+    """The moved guess solves its own shooting problem already, and its multipliers are the closed form's."""
+    orbit = table_orbits()["stable"]
+    system = bouncing_ball(G, E, A, F)
+    result = solve_periodic_orbit(system, system.parameters(), table_guess(orbit, 0.3))
+    guess = moved_section(result, offset)
+    assert guess.t_section == pytest.approx(result.t_section + offset * T, abs=1e-15)
+    assert guess.durations.sum() == pytest.approx(T, abs=1e-14)
+    np.testing.assert_allclose(guess.states[0], table_state(orbit, (0.3 + offset) % 1 * T), atol=1e-10)
+    moved = multipliers_at_sections(result, [offset])[0]
+    assert moved.status == "converged", moved.message
+    assert moved.t_section == pytest.approx(guess.t_section, abs=1e-15)
+    np.testing.assert_allclose(ordered(moved.nontrivial), ordered(orbit["multipliers"]), atol=1e-6)
+    assert moved.distance <= 1e-9
+
+
+def test_a_moved_cargo_section_rotates_the_mode_sequence_and_keeps_the_multipliers(gait):
+    _, _, orbit, analysis = gait
+    guess = moved_section(orbit, 0.5)
+    assert guess.sequence.modes[0] == guess.sequence.modes[-1] != orbit.sequence.modes[0]
+    assert sorted(t.kind for t in guess.sequence.transitions) == sorted(t.kind for t in orbit.sequence.transitions)
+    # past the old section the events are the orbit's own one period later, moved by its forward shift
+    assert guess.states[-1][0] == pytest.approx(orbit.nodes[orbit.sequence.transitions.index(
+        guess.sequence.transitions[-1]) + 1, 0][0] + orbit.shift[0], abs=1e-12)
+    with pytest.raises(ValueError, match=r"in \[0, 1\)"):
+        moved_section(orbit, 1.0)
+    (moved,) = multipliers_at_sections(orbit, [0.5], reference=analysis)
+    assert moved.status == "converged", moved.message
+    assert moved.distance <= 1e-8

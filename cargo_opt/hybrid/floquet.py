@@ -45,17 +45,27 @@ round-off); they are counted, not a sign of a numerical problem.
 
 Verdict: stable iff every non-trivial multiplier has |μ| < 1; the margin is
 1 − (spectral radius of the non-trivial multipliers).
+
+Independent checks. :func:`poincare_map_finite_differences` differentiates
+the event-driven simulator's stroboscopic map by central differences (no
+saltation matrix, no shooting integrator: the simulator locates the events
+itself), to compare with M; :func:`moved_section` cuts a converged orbit at
+another phase, as the guess of a new solve whose multipliers must be the
+same (:func:`multipliers_at_sections` solves and compares them);
+:func:`multiplier_distance` compares two sets of multipliers.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 import scipy.linalg
+import scipy.optimize
 
-from cargo_opt.hybrid.shooting import ShootingResult
+from cargo_opt.hybrid.shooting import ModeSequence, OrbitGuess, ShootingOptions, ShootingResult, \
+    solve_periodic_orbit
+from cargo_opt.hybrid.simulate import simulate
 from cargo_opt.hybrid.system import saltation_function
 
 
@@ -219,3 +229,163 @@ def _match_directions(vectors: np.ndarray, directions: list[np.ndarray]) -> list
         cosines[chosen] = -1.0
         chosen.append(int(np.argmax(cosines)))
     return chosen
+
+
+# --------------------------------------------------------------------------- independent checks
+
+
+@dataclass(frozen=True)
+class FiniteDifferenceMap:
+    """Central differences of the simulator's stroboscopic map x(t_s) -> x(t_s + k·T).
+
+    ``jacobian`` (nx × nx) approximates the monodromy M; ``multipliers`` are
+    the eigenvalues of its reduced form (translation rows and columns
+    deleted, as :attr:`FloquetResult.poincare_jacobian`), descending
+    modulus. ``step`` is the state perturbation, ``rtol``/``atol``/
+    ``event_time_tol`` the simulator's settings; ``problems`` names every
+    perturbed run that failed or saw a different number of events than the
+    orbit (then the differences straddle a change of the mode sequence and
+    mean nothing), empty when all is well.
+    """
+
+    jacobian: np.ndarray
+    multipliers: np.ndarray
+    step: float
+    rtol: float
+    atol: float
+    event_time_tol: float
+    problems: tuple[str, ...]
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+
+def poincare_map_finite_differences(orbit: ShootingResult, step: float = 3e-5, rtol: float = 1e-12,
+                                    atol: float = 1e-12, event_time_tol: float = 1e-12) -> FiniteDifferenceMap:
+    """Differentiate the simulator's stroboscopic map at a forced orbit's section by central differences.
+
+    Column j is (P(x_s + step·e_j) − P(x_s − step·e_j)) / (2·step), P the
+    state after simulating one orbit period (k·T) from t_section. The
+    truncation error is O(step²) and the simulator's error enters as
+    tol/step, so the default step suits tolerances near 1e-12.
+    """
+    if orbit.problem is None or orbit.sequence.autonomous:
+        raise ValueError("finite differences of the stroboscopic map need a forced orbit with its problem")
+    system, p = orbit.problem.system, orbit.p
+    t0 = orbit.t_section
+    t_end = t0 + float(orbit.problem.period(p))
+    events = len(orbit.sequence.transitions)
+    columns, problems = [], []
+    for j in range(system.nx):
+        delta = np.eye(system.nx)[j] * step
+        ends = []
+        for sign in (1.0, -1.0):
+            run = simulate(system, orbit.x_section + sign * delta, orbit.sequence.modes[0], t_end, p, t0=t0,
+                           rtol=rtol, atol=atol, event_time_tol=event_time_tol)
+            label = f"{'+' if sign > 0 else '-'}{system.state_names[j]}"
+            if not run.ok:
+                problems.append(f"{label}: {run.message}")
+            elif len(run.events) != events:
+                problems.append(f"{label}: {len(run.events)} events instead of {events}")
+            ends.append(run.x_final)
+        columns.append((ends[0] - ends[1]) / (2 * step))
+    jacobian = np.column_stack(columns)
+    keep = [i for i in range(system.nx) if i not in orbit.translation]
+    multipliers = np.linalg.eigvals(jacobian[np.ix_(keep, keep)])
+    return FiniteDifferenceMap(jacobian, multipliers[np.argsort(-np.abs(multipliers), kind="stable")], step, rtol,
+                               atol, event_time_tol, tuple(problems))
+
+
+def multiplier_distance(first: np.ndarray, second: np.ndarray) -> float:
+    """Largest |μ − ν| over the pairing of two equally long sets of multipliers that minimises the total distance."""
+    first, second = np.asarray(first).ravel(), np.asarray(second).ravel()
+    if first.size != second.size:
+        raise ValueError(f"cannot pair {first.size} multipliers with {second.size}")
+    if first.size == 0:
+        return 0.0
+    cost = np.abs(first[:, None] - second[None, :])
+    rows, cols = scipy.optimize.linear_sum_assignment(cost)
+    return float(cost[rows, cols].max())
+
+
+def moved_section(orbit: ShootingResult, offset: float) -> OrbitGuess:
+    """A forced orbit cut at the section t_section + offset·period, as the guess of a new solve.
+
+    ``offset`` ∈ [0, 1) is a fraction of the orbit period. The state at the
+    new section is integrated from the orbit's node before it (exact to the
+    integrator tolerance); the events of one period after it are the
+    orbit's own, those past the old section's return shifted by the orbit's
+    translation. Solving this guess gives the same orbit seen from another
+    section, so its non-trivial multipliers must be the same (module docs).
+    """
+    if orbit.problem is None or orbit.sequence.autonomous:
+        raise ValueError("only a forced orbit with its problem can be cut at another phase")
+    if not 0.0 <= offset < 1.0:
+        raise ValueError(f"the section offset is a fraction of the period in [0, 1), got {offset}")
+    problem, seq, p = orbit.problem, orbit.sequence, orbit.p
+    period = orbit.period
+    t_new = orbit.t_section + offset * period
+    starts = orbit.t_section + np.concatenate([[0.0], np.cumsum(orbit.durations)])
+    j = min(int(np.searchsorted(starts, t_new, side="right")) - 1, seq.segments - 1)
+    close = 1e-9 * max(1.0, abs(t_new))
+    if any(abs(t_new - t) < close for t in starts[1:-1]):
+        raise ValueError(f"the section t = {t_new:.9g} s coincides with an event; choose another offset")
+    shift = np.zeros(problem.system.nx)
+    shift[list(orbit.translation)] = orbit.shift
+    # one period of events after t_section, then the same events one period later
+    events = [(float(orbit.event_times[k]), k, orbit.nodes[k + 1, 0]) for k in range(len(seq.transitions))]
+    events += [(t + period, k, x + shift) for t, k, x in events]
+    window = [(t, k, x) for t, k, x in events if t_new < t < t_new + period]
+    modes = (seq.modes[j],) + tuple(seq.modes[k + 1] for _, k, _ in window)
+    times = [t_new] + [t for t, _, _ in window] + [t_new + period]
+    states = [_state_on_orbit(orbit, j, t_new)] + [x for _, _, x in window]
+    sequence = ModeSequence(modes, tuple(seq.transitions[k] for _, k, _ in window), seq.forcing_period, seq.periods)
+    return OrbitGuess(sequence, float(t_new), np.array(states), np.diff(times))
+
+
+def _state_on_orbit(orbit: ShootingResult, segment: int, t: float) -> np.ndarray:
+    """The orbit's state at time t [s] inside ``segment``: integrated from the last node before t."""
+    problem = orbit.problem
+    taus = problem.node_times(orbit.durations, orbit.p)[segment]
+    i = max(int(np.searchsorted(taus, t, side="right")) - 1, 0)
+    step = problem.flows.step(orbit.sequence.modes[segment])
+    out = step(x0=orbit.nodes[segment, i], p=np.concatenate([orbit.p, [taus[i], t - taus[i]]]))
+    return np.asarray(out["xf"]).ravel()
+
+
+@dataclass(frozen=True)
+class SectionMultipliers:
+    """The orbit re-solved with its section moved by ``offset`` periods, and its non-trivial multipliers.
+
+    ``distance`` is :func:`multiplier_distance` to the reference orbit's
+    non-trivial multipliers (inf when the solve failed; ``status`` and
+    ``message`` are the solver's).
+    """
+
+    offset: float
+    t_section: float
+    status: str
+    message: str
+    nontrivial: np.ndarray
+    distance: float
+
+
+def multipliers_at_sections(orbit: ShootingResult, offsets, options: ShootingOptions | None = None,
+                            reference: FloquetResult | None = None) -> list[SectionMultipliers]:
+    """Solve ``orbit`` again from each section offset (fractions of the period) and compare its multipliers.
+
+    ``options`` default to the orbit's own; ``reference`` to ``floquet(orbit)``.
+    """
+    reference = reference or floquet(orbit)
+    options = options or orbit.problem.options
+    results = []
+    for offset in offsets:
+        guess = moved_section(orbit, float(offset))
+        moved = solve_periodic_orbit(orbit.problem.system, orbit.p, guess, translation=orbit.translation,
+                                     options=options)
+        values = floquet(moved).nontrivial if moved.success else np.array([], dtype=complex)
+        distance = multiplier_distance(values, reference.nontrivial) if moved.success else np.inf
+        results.append(SectionMultipliers(float(offset), moved.t_section, moved.status, moved.message, values,
+                                          distance))
+    return results

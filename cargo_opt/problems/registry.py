@@ -34,10 +34,17 @@ if TYPE_CHECKING:
 
 @dataclass(frozen=True)
 class Solved:
-    """What solving a problem produced: a short summary to print, and the files written."""
+    """What solving a problem produced: a short summary to print, and the files written.
+
+    ``failure`` is empty on success; otherwise it says why the computation
+    failed for valid input (e.g. a periodic orbit the solver did not find,
+    with its status): the files then hold what there is, and the command
+    line exits with code 1.
+    """
 
     summary: str
     files: tuple[Path, ...]
+    failure: str = ""
 
 
 @dataclass(frozen=True)

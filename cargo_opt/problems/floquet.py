@@ -1,0 +1,281 @@
+"""Problem kind ``floquet``: one gait's Floquet analysis, with independent checks of its multipliers.
+
+Keys: those of the ``orbit`` kind (``payload``, ``amplitude``,
+``frequency``, ``protocol``, ``shooting``), and three checks, each a
+section of its own:
+
+``finite_differences`` (default on)
+    the monodromy from saltation matrices against central differences of
+    the event-driven simulator's stroboscopic Poincaré map (one period
+    simulated from each perturbed section state at tight tolerance), entry
+    by entry (relative to max |M|) and multiplier by multiplier;
+``sections``
+    the orbit re-solved with its section moved by each offset (fractions of
+    the period): the non-trivial multipliers must not change;
+``long_simulation`` (default on; stable gaits only)
+    a simulation from the protocol's standstill for many cycles must reach
+    the orbit (distance at the section) and its last period the orbit's TCOT.
+
+Writes ``result.json`` (the orbit record, the multipliers with their
+eigenvectors, the monodromy, every check's numbers), ``floquet.npz`` (the
+same arrays), ``orbit.csv``/``orbit.npz``, the figures ``orbit``,
+``multipliers`` (every set of multipliers in the complex plane) and
+``convergence`` (the long simulation's distance against cycles, with ρⁿ),
+and ``report.md``. A failed orbit solve writes what it has and exits 1.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cargo_opt.analysis.gait import Gait
+from cargo_opt.analysis.gait_checks import Convergence, long_simulation
+from cargo_opt.hybrid.floquet import (FiniteDifferenceMap, SectionMultipliers, multiplier_distance,
+                                      multipliers_at_sections, poincare_map_finite_differences)
+from cargo_opt.models.cargo.model import CargoModel
+from cargo_opt.problems.loader import Problem
+from cargo_opt.problems.orbit import GAIT_KEYS, find_problem_gait, gait_title, orbit_checks, write_orbit_files
+from cargo_opt.problems.provenance import provenance, provenance_lines
+from cargo_opt.problems.registry import ProblemKind, Solved, register
+from cargo_opt.problems.schema import Cursor, Key, ListOf, Number, Record, Spec, shape
+from cargo_opt.report.arrays import write_npz
+from cargo_opt.report.jsonfile import write_json
+from cargo_opt.report.markdown import Check, embedded_figures, write_report
+from cargo_opt.report.orbit_figures import MultiplierSet, plot_convergence, plot_multipliers
+from cargo_opt.report.orbit_summary import complex_record, gait_markdown, gait_record, gait_text, multiplier_kinds
+from cargo_opt.report.tables import markdown_table
+
+
+class Flag(Spec):
+    """``true`` or ``false``."""
+
+    expected = "true or false"
+
+    def matches(self, value: Any) -> bool:
+        return isinstance(value, bool)
+
+    def check(self, value: Any, at: Cursor) -> bool:
+        if not isinstance(value, bool):
+            raise at.error(f"expected {self.expected}, got {shape(value)}")
+        return value
+
+
+_POSITIVE = Number(low=0.0, low_open=True)
+
+FINITE_DIFFERENCES = Record({
+    "enabled": Key(Flag(), "run the check", default=True),
+    "step": Key(_POSITIVE, "state perturbation of the central differences (SI units)", default=3e-5),
+    "tolerance": Key(_POSITIVE, "the simulator's rtol, atol and event-time tolerance", default=1e-12),
+    "bound": Key(_POSITIVE, "largest accepted |M − M_fd| / max |M| and |μ − μ_fd|", default=1e-5),
+})
+
+SECTIONS = Record({
+    "offsets": Key(ListOf(Number(low=0.0, high=1.0, high_open=True), min_length=0),
+                   "section offsets from the orbit's section, as fractions of the period (empty: no check)",
+                   default=[0.25, 0.5, 0.75]),
+    "bound": Key(_POSITIVE, "largest accepted change of a non-trivial multiplier", default=1e-8),
+})
+
+LONG_SIMULATION = Record({
+    "enabled": Key(Flag(), "run the check (stable gaits only)", default=True),
+    "cycles": Key(Number(low=2, integer=True), "torque cycles simulated from standstill", default=100),
+    "rtol": Key(_POSITIVE, "the simulator's relative tolerance", default=1e-11),
+    "atol": Key(_POSITIVE, "the simulator's absolute tolerance", default=1e-12),
+    "distance": Key(_POSITIVE, "largest accepted distance to the orbit at the last section return (SI units, "
+                    "x_C removed)", default=1e-6),
+    "tcot": Key(_POSITIVE, "largest accepted relative TCOT difference of the last period", default=1e-6),
+})
+
+
+# --------------------------------------------------------------------------- the checks
+
+
+def finite_difference_check(gait: Gait, settings: dict[str, Any]) -> tuple[FiniteDifferenceMap, list[Check], dict]:
+    """The map, its two checks (monodromy entries, multipliers) and its record."""
+    tolerance, bound = settings["tolerance"], settings["bound"]
+    fd = poincare_map_finite_differences(gait.orbit, settings["step"], tolerance, tolerance, tolerance)
+    monodromy = gait.stability.monodromy
+    matrix_error = float(np.abs(fd.jacobian - monodromy).max() / np.abs(monodromy).max())
+    distance = multiplier_distance(fd.multipliers, gait.stability.nontrivial)
+    how = (f"central differences with step {settings['step']:g}, simulator tolerance {tolerance:g}"
+           + (f"; {'; '.join(fd.problems)}" if fd.problems else ""))
+    checks = [
+        Check(f"the monodromy from saltation matrices equals finite differences of the simulator's Poincaré map "
+              f"to {bound:g} (relative to max |M|)", fd.ok and matrix_error <= bound,
+              f"max |M − M_fd| / max |M| = {matrix_error:.2e}; {how}"),
+        Check(f"the multipliers agree with the finite-difference map's to {bound:g}", fd.ok and distance <= bound,
+              f"max |μ − μ_fd| = {distance:.2e} over {fd.multipliers.size} non-trivial multipliers"),
+    ]
+    record = {"step": fd.step, "tolerance": tolerance, "bound": bound, "matrix_error": matrix_error,
+              "multiplier_distance": distance, "multipliers": [complex_record(v) for v in fd.multipliers],
+              "problems": list(fd.problems)}
+    return fd, checks, record
+
+
+def section_check(gait: Gait, settings: dict[str, Any]) -> tuple[list[SectionMultipliers], list[Check], dict]:
+    """The re-solved orbits at every offset, the check that their multipliers agree, and its record."""
+    offsets, bound = settings["offsets"], settings["bound"]
+    moved = multipliers_at_sections(gait.orbit, offsets, reference=gait.stability)
+    if not moved:
+        return moved, [], {"offsets": [], "bound": bound, "results": []}
+    failed = [f"offset {m.offset:g}: {m.status} ({m.message})" for m in moved if m.status != "converged"]
+    worst = max(m.distance for m in moved)
+    detail = (f"max change {worst:.2e} over offsets {', '.join(f'{m.offset:g}' for m in moved)} of the period"
+              + (f"; {'; '.join(failed)}" if failed else ""))
+    checks = [Check(f"the non-trivial multipliers do not depend on the section (to {bound:g})",
+                    not failed and worst <= bound, detail)]
+    record = {"offsets": list(offsets), "bound": bound, "max_distance": worst,
+              "results": [{"offset": m.offset, "t_section": m.t_section, "status": m.status, "message": m.message,
+                           "distance": m.distance, "multipliers": [complex_record(v) for v in m.nontrivial]}
+                          for m in moved]}
+    return moved, checks, record
+
+
+def convergence_check(model: CargoModel, gait: Gait, settings: dict[str, Any]) -> tuple[Convergence, list[Check],
+                                                                                      dict]:
+    """The long simulation from standstill, its two checks (distance, TCOT) and its record."""
+    run = long_simulation(model, gait, settings["cycles"], settings["rtol"], settings["atol"])
+    bound, tcot_bound = settings["distance"], settings["tcot"]
+    hint = "" if run.distance <= bound else (f" (contraction {run.rate:.4g} per cycle: more cycles would get "
+                                             f"closer)")
+    checks = [
+        Check(f"a long simulation from standstill converges to the orbit (distance at the section ≤ {bound:g})",
+              run.ok and run.distance <= bound,
+              (run.message or f"{run.distance:.2e} after {run.cycles[-1]:.4g} torque cycles at rtol {run.rtol:g}; "
+               f"contraction {run.rate:.4f} per cycle against the spectral radius "
+               f"{gait.stability.spectral_radius:.4f}") + hint),
+        Check(f"its last period's TCOT equals the orbit's to {tcot_bound:g} (relative)",
+              run.ok and run.tcot_error <= tcot_bound,
+              f"simulated {run.tcot:.9f}, orbit {run.tcot_orbit:.9f}: relative difference {run.tcot_error:.1e}"),
+    ]
+    record = {"cycles": settings["cycles"], "rtol": run.rtol, "atol": run.atol, "distance": run.distance,
+              "distance_bound": bound, "tcot": run.tcot, "tcot_orbit": run.tcot_orbit, "tcot_error": run.tcot_error,
+              "tcot_bound": tcot_bound, "rate": run.rate, "message": run.message,
+              "section_cycles": run.cycles.tolist(), "distances": run.distances.tolist()}
+    return run, checks, record
+
+
+# --------------------------------------------------------------------------- records and files
+
+
+def eigen_record(gait: Gait) -> dict[str, Any]:
+    """The multipliers with their eigenvectors (columns of M's eigendecomposition), M and DP."""
+    stability = gait.stability
+    vectors = stability.eigenvectors
+    return {
+        "state_names": list(gait.orbit.problem.system.state_names),
+        "multipliers": [{**complex_record(value), "kind": kind,
+                         "eigenvector": {"real": vectors[:, i].real.tolist(), "imag": vectors[:, i].imag.tolist()}}
+                        for i, (value, kind) in enumerate(zip(stability.multipliers, multiplier_kinds(stability)))],
+        "monodromy": stability.monodromy.tolist(),
+        "poincare_jacobian": stability.poincare_jacobian.tolist(),
+        "reduced_states": list(stability.reduced_states),
+        "section_time": stability.section_time,
+    }
+
+
+def floquet_arrays(gait: Gait, fd: FiniteDifferenceMap | None, moved: list[SectionMultipliers],
+                   run: Convergence | None) -> dict[str, np.ndarray]:
+    """The arrays of floquet.npz (section multipliers padded with NaN where a solve failed)."""
+    stability = gait.stability
+    arrays = {"monodromy": stability.monodromy, "multipliers": stability.multipliers,
+              "eigenvectors": stability.eigenvectors, "nontrivial": stability.nontrivial,
+              "poincare_jacobian": stability.poincare_jacobian}
+    if fd is not None:
+        arrays.update(fd_jacobian=fd.jacobian, fd_multipliers=fd.multipliers)
+    if moved:
+        table = np.full((len(moved), stability.nontrivial.size), np.nan, dtype=complex)
+        for row, m in zip(table, moved):
+            row[:m.nontrivial.size] = m.nontrivial
+        arrays.update(section_offsets=np.array([m.offset for m in moved]), section_multipliers=table)
+    if run is not None:
+        arrays.update(long_cycles=run.cycles, long_distances=run.distances)
+    return arrays
+
+
+def _check_rows(records: dict[str, Any]) -> list[str]:
+    """Report paragraphs on the checks' settings and what was not run."""
+    lines = []
+    if "sections" in records and records["sections"]["results"]:
+        rows = [[f"{r['offset']:g}", f"{r['t_section']:.6g}", r["status"], f"{r['distance']:.2e}"]
+                for r in records["sections"]["results"]]
+        lines.append("Multipliers with the section moved:\n\n"
+                     + markdown_table(["offset [periods]", "t_section [s]", "status", "largest change of a multiplier"], rows))
+    for name, why in records.get("skipped", {}).items():
+        lines.append(f"The {name.replace('_', ' ')} check was not run: {why}.")
+    return lines
+
+
+def solve(problem: Problem, directory: Path) -> Solved:
+    """Find the gait, run the enabled checks and write every output into ``directory``."""
+    data = problem.data
+    formats = data["outputs"]["formats"]
+    started = time.perf_counter()
+    model, gait = find_problem_gait(problem)
+    found = time.perf_counter()
+    checks = orbit_checks(gait)
+    records: dict[str, Any] = {"skipped": {}}
+    fd, moved, run = None, [], None
+    if gait.success:
+        if data["finite_differences"]["enabled"]:
+            fd, more, records["finite_differences"] = finite_difference_check(gait, data["finite_differences"])
+            checks += more
+        else:
+            records["skipped"]["finite_differences"] = "disabled in the problem file"
+        moved, more, records["sections"] = section_check(gait, data["sections"])
+        checks += more
+        if not data["long_simulation"]["enabled"]:
+            records["skipped"]["long_simulation"] = "disabled in the problem file"
+        elif not gait.stability.stable:
+            records["skipped"]["long_simulation"] = "the orbit is unstable, so a simulation does not approach it"
+        else:
+            run, more, records["long_simulation"] = convergence_check(model, gait, data["long_simulation"])
+            checks += more
+    computed = time.perf_counter()
+    title = gait_title(problem, gait)
+    files = write_orbit_files(model, gait, directory, formats, title)
+    if gait.stability is not None:
+        zeros = gait.stability.zero_multipliers
+        sets = [MultiplierSet.from_floquet("saltation matrices", gait.stability)]
+        if fd is not None:
+            sets.append(MultiplierSet.nontrivial("finite differences of the simulator", fd.multipliers, zeros))
+        sets += [MultiplierSet.nontrivial(f"section moved by {m.offset:g} T", m.nontrivial, zeros)
+                 for m in moved if m.nontrivial.size]
+        files += plot_multipliers(sets, directory / "multipliers", formats, f"Floquet multipliers\n{title}")
+        files.append(write_npz(directory / "floquet.npz", floquet_arrays(gait, fd, moved, run)))
+    if run is not None and run.distances.size:
+        files += plot_convergence(run.cycles, run.distances, gait.stability.spectral_radius,
+                                  data["long_simulation"]["distance"], directory / "convergence", formats,
+                                  f"A long simulation approaching the orbit\n{title}")
+    record = provenance(problem, {"gait": found - started, "checks": computed - found,
+                                  "files_and_figures": time.perf_counter() - computed})
+    floquet_record = {**(eigen_record(gait) if gait.stability is not None else {}), **records}
+    files.append(write_json(directory / "result.json", {
+        "kind": problem.kind.name, **gait_record(gait, model.parameter_names), "floquet": floquet_record,
+        "checks": [c.as_dict() for c in checks], "provenance": record}))
+    body = gait_markdown(gait, model.parameters.as_dict()) + _check_rows(records)
+    files.append(write_report(directory, f"Floquet analysis ({problem.file.name})", problem.description, body,
+                              embedded_figures(files), checks, provenance_lines(record)))
+    summary = gait_text(gait, data["amplitude"], data["frequency"]) + "\n" + "\n".join(
+        f"  {'pass' if c.passed else 'FAIL'}: {c.name} ({c.detail})" for c in checks)
+    return Solved(summary=summary, files=tuple(files),
+                  failure="" if gait.success else f"no periodic orbit: {gait.status}: {gait.message}")
+
+
+KIND = register(ProblemKind(
+    name="floquet",
+    summary="one gait's Floquet multipliers, checked against finite differences of the simulator, other "
+            "sections and a long simulation from standstill",
+    keys={
+        **GAIT_KEYS,
+        "finite_differences": Key(FINITE_DIFFERENCES, "check M against the simulator's Poincaré map", default=None),
+        "sections": Key(SECTIONS, "check that the multipliers do not depend on the section", default=None),
+        "long_simulation": Key(LONG_SIMULATION, "check that a simulation from standstill reaches the orbit",
+                               default=None),
+    },
+    solve=solve,
+))

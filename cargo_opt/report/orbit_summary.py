@@ -1,0 +1,172 @@
+"""One Cargo gait in words and JSON: the solve, the mode sequence, the multipliers, the exact metrics.
+
+Used by ``cargo-opt orbit`` and the ``orbit`` and ``floquet`` problem
+kinds, so that the command line and result.json use the same keys. A gait
+without an orbit (the protocol run that supplies the guess did not settle)
+or with a failed solve still gets a record: its status and message, and
+whatever the solver returned.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from cargo_opt.analysis.gait import Gait
+from cargo_opt.hybrid.floquet import FloquetResult
+from cargo_opt.report.tables import markdown_table, text_table
+
+#: Unit of each entry of ``Gait.metrics`` ("" for ratios).
+METRIC_UNITS = {
+    "tcot": "", "cot_mech": "", "speed": "m/s", "period": "s", "step_length": "m", "supply_energy": "J",
+    "hip_work": "J", "mean_abs_current": "A", "hop_height": "m", "duty_factor": "", "max_motor_speed": "rad/s",
+    "max_hip_deflection": "rad", "peak_spring_torque": "N m",
+}
+
+#: Metric -> the CargoParameters limit it must stay within (Table II).
+LIMITS = {"mean_abs_current": "max_continuous_current", "max_motor_speed": "max_motor_speed",
+          "max_hip_deflection": "max_hip_deflection"}
+
+
+def multiplier_kinds(stability: FloquetResult) -> list[str]:
+    """Per entry of ``stability.multipliers``: its trivial label, ``"zero"`` or ``"nontrivial"``.
+
+    The zero ones are the ``zero_multipliers`` non-trivial entries of least modulus.
+    """
+    values = stability.multipliers
+    kinds = ["nontrivial"] * values.size
+    for index, label in zip(stability.trivial, stability.trivial_labels):
+        kinds[index] = f"trivial ({label})"
+    others = [i for i in np.argsort(np.abs(values), kind="stable") if i not in stability.trivial]
+    for index in others[:stability.zero_multipliers]:
+        kinds[index] = "zero"
+    return kinds
+
+
+def complex_record(value: complex) -> dict[str, float]:
+    """{real, imag, modulus} of one multiplier."""
+    return {"real": float(np.real(value)), "imag": float(np.imag(value)), "modulus": float(abs(value))}
+
+
+def multiplier_records(stability: FloquetResult) -> list[dict[str, Any]]:
+    """Every eigenvalue of the monodromy as {real, imag, modulus, kind}, descending modulus."""
+    return [{**complex_record(value), "kind": kind}
+            for value, kind in zip(stability.multipliers, multiplier_kinds(stability))]
+
+
+def stability_record(stability: FloquetResult | None) -> dict[str, Any]:
+    """The verdict and the numbers behind it (all None without an orbit)."""
+    if stability is None:
+        return {"stable": None, "spectral_radius": None, "margin": None, "verdict": None, "trivial_error": None,
+                "zero_multipliers": None, "rank": None}
+    return {"stable": bool(stability.stable), "spectral_radius": stability.spectral_radius,
+            "margin": stability.margin, "verdict": stability.verdict, "trivial_error": stability.trivial_error,
+            "zero_multipliers": stability.zero_multipliers, "rank": stability.rank}
+
+
+def sequence_record(gait: Gait) -> dict[str, Any]:
+    """Modes, transitions with their times [s], and the one-line description (empty without an orbit)."""
+    orbit = gait.orbit
+    if orbit is None:
+        return {"modes": [], "events": [], "description": ""}
+    return {"modes": list(orbit.sequence.modes),
+            "events": [{"kind": t.kind, "outcome": t.outcome, "time": float(time)}
+                       for t, time in zip(orbit.sequence.transitions, orbit.event_times)],
+            "description": orbit.sequence.describe()}
+
+
+def gait_record(gait: Gait, parameter_names: tuple[str, ...]) -> dict[str, Any]:
+    """Everything result.json and ``cargo-opt orbit --json`` say about one gait."""
+    orbit, stability = gait.orbit, gait.stability
+    solve = {"residual": None, "max_residual": None, "worst_constraint": None, "iterations": None, "solver": None,
+             "solver_status": None, "violations": [], "t_section": None, "period": None, "shift": None}
+    if orbit is not None:
+        solve = {"residual": orbit.residual, "max_residual": orbit.problem.options.max_residual,
+                 "worst_constraint": orbit.worst_constraint, "iterations": orbit.iterations,
+                 "solver": orbit.stats.get("solver"), "solver_status": orbit.solver_status,
+                 "violations": list(orbit.violations), "t_section": orbit.t_section, "period": orbit.period,
+                 "shift": orbit.shift.tolist()}
+    return {
+        "status": gait.status,
+        "message": gait.message,
+        "payload_mass": gait.payload_mass,
+        "parameters": dict(zip(parameter_names, (float(v) for v in gait.p))),
+        **solve,
+        "sequence": sequence_record(gait),
+        "multipliers": multiplier_records(stability) if stability is not None else [],
+        **stability_record(stability),
+        "metrics": dict(gait.metrics),
+        "units": {"metrics": {name: METRIC_UNITS.get(name) for name in gait.metrics}, "residual": "",
+                  "t_section": "s", "period": "s", "shift": "m", "payload_mass": "kg"},
+    }
+
+
+def cli_record(gait: Gait, parameter_names: tuple[str, ...]) -> dict[str, Any]:
+    """The ``cargo-opt orbit --json`` object: the gait record with ``tcot`` and ``speed`` at the top level."""
+    record = gait_record(gait, parameter_names)
+    return {**record, "tcot": gait.metrics.get("tcot"), "speed": gait.metrics.get("speed")}
+
+
+def limit_lines(gait: Gait, limits: dict[str, float]) -> list[str]:
+    """One line per Table II limit: the gait's value, the limit, within or exceeded."""
+    lines = []
+    for metric, limit_name in LIMITS.items():
+        if metric in gait.metrics:
+            value, limit = gait.metrics[metric], limits[limit_name]
+            word = "within" if value <= limit else "EXCEEDS"
+            lines.append(f"{metric} = {value:.4g} {METRIC_UNITS[metric]} {word} the limit {limit:g} "
+                         f"({limit_name}, Table II)")
+    return lines
+
+
+def _multiplier_rows(stability: FloquetResult) -> list[list[str]]:
+    return [[str(i + 1), f"{r['real']:+.6f}", f"{r['imag']:+.6f}", f"{r['modulus']:.6f}", r["kind"]]
+            for i, r in enumerate(multiplier_records(stability))]
+
+
+MULTIPLIER_HEADERS = ["#", "real", "imag", "modulus", "kind"]
+_METRIC_HEADERS = ["quantity", "value", "unit"]
+
+
+def _metric_rows(gait: Gait) -> list[list[str]]:
+    return [[name, f"{value:.6g}", METRIC_UNITS.get(name, "")] for name, value in gait.metrics.items()]
+
+
+def gait_heading(gait: Gait, amplitude: float, frequency: float) -> str:
+    """``100 kg, A = 30 N m, f = 2.6 Hz: converged: residual ...``: the status and the message."""
+    return f"{gait.payload_mass:g} kg, A = {amplitude:g} N m, f = {frequency:g} Hz: {_status(gait)}"
+
+
+def _status(gait: Gait) -> str:
+    """The status, then the message (once: a converged orbit's message starts with its status)."""
+    return gait.message if gait.message.startswith(gait.status) else f"{gait.status}: {gait.message}"
+
+
+def gait_text(gait: Gait, amplitude: float, frequency: float, indent: str = "  ") -> str:
+    """The heading, the mode sequence, the verdict, the multipliers and the metrics as aligned tables."""
+    lines = [gait_heading(gait, amplitude, frequency)]
+    if gait.orbit is not None:
+        lines.append(f"{indent}sequence: {gait.orbit.sequence.describe()}")
+        lines.append(f"{indent}period {gait.orbit.period:.6g} s, section at t = {gait.orbit.t_section:.6g} s")
+    if gait.stability is not None:
+        lines.append(f"{indent}{gait.stability.verdict}")
+        lines.append(text_table(MULTIPLIER_HEADERS, _multiplier_rows(gait.stability), indent))
+    if gait.metrics:
+        lines.append(text_table(_METRIC_HEADERS, _metric_rows(gait), indent))
+    return "\n".join(lines)
+
+
+def gait_markdown(gait: Gait, limits: dict[str, float]) -> list[str]:
+    """Report paragraphs: status, sequence, verdict (information, not a check), multipliers, metrics, limits."""
+    parts = [f"Status: {_status(gait)}."]
+    if gait.orbit is not None:
+        parts.append(f"Mode sequence over one period of {gait.orbit.period:.6g} s from the section at "
+                     f"t = {gait.orbit.t_section:.6g} s: `{gait.orbit.sequence.describe()}`.")
+    if gait.stability is not None:
+        parts.append(f"Stability (information, not a check): {gait.stability.verdict}.")
+        parts.append(markdown_table(MULTIPLIER_HEADERS, _multiplier_rows(gait.stability)))
+    if gait.metrics:
+        parts.append("Exact per-period metrics of the orbit:\n\n" + markdown_table(_METRIC_HEADERS, _metric_rows(gait)))
+        parts.append("\n".join(f"- {line}" for line in limit_lines(gait, limits)))
+    return parts
