@@ -192,6 +192,15 @@ def run_kinds(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_operating_point(command: argparse.ArgumentParser) -> None:
+    """The required ``--payload``, ``--amplitude`` and ``--frequency`` of one operating point."""
+    command.add_argument("--payload", type=_payload, required=True, metavar="KG", help="payload mass [kg], >= 0")
+    command.add_argument("--amplitude", type=_number("N m"), required=True, metavar="NM",
+                         help="hip torque amplitude A [N m]")
+    command.add_argument("--frequency", type=_number("Hz", positive=True), required=True, metavar="HZ",
+                         help="hip torque frequency f [Hz]")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="cargo-opt", formatter_class=_FORMATTER,
@@ -224,11 +233,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "reason and the summary metrics (TCOT, speed, cyclic deviation, duty factor, ...).",
         epilog="examples:\n  cargo-opt simulate --payload 100 --amplitude 18 --frequency 2.62\n"
                "  cargo-opt simulate --payload 100 --amplitude 18 --frequency 2.62 --cycles 8 --json")
-    simulate.add_argument("--payload", type=_payload, required=True, metavar="KG", help="payload mass [kg], >= 0")
-    simulate.add_argument("--amplitude", type=_number("N m"), required=True, metavar="NM",
-                          help="hip torque amplitude A [N m]")
-    simulate.add_argument("--frequency", type=_number("Hz", positive=True), required=True, metavar="HZ",
-                          help="hip torque frequency f [Hz]")
+    _add_operating_point(simulate)
     simulate.add_argument("--cycles", type=_positive_int, default=Protocol.cycles, metavar="N",
                           help=f"torque cycles from rest (default {Protocol.cycles}, the paper's)")
     simulate.add_argument("--analysed", type=_positive_int, metavar="N",
@@ -248,11 +253,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="examples:\n  cargo-opt orbit --payload 100 --amplitude 30 --frequency 2.6\n"
                "  cargo-opt orbit --payload 100 --amplitude 30 --frequency 2.6 --nodes 3 --json\n"
                "  cargo-opt solve problems/floquet_100kg.yaml   # the same gait with files, figures and checks")
-    orbit.add_argument("--payload", type=_payload, required=True, metavar="KG", help="payload mass [kg], >= 0")
-    orbit.add_argument("--amplitude", type=_number("N m"), required=True, metavar="NM",
-                       help="hip torque amplitude A [N m]")
-    orbit.add_argument("--frequency", type=_number("Hz", positive=True), required=True, metavar="HZ",
-                       help="hip torque frequency f [Hz]")
+    _add_operating_point(orbit)
     orbit.add_argument("--nodes", type=_positive_int, default=ShootingOptions.nodes_per_segment, metavar="N",
                        help=f"shooting nodes per segment (default {ShootingOptions.nodes_per_segment})")
     orbit.add_argument("--solver", choices=SOLVERS, default=ShootingOptions.solver,

@@ -177,7 +177,7 @@ def test_simulation_approaches_the_gait_at_the_rate_of_the_leading_multiplier(ga
     assert rate == pytest.approx(analysis.spectral_radius, abs=0.03)
 
 
-# --------------------------------------------------------------------------- the independent checks as library functions
+# --------------------------------------------------------------------------- the independent checks
 
 
 @pytest.mark.parametrize("which", ["stable", "saddle"])

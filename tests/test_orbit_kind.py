@@ -53,20 +53,22 @@ def nontrivial_values(records) -> np.ndarray:
     return np.array([r["real"] + 1j * r["imag"] for r in records if r["kind"] == "nontrivial"])
 
 
-@pytest.fixture(scope="module")
-def orbit_out(tmp_path_factory):
-    out = tmp_path_factory.mktemp("orbit")
-    code, stdout, _ = solve_quick(ORBIT_PROBLEM, out)
+def solved(tmp_path_factory, problem: Path) -> tuple[Path, str, dict]:
+    """The folder, printed summary and result.json of a problem's quick form (solved successfully)."""
+    out = tmp_path_factory.mktemp(problem.stem)
+    code, stdout, _ = solve_quick(problem, out)
     assert code == 0, stdout
     return out, stdout, json.loads((out / "result.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def orbit_out(tmp_path_factory):
+    return solved(tmp_path_factory, ORBIT_PROBLEM)
 
 
 @pytest.fixture(scope="module")
 def floquet_out(tmp_path_factory):
-    out = tmp_path_factory.mktemp("floquet")
-    code, stdout, _ = solve_quick(FLOQUET_PROBLEM, out)
-    assert code == 0, stdout
-    return out, stdout, json.loads((out / "result.json").read_text())
+    return solved(tmp_path_factory, FLOQUET_PROBLEM)
 
 
 # --------------------------------------------------------------------------- the orbit kind
@@ -273,27 +275,17 @@ def test_cli_orbit_help_has_an_example(capsys):
 # --------------------------------------------------------------------------- mistakes
 
 
-@pytest.mark.parametrize("text, line, key, expected", [
-    ("shooting:\n  solver: newtn\n", 6, "shooting.solver", "did you mean 'newton'"),
-    ("shooting: {nodes: 0}\n", 5, "shooting.nodes", "expected an integer in [1, inf)"),
-    ("kind_of_check: 1\n", 5, "kind_of_check", "unknown key"),
+@pytest.mark.parametrize("kind, text, line, key, expected", [
+    ("orbit", "shooting:\n  solver: newtn\n", 6, "shooting.solver", "did you mean 'newton'"),
+    ("orbit", "shooting: {nodes: 0}\n", 5, "shooting.nodes", "expected an integer in [1, inf)"),
+    ("orbit", "kind_of_check: 1\n", 5, "kind_of_check", "unknown key"),
+    ("floquet", "finite_differences:\n  enabled: 1\n", 6, "finite_differences.enabled", "expected true or false"),
+    ("floquet", "sections: {offsets: [0.5, 1.0]}\n", 5, "sections.offsets[1]", "[0, 1)"),
+    ("floquet", "long_simulation: {cycles: 1}\n", 5, "long_simulation.cycles", "[2, inf)"),
 ])
-def test_orbit_mistakes_are_one_message_at_their_line(capsys, tmp_path, text, line, key, expected):
+def test_mistakes_are_one_message_at_their_line(capsys, tmp_path, kind, text, line, key, expected):
     problem = tmp_path / "bad.yaml"
-    problem.write_text("kind: orbit\npayload: 100\namplitude: 30\nfrequency: 2.6\n" + text)
-    code, _, err = run(capsys, "validate", problem)
-    assert code == 2
-    assert err.strip().startswith(f"cargo-opt: error: {problem}:{line}: {key}: ") and expected in err
-
-
-@pytest.mark.parametrize("text, line, key, expected", [
-    ("finite_differences:\n  enabled: 1\n", 6, "finite_differences.enabled", "expected true or false"),
-    ("sections: {offsets: [0.5, 1.0]}\n", 5, "sections.offsets[1]", "[0, 1)"),
-    ("long_simulation: {cycles: 1}\n", 5, "long_simulation.cycles", "[2, inf)"),
-])
-def test_floquet_mistakes_are_one_message_at_their_line(capsys, tmp_path, text, line, key, expected):
-    problem = tmp_path / "bad.yaml"
-    problem.write_text("kind: floquet\npayload: 100\namplitude: 30\nfrequency: 2.6\n" + text)
+    problem.write_text(f"kind: {kind}\npayload: 100\namplitude: 30\nfrequency: 2.6\n" + text)
     code, _, err = run(capsys, "validate", problem)
     assert code == 2
     assert err.strip().startswith(f"cargo-opt: error: {problem}:{line}: {key}: ") and expected in err

@@ -323,7 +323,7 @@ def moved_section(orbit: ShootingResult, offset: float) -> OrbitGuess:
         raise ValueError("only a forced orbit with its problem can be cut at another phase")
     if not 0.0 <= offset < 1.0:
         raise ValueError(f"the section offset is a fraction of the period in [0, 1), got {offset}")
-    problem, seq, p = orbit.problem, orbit.sequence, orbit.p
+    problem, seq = orbit.problem, orbit.sequence
     period = orbit.period
     t_new = orbit.t_section + offset * period
     starts = orbit.t_section + np.concatenate([[0.0], np.cumsum(orbit.durations)])

@@ -204,7 +204,8 @@ def _check_rows(records: dict[str, Any]) -> list[str]:
         rows = [[f"{r['offset']:g}", f"{r['t_section']:.6g}", r["status"], f"{r['distance']:.2e}"]
                 for r in records["sections"]["results"]]
         lines.append("Multipliers with the section moved:\n\n"
-                     + markdown_table(["offset [periods]", "t_section [s]", "status", "largest change of a multiplier"], rows))
+                     + markdown_table(["offset [periods]", "t_section [s]", "status",
+                                       "largest change of a multiplier"], rows))
     for name, why in records.get("skipped", {}).items():
         lines.append(f"The {name.replace('_', ' ')} check was not run: {why}.")
     return lines
@@ -212,11 +213,9 @@ def _check_rows(records: dict[str, Any]) -> list[str]:
 
 def solve(problem: Problem, directory: Path) -> Solved:
     """Find the gait, run the enabled checks and write every output into ``directory``."""
-    data = problem.data
-    formats = data["outputs"]["formats"]
-    started = time.perf_counter()
-    model, gait = find_problem_gait(problem)
+    model, gait, elapsed = find_problem_gait(problem)
     found = time.perf_counter()
+    data = problem.data
     checks = orbit_checks(gait)
     records: dict[str, Any] = {"skipped": {}}
     fd, moved, run = None, [], None
@@ -236,7 +235,7 @@ def solve(problem: Problem, directory: Path) -> Solved:
             run, more, records["long_simulation"] = convergence_check(model, gait, data["long_simulation"])
             checks += more
     computed = time.perf_counter()
-    title = gait_title(problem, gait)
+    title, formats = gait_title(problem, gait), data["outputs"]["formats"]
     files = write_orbit_files(model, gait, directory, formats, title)
     if gait.stability is not None:
         zeros = gait.stability.zero_multipliers
@@ -251,7 +250,7 @@ def solve(problem: Problem, directory: Path) -> Solved:
         files += plot_convergence(run.cycles, run.distances, gait.stability.spectral_radius,
                                   data["long_simulation"]["distance"], directory / "convergence", formats,
                                   f"A long simulation approaching the orbit\n{title}")
-    record = provenance(problem, {"gait": found - started, "checks": computed - found,
+    record = provenance(problem, {"gait": elapsed, "checks": computed - found,
                                   "files_and_figures": time.perf_counter() - computed})
     floquet_record = {**(eigen_record(gait) if gait.stability is not None else {}), **records}
     files.append(write_json(directory / "result.json", {

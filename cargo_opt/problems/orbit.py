@@ -83,13 +83,15 @@ def shooting_options(section: dict[str, Any]) -> ShootingOptions:
                            samples_per_segment=section["samples_per_segment"])
 
 
-def find_problem_gait(problem: Problem) -> tuple[CargoModel, Gait]:
-    """The model of the problem's parameters and the gait at its payload, amplitude and frequency."""
+def find_problem_gait(problem: Problem) -> tuple[CargoModel, Gait, float]:
+    """The model of the problem's parameters, the gait at its payload, amplitude and frequency, and the
+    wall time [s] it took."""
+    started = time.perf_counter()
     data = problem.data
     model = cargo_model(problem.parameters.as_dict())
     gait = find_gait(model, data["payload"], data["amplitude"], data["frequency"],
                      protocol=Protocol(**data["protocol"]), options=shooting_options(data["shooting"]))
-    return model, gait
+    return model, gait, time.perf_counter() - started
 
 
 def gait_title(problem: Problem, gait: Gait) -> str:
@@ -134,25 +136,22 @@ def write_orbit_files(model: CargoModel, gait: Gait, directory: Path, formats, t
 
 def solve(problem: Problem, directory: Path) -> Solved:
     """Find the gait and write its orbit, multipliers, checks and report into ``directory``."""
-    data = problem.data
-    formats = data["outputs"]["formats"]
-    started = time.perf_counter()
-    model, gait = find_problem_gait(problem)
-    computed = time.perf_counter()
-    title = gait_title(problem, gait)
+    model, gait, elapsed = find_problem_gait(problem)
+    written = time.perf_counter()
+    title, formats = gait_title(problem, gait), problem.data["outputs"]["formats"]
     files = write_orbit_files(model, gait, directory, formats, title)
     if gait.stability is not None:
         files += plot_multipliers([MultiplierSet.from_floquet("saltation matrices", gait.stability)],
                                   directory / "multipliers", formats, f"Floquet multipliers\n{title}")
     checks = orbit_checks(gait)
-    record = provenance(problem, {"gait": computed - started, "files_and_figures": time.perf_counter() - computed})
+    record = provenance(problem, {"gait": elapsed, "files_and_figures": time.perf_counter() - written})
     files.append(write_json(directory / "result.json", {
         "kind": problem.kind.name, **gait_record(gait, model.parameter_names),
         "checks": [c.as_dict() for c in checks], "provenance": record}))
     files.append(write_report(directory, f"Periodic orbit ({problem.file.name})", problem.description,
                               gait_markdown(gait, model.parameters.as_dict()), embedded_figures(files), checks,
                               provenance_lines(record)))
-    return Solved(summary=gait_text(gait, data["amplitude"], data["frequency"]), files=tuple(files),
+    return Solved(summary=gait_text(gait, problem.data["amplitude"], problem.data["frequency"]), files=tuple(files),
                   failure="" if gait.success else f"no periodic orbit: {gait.status}: {gait.message}")
 
 
