@@ -143,6 +143,24 @@ def test_the_written_orbit_closes_and_its_columns_obey_their_closed_forms(cargo,
         assert arrays["mode"][index + 1] == result["sequence"]["modes"][k + 1]
 
 
+def test_a_fourier_torque_reaches_the_orbit_and_its_files(capsys, tmp_path, orbit_out):
+    """With a second harmonic the written hip torque is the Fourier series, and the gait changes."""
+    problem = tmp_path / "fourier.yaml"
+    problem.write_text("kind: orbit\npayload: 100\namplitude: 30\nfrequency: 2.6\nharmonics: {cos_2: 3.0}\n"
+                       "protocol: {cycles: 30, analysed: 15}\noutputs: {formats: [png]}\n")
+    code, _, _ = run(capsys, "solve", problem, "--out", tmp_path / "out")
+    assert code == 0
+    result = json.loads((tmp_path / "out" / "result.json").read_text())
+    assert result["status"] == "converged"
+    assert {k: result["parameters"][k] for k in ("sin_1", "cos_1", "sin_2", "cos_2")} == {
+        "sin_1": 30.0, "cos_1": 0.0, "sin_2": 0.0, "cos_2": 3.0}
+    arrays = np.load(tmp_path / "out" / "orbit.npz")
+    phase = 2 * np.pi * 2.6 * arrays["t"]
+    np.testing.assert_allclose(arrays["hip_torque"], 30 * np.sin(phase) + 3 * np.cos(2 * phase), atol=1e-9)
+    sine = orbit_out[2]["metrics"]["tcot"]
+    assert abs(result["metrics"]["tcot"] - sine) > 1e-3  # 3 N m of second harmonic is not nothing
+
+
 # --------------------------------------------------------------------------- the floquet kind
 
 
@@ -279,6 +297,9 @@ def test_cli_orbit_help_has_an_example(capsys):
     ("orbit", "shooting:\n  solver: newtn\n", 6, "shooting.solver", "did you mean 'newton'"),
     ("orbit", "shooting: {nodes: 0}\n", 5, "shooting.nodes", "expected an integer in [1, inf)"),
     ("orbit", "kind_of_check: 1\n", 5, "kind_of_check", "unknown key"),
+    ("orbit", "harmonics: {sin_1: 2}\n", 5, "harmonics.sin_1", "sin_1 is the key `amplitude`"),
+    ("orbit", "harmonics:\n  cos_11: 2\n", 6, "harmonics.cos_11", "sin_k or cos_k with k = 1..10"),
+    ("orbit", "harmonics: {cos_2: big}\n", 5, "harmonics.cos_2", "expected a number"),
     ("floquet", "finite_differences:\n  enabled: 1\n", 6, "finite_differences.enabled", "expected true or false"),
     ("floquet", "sections: {offsets: [0.5, 1.0]}\n", 5, "sections.offsets[1]", "[0, 1)"),
     ("floquet", "long_simulation: {cycles: 1}\n", 5, "long_simulation.cycles", "[2, inf)"),

@@ -2,7 +2,11 @@
 
 Keys (besides ``description``, ``model``, ``outputs``, ``quick``):
 ``payload`` [kg], ``amplitude`` [N m], ``frequency`` [Hz] of the hip torque
-T = A·sin(2π f t); the ``protocol`` section (the run from standstill whose
+T = A·sin(2π f t); optionally ``harmonics``, further Fourier coefficients
+[N m] of the torque, T = A·sin(2π f t) + Σ_k (sin_k·sin(2π k f t) +
+cos_k·cos(2π k f t)) (``{cos_1: 2, sin_2: -1.5}``: the model then uses
+:class:`~cargo_opt.models.cargo.actuation.FourierTorque` up to the highest
+k named, with sin_1 = A); the ``protocol`` section (the run from standstill whose
 settled cycles give the mode sequence and the guess); the ``shooting``
 section (nodes per segment, solver ``newton`` or ``ipopt``, integrator and
 solver tolerances, the residual accepted as converged). Solves
@@ -26,6 +30,7 @@ and the helpers below.
 
 from __future__ import annotations
 
+import re
 import time
 from pathlib import Path
 from typing import Any
@@ -39,7 +44,7 @@ from cargo_opt.problems.common import AMPLITUDE, FREQUENCY, PAYLOAD_MASS, PROTOC
 from cargo_opt.problems.loader import Problem
 from cargo_opt.problems.provenance import provenance, provenance_lines
 from cargo_opt.problems.registry import ProblemKind, Solved, register
-from cargo_opt.problems.schema import Key, Number, Record, Text
+from cargo_opt.problems.schema import Cursor, Key, Number, Record, Spec, Text, shape
 from cargo_opt.report.jsonfile import write_json
 from cargo_opt.report.markdown import Check, embedded_figures, write_report
 from cargo_opt.report.orbit_figures import MultiplierSet, plot_multipliers, plot_orbit
@@ -64,11 +69,37 @@ SHOOTING = Record({
                                "the guard checks)", default=_DEFAULTS.samples_per_segment),
 })
 
+#: Highest harmonic a problem may name (the torque of a gait is smooth; more would only slow the model).
+MAX_HARMONIC = 10
+
+
+class FourierCoefficients(Spec):
+    """Fourier coefficients of the hip torque beyond A·sin(2π f t): names ``sin_k``/``cos_k`` to values [N m]."""
+
+    expected = (f"a mapping of Fourier coefficients (cos_1, sin_2, cos_2, ... up to k = {MAX_HARMONIC}; sin_1 is "
+                "`amplitude`) to numbers [N m]")
+
+    def check(self, value: Any, at: Cursor) -> dict[str, float]:
+        if not isinstance(value, dict) or not value:
+            raise at.error(f"expected {self.expected}, got {shape(value)}")
+        result = {}
+        for name, number in value.items():
+            match = re.fullmatch(r"(sin|cos)_([1-9][0-9]*)", str(name))
+            if not match or int(match.group(2)) > MAX_HARMONIC:
+                raise at.child(name).error(f"expected a name sin_k or cos_k with k = 1..{MAX_HARMONIC}")
+            if name == "sin_1":
+                raise at.child(name).error("sin_1 is the key `amplitude`")
+            result[name] = Number(unit="N m").check(number, at.child(name))
+        return result
+
+
 #: The keys of one gait, shared by the ``orbit`` and ``floquet`` kinds.
 GAIT_KEYS = {
     "payload": Key(PAYLOAD_MASS, "payload mass m_pl [kg]"),
     "amplitude": Key(AMPLITUDE, "hip torque amplitude A_hip"),
     "frequency": Key(FREQUENCY, "hip torque frequency f_hip"),
+    "harmonics": Key(FourierCoefficients(), "further Fourier coefficients of the hip torque, e.g. {cos_2: 3.0}: "
+                     "T = A sin(2 pi f t) + sum of sin_k sin(2 pi k f t) + cos_k cos(2 pi k f t)", default=None),
     "protocol": Key(PROTOCOL, "the run from standstill whose settled cycles give the mode sequence and the guess "
                     "(the paper's protocol, Section III-D)", default=None),
     "shooting": Key(SHOOTING, "the multiple-shooting solver", default=None),
@@ -88,9 +119,15 @@ def find_problem_gait(problem: Problem) -> tuple[CargoModel, Gait, float]:
     wall time [s] it took."""
     started = time.perf_counter()
     data = problem.data
-    model = cargo_model(problem.parameters.as_dict())
+    harmonics = data["harmonics"] or {}
+    if harmonics:
+        order = max(int(name.split("_")[1]) for name in harmonics)
+        model = cargo_model(problem.parameters.as_dict(), {"profile": "fourier", "harmonics": order})
+        harmonics = {"sin_1": data["amplitude"], **harmonics}
+    else:
+        model = cargo_model(problem.parameters.as_dict())
     gait = find_gait(model, data["payload"], data["amplitude"], data["frequency"],
-                     protocol=Protocol(**data["protocol"]), options=shooting_options(data["shooting"]))
+                     protocol=Protocol(**data["protocol"]), options=shooting_options(data["shooting"]), **harmonics)
     return model, gait, time.perf_counter() - started
 
 
@@ -100,8 +137,9 @@ def gait_title(problem: Problem, gait: Gait) -> str:
     verdict = ""
     if gait.stability is not None:
         verdict = f", {'stable' if gait.stability.stable else 'unstable'} (ρ = {gait.stability.spectral_radius:.4g})"
-    return (f"mₚₗ = {data['payload']:g} kg, Aₕᵢₚ = {data['amplitude']:g} N m, fₕᵢₚ = {data['frequency']:g} Hz: "
-            f"{gait.status}{verdict}")
+    harmonics = "".join(f", {name} = {value:g} N m" for name, value in (data["harmonics"] or {}).items())
+    return (f"mₚₗ = {data['payload']:g} kg, Aₕᵢₚ = {data['amplitude']:g} N m, fₕᵢₚ = {data['frequency']:g} Hz"
+            f"{harmonics}: {gait.status}{verdict}")
 
 
 def orbit_checks(gait: Gait) -> list[Check]:
