@@ -221,6 +221,19 @@ def test_the_floquet_checks_fail_when_their_bounds_cannot_be_met(capsys, tmp_pat
     assert out.count("FAIL: ") == 5
 
 
+def test_plot_multipliers_draws_many_labelled_sets(tmp_path):
+    """A branch of twelve points (continuation's use): one colour per point, trivial and zero ones apart."""
+    from cargo_opt.report.orbit_figures import MultiplierSet, plot_multipliers
+
+    sets = [MultiplierSet(f"A = {a} N m", np.array([1.0, 0.6 * np.exp(1j * a / 10), 0.6 * np.exp(-1j * a / 10), 0.0]),
+                          trivial=(0,), zero=(3,)) for a in range(12)]
+    sets.append(MultiplierSet.nontrivial("finite differences", np.array([0.5, 1.2, 1e-12]), zero_count=1))
+    paths = plot_multipliers(sets, tmp_path / "branch", ["png", "svg"], "a branch")
+    assert [p.name for p in paths] == ["branch.png", "branch.svg"]
+    assert paths[0].read_bytes().startswith(b"\x89PNG") and b"unit circle" in paths[1].read_bytes()
+    assert sets[-1].zero == (2,)
+
+
 # --------------------------------------------------------------------------- failures
 
 
