@@ -21,7 +21,7 @@ from typing import Any
 from cargo_opt.analysis.protocol import Protocol
 from cargo_opt.analysis.sweep import EXECUTORS, Executor
 from cargo_opt.models.cargo.parameters import CargoParameters, ParameterError
-from cargo_opt.problems.schema import Cursor, Key, ListOf, Number, OneOf, Record, Spec, Text, shape
+from cargo_opt.problems.schema import Cursor, Key, ListOf, Number, OneOf, Record, Spec, Text, as_finite_float, shape
 from cargo_opt.problems.source import format_path
 
 #: Most payloads a range may expand to (guards against a mistyped step).
@@ -59,6 +59,10 @@ class ParameterOverrides(Spec):
                 close = difflib.get_close_matches(name, PARAMETER_NAMES, n=1)
                 hint = f"did you mean {close[0]!r}? " if close else ""
                 raise at.child(name).error(f"unknown parameter; {hint}`cargo-opt info` lists them all")
+            entries = value[name] if isinstance(value[name], list) else [value[name]]
+            if any(isinstance(v, int) and not isinstance(v, bool) and as_finite_float(v) is None for v in entries):
+                raise at.child(name).error(f"expected a number [{_PARAMETER_FIELDS[name].metadata['unit']}], got an "
+                                           "integer beyond the floating-point range (about 1.8e308)")
         where = format_path(at.path)
         try:
             parameters = CargoParameters.from_mapping(value, where=where)
@@ -74,9 +78,11 @@ def _expand_range(values: dict[str, float], at: Cursor) -> list[float]:
     start, stop, step = values["start"], values["stop"], values["step"]
     if stop < start:
         raise at.child("stop").error(f"expected stop ≥ start = {start:g}, got {stop:g}")
-    count = math.floor((stop - start) / step + 1e-9) + 1
-    if count > MAX_RANGE_LENGTH:
-        raise at.child("step").error(f"the range has {count} entries; at most {MAX_RANGE_LENGTH} are accepted")
+    spans = (stop - start) / step  # inf when the step is tiny against the span
+    if spans + 1e-9 >= MAX_RANGE_LENGTH:
+        entries = f"{math.floor(spans + 1e-9) + 1}" if spans < 1e15 else "more than 1e15"
+        raise at.child("step").error(f"the range has {entries} entries; at most {MAX_RANGE_LENGTH} are accepted")
+    count = math.floor(spans + 1e-9) + 1
     return [round(start + i * step, 12) for i in range(count)]
 
 

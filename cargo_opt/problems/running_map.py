@@ -25,8 +25,8 @@ from typing import Any
 from cargo_opt.analysis.protocol import Protocol
 from cargo_opt.analysis.running_map import (CENTRES, PAPER_AMPLITUDES, PAPER_FREQUENCY_STEP, PAPER_HALF_WIDTH,
                                             MapGrid, centred_frequencies, frequency_centre, running_map)
-from cargo_opt.problems.common import (AMPLITUDE, EXECUTION, FREQUENCY, PAYLOAD_MASS, PROTOCOL, executor_of,
-                                       number_range)
+from cargo_opt.problems.common import (AMPLITUDE, EXECUTION, FREQUENCY, MAX_RANGE_LENGTH, PAYLOAD_MASS, PROTOCOL,
+                                       executor_of, number_range)
 from cargo_opt.problems.errors import ProblemError
 from cargo_opt.problems.loader import Problem
 from cargo_opt.problems.provenance import provenance, provenance_lines
@@ -72,12 +72,20 @@ class _Centred(Record):
         return isinstance(value, dict) and "centre" in value
 
 
+def _centred(values: dict[str, Any], at: Cursor) -> dict[str, Any]:
+    """Bounds the frequencies a centred grid expands to (a mistyped step would ask for millions of runs)."""
+    count = 2 * (values["half_width"] / values["step"]) + 1
+    if count > MAX_RANGE_LENGTH:
+        raise at.child("step").error(f"the grid has {count:.3g} frequencies; at most {MAX_RANGE_LENGTH} are accepted")
+    return values
+
+
 CENTRED = _Centred({
     "centre": Key(_Centre(), "f_nat: Eq. 17 without (eq17, the paper's Eq. 19) or with the motor inertia, or a "
                   "frequency"),
     "half_width": Key(Number(low=0.0, unit="Hz"), "frequencies reach centre ± this", default=PAPER_HALF_WIDTH),
     "step": Key(Number(low=0.0, low_open=True, unit="Hz"), "spacing", default=PAPER_FREQUENCY_STEP),
-})
+}, convert=_centred)
 
 GRID = OneOf((_PaperGrid(), Record({
     "amplitudes": Key(OneOf((ListOf(AMPLITUDE), number_range(AMPLITUDE))), "hip torque amplitudes A_hip"),

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, Mapping
 
 from cargo_opt.problems.errors import ProblemError
-from cargo_opt.problems.source import Document, KeyPath
+from cargo_opt.problems.source import Document, KeyPath, short_repr
 
 
 @dataclass(frozen=True)
@@ -55,7 +55,22 @@ def shape(value: Any) -> str:
         return "a mapping"
     if isinstance(value, list):
         return "a list"
-    return repr(value)
+    return short_repr(value)
+
+
+def as_finite_float(value: Any) -> float | None:
+    """``value`` as a finite float if it is a real number (not a boolean) that has one, else None.
+
+    Integers beyond the float range (YAML reads ``1`` followed by 400 zeros exactly) give None
+    rather than an OverflowError.
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    try:
+        number = float(value)
+    except OverflowError:
+        return None
+    return number if math.isfinite(number) else None
 
 
 class Spec:
@@ -98,17 +113,16 @@ class Number(Spec):
         return not isinstance(value, (dict, list))
 
     def check(self, value: Any, at: Cursor) -> float | int:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
+        number = as_finite_float(value)
+        if number is None:
             raise at.error(f"expected {self.expected}, got {shape(value)}{_number_hint(value)}")
-        if not math.isfinite(value):
+        if self.integer and not number.is_integer():
             raise at.error(f"expected {self.expected}, got {value!r}")
-        if self.integer and not float(value).is_integer():
-            raise at.error(f"expected {self.expected}, got {value!r}")
-        too_low = self.low is not None and (value < self.low or (self.low_open and value == self.low))
-        too_high = self.high is not None and (value > self.high or (self.high_open and value == self.high))
+        too_low = self.low is not None and (number < self.low or (self.low_open and number == self.low))
+        too_high = self.high is not None and (number > self.high or (self.high_open and number == self.high))
         if too_low or too_high:
-            raise at.error(f"expected {self.expected}, got {value:g}")
-        return int(value) if self.integer else float(value)
+            raise at.error(f"expected {self.expected}, got {number:g}")
+        return int(value) if self.integer else number
 
 
 def _number_hint(value: Any) -> str:
@@ -118,7 +132,8 @@ def _number_hint(value: Any) -> str:
             number = float(value)
         except ValueError:
             return ""
-        return f" (YAML reads {value} as text; write {number!r} or {number:.1e})"
+        if math.isfinite(number):
+            return f" (YAML reads {value} as text; write {number!r} or {number:.1e})"
     return ""
 
 

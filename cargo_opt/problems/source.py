@@ -6,6 +6,13 @@ it into dicts, lists and scalars (with the safe loader's scalar rules, so
 line it was written on. Validation can then report the line of the
 offending key, not just its name. Duplicate keys, which PyYAML would
 silently resolve to the last one, are rejected.
+
+Every way a text can fail to be a problem's data ends in one
+:class:`ProblemError` with a one-line message: a syntax error, a character
+YAML does not allow, a scalar a tag cannot construct (``!!float abc``, an
+integer of thousands of digits), nesting deeper than :data:`MAX_DEPTH`, an
+alias that contains itself, or aliases that expand to more than
+:data:`MAX_VALUES` values (a "billion laughs" document).
 """
 
 from __future__ import annotations
@@ -14,6 +21,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import re
+
 import yaml
 
 from cargo_opt.problems.errors import ProblemError
@@ -21,12 +30,28 @@ from cargo_opt.problems.errors import ProblemError
 #: A key path: mapping keys (str) and sequence indices (int), from the root.
 KeyPath = tuple[str | int, ...]
 
+#: Deepest nesting of mappings and lists accepted (problem files need a handful of levels).
+MAX_DEPTH = 50
+#: Most values (scalars, mappings, lists) a document may expand to, counting each use of an alias.
+MAX_VALUES = 100_000
+
+_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_-]*")
+
 
 def format_path(path: KeyPath) -> str:
-    """``("model", "parameters", "c")`` -> ``model.parameters.c``; indices as ``[i]``."""
+    """``("model", "parameters", "c")`` -> ``model.parameters.c``; indices as ``[i]``.
+
+    A key that is not a plain name (spaces, dots, line breaks) is quoted, ``['a b']``,
+    so the path stays one unambiguous line.
+    """
     text = ""
     for part in path:
-        text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else part)
+        if isinstance(part, int):
+            text += f"[{part}]"
+        elif _NAME.fullmatch(part):
+            text += f".{part}" if text else part
+        else:
+            text += f"[{part!r}]"
     return text
 
 
@@ -62,40 +87,96 @@ def read_document(path: str | Path) -> Document:
 
 def parse_document(text: str, file: str) -> Document:
     """Parse YAML ``text`` (named ``file`` in messages) into a :class:`Document`."""
-    loader = yaml.SafeLoader(text)
-    lines: dict[KeyPath, int] = {}
+    loader = None
     try:
+        loader = yaml.SafeLoader(text)  # checks the characters already
         root = loader.get_single_node()
-        data = None if root is None else _build(loader, root, (), lines, file)
+        builder = _Builder(loader, file)
+        data = None if root is None else builder.build(root, ())
+    except yaml.reader.ReaderError as err:  # a character YAML does not allow (NUL, most control characters)
+        line = text.count("\n", 0, err.position) + 1
+        raise ProblemError(f"YAML syntax error: unacceptable character #x{err.character:04x} (column "
+                           f"{err.position - text.rfind(chr(10), 0, err.position)})", file=file, line=line) from None
     except yaml.MarkedYAMLError as err:
         mark = err.problem_mark or err.context_mark
         line = mark.line + 1 if mark else None
         column = f" (column {mark.column + 1})" if mark else ""
-        reason = ", ".join(part for part in (err.context, err.problem) if part)
+        reason = ", ".join(_one_line(part) for part in (err.context, err.problem) if part)
         raise ProblemError(f"YAML syntax error: {reason}{column}", file=file, line=line) from None
     except yaml.YAMLError as err:
-        raise ProblemError(f"YAML syntax error: {err}", file=file) from None
+        raise ProblemError(f"YAML syntax error: {_one_line(str(err))}", file=file) from None
+    except RecursionError:  # PyYAML's composer recurses once per nesting level
+        raise ProblemError(f"the document is nested too deeply (at most {MAX_DEPTH} levels)", file=file) from None
     finally:
-        loader.dispose()
-    return Document(file=file, text=text, data=data, lines=lines)
+        if loader is not None:
+            loader.dispose()
+    return Document(file=file, text=text, data=data, lines=builder.lines)
 
 
-def _build(loader: yaml.SafeLoader, node: yaml.Node, path: KeyPath, lines: dict[KeyPath, int], file: str) -> Any:
-    """Plain data of ``node``; records the line of every key and item below ``path``."""
-    lines.setdefault(path, node.start_mark.line + 1)
-    if isinstance(node, yaml.MappingNode):
+def short_repr(value: Any, width: int = 60) -> str:
+    """``repr(value)`` for messages, cut to ``width`` characters (a pasted essay, a 4000-digit number)."""
+    text = repr(value)
+    return text if len(text) <= width else text[:width - 3] + "..."
+
+
+def _one_line(text: str) -> str:
+    """``text`` with its line breaks and runs of blanks folded into single spaces."""
+    return " ".join(text.split())
+
+
+class _Builder:
+    """Turns a composed node tree into plain data, recording the line of every key path."""
+
+    def __init__(self, loader: yaml.SafeLoader, file: str):
+        self.loader = loader
+        self.file = file
+        self.lines: dict[KeyPath, int] = {}
+        self.values = 0
+        self.open: set[int] = set()  # ids of the nodes being built: an alias inside itself recurses
+
+    def error(self, node: yaml.Node, path: KeyPath, message: str) -> ProblemError:
+        return ProblemError(message, file=self.file, line=node.start_mark.line + 1, key=format_path(path))
+
+    def build(self, node: yaml.Node, path: KeyPath) -> Any:
+        """Plain data of ``node``; records the line of every key and item below ``path``."""
+        self.lines.setdefault(path, node.start_mark.line + 1)
+        self.values += 1
+        if self.values > MAX_VALUES:
+            raise self.error(node, path, f"the document expands to more than {MAX_VALUES} values "
+                                         "(aliases used many times over?)")
+        if isinstance(node, yaml.ScalarNode):
+            return self.scalar(node, path)
+        if len(path) >= MAX_DEPTH:
+            raise self.error(node, path, f"nested too deeply (at most {MAX_DEPTH} levels)")
+        if id(node) in self.open:
+            raise self.error(node, path, "an alias refers to a value that contains it")
+        self.open.add(id(node))
+        try:
+            if isinstance(node, yaml.MappingNode):
+                return self.mapping(node, path)
+            return [self.build(item, path + (i,)) for i, item in enumerate(node.value)]
+        finally:
+            self.open.discard(id(node))
+
+    def mapping(self, node: yaml.MappingNode, path: KeyPath) -> dict[str, Any]:
         result: dict[str, Any] = {}
         for key_node, value_node in node.value:
-            key = loader.construct_object(key_node, deep=True)
-            line = key_node.start_mark.line + 1
+            key = self.scalar(key_node, path) if isinstance(key_node, yaml.ScalarNode) else None
             if not isinstance(key, str):
-                raise ProblemError(f"keys must be names, got {key!r}", file=file, line=line, key=format_path(path))
+                shown = ("a mapping" if isinstance(key_node, yaml.MappingNode) else "a list") if key is None \
+                    else short_repr(key)
+                raise self.error(key_node, path, f"keys must be names, got {shown}")
             if key in result:
-                raise ProblemError(f"duplicate key (first written on line {lines[path + (key,)]})", file=file,
-                                   line=line, key=format_path(path + (key,)))
-            lines[path + (key,)] = line
-            result[key] = _build(loader, value_node, path + (key,), lines, file)
+                raise self.error(key_node, path + (key,),
+                                 f"duplicate key (first written on line {self.lines[path + (key,)]})")
+            self.lines[path + (key,)] = key_node.start_mark.line + 1
+            result[key] = self.build(value_node, path + (key,))
         return result
-    if isinstance(node, yaml.SequenceNode):
-        return [_build(loader, item, path + (i,), lines, file) for i, item in enumerate(node.value)]
-    return loader.construct_object(node, deep=True)
+
+    def scalar(self, node: yaml.ScalarNode, path: KeyPath) -> Any:
+        """The scalar's value by the safe loader's rules; a tag that cannot construct it is a ProblemError."""
+        try:
+            return self.loader.construct_object(node, deep=True)
+        except (ValueError, TypeError, AttributeError, OverflowError) as err:  # e.g. !!float abc, a 5000-digit int
+            raise self.error(node, path, f"cannot read {short_repr(node.value, 40)} as {node.tag.rsplit(':', 1)[-1]}: "
+                                         f"{_one_line(str(err))[:120]}") from None
