@@ -1,10 +1,12 @@
-"""The ``cargo-opt`` command line: ``info``, ``simulate``, ``solve``, ``validate``, ``list``, ``kinds``.
+"""The ``cargo-opt`` command line: ``info``, ``simulate``, ``solve``, ``validate``, ``list``, ``kinds``, ``schema``.
 
-Exit codes: 0 success; 2 bad input (a problem file, a parameter, an
-option), reported as one line on stderr without a traceback; 1 a
-computation that failed for valid input (e.g. no standing equilibrium for
-the given parameters, a sweep log that belongs to another problem); 130 a
-sweep stopped by Ctrl-C, with the command that resumes it.
+Exit codes (:mod:`cargo_opt.exit_codes`): 0 success; 2 bad input (a
+problem file, a parameter, an option), reported as one line on stderr
+without a traceback; 3 a computation that failed for valid input (no
+standing equilibrium for the given parameters, a sweep log that belongs to
+another problem) or a solve whose own checks failed, after writing every
+file; 130 Ctrl-C, and for a sweep the command that resumes it. Every
+command's ``--help`` explains it with an example.
 """
 
 from __future__ import annotations
@@ -18,12 +20,16 @@ from pathlib import Path
 from typing import Sequence
 
 from cargo_opt import __version__
+from cargo_opt.exit_codes import ExitCode, exit_codes_text
 from cargo_opt.analysis.model_cache import cargo_model
 from cargo_opt.analysis.natural_frequency import AnalysisError, analyse_payload
 from cargo_opt.analysis.protocol import Protocol, run
 from cargo_opt.analysis.sweep import EXECUTORS, SweepError, SweepInterrupted
 from cargo_opt.models.cargo import CargoModel, CargoParameters, ParameterError
 from cargo_opt.problems import ProblemError, kinds, load_parameters, load_problem, solve
+from cargo_opt.problems.docs import reference_markdown
+from cargo_opt.problems.json_schema import SHIPPED_SCHEMA, kind_schema, problem_schema, schema_text
+from cargo_opt.problems.registry import kind_names
 from cargo_opt.problems.schema import describe
 from cargo_opt.report.jsonfile import dumps
 from cargo_opt.report.run_summary import run_text
@@ -83,7 +89,7 @@ def run_info(args: argparse.Namespace) -> int:
         parameters = parameters.replace(payload_mass=args.payload)
     analysis = analyse_payload(CargoModel(parameters), parameters.payload_mass)
     print(dumps(standing_record(parameters, analysis)) if args.json else standing_text(parameters, analysis))
-    return 0
+    return ExitCode.OK
 
 
 def run_simulate(args: argparse.Namespace) -> int:
@@ -94,7 +100,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     protocol = Protocol(cycles=args.cycles, analysed=analysed)
     result = run(cargo_model(parameters.as_dict()), args.payload, args.amplitude, args.frequency, protocol)
     print(dumps(result.as_dict()) if args.json else run_text(result, protocol))
-    return 0
+    return ExitCode.OK
 
 
 def _with_execution(problem, args: argparse.Namespace):
@@ -127,21 +133,27 @@ def run_solve(args: argparse.Namespace) -> int:
         directory, solved = solve(problem, args.out, resume=args.resume)
     except SweepInterrupted as stop:
         print(f"cargo-opt: {stop}; resume with: {_resume_command(args)}", file=sys.stderr)
-        return 130
+        return ExitCode.INTERRUPTED
     print(f"{args.file}: {problem.description or problem.kind.summary}" + (" (quick form)" if args.quick else ""))
     print(solved.summary)
     print(f"wrote {_shown(directory)}/: {', '.join(f.name for f in solved.files)}")
-    return 0
+    failed = solved.failed_checks
+    if failed:
+        details = "; ".join(f"{c.name}" + (f" ({c.detail})" if c.detail else "") for c in failed)
+        print(f"cargo-opt: solve: {len(failed)} of {len(solved.checks)} checks FAILED: {details}; see "
+              f"{_shown(directory)}/report.md", file=sys.stderr)
+        return ExitCode.SOLVE_FAILED
+    return ExitCode.OK
 
 
 def run_validate(args: argparse.Namespace) -> int:
-    status = 0
+    status = ExitCode.OK
     for file in args.files:
         try:
             problem = load_problem(file)
         except ProblemError as err:
             print(f"cargo-opt: error: {err}", file=sys.stderr)
-            status = 2
+            status = ExitCode.INVALID_INPUT
         else:
             print(f"{file}: ok (kind {problem.kind.name})")
     return status
@@ -151,14 +163,14 @@ def run_list(args: argparse.Namespace) -> int:
     files = sorted(Path(args.directory).glob("*.yaml"))
     if not files:
         raise ProblemError(f"no problem files (*.yaml) in {args.directory}")
-    status = 0
+    status = ExitCode.OK
     width = max(len(_shown(f)) for f in files)
     for file in files:
         try:
             problem = load_problem(file)
         except ProblemError as err:
             print(f"{_shown(file):{width}}  INVALID: {err.detail}")
-            status = 2
+            status = ExitCode.INVALID_INPUT
         else:
             print(f"{_shown(file):{width}}  {problem.description or problem.kind.summary}")
     return status
@@ -168,7 +180,23 @@ def run_kinds(args: argparse.Namespace) -> int:
     for kind in kinds():
         print(f"{kind.name}: {kind.summary}")
         print("\n".join(describe(kind.schema())))
-    return 0
+    return ExitCode.OK
+
+
+def run_schema(args: argparse.Namespace) -> int:
+    if args.markdown:
+        text = reference_markdown(args.kind)
+    else:
+        text = schema_text(kind_schema(args.kind) if args.kind else problem_schema())
+    if args.out is None:
+        sys.stdout.write(text)
+        return ExitCode.OK
+    try:
+        Path(args.out).write_text(text, encoding="utf-8")
+    except OSError as err:
+        raise ProblemError(f"--out {args.out}: cannot write the file: {err.strerror or err}") from None
+    print(f"wrote {args.out}")
+    return ExitCode.OK
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -177,7 +205,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Optimal design and periodic-orbit analysis of the Cargo one-legged hopper.",
         epilog="examples:\n  cargo-opt solve problems/natural_frequency.yaml\n  cargo-opt info --payload 100\n"
                "  cargo-opt simulate --payload 100 --amplitude 18 --frequency 2.62\n"
-               "  cargo-opt list\n\nRun 'cargo-opt COMMAND --help' for each command's options.")
+               "  cargo-opt list\n\nRun 'cargo-opt COMMAND --help' for each command's options.\n\n"
+               f"exit codes:\n{exit_codes_text()}")
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
@@ -267,22 +296,44 @@ def build_parser() -> argparse.ArgumentParser:
         "kinds", formatter_class=_FORMATTER, help="describe the problem kinds and their keys",
         description="For each problem kind, every key a problem file may have: whether it is required, "
                     "its default, its meaning and the accepted values.",
-        epilog="example:\n  cargo-opt kinds")
+        epilog="example:\n  cargo-opt kinds\n\nThe full reference, with every Cargo parameter: docs/problems.md "
+               "(cargo-opt schema --markdown).")
     kinds_cmd.set_defaults(handler=run_kinds)
+
+    schema_cmd = commands.add_parser(
+        "schema", formatter_class=_FORMATTER, help="print the JSON Schema of problem files (for editors), or their "
+                                                   "Markdown reference",
+        description="Print the JSON Schema (draft-07) of problem files, generated from the specs that `validate` "
+                    "applies: every kind, or one with --kind. The package ships it as "
+                    f"cargo_opt/problems/{SHIPPED_SCHEMA.name}; editors that use the YAML language server validate "
+                    "and complete a problem file whose first line is '# yaml-language-server: $schema=PATH' (PATH "
+                    "relative to the file). --markdown prints the reference of every key instead (docs/problems.md).",
+        epilog="examples:\n  cargo-opt schema --out cargo-opt.schema.json\n"
+               "  cargo-opt schema --kind running_map\n"
+               "  cargo-opt schema --markdown --out docs/problems.md   # regenerate the reference\n"
+               f"  cargo-opt schema --out cargo_opt/problems/{SHIPPED_SCHEMA.name}   # regenerate the shipped schema")
+    schema_cmd.add_argument("--kind", choices=kind_names(), help="only this kind (default: every kind)")
+    schema_cmd.add_argument("--markdown", action="store_true",
+                            help="the Markdown reference (keys, units, ranges, defaults, meanings) instead of JSON")
+    schema_cmd.add_argument("--out", metavar="FILE", help="write to FILE instead of printing")
+    schema_cmd.set_defaults(handler=run_schema)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the exit code (bad input: 2, failed computation: 1)."""
+    """Run the command line; returns the :class:`~cargo_opt.exit_codes.ExitCode` (argparse exits 2 by itself)."""
     args = build_parser().parse_args(argv)
     try:
         return args.handler(args)
     except ProblemError as err:
         print(f"cargo-opt: error: {err}", file=sys.stderr)
-        return 2
+        return ExitCode.INVALID_INPUT
     except (AnalysisError, SweepError) as err:
         print(f"cargo-opt: {args.command} failed: {err}", file=sys.stderr)
-        return 1
+        return ExitCode.SOLVE_FAILED
+    except KeyboardInterrupt:
+        print(f"cargo-opt: {args.command} interrupted", file=sys.stderr)
+        return ExitCode.INTERRUPTED
 
 
 if __name__ == "__main__":

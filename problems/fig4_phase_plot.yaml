@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../cargo_opt/problems/cargo-opt.schema.json
 # Fig. 4A of the paper: the successful run with the lowest cyclic deviation D_c at
 # 100 kg payload, A_hip = 18 N m, f_hip = 2.62 Hz. The paper's protocol: start at rest
 # in the static equilibrium, apply the torque for 50 cycles, analyse the last 25.

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../cargo_opt/problems/cargo-opt.schema.json
 # Figs. 5, 6A and 7A of the paper: the running map at 100 kg payload. Every hip torque
 # amplitude A = 0, 1, ..., 55 N m (Eq. 18) and frequency f = f_nat +- 1 Hz in 0.1 Hz
 # steps (Eq. 19, f_nat from Eq. 17: 2.633 Hz) is one run of the paper's protocol

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../cargo_opt/problems/cargo-opt.schema.json
 # Fig. 8 of the paper: the natural frequency of the standing robot against payload.
 # Eq. 17 (upper body + payload as a rotational spring-mass system about the hip,
 # with and without the motor inertia) beside the full model linearised about its

@@ -1,4 +1,4 @@
-"""The command line: info, solve, validate, list, kinds, and how bad input is reported.
+"""The command line: info, solve, validate, list, kinds, how bad input is reported, exit codes, --help.
 
 Most cases call :func:`cargo_opt.cli.main` in-process (fast); a few run the
 real ``python -m cargo_opt`` in a subprocess to prove that no traceback
@@ -14,7 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from cargo_opt.cli import main
+from cargo_opt.cli import build_parser, main
+from cargo_opt.exit_codes import MEANINGS, ExitCode
 
 REPO = Path(__file__).resolve().parents[1]
 PROBLEM = REPO / "problems" / "natural_frequency.yaml"
@@ -143,7 +144,7 @@ def test_solve_writes_to_results_stem_by_default_and_honours_outputs(capsys, tmp
     assert (tmp_path / "elsewhere" / "table.csv").exists()
 
 
-def test_a_failed_computation_is_one_message_with_exit_code_1(capsys, monkeypatch):
+def test_a_failed_computation_is_one_message_with_the_solve_failed_code(capsys, monkeypatch):
     import cargo_opt.analysis.natural_frequency as analysis
 
     def no_equilibrium(*args, **kwargs):
@@ -151,7 +152,7 @@ def test_a_failed_computation_is_one_message_with_exit_code_1(capsys, monkeypatc
 
     monkeypatch.setattr(analysis, "equilibrium", no_equilibrium)
     code, out, err = run(capsys, "info", "--payload", "75")
-    assert code == 1
+    assert code == ExitCode.SOLVE_FAILED == 3
     assert err.strip() == "cargo-opt: info failed: no standing equilibrium found at payload 75 kg: Newton did not converge"
 
 
@@ -218,6 +219,18 @@ MISTAKES = {
     "section_not_a_mapping": ("kind: natural_frequency\npayloads: [0]\nmodel: [spring_stiffness]\n", 3, "model",
                               "expected a mapping"),
     "empty_file": ("", 1, "", "empty file"),
+    "not_an_integer": ("kind: simulation\npayload: 100\namplitude: 18\nfrequency: 2.62\nprotocol:\n  cycles: 8.5\n",
+                       6, "protocol.cycles", "expected an integer in [1, inf), got 8.5"),
+    "unknown_protocol_key": ("kind: simulation\npayload: 100\namplitude: 18\nfrequency: 2.62\nprotocol:\n"
+                             "  cycle: 8\n", 6, "protocol.cycle", "did you mean 'cycles'?"),
+    "missing_frequency": ("kind: simulation\npayload: 100\namplitude: 18\n", 1, "frequency",
+                          "required key missing: hip torque frequency f_hip (a number in (0, inf) Hz)"),
+    "bad_executor": ("kind: running_map\npayload: 100\nexecution:\n  executor: slurm\n", 4, "execution.executor",
+                     "expected one of: local, dask, got 'slurm'"),
+    "grid_without_frequencies": ("kind: running_map\npayload: 100\ngrid:\n  amplitudes: [18]\n", 3,
+                                 "grid.frequencies", "required key missing: hip torque frequencies"),
+    "tab_indentation": ("kind: simulation\npayload: 100\n\tamplitude: 18\n", 3, "",
+                        "YAML syntax error: while scanning for the next token, found character '\\t'"),
 }
 
 
@@ -261,6 +274,95 @@ def test_a_missing_file_is_one_message(capsys, tmp_path):
     code, _, err = run(capsys, "solve", str(tmp_path / "nowhere.yaml"))
     assert code == 2
     assert err.strip() == f"cargo-opt: error: {tmp_path / 'nowhere.yaml'}: cannot read the file: No such file or directory"
+
+
+# --- exit codes and help ------------------------------------------------------
+
+MAP = """\
+kind: running_map
+payload: 100
+grid: {amplitudes: [18], frequencies: [2.52, 2.62]}
+protocol: {cycles: 4, analysed: 2}
+execution: {workers: 1}
+outputs: {formats: [png]}
+"""
+
+
+def test_a_failed_check_exits_with_the_solve_failed_code_and_writes_everything(capsys, tmp_path, monkeypatch):
+    """A map point whose run raises is a failed check: every file is still written, the exit code is 3."""
+    from cargo_opt.analysis import protocol
+
+    real_run = protocol.run
+
+    def failing(model, payload, amplitude, frequency, *args, **kwargs):
+        if frequency == 2.62:
+            raise RuntimeError("CVODES: too much work")
+        return real_run(model, payload, amplitude, frequency, *args, **kwargs)
+
+    monkeypatch.setattr(protocol, "run", failing)
+    problem = tmp_path / "map.yaml"
+    problem.write_text(MAP)
+    code, out, err = run(capsys, "solve", str(problem), "--out", str(tmp_path / "out"))
+    assert code == ExitCode.SOLVE_FAILED
+    assert err.strip().startswith("cargo-opt: solve: 1 of 1 checks FAILED: every grid point was computed (1 of 2 "
+                                  "points failed)")
+    assert f"see {(tmp_path / 'out').as_posix()}/report.md" in err
+    for name in ("map.jsonl", "map.csv", "map.npz", "patterns.png", "result.json", "report.md"):
+        assert (tmp_path / "out" / name).exists(), name
+    result = json.loads((tmp_path / "out" / "result.json").read_text())
+    assert result["checks"][0]["passed"] is False
+    assert result["sweep"]["failed"][0]["error"].endswith("CVODES: too much work")
+    assert "checks FAILED" in (tmp_path / "out" / "report.md").read_text()
+
+
+def test_ctrl_c_outside_a_sweep_exits_130_without_a_traceback(capsys, monkeypatch):
+    import cargo_opt.cli as cli
+
+    def interrupted(args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "run_info", interrupted)
+    code, _, err = run(capsys, "info")
+    assert code == ExitCode.INTERRUPTED == 130
+    assert err.strip() == "cargo-opt: info interrupted"
+
+
+def test_the_exit_codes_are_documented_in_help_and_readme(capsys):
+    with pytest.raises(SystemExit) as exit:
+        main(["--help"])
+    assert exit.value.code == 0
+    out = capsys.readouterr().out
+    readme = (REPO / "README.md").read_text()
+    assert [int(code) for code in MEANINGS] == [0, 1, 2, 3, 130]
+    for code, meaning in MEANINGS.items():
+        assert f"  {int(code):<3}  {meaning}" in out
+        assert f"| {int(code)} | {meaning} |" in readme
+
+
+def subcommands():
+    """Every subcommand of the parser (those other modules add included)."""
+    action = next(a for a in build_parser()._actions if a.__class__.__name__ == "_SubParsersAction")
+    return action.choices
+
+
+@pytest.mark.parametrize("name", list(subcommands()))
+def test_every_command_explains_itself_with_an_example(name, capsys):
+    with pytest.raises(SystemExit) as exit:
+        main([name, "--help"])
+    assert exit.value.code == 0
+    text = capsys.readouterr().out
+    assert text.startswith(f"usage: cargo-opt {name}")
+    lines = text.splitlines()
+    example = next(i for i, line in enumerate(lines) if line.lower().startswith(("example:", "examples:")))
+    assert lines[example + 1].startswith(f"  cargo-opt {name}"), lines[example:example + 2]
+    assert len(text.split("\n\n")) >= 3  # usage, a description, the options and the example
+
+
+def test_the_readme_lists_every_shipped_problem_and_links_the_reference():
+    readme = (REPO / "README.md").read_text()
+    for problem in sorted((REPO / "problems").glob("*.yaml")):
+        assert f"`problems/{problem.name}`" in readme, problem.name
+    assert "docs/problems.md" in readme and "yaml-language-server: $schema=" in readme
 
 
 # --- simulate -----------------------------------------------------------------

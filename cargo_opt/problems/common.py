@@ -72,6 +72,24 @@ class ParameterOverrides(Spec):
         values = parameters.as_dict()
         return {name: values[name] for name in (value or {})}
 
+    def json_schema(self) -> dict[str, Any]:
+        """Every Cargo parameter with its unit, accepted range, meaning, source and default."""
+        return {"type": ["object", "null"], "additionalProperties": False,
+                "properties": {name: _parameter_schema(field) for name, field in _PARAMETER_FIELDS.items()}}
+
+
+def _parameter_schema(field: dataclasses.Field) -> dict[str, Any]:
+    """JSON Schema of one Cargo parameter (a number in its range, or a point of ``length`` numbers)."""
+    meta = field.metadata
+    if meta["length"]:
+        schema = {"type": "array", "items": {"type": "number"}, "minItems": meta["length"], "maxItems": meta["length"]}
+        default = list(field.default)
+    else:
+        schema, default = parameter_number(field.name).json_schema(), field.default
+    schema["description"] = f"{meta['description']} [{meta['unit']}] ({meta['source']}; default {default})"
+    schema["default"] = default
+    return schema
+
 
 def _expand_range(values: dict[str, float], at: Cursor) -> list[float]:
     """``{start, stop, step}`` -> [start, start + step, ..., ≤ stop] (stop included when on the grid)."""
@@ -128,6 +146,9 @@ class QuickOverrides(Spec):
             if name in value:
                 raise at.child(name).error("the quick form cannot change this key")
         return value
+
+    def json_schema(self) -> dict[str, Any]:
+        return {"type": "object", "propertyNames": {"not": {"enum": ["kind", "quick"]}}}
 
 
 COMMON_KEYS = {

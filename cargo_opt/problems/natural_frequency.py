@@ -49,7 +49,7 @@ def solve(problem: Problem, directory: Path) -> Solved:
     files.append(write_report(directory, f"Natural frequency against payload ({problem.file.name})",
                               problem.description, report_body(analyses), embedded_figures(figures), checks,
                               provenance_lines(record)))
-    return Solved(summary=summary_table(analyses), files=tuple(files))
+    return Solved(summary=summary_table(analyses), files=tuple(files), checks=tuple(checks))
 
 
 KIND = register(ProblemKind(

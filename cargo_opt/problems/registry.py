@@ -17,6 +17,11 @@ to the loader, ``cargo-opt validate``, ``solve`` and ``kinds``. A kind that
 logs its finished work as it goes (a sweep) sets ``resumable=True``; its
 ``solve`` then takes ``(problem, folder, resume=...)``, and ``resume=True``
 (``cargo-opt solve --resume``) continues an interrupted run.
+
+``solve`` returns a :class:`Solved` with the kind's pass/fail checks (the
+same :class:`~cargo_opt.report.markdown.Check` s its ``report.md`` lists);
+``cargo-opt solve`` exits with ``ExitCode.SOLVE_FAILED`` when one failed,
+after every file is written.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ from typing import TYPE_CHECKING, Callable, Mapping
 
 from cargo_opt.problems.common import COMMON_KEYS
 from cargo_opt.problems.schema import Key, Record, Text
+from cargo_opt.report.markdown import Check
 
 if TYPE_CHECKING:
     from cargo_opt.problems.loader import Problem
@@ -34,10 +40,18 @@ if TYPE_CHECKING:
 
 @dataclass(frozen=True)
 class Solved:
-    """What solving a problem produced: a short summary to print, and the files written."""
+    """What solving a problem produced: a short summary to print, the files written, and the checks.
+
+    ``checks`` are the solve's own pass/fail statements about its result (none: nothing to check).
+    """
 
     summary: str
     files: tuple[Path, ...]
+    checks: tuple[Check, ...] = ()
+
+    @property
+    def failed_checks(self) -> tuple[Check, ...]:
+        return tuple(check for check in self.checks if not check.passed)
 
 
 @dataclass(frozen=True)

@@ -64,6 +64,9 @@ class _Centre(Spec):
     def check(self, value: Any, at: Cursor) -> str | float:
         return Text(CENTRES).check(value, at) if isinstance(value, str) else FREQUENCY.check(value, at)
 
+    def json_schema(self) -> dict[str, Any]:
+        return {"anyOf": [Text(CENTRES).json_schema(), FREQUENCY.json_schema()]}
+
 
 class _Centred(Record):
     """A ``{centre, half_width, step}`` mapping (told from a ``{start, stop, step}`` range by its ``centre``)."""
@@ -140,7 +143,7 @@ def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
     }))
     files.append(write_report(directory, f"Running map ({problem.file.name})", problem.description,
                               report_body(result), embedded_figures(figures), checks, provenance_lines(record)))
-    return Solved(summary=summary_text(result), files=tuple(files))
+    return Solved(summary=summary_text(result), files=tuple(files), checks=tuple(checks))
 
 
 KIND = register(ProblemKind(

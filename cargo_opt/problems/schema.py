@@ -14,8 +14,13 @@ it normalised (defaults filled in, ranges expanded), or raises a
 
 A problem kind (see :mod:`cargo_opt.problems.registry`) is a set of keys
 built from these; :func:`describe` turns a record into the documentation
-printed by ``cargo-opt kinds``. Specs are immutable and hold no state, so one
-spec object can serve every kind that needs it.
+printed by ``cargo-opt kinds``, and every spec's :meth:`Spec.json_schema`
+gives the JSON Schema (draft-07) of the values it accepts, for editors
+(:mod:`cargo_opt.problems.json_schema` assembles the file). A spec's JSON
+Schema accepts every value its :meth:`Spec.check` accepts; it may accept a
+few more, where a check involves several keys (stop ≥ start) or is not
+expressible (finite numbers only). Specs are immutable and hold no state, so
+one spec object can serve every kind that needs it.
 """
 
 from __future__ import annotations
@@ -25,6 +30,8 @@ import difflib
 import math
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping
+
+import yaml
 
 from cargo_opt.problems.errors import ProblemError
 from cargo_opt.problems.source import Document, KeyPath, short_repr
@@ -86,6 +93,11 @@ class Spec:
         """Whether ``value`` has this spec's YAML shape (used by :class:`OneOf`)."""
         return True
 
+    def json_schema(self) -> dict[str, Any]:
+        """The JSON Schema of the accepted values. This default (for a custom spec that defines none)
+        accepts any value and only states the expectation, so it never flags a valid file."""
+        return {"description": self.expected}
+
 
 @dataclass(frozen=True)
 class Number(Spec):
@@ -124,6 +136,14 @@ class Number(Spec):
             raise at.error(f"expected {self.expected}, got {number:g}")
         return int(value) if self.integer else number
 
+    def json_schema(self) -> dict[str, Any]:
+        schema: dict[str, Any] = {"type": "integer" if self.integer else "number", "description": self.expected}
+        if self.low is not None:
+            schema["exclusiveMinimum" if self.low_open else "minimum"] = self.low
+        if self.high is not None:
+            schema["exclusiveMaximum" if self.high_open else "maximum"] = self.high
+        return schema
+
 
 def _number_hint(value: Any) -> str:
     """Why a number-looking text was not read as a number (YAML 1.1 needs '1.0e+3', not '1e3')."""
@@ -159,6 +179,11 @@ class Text(Spec):
             raise at.error(f"expected {self.expected}, got {value!r}{hint}")
         return value
 
+    def json_schema(self) -> dict[str, Any]:
+        if self.choices:
+            return {"enum": list(self.choices)}
+        return {"type": "string", "pattern": r"\S"}  # not empty, not only blanks
+
 
 @dataclass(frozen=True)
 class ListOf(Spec):
@@ -181,6 +206,9 @@ class ListOf(Spec):
             entries = "entry" if self.min_length == 1 else "entries"
             raise at.error(f"expected {self.expected}, with at least {self.min_length} {entries}; got {len(value)}")
         return [self.item.check(v, at.child(i)) for i, v in enumerate(value)]
+
+    def json_schema(self) -> dict[str, Any]:
+        return {"type": "array", "items": self.item.json_schema(), "minItems": self.min_length}
 
 
 #: Marks a :class:`Key` without default: the key must be given.
@@ -205,6 +233,24 @@ class Key:
     @property
     def required(self) -> bool:
         return self.default is REQUIRED
+
+    @property
+    def status(self) -> str:
+        """``required``, ``optional section``, ``optional`` (no value) or ``default <YAML value>``."""
+        if self.required:
+            return "required"
+        if isinstance(self.spec, Record):
+            return "optional section"
+        return "optional" if self.default is None else f"default {yaml_text(self.default)}"
+
+    def json_schema(self) -> dict[str, Any]:
+        """The spec's schema with this key's meaning as its description, and its default."""
+        schema = self.spec.json_schema()
+        what = "" if isinstance(self.spec, Record) else f"; {self.spec.expected}"
+        schema["description"] = self.doc + what
+        if not self.required and self.default is not None:
+            schema["default"] = copy.deepcopy(self.default)
+        return schema
 
 
 @dataclass(frozen=True)
@@ -248,6 +294,15 @@ class Record(Spec):
                 result[name] = copy.deepcopy(key.default)
         return self.convert(result, at) if self.convert else result
 
+    def json_schema(self) -> dict[str, Any]:
+        required = [name for name, key in self.keys.items() if key.required]
+        schema: dict[str, Any] = {"type": "object" if required else ["object", "null"],  # an empty section is null
+                                  "properties": {name: key.json_schema() for name, key in self.keys.items()},
+                                  "additionalProperties": False}
+        if required:
+            schema["required"] = required
+        return schema
+
 
 @dataclass(frozen=True)
 class OneOf(Spec):
@@ -257,7 +312,7 @@ class OneOf(Spec):
 
     @property
     def expected(self) -> str:
-        return " or ".join(spec.expected for spec in self.alternatives)
+        return "either " + "; or ".join(spec.expected for spec in self.alternatives)
 
     def check(self, value: Any, at: Cursor) -> Any:
         for spec in self.alternatives:
@@ -265,31 +320,32 @@ class OneOf(Spec):
                 return spec.check(value, at)
         raise at.error(f"expected {self.expected}, got {shape(value)}")
 
+    def json_schema(self) -> dict[str, Any]:
+        # anyOf, not oneOf: a value two alternatives accept is still valid (check takes the first)
+        return {"anyOf": [spec.json_schema() for spec in self.alternatives]}
+
 
 def describe(record: Record, indent: str = "  ") -> list[str]:
     """Documentation lines of a record's keys, nested records indented beneath."""
     lines = []
     for name, key in record.keys.items():
-        if key.required:
-            status = "required"
-        elif isinstance(key.spec, Record):
-            status = "optional section"
-        elif key.default is None:
-            status = "optional"
-        else:
-            status = f"default {key.default!r}"
-        lines.append(f"{indent}{name} ({status}): {key.doc}; {key.spec.expected}")
-        for nested in _records_in(key.spec):
+        lines.append(f"{indent}{name} ({key.status}): {key.doc}; {key.spec.expected}")
+        for nested in records_in(key.spec):
             lines.extend(describe(nested, indent + "    "))
     return lines
 
 
-def _records_in(spec: Spec) -> list[Record]:
+def records_in(spec: Spec) -> list[Record]:
     """The records a spec is made of (itself, or inside lists and alternatives)."""
     if isinstance(spec, Record):
         return [spec]
     if isinstance(spec, ListOf):
-        return _records_in(spec.item)
+        return records_in(spec.item)
     if isinstance(spec, OneOf):
-        return [record for alternative in spec.alternatives for record in _records_in(alternative)]
+        return [record for alternative in spec.alternatives for record in records_in(alternative)]
     return []
+
+
+def yaml_text(value: Any) -> str:
+    """``value`` as it would be written in a problem file, on one line (``[png, svg]``, ``1.0e-08``)."""
+    return yaml.safe_dump(value, default_flow_style=True, width=10_000).removesuffix("\n").removesuffix("\n...")

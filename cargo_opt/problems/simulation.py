@@ -70,7 +70,7 @@ def solve(problem: Problem, directory: Path) -> Solved:
             + (" Animation: [run.gif](run.gif)." if animation["cycles"] > 0 else "")]
     files.append(write_report(directory, f"Simulation ({problem.file.name})", problem.description, body,
                               embedded_figures(files), checks, provenance_lines(record)))
-    return Solved(summary="  " + run_text(result, protocol), files=tuple(files))
+    return Solved(summary="  " + run_text(result, protocol), files=tuple(files), checks=tuple(checks))
 
 
 KIND = register(ProblemKind(
