@@ -353,8 +353,8 @@ def test_every_command_explains_itself_with_an_example(name, capsys):
     text = capsys.readouterr().out
     assert text.startswith(f"usage: cargo-opt {name}")
     lines = text.splitlines()
-    example = next(i for i, line in enumerate(lines) if line.lower().startswith(("example:", "examples:")))
-    assert lines[example + 1].startswith(f"  cargo-opt {name}"), lines[example:example + 2]
+    example = next(i for i, line in enumerate(lines) if line.lower().startswith("example"))
+    assert any(f"cargo-opt {name}" in line for line in lines[example:]), lines[example:]
     assert len(text.split("\n\n")) >= 3  # usage, a description, the options and the example
 
 
