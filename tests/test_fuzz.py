@@ -231,6 +231,8 @@ ODD = {
     "int_too_long_to_read": (b"kind: natural_frequency\npayloads: [" + b"9" * 5000 + b"]\n", "cannot read"),
     "bad_float_tag": (b"kind: natural_frequency\npayloads: [!!float abc]\n", "cannot read 'abc' as float"),
     "bad_timestamp_tag": (b"kind: natural_frequency\npayloads: [!!timestamp x]\n", "as timestamp"),
+    "empty_float_tag": (b"kind: natural_frequency\npayloads: [!!float ]\n", "cannot read '' as float"),
+    "bad_bool_tag": (b"kind: natural_frequency\npayloads: [!!bool maybe]\n", "cannot read 'maybe' as bool"),
     "python_tag": (b"kind: !!python/object:os.system x\n", "YAML syntax error"),
     "self_alias": (b"kind: natural_frequency\npayloads: &a [*a]\n", "contains it"),
     "alias_bomb": (b"a: &a [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]\n" + b"".join(

@@ -177,6 +177,7 @@ class _Builder:
         """The scalar's value by the safe loader's rules; a tag that cannot construct it is a ProblemError."""
         try:
             return self.loader.construct_object(node, deep=True)
-        except (ValueError, TypeError, AttributeError, OverflowError) as err:  # e.g. !!float abc, a 5000-digit int
+        except (ValueError, TypeError, AttributeError, OverflowError, LookupError) as err:
+            # how PyYAML's constructors fail on !!float abc, an empty !!float, !!bool maybe, a 5000-digit int
             raise self.error(node, path, f"cannot read {short_repr(node.value, 40)} as {node.tag.rsplit(':', 1)[-1]}: "
                                          f"{_one_line(str(err))[:120]}") from None
