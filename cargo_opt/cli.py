@@ -20,11 +20,11 @@ from pathlib import Path
 from typing import Sequence
 
 from cargo_opt import __version__
-from cargo_opt.exit_codes import ExitCode, exit_codes_text
 from cargo_opt.analysis.model_cache import cargo_model
 from cargo_opt.analysis.natural_frequency import AnalysisError, analyse_payload
 from cargo_opt.analysis.protocol import Protocol, run
 from cargo_opt.analysis.sweep import EXECUTORS, SweepError, SweepInterrupted
+from cargo_opt.exit_codes import ExitCode, exit_codes_text
 from cargo_opt.models.cargo import CargoModel, CargoParameters, ParameterError
 from cargo_opt.problems import ProblemError, kinds, load_parameters, load_problem, solve
 from cargo_opt.problems.docs import reference_markdown
@@ -251,7 +251,9 @@ def build_parser() -> argparse.ArgumentParser:
                     "(tables, figures, result.json with provenance, report.md) into one folder. A sweep "
                     "(running_map) logs every finished run in the folder as it goes; if it is stopped "
                     "(Ctrl-C, a kill), --resume continues it, computing only the missing runs. Without "
-                    "--resume an existing log is never overwritten: the solve stops and says so.",
+                    "--resume an existing log is never overwritten: the solve stops and says so. Exit code 3: the "
+                    "solver failed or one of the solve's checks did (everything computed is still written, "
+                    "report.md lists the checks); 2: the file is invalid; 130: Ctrl-C.",
         epilog="examples:\n  cargo-opt solve problems/natural_frequency.yaml\n"
                "  -> results/natural_frequency/{table.csv, result.json, natural_frequency.png, "
                "natural_frequency.svg, report.md}\n"
