@@ -65,9 +65,15 @@ def test_every_shipped_problem_validates_against_the_json_schema(path):
     data = read_document(path).data
     assert schema_errors(data) == []
     assert schema_errors(data, kind_schema(data["kind"])) == []
-    # the editor line points at the shipped schema
-    assert path.read_text().startswith("# yaml-language-server: $schema=../cargo_opt/problems/cargo-opt.schema.json\n")
     load_problem(path)
+
+
+EDITOR_LINE = f"# yaml-language-server: $schema=../cargo_opt/problems/{SHIPPED_SCHEMA.name}\n"
+
+
+@pytest.mark.parametrize("path", SHIPPED_PROBLEMS, ids=lambda p: p.stem)
+def test_every_shipped_problem_points_editors_at_the_schema(path):
+    assert path.read_text().startswith(EDITOR_LINE), f"add this first line to problems/{path.name}: {EDITOR_LINE}"
 
 
 #: Invalid problems (text, what our message says): our validator and the JSON Schema both reject each.
