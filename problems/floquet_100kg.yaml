@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../cargo_opt/problems/cargo-opt.schema.json
 # Floquet analysis of the gait at 100 kg payload, A_hip = 30 N m, f_hip = 2.6 Hz, with the
 # checks of issue 4: the monodromy from saltation matrices against central differences
 # of the event-driven simulator's stroboscopic Poincaré map (to 1e-5), the non-trivial

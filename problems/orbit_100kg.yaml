@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../cargo_opt/problems/cargo-opt.schema.json
 # One gait as an exact periodic orbit: 100 kg payload, A_hip = 30 N m, f_hip = 2.6 Hz.
 # The paper's protocol runs the robot from standstill for 50 torque cycles; one torque
 # period of its settled cycles gives the mode sequence and the guess, and multiple

@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 
 from cargo_opt.cli import main
+from cargo_opt.exit_codes import ExitCode
 
 REPO = Path(__file__).resolve().parents[1]
 ORBIT_PROBLEM = REPO / "problems" / "orbit_100kg.yaml"
@@ -207,8 +208,9 @@ def test_the_floquet_checks_fail_when_their_bounds_cannot_be_met(capsys, tmp_pat
     problem.write_text("kind: floquet\npayload: 100\namplitude: 30\nfrequency: 2.6\n"
                        "finite_differences: {bound: 1.0e-12}\nsections: {offsets: [0.5], bound: 1.0e-15}\n"
                        "long_simulation: {cycles: 20}\noutputs: {formats: [png]}\n")
-    code, out, _ = run(capsys, "solve", problem, "--out", tmp_path / "out")
-    assert code == 0  # the orbit was found; the checks say what did not hold
+    code, out, err = run(capsys, "solve", problem, "--out", tmp_path / "out")
+    assert code == ExitCode.SOLVE_FAILED  # the orbit was found, but checks failed: every file is still written
+    assert "5 of 7 checks FAILED" in err
     result = json.loads((tmp_path / "out" / "result.json").read_text())
     passed = {c["name"].split(" (")[0]: c["passed"] for c in result["checks"]}
     assert list(passed.values()) == [True, True, False, False, False, False, False]
@@ -241,7 +243,7 @@ def test_no_running_gait_is_a_clear_status_and_exit_code_1(capsys, tmp_path):
     problem = tmp_path / "weak.yaml"
     problem.write_text(ORBIT_PROBLEM.read_text().replace("amplitude: 30", "amplitude: 5"))
     code, out, err = run(capsys, "solve", problem, "--out", tmp_path / "out")
-    assert code == 1
+    assert code == ExitCode.SOLVE_FAILED
     assert err.strip().startswith("cargo-opt: solve failed: no periodic orbit: not_running: ")
     result = json.loads((tmp_path / "out" / "result.json").read_text())
     assert result["status"] == "not_running" and result["residual"] is None and result["multipliers"] == []
@@ -256,7 +258,7 @@ def test_a_solver_that_stops_early_writes_what_it_has_and_exits_1(capsys, tmp_pa
     problem.write_text("kind: orbit\npayload: 100\namplitude: 30\nfrequency: 2.6\n"
                        "shooting: {max_iterations: 1, max_residual: 1.0e-13}\noutputs: {formats: [png]}\n")
     code, _, err = run(capsys, "solve", problem, "--out", tmp_path / "out")
-    assert code == 1 and "no periodic orbit: not_converged: newton stopped (" in err
+    assert code == ExitCode.SOLVE_FAILED and "no periodic orbit: not_converged: newton stopped (" in err
     result = json.loads((tmp_path / "out" / "result.json").read_text())
     assert result["status"] == "not_converged" and result["iterations"] == 1
     assert result["residual"] > result["max_residual"]
@@ -291,7 +293,7 @@ def test_cli_orbit_with_nodes_gives_the_same_multipliers(capsys):
 
 def test_cli_orbit_without_a_gait_exits_1_with_the_reason(capsys):
     code, out, err = run(capsys, "orbit", "--payload", 100, "--amplitude", 5, "--frequency", 2.6, "--json")
-    assert code == 1
+    assert code == ExitCode.SOLVE_FAILED
     record = json.loads(out)
     assert record["status"] == "not_running" and record["multipliers"] == [] and record["stable"] is None
     assert err.strip() == f"cargo-opt: orbit failed: not_running: {record['message']}"

@@ -262,6 +262,7 @@ def solve(problem: Problem, directory: Path) -> Solved:
     summary = gait_text(gait, data["amplitude"], data["frequency"]) + "\n" + "\n".join(
         f"  {'pass' if c.passed else 'FAIL'}: {c.name} ({c.detail})" for c in checks)
     return Solved(summary=summary, files=tuple(files),
+                  checks=tuple(checks),
                   failure="" if gait.success else f"no periodic orbit: {gait.status}: {gait.message}")
 
 

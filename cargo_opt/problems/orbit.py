@@ -190,6 +190,7 @@ def solve(problem: Problem, directory: Path) -> Solved:
                               gait_markdown(gait, model.parameters.as_dict()), embedded_figures(files), checks,
                               provenance_lines(record)))
     return Solved(summary=gait_text(gait, problem.data["amplitude"], problem.data["frequency"]), files=tuple(files),
+                  checks=tuple(checks),
                   failure="" if gait.success else f"no periodic orbit: {gait.status}: {gait.message}")
 
 
