@@ -286,29 +286,64 @@ class _Continuation:
         self.record(orbit)
 
     def record(self, orbit: ShootingResult) -> BranchPoint:
+        """Append the point of ``orbit`` at the current tangent (no comparison with earlier points)."""
         point = BranchPoint(float(orbit.p[self.index]), orbit, floquet(orbit), float(self.t[-1]))
-        if self.points:
-            self.compare(self.points[-1], point)
         self.points.append(point)
         return point
 
-    # -- events between two accepted points
+    # -- events between two accepted points, located by bisection of the arclength step
 
-    def compare(self, a: BranchPoint, b: BranchPoint) -> None:
+    def bisect(self, step: float, flipped: Callable[[np.ndarray, ShootingResult], object]):
+        """Where along the step from the current point ``flipped(y, orbit)`` first holds.
+
+        Returns ((λ before, λ after) the bracket [parameter units], the value
+        of ``flipped`` just before and just after). ``flipped`` returns a
+        falsy value on the current point's side and a truthy one past the
+        change (anything informative, e.g. a FloquetResult).
+        """
+        lam = self.y[-1] * self.scale
+        low, high, lam_low, lam_high, before, after = 0.0, step, lam, None, None, None
+        for _ in range(self.options.locate_iterations):
+            middle = (low + high) / 2
+            y, iterations = self.arclength_step(middle)
+            orbit = self.orbit_of(y, iterations) if y is not None else None
+            if orbit is None or orbit.status != "converged":
+                break
+            value = flipped(y, orbit)
+            if value:
+                high, lam_high, after = middle, float(orbit.p[self.index]), value
+            else:
+                low, lam_low, before = middle, float(orbit.p[self.index]), value
+        return (lam_low, lam_high), before, after
+
+    def locate_events(self, a: BranchPoint, b: BranchPoint, step: float) -> None:
+        """Stability changes and folds between the current point a and the new point b, ``step`` away."""
         if a.stability.stable != b.stability.stable:
-            ra, rb = a.spectral_radius, b.spectral_radius
-            where = a.parameter + (1 - ra) / (rb - ra) * (b.parameter - a.parameter) if rb != ra else b.parameter
-            unstable = b if a.stability.stable else a
-            crossing = crossing_type(unstable.stability)
-            kind = "stability_loss" if a.stability.stable else "stability_gain"
-            verb = "loses" if kind == "stability_loss" else "regains"
-            self.events.append(BranchEvent(kind, where, (a.parameter, b.parameter),
+            def changed(y, orbit):
+                result = floquet(orbit)
+                return result if result.stable != a.stability.stable else None
+
+            (low, high), _, after = self.bisect(step, changed)
+            high = b.parameter if high is None else high
+            where = (low + high) / 2
+            loss = a.stability.stable
+            unstable = (after or b.stability) if loss else a.stability
+            crossing = crossing_type(unstable)
+            kind = "stability_loss" if loss else "stability_gain"
+            verb = "loses" if loss else "regains"
+            self.events.append(BranchEvent(kind, where, (low, high),
                                            f"the orbit {verb} stability at {self.parameter} ≈ {where:.6g}: "
                                            f"a multiplier crosses the unit circle {_crossing_text(crossing)} "
-                                           f"(spectral radius {ra:.4f} → {rb:.4f})", crossing))
+                                           f"(spectral radius {a.spectral_radius:.4f} → {b.spectral_radius:.4f})",
+                                           crossing))
         if a.direction * b.direction < 0:
-            where = max(a.parameter, b.parameter) if a.direction > 0 else min(a.parameter, b.parameter)
-            self.events.append(BranchEvent("fold", where, (a.parameter, b.parameter),
+            def turned(y, orbit):
+                return _tangent(self.aug.jacobian(y), self.t, 1.0)[-1] * a.direction < 0
+
+            (low, high), _, _ = self.bisect(step, turned)
+            high = b.parameter if high is None else high
+            where = (low + high) / 2
+            self.events.append(BranchEvent("fold", where, (low, high),
                                            f"fold at {self.parameter} ≈ {where:.6g}: the orbit of this mode "
                                            f"sequence does not exist beyond it; the branch turns back"))
 
@@ -334,10 +369,14 @@ class _Continuation:
         return orbit_at(self.aug.problem, y[:-1], self.aug.params(y[-1]), "continuation", iterations)
 
     def advance(self, y: np.ndarray, orbit: ShootingResult) -> None:
-        self.jac = self.aug.jacobian(y)
-        self.t = _tangent(self.jac, self.t, 1.0)
-        self.y = y
-        self.record(orbit)
+        """Accept the corrected point y and locate the events between the current point and it."""
+        step = float(self.t @ (y - self.y))
+        jac = self.aug.jacobian(y)
+        t = _tangent(jac, self.t, 1.0)
+        point = BranchPoint(float(orbit.p[self.index]), orbit, floquet(orbit), float(t[-1]))
+        self.locate_events(self.points[-1], point, step)
+        self.y, self.t, self.jac = y, t, jac
+        self.points.append(point)
 
     def locate_boundary(self, step: float, bad_orbit: ShootingResult) -> tuple[
             tuple[np.ndarray, ShootingResult] | None, ShootingResult]:
@@ -390,8 +429,7 @@ class _Continuation:
                                                       f"{self.parameter} = {lam_now:.6g}: {candidate.message}")
                 continue
             if candidate.status == "inconsistent_sequence":
-                ended = self.change_sequence(step if not landing else abs(stop_scaled - self.y[-1]) /
-                                             max(abs(self.t[-1]), 1e-12), candidate)
+                ended = self.change_sequence(float(self.t @ (y - self.y)), candidate)
                 if ended is not None:
                     return ended
                 step = options.step
