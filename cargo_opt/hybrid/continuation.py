@@ -42,9 +42,11 @@ reports
   the hybrid system from the last orbit's section state for
   ``redetect_periods`` forcing periods at the new parameter; the modes that
   appear or vanish are reported (e.g. a flight phase vanishing), the orbit
-  of the new sequence is solved, and the continuation goes on with it. When
-  the simulation finds no periodic orbit of the same period (it settles to
-  another motion, or does not settle), the branch ends and says so.
+  of the new sequence is solved, and the continuation goes on with it,
+  heading for the stop value. When the simulation finds no periodic orbit of
+  the same period (it settles to another motion, or does not settle), or
+  one of the same sequence that leads back to the same boundary, the branch
+  ends and says so.
 """
 
 from __future__ import annotations
@@ -67,10 +69,6 @@ from cargo_opt.hybrid.shooting import (
     solve_periodic_orbit,
 )
 from cargo_opt.hybrid.system import HybridSystem
-
-#: Largest change of the section state and durations [state units, s] across a sequence boundary that
-#: counts as "the same orbit" (the simulation returned to where the branch stopped).
-JUMP_TOLERANCE = 1e-6
 
 #: A chord iteration must shrink the corrector residual by this factor, or the Jacobian is re-evaluated.
 CHORD_CONTRACTION = 0.3
@@ -270,19 +268,20 @@ class _Continuation:
         span = abs(self.stop - start)
         self.scale = self.options.parameter_scale or max(abs(start), span, 1e-12)
         self.forward = math.copysign(1.0, self.stop - start)
-        self.adopt(orbit, None)
+        self.jumps: list[float] = []
+        self.adopt(orbit)
 
-    def adopt(self, orbit: ShootingResult, previous_tangent: np.ndarray | None) -> None:
-        """Make ``orbit`` (converged, consistent) the current point, on its own shooting problem."""
+    def adopt(self, orbit: ShootingResult) -> None:
+        """Make ``orbit`` (converged, consistent) the current point, on its own shooting problem.
+
+        The tangent is oriented towards the stop value: a branch starts, or
+        restarts past a sequence boundary, heading where it was asked to go.
+        """
         problem = ShootingProblem(self.system, orbit.as_guess(), orbit.p, orbit.translation, self.options.shooting)
         self.aug = _Augmented(problem, orbit.p, self.index, self.scale)
         self.y = np.concatenate([orbit.z, [orbit.p[self.index] / self.scale]])
-        self.jac = jac = self.aug.jacobian(self.y)
-        if previous_tangent is not None and previous_tangent.size != self.y.size:
-            previous_tangent = None  # a new sequence has other unknowns: orient by the parameter direction
-        self.t = _tangent(jac, previous_tangent, self.forward if previous_tangent is None else 1.0)
-        if previous_tangent is None and self.points:
-            self.t *= math.copysign(1.0, self.t[-1]) * math.copysign(1.0, self.points[-1].direction)
+        self.jac = self.aug.jacobian(self.y)
+        self.t = _tangent(self.jac, None, self.forward)
         self.record(orbit)
 
     def record(self, orbit: ShootingResult) -> BranchPoint:
@@ -452,12 +451,10 @@ class _Continuation:
             self.advance(*last_good)
         boundary = self.points[-1].parameter
         reason = bad_orbit.violations
-        direction = math.copysign(1.0, self.points[-1].direction)
         offset = max(abs(float(bad_orbit.p[self.index]) - boundary), self.options.redetect_offset * self.scale)
-        lam_past = boundary + direction * offset
+        lam_past = boundary + self.forward * offset
         p_past = self.aug.params(lam_past / self.scale)
-        last = self.points[-1].orbit
-        old = last.sequence
+        old = self.points[-1].orbit.sequence
         try:
             new_orbit = self.redetect(self.points[-1].orbit, p_past)
         except (ValueError, RuntimeError) as err:
@@ -471,24 +468,23 @@ class _Continuation:
             self.events.append(BranchEvent("end", boundary, bracket, detail))
             return self.finish("branch_ends", detail)
         if new_orbit.sequence == old:
-            moving = [i for i in range(self.system.nx) if i not in last.translation]
-            jump = float(np.max(np.abs(np.concatenate([new_orbit.x_section[moving] - last.x_section[moving],
-                                                        new_orbit.durations - last.durations]))))
-            if jump <= JUMP_TOLERANCE:
+            if any(abs(boundary - b) <= 1e-6 * self.scale for b in self.jumps):
                 detail = (f"at {self.parameter} ≈ {boundary:.6g} the orbit becomes inconsistent "
-                          f"({_first(reason)}) while the simulation at {lam_past:.6g} settles on the same "
-                          f"orbit; the branch cannot be continued")
+                          f"({_first(reason)}); the orbit the simulation settles on at {lam_past:.6g} has the "
+                          f"same mode sequence and leads back to this boundary, so the branch cannot be "
+                          f"continued past it")
                 self.events.append(BranchEvent("end", boundary, bracket, detail))
                 return self.finish("branch_ends", detail)
-            change = (f"the orbit jumps to another orbit of the same mode sequence (section state and "
-                      f"durations change by up to {jump:.3g})")
+            self.jumps.append(boundary)
+            change = (f"the simulation at {lam_past:.6g} settles on an orbit of the same mode sequence, "
+                      f"which the branch continues from")
         else:
             change = describe_sequence_change(old.modes, new_orbit.sequence.modes)
         self.events.append(BranchEvent(
             "sequence_change", boundary, bracket,
             f"at {self.parameter} ≈ {boundary:.6g} ({_first(reason)}): {change}; "
             f"now {new_orbit.sequence.describe()}"))
-        self.adopt(new_orbit, self.t)
+        self.adopt(new_orbit)
         return None
 
     def finish(self, status: str, message: str) -> Branch:
