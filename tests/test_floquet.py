@@ -240,3 +240,27 @@ def test_a_moved_cargo_section_rotates_the_mode_sequence_and_keeps_the_multiplie
     (moved,) = multipliers_at_sections(orbit, [0.5], reference=analysis)
     assert moved.status == "converged", moved.message
     assert moved.distance <= 1e-8
+
+
+def test_the_monodromy_from_the_shooting_jacobian_equals_the_saltation_product(cargo):
+    """Eliminating the event-time unknowns from ∂c/∂z gives the same M as chaining STMs and saltation
+    matrices (the continuation relies on it), on the vibrating table and the Cargo gait, 1 and 2 nodes."""
+    import casadi as ca
+
+    from cargo_opt.analysis.gait import find_gait
+    from cargo_opt.hybrid.floquet import monodromy_from_jacobian
+
+    table = bouncing_ball(G, E, A, F)
+    orbits = [solve_periodic_orbit(table, table.parameters(), table_guess(table_orbits()["stable"], 0.3))]
+    gait = find_gait(cargo, 100.0, 30.0, 2.6)
+    orbits.append(gait.orbit)
+    orbits.append(solve_periodic_orbit(cargo.system, gait.p, gait.orbit.as_guess(),
+                                       options=ShootingOptions(nodes_per_segment=2)))
+    for orbit in orbits:
+        assert orbit.success, orbit.message
+        problem = orbit.problem
+        z = ca.MX.sym("z", problem.layout.size)
+        jacobian = ca.Function("j", [z], [ca.jacobian(problem.residual(z, orbit.p), z)])
+        m = monodromy_from_jacobian(problem, np.asarray(jacobian(orbit.z)))
+        expected = floquet(orbit).monodromy
+        np.testing.assert_allclose(m, expected, atol=1e-8 * np.abs(expected).max())

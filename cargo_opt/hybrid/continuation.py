@@ -59,7 +59,7 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from cargo_opt.hybrid.floquet import FloquetResult, floquet
+from cargo_opt.hybrid.floquet import FloquetResult, floquet, monodromy_from_jacobian
 from cargo_opt.hybrid.shooting import (
     ShootingOptions,
     ShootingProblem,
@@ -196,11 +196,21 @@ class _Augmented:
 
 
 def _tangent(jacobian: np.ndarray, previous: np.ndarray | None, forward: float) -> np.ndarray:
-    """Unit null vector of the (n × n+1) Jacobian, oriented along ``previous`` (or dλ̃ of sign ``forward``)."""
-    _, _, vt = np.linalg.svd(jacobian)
-    t = vt[-1]
-    sign = np.sign(t @ previous) if previous is not None else np.sign(t[-1]) * np.sign(forward)
-    return t * (sign if sign != 0 else 1.0)
+    """Unit null vector of the (n × n+1) Jacobian, oriented along ``previous`` (or dλ̃ of sign ``forward``).
+
+    Solves [J; rᵀ] t = (0, …, 0, 1) with r the previous tangent (or e_λ̃), one
+    LU factorisation; an SVD only when that system is singular (r ⊥ null space).
+    """
+    reference = previous if previous is not None else np.eye(jacobian.shape[1])[-1] * forward
+    rhs = np.zeros(jacobian.shape[1])
+    rhs[-1] = 1.0
+    try:
+        t = np.linalg.solve(np.vstack([jacobian, reference]), rhs)
+        return t / np.linalg.norm(t)
+    except np.linalg.LinAlgError:
+        t = np.linalg.svd(jacobian)[2][-1]
+        sign = np.sign(t @ reference)
+        return t * (sign if sign != 0 else 1.0)
 
 
 def _correct(aug: _Augmented, y0: np.ndarray, extra: Callable[[np.ndarray], tuple[float, np.ndarray]],
@@ -284,9 +294,15 @@ class _Continuation:
         self.t = _tangent(self.jac, None, self.forward)
         self.record(orbit)
 
+    def _monodromy(self, jac: np.ndarray) -> np.ndarray | None:
+        """The monodromy from the branch Jacobian [c_z, c_λ̃] (forced orbits), else None (integrate)."""
+        problem = self.aug.problem
+        return None if problem.sequence.autonomous else monodromy_from_jacobian(problem, jac[:, :-1])
+
     def record(self, orbit: ShootingResult) -> BranchPoint:
         """Append the point of ``orbit`` at the current tangent (no comparison with earlier points)."""
-        point = BranchPoint(float(orbit.p[self.index]), orbit, floquet(orbit), float(self.t[-1]))
+        stability = floquet(orbit, monodromy=self._monodromy(self.jac))
+        point = BranchPoint(float(orbit.p[self.index]), orbit, stability, float(self.t[-1]))
         self.points.append(point)
         return point
 
@@ -372,7 +388,8 @@ class _Continuation:
         step = float(self.t @ (y - self.y))
         jac = self.aug.jacobian(y)
         t = _tangent(jac, self.t, 1.0)
-        point = BranchPoint(float(orbit.p[self.index]), orbit, floquet(orbit), float(t[-1]))
+        stability = floquet(orbit, monodromy=self._monodromy(jac))
+        point = BranchPoint(float(orbit.p[self.index]), orbit, stability, float(t[-1]))
         self.locate_events(self.points[-1], point, step)
         self.y, self.t, self.jac = y, t, jac
         self.points.append(point)

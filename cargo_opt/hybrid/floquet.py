@@ -63,8 +63,8 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
-from cargo_opt.hybrid.shooting import ModeSequence, OrbitGuess, ShootingOptions, ShootingResult, \
-    solve_periodic_orbit
+from cargo_opt.hybrid.shooting import ModeSequence, OrbitGuess, ShootingOptions, ShootingProblem, \
+    ShootingResult, solve_periodic_orbit
 from cargo_opt.hybrid.simulate import simulate
 from cargo_opt.hybrid.system import saltation_function
 
@@ -116,7 +116,7 @@ class FloquetResult:
     poincare_jacobian: np.ndarray
     reduced_states: tuple[str, ...]
     section_time: float
-    linearisation: Linearisation
+    linearisation: Linearisation | None
 
     @property
     def verdict(self) -> str:
@@ -160,12 +160,49 @@ def monodromy_matrix(linearisation: Linearisation) -> np.ndarray:
     return m
 
 
-def floquet(orbit: ShootingResult, zero_tolerance: float = 1e-8) -> FloquetResult:
-    """Floquet multipliers, eigenvectors and the stability verdict of a converged orbit (see the module docs)."""
+def monodromy_from_jacobian(problem: ShootingProblem, jacobian: np.ndarray) -> np.ndarray:
+    """The monodromy of a forced orbit from the shooting Jacobian ∂c/∂z at its solution, without integrating.
+
+    Perturb the section state X_{0,0} by δ and keep every constraint but the
+    closing ones (periodicity, pinned translation): the guards, resets,
+    continuity and total duration rows C determine the other unknowns u (all
+    of z except X_{0,0} and the shift), du = −C_u⁻¹ C_{X0} δ, and the state at
+    the end of the period moves by (P_{X0} + I + P_u du/dX_{0,0}) δ, with P
+    the periodicity rows (c_P = x_end − X_{0,0} − E·s). Eliminating the
+    event-time unknowns this way is exactly what the saltation matrices do
+    (first order in the event-time shifts), so M equals
+    :func:`monodromy_matrix` of :func:`linearise` up to the integrator's
+    sensitivity error; the continuation uses it because it already has J.
+    """
+    if problem.sequence.autonomous:
+        raise ValueError("monodromy_from_jacobian handles forced orbits (a stroboscopic section) only")
+    rows, start = {}, 0
+    for name, length in problem.blocks:
+        rows[name] = np.arange(start, start + length)
+        start += length
+    closing = np.concatenate([rows["periodicity"], rows.get("pinned translation", np.array([], int))])
+    kept = np.setdiff1d(np.arange(start), closing)
+    lay = problem.layout
+    section = np.arange(lay.node(0, 0).start, lay.node(0, 0).stop)
+    shift = np.arange(lay.shift.start, lay.shift.stop)
+    others = np.setdiff1d(np.arange(lay.size), np.concatenate([section, shift]))
+    du = -np.linalg.solve(jacobian[np.ix_(kept, others)], jacobian[np.ix_(kept, section)])
+    periodic = rows["periodicity"]
+    return (jacobian[np.ix_(periodic, section)] + np.eye(lay.nx)
+            + jacobian[np.ix_(periodic, others)] @ du)
+
+
+def floquet(orbit: ShootingResult, zero_tolerance: float = 1e-8, monodromy: np.ndarray | None = None
+            ) -> FloquetResult:
+    """Floquet multipliers, eigenvectors and the stability verdict of a converged orbit (see the module docs).
+
+    ``monodromy`` may be given when it is already known (e.g. from
+    :func:`monodromy_from_jacobian`); the result then has no linearisation.
+    """
     if not orbit.success or orbit.problem is None:
         raise ValueError(f"Floquet analysis needs a converged orbit: {orbit.message}")
-    lin = linearise(orbit)
-    m = monodromy_matrix(lin)
+    lin = linearise(orbit) if monodromy is None else None
+    m = monodromy_matrix(lin) if monodromy is None else np.asarray(monodromy, float)
     values, vectors = np.linalg.eig(m)
     order = np.argsort(-np.abs(values), kind="stable")
     values, vectors = values[order], vectors[:, order]
