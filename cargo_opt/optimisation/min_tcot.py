@@ -1,0 +1,514 @@
+"""The minimum-TCOT gait at one payload as a nonlinear program over the actuation and the orbit.
+
+The paper finds its most efficient gaits by brute force (a grid of protocol
+runs and a filter). Here the same question is one NLP, solved by IPOPT
+through CasADi with exact first derivatives.
+
+Unknowns
+    w = (z, a): the multiple-shooting unknowns z of
+    :class:`~cargo_opt.hybrid.shooting.ShootingProblem` (node states, segment
+    durations, shift along x_C) over the fixed mode sequence of a settled
+    gait, the free actuation parameters a (A_hip [N m] and f_hip [Hz] for the
+    sine; the frequency and the coefficients of a Fourier series, or any
+    subset), and one *apex offset* δ_k [s] per flight segment k.
+
+Objective
+    TCOT = E_supply / (m g Δx) (Eq. 16 on an exact periodic orbit: the supply
+    energy is the shooting integrators' quadrature over the period, Δx the
+    shift), the same expression as :func:`cargo_opt.analysis.gait.orbit_metrics`
+    (checked at the solution: ``tcot_gap``).
+
+Constraints
+    * c(z, p(a)) = 0: continuity, guards at the events, resets, periodicity
+      and total duration 1/f (the forcing period and the section phase follow
+      f, so c is smooth in every actuation parameter);
+    * physical mode sequence (the conditions the shooting solver only checks
+      afterwards): every guard of every segment stays on its armed side at the
+      interior nodes (foot clearance ≥ 0 in flight, normal force ≥ 0 and the
+      friction cone in stance, the sign of the slip velocity in slip), each
+      guard scaled by its largest magnitude on the guess; at every event with
+      outcome cases, the taken outcome is admissible at the state just before
+      the event (the last node interval integrated once more), and every
+      earlier outcome stays inadmissible in the entry that excludes it at the
+      guess (the simulator takes the first admissible outcome);
+    * Table II limits as ``shared/design/model.md`` reads them: |φ̇_hip|·i_gear
+      ≤ n_max and |φ_hip − φ_hip,rest| ≤ 0.52 rad at every node (path limits
+      at sample points), cycle-mean |I| = current charge / period ≤ 8.27 A
+      (a quadrature);
+    * hop height: the flight segment's apex, reached δ_k after liftoff (one
+      more integration from the segment's first node), has ẏ_C = 0 and
+      clearance y_C − R ≥ h_min (default 2 mm): the exact maximum clearance,
+      not a node sample;
+    * positive speed: Δx ≥ v_min · period;
+    * durations ≥ 0, actuation bounds (default: A ≥ 0, f within f_nat ± 1 Hz,
+      the paper's Eq. 19 range).
+
+Derivatives
+    CasADi differentiates through the CVODES node integrators by forward
+    sensitivities, so the constraint Jacobian and the objective gradient are
+    exact to the integrator tolerance. The Hessian of the Lagrangian is
+    IPOPT's limited-memory (L-BFGS) approximation by default: exact second
+    derivatives need second-order sensitivities through every integrator,
+    measured at 100 kg to cost more than the iterations they save
+    (``hessian="exact"`` is available; see the benchmarks README).
+
+Stability
+    The monodromy needs the state-transition matrices of the segments, so a
+    constraint ρ(M) ≤ ρ_max would need second-order sensitivities in every
+    Jacobian and a non-smooth spectral radius. It is a post-check instead:
+    the optimum's Floquet multipliers (``hybrid.floquet``) are computed, and
+    ``stable`` / ``within_margin`` say whether ρ < 1 and ρ ≤ ρ_max
+    (``max_spectral_radius``). An optimum above ρ_max is reported as such,
+    never as a stable gait (a documented limitation: the NLP does not
+    steer away from it).
+
+After the solve
+    The optimum's (a, node states, durations) seed
+    :func:`~cargo_opt.hybrid.shooting.solve_periodic_orbit` (Newton) at the
+    optimal parameters, which re-solves the orbit to 1e-10 and runs the
+    consistency checks on a fine grid; then Floquet and
+    :func:`~cargo_opt.analysis.gait.orbit_metrics`. Inequality constraints
+    whose multipliers are non-zero at the solution are listed as active; an
+    active guard or outcome constraint means the optimum lies on a boundary
+    of the mode sequence (the gait would change its sequence beyond it), and
+    the result says so.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from cargo_opt.analysis.gait import Gait, orbit_metrics, solve_gait
+from cargo_opt.hybrid.floquet import floquet
+from cargo_opt.hybrid.shooting import OrbitGuess, ShootingOptions, ShootingProblem, ShootingResult, \
+    solve_periodic_orbit
+from cargo_opt.models.cargo.model import CargoModel
+
+#: Status of an NLP solved to IPOPT's tolerance whose optimum re-solves as a consistent orbit.
+OPTIMAL = "optimal"
+#: IPOPT return statuses that count as solved.
+SOLVED_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+HESSIANS = ("limited-memory", "exact")
+
+
+@dataclass(frozen=True)
+class MinTcotOptions:
+    """Settings of the minimum-TCOT NLP.
+
+    ``min_hop_height`` [m] the apex clearance bound; ``min_speed`` [m/s] the
+    least mean forward speed; ``max_spectral_radius`` ρ_max of the stability
+    post-check (None: only ρ < 1 is reported); ``free`` the actuation
+    parameters optimised (None: all of the torque profile's); ``bounds``
+    {name: (low, high)} overriding the default bounds of free parameters;
+    ``frequency_half_width`` [Hz] the default frequency bound around f_nat
+    (Eq. 17); ``nodes_per_segment`` shooting nodes per segment (path
+    constraints sit at its interior nodes); ``rtol``/``atol`` of the node
+    integrators; ``tolerance`` IPOPT's tol (and ``constr_viol_tol`` its
+    feasibility target, max |c| in the shooting units); ``max_iterations``;
+    ``hessian`` ``"limited-memory"`` or ``"exact"``.
+    """
+
+    min_hop_height: float = 0.002
+    min_speed: float = 1e-6
+    max_spectral_radius: float | None = None
+    free: tuple[str, ...] | None = None
+    bounds: tuple[tuple[str, float, float], ...] = ()
+    frequency_half_width: float = 1.0
+    nodes_per_segment: int = 4
+    rtol: float = 1e-10
+    atol: float = 1e-10
+    tolerance: float = 1e-8
+    constraint_tolerance: float = 1e-9
+    max_iterations: int = 300
+    hessian: str = "limited-memory"
+
+    def __post_init__(self):
+        if self.hessian not in HESSIANS:
+            raise ValueError(f"hessian must be one of {HESSIANS}, not {self.hessian!r}")
+        if self.min_hop_height < 0:
+            raise ValueError("min_hop_height must be >= 0")
+        if self.max_spectral_radius is not None and not self.max_spectral_radius > 0:
+            raise ValueError("max_spectral_radius must be > 0")
+
+    def shooting_options(self) -> ShootingOptions:
+        return ShootingOptions(nodes_per_segment=self.nodes_per_segment, rtol=self.rtol, atol=self.atol,
+                               tolerance=self.constraint_tolerance * 1e-1, max_residual=self.constraint_tolerance * 10)
+
+
+@dataclass
+class Constraint:
+    """One named block of g(w) with its bounds."""
+
+    name: str
+    expr: ca.MX
+    lower: np.ndarray
+    upper: np.ndarray
+
+
+@dataclass
+class MinTcotResult:
+    """The NLP's outcome at one payload.
+
+    ``status``: ``"optimal"`` (IPOPT solved, the optimum re-solves as a
+    consistent periodic orbit), ``"infeasible"`` (IPOPT found the constraints
+    infeasible, or restoration failed), ``"not_converged"`` (iteration limit
+    or another IPOPT failure), ``"inconsistent_orbit"`` (solved, but the
+    optimum does not re-solve as a consistent orbit of the hybrid system).
+    ``ipopt`` holds IPOPT's return status, iterations, final primal
+    infeasibility (constraint violation) and dual infeasibility (first-order
+    optimality) as IPOPT measures them (scaled), and the unscaled ones
+    recomputed here. ``actuation`` the optimal free parameters,
+    ``p`` the full parameter vector, ``tcot`` the NLP objective,
+    ``metrics``/``gait`` the re-solved orbit's (with Floquet ``stability``),
+    ``active`` the active inequality constraints [{name, value, bound,
+    multiplier}], ``at_sequence_boundary`` whether one of them is a
+    guard/outcome constraint, ``multipliers`` of the hop-height and current
+    constraints (dTCOT/d bound).
+    """
+
+    payload_mass: float
+    status: str
+    message: str
+    tcot: float
+    actuation: dict
+    p: np.ndarray
+    ipopt: dict
+    sequence: str
+    active: list = field(default_factory=list)
+    at_sequence_boundary: bool = False
+    multipliers: dict = field(default_factory=dict)
+    gait: Gait | None = None
+    wall_time: float = 0.0
+    timings: dict = field(default_factory=dict)
+    w: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def success(self) -> bool:
+        return self.status == OPTIMAL
+
+    @property
+    def metrics(self) -> dict:
+        return self.gait.metrics if self.gait is not None else {}
+
+    @property
+    def spectral_radius(self) -> float:
+        return self.gait.stability.spectral_radius if self.gait is not None and self.gait.stability else math.nan
+
+
+class MinTcotProblem:
+    """The NLP of one mode sequence near one converged orbit (see the module docs)."""
+
+    def __init__(self, model: CargoModel, orbit: ShootingResult, options: MinTcotOptions):
+        self.model, self.options = model, options
+        self.system = model.system
+        self.p0 = np.asarray(orbit.p, float)
+        guess = orbit_guess(orbit)
+        self.shooting = ShootingProblem(self.system, guess, self.p0, self.system.translation_invariant,
+                                        options.shooting_options())
+        names = model.parameter_names
+        self.free = tuple(options.free or model.actuation.parameter_names)
+        unknown = [n for n in self.free if n not in model.actuation.parameter_names]
+        if unknown:
+            raise ValueError(f"free parameters {unknown} are not actuation parameters "
+                             f"({', '.join(model.actuation.parameter_names)})")
+        self.free_index = [names.index(n) for n in self.free]
+        seq = self.shooting.sequence
+        self.flights = [j for j, mode in enumerate(seq.modes) if mode == "flight"]
+        if not self.flights:
+            raise ValueError(f"the mode sequence has no flight segment, so no hop height: {seq.describe()}")
+        self.nz = self.shooting.layout.size
+        self._build()
+
+    # -- building
+
+    def p_of(self, a: ca.MX) -> ca.MX:
+        """The full parameter vector with the free actuation entries a."""
+        entries = [ca.MX(float(v)) for v in self.p0]
+        for k, index in enumerate(self.free_index):
+            entries[index] = a[k]
+        return ca.vertcat(*entries)
+
+    def _build(self) -> None:
+        sh, lay, system, model = self.shooting, self.shooting.layout, self.system, self.model
+        seq, opts, n = sh.sequence, self.options, self.shooting.layout.nodes
+        n_free, n_apex, n_aux = len(self.free), len(self.flights), 2 * lay.segments * lay.nodes
+        w = ca.MX.sym("w", self.nz + n_free + n_apex + n_aux)
+        z, a = w[:self.nz], w[self.nz:self.nz + n_free]
+        apex, aux = w[self.nz + n_free:self.nz + n_free + n_apex], w[self.nz + n_free + n_apex:]
+        p = self.p_of(a)
+        h = z[lay.durations]
+        shift = z[lay.shift][0]
+        period = sh.period(p)
+        starts = sh.section_time(p) + ca.vertcat(0, ca.cumsum(h))
+        par = model.parameters
+        qnames = system.quadrature_names
+        picked = [qnames.index("supply_energy"), qnames.index("current_charge")]
+        mass = p[model.parameter_names.index("payload_mass")] + par.upper_body_mass + par.lower_body_mass
+        energy, charge = ca.sum1(aux[0::2]), ca.sum1(aux[1::2])
+        objective = energy / (mass * par.gravity * shift)
+        blocks: list[Constraint] = []
+
+        def add(name, expr, lower, upper):
+            size = expr.numel()
+            blocks.append(Constraint(name, expr, np.broadcast_to(lower, size).astype(float).copy(),
+                                     np.broadcast_to(upper, size).astype(float).copy()))
+
+        # the shooting residual, inlined so that its integrator calls are shared (cse) with the ones below
+        add("shooting residual", sh.residual.call([z, p], True, False)[0], 0.0, 0.0)
+        nodes0 = sh.z0[:lay.durations.start].reshape(lay.segments, lay.nodes, lay.nx)
+        taus0 = sh.node_times(sh.z0[lay.durations], self.p0)
+        quadrature_rows = []
+        for j, mode in enumerate(seq.modes):
+            tau = [starts[j] + i * h[j] / n for i in range(n)]
+            firing = seq.transitions[j].guard_index if j < len(seq.transitions) else None
+            for gi, guard in enumerate(system.modes[mode].guards):
+                if n < 2:
+                    break
+                sign = -guard.direction if guard.direction else 1.0
+                scale = max(1e-6, max(abs(float(guard.function(taus0[j, i], nodes0[j, i], self.p0)))
+                                      for i in range(1, n)))
+                expr = ca.vertcat(*[sign * guard.function(tau[i], z[lay.node(j, i)], p) / scale for i in range(1, n)])
+                what = "firing guard" if gi == firing else "guard"
+                add(f"{what} {guard.kind} stays armed in segment {j} ({mode})", expr, 0.0, np.inf)
+            hip = [model.hip(tau[i], z[lay.node(j, i)], p) for i in range(n)]
+            add(f"motor speed limit in segment {j}",
+                ca.vertcat(*[v[1] for v in hip]) * par.gear_ratio / par.max_motor_speed, -1.0, 1.0)
+            add(f"hip deflection limit in segment {j}",
+                (ca.vertcat(*[v[0] for v in hip]) - par.spring_rest_angle) / par.max_hip_deflection, -1.0, 1.0)
+            step = sh.flows.step(mode)
+            for i in range(n):
+                qf = step(x0=z[lay.node(j, i)], p=ca.vertcat(p, tau[i], h[j] / n))["qf"]
+                k = 2 * (j * n + i)
+                quadrature_rows.append(aux[k:k + 2] - qf[picked])
+        add("node quadratures (supply energy, current charge)", ca.vertcat(*quadrature_rows), 0.0, 0.0)
+        self._add_outcomes(add, z, p, starts, h)
+        add("cycle-mean current limit", charge / period / par.max_continuous_current, -np.inf, 1.0)
+        add("positive speed", shift - opts.min_speed * period, 0.0, np.inf)
+        for k, j in enumerate(self.flights):
+            x_apex = sh.flows.step("flight")(x0=z[lay.node(j, 0)], p=ca.vertcat(p, starts[j], apex[k]))["xf"]
+            gap = model.contact_kinematics(starts[j] + apex[k], x_apex, p)[0]
+            add(f"apex of flight segment {j} (vertical foot velocity 0)", x_apex[5], 0.0, 0.0)
+            add(f"hop height (apex clearance, flight segment {j})", gap - opts.min_hop_height, 0.0, np.inf)
+            add(f"apex inside flight segment {j}", h[j] - apex[k], 0.0, np.inf)
+        self.blocks = blocks
+        self.w = w
+        self.objective = objective
+        self.g = ca.cse(ca.vertcat(*[b.expr for b in blocks]))
+        self.lbg = np.concatenate([b.lower for b in blocks])
+        self.ubg = np.concatenate([b.upper for b in blocks])
+        self.functions = ca.Function("min_tcot", [w], [objective, self.g, period, shift],
+                                     ["w"], ["tcot", "g", "period", "shift"])
+        self.w0, self.lbw, self.ubw = self._start_and_bounds(picked)
+
+    def _add_outcomes(self, add, z, p, starts, h) -> None:
+        """Admissibility of the taken outcome, inadmissibility of the earlier ones, at every event with cases."""
+        sh, lay, system = self.shooting, self.shooting.layout, self.system
+        seq, n = sh.sequence, lay.nodes
+        for j, transition in enumerate(seq.transitions):
+            guard = system.modes[seq.modes[j]].guards[transition.guard_index]
+            taken = seq.outcome_index(system, j)
+            cases = [(i, o) for i, o in enumerate(guard.outcomes[:taken + 1]) if o.admissible is not None]
+            if not cases:
+                continue
+            step = sh.flows.step(seq.modes[j])
+            tau = starts[j] + (n - 1) * h[j] / n
+            x_end = step(x0=z[lay.node(j, n - 1)], p=ca.vertcat(p, tau, h[j] / n))["xf"]
+            x_end0 = np.asarray(step(x0=sh.z0[lay.node(j, n - 1)], p=np.concatenate(
+                [self.p0, [float(sh.node_times(sh.z0[lay.durations], self.p0)[j, n - 1]),
+                           sh.z0[lay.durations][j] / n]]))["xf"]).ravel()
+            t_event0 = float(sh.section_time(self.p0) + np.sum(sh.z0[lay.durations][:j + 1]))
+            for index, outcome in cases:
+                values0 = np.asarray(outcome.admissible(t_event0, x_end0, self.p0)).ravel()
+                scale = max(1e-6, float(np.max(np.abs(values0))))
+                expr = outcome.admissible(starts[j + 1], x_end, p) / scale
+                label = outcome.label or outcome.target
+                if index == taken:
+                    add(f"outcome {label} admissible at event {j} ({transition.kind})", expr, 0.0, np.inf)
+                else:
+                    k = int(np.argmin(values0))
+                    add(f"outcome {label} inadmissible at event {j} ({transition.kind})", expr[k], -np.inf, 0.0)
+
+    def _start_and_bounds(self, picked: list[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        sh, lay = self.shooting, self.shooting.layout
+        z0 = sh.z0
+        a0 = self.p0[self.free_index]
+        apex0 = [self._apex_guess(j) for j in self.flights]
+        nodes0 = z0[:lay.durations.start].reshape(lay.segments, lay.nodes, lay.nx)
+        taus0, h0 = sh.node_times(z0[lay.durations], self.p0), z0[lay.durations] / lay.nodes
+        aux0 = [np.asarray(sh.flows.step(mode)(x0=nodes0[j, i], p=np.concatenate(
+            [self.p0, [taus0[j, i], h0[j]]]))["qf"]).ravel()[picked]
+            for j, mode in enumerate(sh.sequence.modes) for i in range(lay.nodes)]
+        w0 = np.concatenate([z0, a0, apex0, np.concatenate(aux0)])
+        lbw, ubw = np.full(w0.size, -np.inf), np.full(w0.size, np.inf)
+        lbw[lay.durations] = 0.0
+        defaults = self._default_bounds()
+        for k, name in enumerate(self.free):
+            low, high = defaults.get(name, (-np.inf, np.inf))
+            lbw[self.nz + k], ubw[self.nz + k] = low, high
+        lbw[self.nz + len(self.free):self.nz + len(self.free) + len(self.flights)] = 0.0
+        return w0, lbw, ubw
+
+    def _default_bounds(self) -> dict[str, tuple[float, float]]:
+        from cargo_opt.models.cargo.statics import eq17_frequency
+
+        payload = float(self.p0[self.model.parameter_names.index("payload_mass")])
+        f_nat = eq17_frequency(self.model.parameters, payload)
+        half = self.options.frequency_half_width
+        bounds = {"amplitude": (0.0, np.inf), "frequency": (max(0.05, f_nat - half), f_nat + half)}
+        bounds.update({name: (low, high) for name, low, high in self.options.bounds})
+        return bounds
+
+    def _apex_guess(self, j: int) -> float:
+        """Time after the flight segment's start [s] of its highest node on the guess."""
+        sh, lay = self.shooting, self.shooting.layout
+        nodes = sh.z0[:lay.durations.start].reshape(lay.segments, lay.nodes, lay.nx)[j]
+        h = sh.z0[lay.durations][j]
+        sampler = sh.flows.sampler("flight", 50)
+        tau = float(sh.node_times(sh.z0[lay.durations], self.p0)[j, 0])
+        x = np.asarray(sampler(x0=nodes[0], p=np.concatenate([self.p0, [tau, h]]))["xf"])
+        return float(h * (1 + int(np.argmax(x[1]))) / 50)
+
+    # -- solving
+
+    def solve(self) -> dict:
+        """Run IPOPT from the guess; the raw solution, multipliers and IPOPT's statistics."""
+        opts = self.options
+        nlp = {"x": self.w, "f": self.objective, "g": self.g}
+        ipopt_opts = {"ipopt.tol": opts.tolerance, "ipopt.constr_viol_tol": opts.constraint_tolerance,
+                      "ipopt.max_iter": opts.max_iterations, "ipopt.hessian_approximation": opts.hessian,
+                      "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False, "error_on_fail": False,
+                      "ipopt.mu_strategy": "adaptive"}
+        solver = ca.nlpsol("min_tcot", "ipopt", nlp, ipopt_opts)
+        started = time.perf_counter()
+        sol = solver(x0=self.w0, lbx=self.lbw, ubx=self.ubw, lbg=self.lbg, ubg=self.ubg)
+        stats = solver.stats()
+        iterations = stats.get("iterations", {})
+        return {"w": np.asarray(sol["x"]).ravel(), "lam_g": np.asarray(sol["lam_g"]).ravel(),
+                "lam_x": np.asarray(sol["lam_x"]).ravel(), "f": float(sol["f"]),
+                "return_status": stats["return_status"], "iterations": int(stats["iter_count"]),
+                "primal_infeasibility": float(iterations["inf_pr"][-1]) if iterations.get("inf_pr") else math.nan,
+                "dual_infeasibility": float(iterations["inf_du"][-1]) if iterations.get("inf_du") else math.nan,
+                "solve_time": time.perf_counter() - started, "options": ipopt_opts}
+
+    def unscaled_measures(self, w: np.ndarray, lam_g: np.ndarray, lam_x: np.ndarray) -> dict:
+        """Constraint violation (max over bounds of g and w) and ‖∇f + Jᵀλ_g + λ_x‖_∞ at w."""
+        g = np.asarray(self.functions(w)[1]).ravel()
+        violation = max(float(np.max(np.maximum(self.lbg - g, 0.0), initial=0.0)),
+                        float(np.max(np.maximum(g - self.ubg, 0.0), initial=0.0)),
+                        float(np.max(np.maximum(self.lbw - w, 0.0), initial=0.0)),
+                        float(np.max(np.maximum(w - self.ubw, 0.0), initial=0.0)))
+        grad = ca.Function("kkt", [self.w], [ca.gradient(self.objective, self.w), ca.jacobian(self.g, self.w)])
+        df, jac = (np.asarray(v) for v in grad(w))
+        stationarity = df.ravel() + jac.T @ lam_g + lam_x
+        return {"constraint_violation": violation, "stationarity": float(np.max(np.abs(stationarity))),
+                "max_shooting_residual": float(np.max(np.abs(g[:self.blocks[0].lower.size])))}
+
+    def active_constraints(self, w: np.ndarray, lam_g: np.ndarray, lam_x: np.ndarray,
+                           tolerance: float = 1e-6) -> list[dict]:
+        """Inequalities (and variable bounds of the actuation) with a non-zero multiplier at w."""
+        g = np.asarray(self.functions(w)[1]).ravel()
+        active, offset = [], 0
+        scale = max(1.0, float(np.max(np.abs(lam_g)))) * tolerance
+        for block in self.blocks:
+            size = block.lower.size
+            if not np.all(block.lower == block.upper):
+                for k in range(size):
+                    lam = lam_g[offset + k]
+                    if abs(lam) > scale:
+                        bound = block.upper[k] if lam > 0 else block.lower[k]
+                        active.append({"name": block.name + (f" [{k}]" if size > 1 else ""),
+                                       "value": float(g[offset + k]), "bound": float(bound),
+                                       "multiplier": float(lam)})
+            offset += size
+        for k, name in enumerate(self.free):
+            lam = lam_x[self.nz + k]
+            if abs(lam) > scale:
+                bound = self.ubw[self.nz + k] if lam > 0 else self.lbw[self.nz + k]
+                active.append({"name": f"bound on {name}", "value": float(w[self.nz + k]), "bound": float(bound),
+                               "multiplier": float(lam)})
+        return active
+
+    def block_multiplier(self, prefix: str, lam_g: np.ndarray) -> float:
+        """Sum of the multipliers of the blocks whose name starts with ``prefix``."""
+        offset, total = 0, 0.0
+        for block in self.blocks:
+            if block.name.startswith(prefix):
+                total += float(np.sum(lam_g[offset:offset + block.lower.size]))
+            offset += block.lower.size
+        return total
+
+    def optimum_guess(self, w: np.ndarray) -> tuple[OrbitGuess, np.ndarray]:
+        """The optimum's orbit as a guess for the shooting solver, and the optimal parameter vector."""
+        sh, lay = self.shooting, self.shooting.layout
+        p = self.p0.copy()
+        p[self.free_index] = w[self.nz:self.nz + len(self.free)]
+        parts = sh.unpack(w[:self.nz])
+        period = float(sh.period(p))
+        seq = sh.sequence
+        import dataclasses
+
+        seq = dataclasses.replace(seq, forcing_period=period / seq.periods)
+        return OrbitGuess(seq, float(sh.section_time(p)), parts["nodes"][:, 0, :], parts["durations"]), p
+
+
+def orbit_guess(orbit: ShootingResult) -> OrbitGuess:
+    """A converged orbit as the guess of a new shooting problem (its sequence, section, segment starts)."""
+    return OrbitGuess(orbit.sequence, orbit.t_section, orbit.nodes[:, 0, :], orbit.durations)
+
+
+def _status(return_status: str) -> str:
+    if return_status in SOLVED_STATUSES:
+        return OPTIMAL
+    if return_status in ("Infeasible_Problem_Detected", "Restoration_Failed", "Local_Infeasibility"):
+        return "infeasible"
+    return "not_converged"
+
+
+def minimise_tcot(model: CargoModel, start: Gait, options: MinTcotOptions | None = None) -> MinTcotResult:
+    """The minimum-TCOT gait near the converged gait ``start`` (its mode sequence; see the module docs)."""
+    options = options or MinTcotOptions()
+    started = time.perf_counter()
+    if not start.success:
+        raise ValueError(f"the start needs a converged gait: {start.message}")
+    problem = MinTcotProblem(model, start.orbit, options)
+    built = time.perf_counter()
+    raw = problem.solve()
+    solved = time.perf_counter()
+    w, lam_g, lam_x = raw["w"], raw["lam_g"], raw["lam_x"]
+    measures = problem.unscaled_measures(w, lam_g, lam_x)
+    ipopt = {key: raw[key] for key in ("return_status", "iterations", "primal_infeasibility", "dual_infeasibility",
+                                       "solve_time")}
+    ipopt.update(measures)
+    ipopt["hessian"] = options.hessian
+    ipopt["unknowns"] = int(w.size)
+    ipopt["constraints"] = int(problem.lbg.size)
+    guess, p = problem.optimum_guess(w)
+    actuation = {name: float(w[problem.nz + k]) for k, name in enumerate(problem.free)}
+    payload = float(p[model.parameter_names.index("payload_mass")])
+    status = _status(raw["return_status"])
+    active = problem.active_constraints(w, lam_g, lam_x)
+    boundary = any(a["name"].startswith(("guard", "firing guard", "outcome")) for a in active)
+    multipliers = {"hop_height": problem.block_multiplier("hop height", lam_g),
+                   "current": problem.block_multiplier("cycle-mean current", lam_g)}
+    result = MinTcotResult(payload, status, f"IPOPT: {raw['return_status']} after {raw['iterations']} iterations",
+                           raw["f"], actuation, p, ipopt, problem.shooting.sequence.describe(), active, boundary,
+                           multipliers, w=w)
+    if status == OPTIMAL:
+        gait = solve_gait(model, guess, p, options.shooting_options())
+        result.gait = gait
+        if not gait.success:
+            result.status = "inconsistent_orbit"
+            result.message += f"; the optimum does not re-solve as a consistent orbit: {gait.message}"
+        else:
+            result.metrics["tcot_gap"] = abs(gait.metrics["tcot"] - raw["f"]) / gait.metrics["tcot"]
+            result.message += (f"; orbit re-solved ({gait.orbit.message}); {gait.stability.verdict}")
+            if boundary:
+                result.message += "; the optimum lies on a boundary of the mode sequence"
+    result.timings = {"build": built - started, "ipopt": solved - built, "checks": time.perf_counter() - solved}
+    result.wall_time = time.perf_counter() - started
+    return result
