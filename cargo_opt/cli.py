@@ -1,4 +1,4 @@
-"""The ``cargo-opt`` command line: ``info``, ``simulate``, ``solve``, ``validate``, ``list``, ``kinds``.
+"""The ``cargo-opt`` command line: ``info``, ``simulate``, ``min-tcot``, ``solve``, ``validate``, ``list``, ``kinds``.
 
 Exit codes: 0 success; 2 bad input (a problem file, a parameter, an
 option), reported as one line on stderr without a traceback; 1 a
@@ -94,6 +94,23 @@ def run_simulate(args: argparse.Namespace) -> int:
     protocol = Protocol(cycles=args.cycles, analysed=analysed)
     result = run(cargo_model(parameters.as_dict()), args.payload, args.amplitude, args.frequency, protocol)
     print(dumps(result.as_dict()) if args.json else run_text(result, protocol))
+    return 0
+
+
+def run_min_tcot(args: argparse.Namespace) -> int:
+    """The verified minimum-TCOT gait at one payload; exit 1 unless it is optimal and verified."""
+    from cargo_opt.optimisation.min_tcot import MinTcotOptions
+    from cargo_opt.optimisation.optimum import optimise_payload
+    from cargo_opt.report.min_tcot import summary_text
+
+    parameters = load_parameters(args.parameters) if args.parameters else CargoParameters()
+    options = MinTcotOptions(min_hop_height=args.min_hop_height, max_spectral_radius=args.max_spectral_radius)
+    optimum = optimise_payload(cargo_model(parameters.as_dict()), args.payload, options)
+    record = optimum.as_dict()
+    print(dumps(record) if args.json else summary_text([record]) + f"\n  {record['message']}")
+    if not optimum.verified:
+        print(f"cargo-opt: min-tcot: {optimum.status}: {optimum.message}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -215,6 +232,25 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--json", action="store_true",
                           help="print one JSON object (classification, reason, tcot, speed, ...) instead of a table")
     simulate.set_defaults(handler=run_simulate)
+
+    min_tcot = commands.add_parser(
+        "min-tcot", formatter_class=_FORMATTER, help="the minimum-TCOT gait at one payload, verified by simulation",
+        description="Minimise TCOT over the hip torque (A, f) and the periodic orbit (multiple shooting) with IPOPT, "
+                    "subject to the hybrid, periodicity and Table II constraints, a minimum hop height and positive "
+                    "speed; then re-solve the orbit, compute its Floquet multipliers and run the paper's protocol "
+                    "from standstill at the optimum. Exit code 0 only for an optimum the simulator verified; 1 for "
+                    "an infeasible, failed or unverified one (with IPOPT's status).",
+        epilog="examples:\n  cargo-opt min-tcot --payload 100\n  cargo-opt min-tcot --payload 100 --json\n"
+               "  cargo-opt min-tcot --payload 100 --parameters limits.yaml   # limits.yaml: max_continuous_current: 0.5")
+    min_tcot.add_argument("--payload", type=_payload, required=True, metavar="KG", help="payload mass [kg], >= 0")
+    min_tcot.add_argument("--min-hop-height", type=_number("m"), default=0.002, metavar="M",
+                          help="least apex foot clearance [m] (default 0.002, the paper's filter)")
+    min_tcot.add_argument("--max-spectral-radius", type=_number("-", positive=True), metavar="RHO",
+                          help="stability margin: flag optima whose spectral radius exceeds RHO (post-check)")
+    min_tcot.add_argument("--parameters", metavar="FILE.yaml", help="YAML mapping of parameter overrides")
+    min_tcot.add_argument("--json", action="store_true",
+                          help="print one JSON object (tcot, amplitude, frequency, verified, ipopt, ...)")
+    min_tcot.set_defaults(handler=run_min_tcot)
 
     solve_cmd = commands.add_parser(
         "solve", formatter_class=_FORMATTER, help="solve a problem file and write its results",

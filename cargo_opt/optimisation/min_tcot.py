@@ -83,10 +83,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from cargo_opt.analysis.gait import Gait, orbit_metrics, solve_gait
-from cargo_opt.hybrid.floquet import floquet
-from cargo_opt.hybrid.shooting import OrbitGuess, ShootingOptions, ShootingProblem, ShootingResult, \
-    solve_periodic_orbit
+from cargo_opt.analysis.gait import Gait, solve_gait
+from cargo_opt.hybrid.shooting import OrbitGuess, ShootingOptions, ShootingProblem, ShootingResult
 from cargo_opt.models.cargo.model import CargoModel
 
 #: Status of an NLP solved to IPOPT's tolerance whose optimum re-solves as a consistent orbit.
@@ -94,6 +92,11 @@ OPTIMAL = "optimal"
 #: IPOPT return statuses that count as solved.
 SOLVED_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 HESSIANS = ("limited-memory", "exact")
+#: Constraint blocks that the design asks for (relaxed in phase 1), as opposed to the orbit's physics.
+DESIGN_BLOCKS = ("motor speed limit", "hip deflection limit", "cycle-mean current limit", "hop height",
+                 "positive speed")
+#: Least relative violation σ* above which phase 1 declares the design constraints infeasible.
+INFEASIBLE_VIOLATION = 1e-6
 
 
 @dataclass(frozen=True)
@@ -134,6 +137,15 @@ class MinTcotOptions:
             raise ValueError("min_hop_height must be >= 0")
         if self.max_spectral_radius is not None and not self.max_spectral_radius > 0:
             raise ValueError("max_spectral_radius must be > 0")
+
+    @classmethod
+    def from_dict(cls, values: dict) -> "MinTcotOptions":
+        """The options from their ``dataclasses.asdict`` form (e.g. read back from JSON)."""
+        values = dict(values)
+        if values.get("free") is not None:
+            values["free"] = tuple(values["free"])
+        values["bounds"] = tuple(tuple(b) for b in values.get("bounds", ()))
+        return cls(**values)
 
     def shooting_options(self) -> ShootingOptions:
         return ShootingOptions(nodes_per_segment=self.nodes_per_segment, rtol=self.rtol, atol=self.atol,
@@ -186,6 +198,8 @@ class MinTcotResult:
     wall_time: float = 0.0
     timings: dict = field(default_factory=dict)
     w: np.ndarray | None = field(default=None, repr=False)
+    lam_g: np.ndarray | None = field(default=None, repr=False)
+    lam_x: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def success(self) -> bool:
@@ -203,11 +217,10 @@ class MinTcotResult:
 class MinTcotProblem:
     """The NLP of one mode sequence near one converged orbit (see the module docs)."""
 
-    def __init__(self, model: CargoModel, orbit: ShootingResult, options: MinTcotOptions):
+    def __init__(self, model: CargoModel, guess: OrbitGuess, p0: np.ndarray, options: MinTcotOptions):
         self.model, self.options = model, options
         self.system = model.system
-        self.p0 = np.asarray(orbit.p, float)
-        guess = orbit_guess(orbit)
+        self.p0 = np.asarray(p0, float)
         self.shooting = ShootingProblem(self.system, guess, self.p0, self.system.translation_invariant,
                                         options.shooting_options())
         names = model.parameter_names
@@ -222,6 +235,8 @@ class MinTcotProblem:
         if not self.flights:
             raise ValueError(f"the mode sequence has no flight segment, so no hop height: {seq.describe()}")
         self.nz = self.shooting.layout.size
+        #: the hop-height row is (clearance − h_min) / hop_scale, relative like the normalised limits [m]
+        self.hop_scale = max(options.min_hop_height, 1e-3)
         self._build()
 
     # -- building
@@ -293,7 +308,8 @@ class MinTcotProblem:
             x_apex = sh.flows.step("flight")(x0=z[lay.node(j, 0)], p=ca.vertcat(p, starts[j], apex[k]))["xf"]
             gap = model.contact_kinematics(starts[j] + apex[k], x_apex, p)[0]
             add(f"apex of flight segment {j} (vertical foot velocity 0)", x_apex[5], 0.0, 0.0)
-            add(f"hop height (apex clearance, flight segment {j})", gap - opts.min_hop_height, 0.0, np.inf)
+            add(f"hop height (apex clearance, flight segment {j})", (gap - opts.min_hop_height) / self.hop_scale,
+                0.0, np.inf)
             add(f"apex inside flight segment {j}", h[j] - apex[k], 0.0, np.inf)
         self.blocks = blocks
         self.w = w
@@ -375,36 +391,97 @@ class MinTcotProblem:
 
     # -- solving
 
-    def solve(self) -> dict:
-        """Run IPOPT from the guess; the raw solution, multipliers and IPOPT's statistics."""
+    def ipopt_options(self) -> dict:
         opts = self.options
-        nlp = {"x": self.w, "f": self.objective, "g": self.g}
-        ipopt_opts = {"ipopt.tol": opts.tolerance, "ipopt.constr_viol_tol": opts.constraint_tolerance,
-                      "ipopt.max_iter": opts.max_iterations, "ipopt.hessian_approximation": opts.hessian,
-                      "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False, "error_on_fail": False,
-                      "ipopt.mu_strategy": "adaptive"}
-        solver = ca.nlpsol("min_tcot", "ipopt", nlp, ipopt_opts)
-        started = time.perf_counter()
-        sol = solver(x0=self.w0, lbx=self.lbw, ubx=self.ubw, lbg=self.lbg, ubg=self.ubg)
-        stats = solver.stats()
-        iterations = stats.get("iterations", {})
-        return {"w": np.asarray(sol["x"]).ravel(), "lam_g": np.asarray(sol["lam_g"]).ravel(),
-                "lam_x": np.asarray(sol["lam_x"]).ravel(), "f": float(sol["f"]),
-                "return_status": stats["return_status"], "iterations": int(stats["iter_count"]),
-                "primal_infeasibility": float(iterations["inf_pr"][-1]) if iterations.get("inf_pr") else math.nan,
-                "dual_infeasibility": float(iterations["inf_du"][-1]) if iterations.get("inf_du") else math.nan,
-                "solve_time": time.perf_counter() - started, "options": ipopt_opts}
+        return {"ipopt.tol": opts.tolerance, "ipopt.constr_viol_tol": opts.constraint_tolerance,
+                "ipopt.max_iter": opts.max_iterations, "ipopt.hessian_approximation": opts.hessian,
+                "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False, "error_on_fail": False,
+                "ipopt.mu_strategy": "adaptive"}
 
-    def unscaled_measures(self, w: np.ndarray, lam_g: np.ndarray, lam_x: np.ndarray) -> dict:
-        """Constraint violation (max over bounds of g and w) and ‖∇f + Jᵀλ_g + λ_x‖_∞ at w."""
+    def solve(self, warm: MinTcotResult | None = None, x0: np.ndarray | None = None) -> dict:
+        """Run IPOPT from the guess (or ``x0``), or warm from an earlier optimum of the same layout.
+
+        A warm start takes the earlier optimum's point and multipliers.
+        Returns the raw solution, multipliers and IPOPT's statistics.
+        """
+        ipopt_opts = self.ipopt_options()
+        start = {"x0": self.w0 if x0 is None else x0}
+        if warm is not None and warm.w is not None and warm.w.size == self.w0.size \
+                and warm.lam_g.size == self.lbg.size:
+            ipopt_opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
+                               "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.mu_init": 1e-6})
+            start = {"x0": warm.w, "lam_g0": warm.lam_g, "lam_x0": warm.lam_x}
+        return _run_ipopt({"x": self.w, "f": self.objective, "g": self.g}, ipopt_opts, start, self.lbw, self.ubw,
+                          self.lbg, self.ubg)
+
+    def design_violation(self, w: np.ndarray) -> float:
+        """Largest relative violation of the design inequalities (limits, hop height, speed) at w (≤ 0: none)."""
+        return max(self.block_violations(w).values())
+
+    def least_violation(self, x0: np.ndarray) -> dict:
+        """Phase 1: min Σ_b σ_b, σ_b ≥ 0, s.t. the orbit and sequence constraints, each design block relaxed by σ_b.
+
+        An L1 elastic problem: the σ_b are relative (the limits are
+        normalised to ±1, the hop row by ``hop_scale``, the speed row in m);
+        Σσ* > 0 at a solution is a local certificate that the design
+        constraints cannot all hold on this mode sequence. Returns the raw
+        IPOPT result with ``sigma`` (the largest σ_b) and ``violations``
+        {block name: σ_b}.
+        """
+        design = [b for b in self.blocks if b.name.startswith(DESIGN_BLOCKS)]
+        sigma = ca.MX.sym("sigma", len(design))
+        rows, lower, upper, k = [], [], [], 0
+        for block in self.blocks:
+            if block.name.startswith(DESIGN_BLOCKS):
+                if np.isfinite(block.lower).any():
+                    rows.append(block.expr + sigma[k])
+                    lower.append(block.lower), upper.append(np.full(block.lower.size, np.inf))
+                if np.isfinite(block.upper).any():
+                    rows.append(block.expr - sigma[k])
+                    lower.append(np.full(block.upper.size, -np.inf)), upper.append(block.upper)
+                k += 1
+            else:
+                rows.append(block.expr)
+                lower.append(block.lower), upper.append(block.upper)
+        x = ca.vertcat(self.w, sigma)
+        g = ca.cse(ca.vertcat(*rows))
+        excess = self.block_violations(x0)
+        start = {"x0": np.concatenate([x0, [excess[b.name] + 1e-3 for b in design]])}
+        raw = _run_ipopt({"x": x, "f": ca.sum1(sigma), "g": g}, self.ipopt_options(), start,
+                         np.concatenate([self.lbw, np.zeros(len(design))]),
+                         np.concatenate([self.ubw, np.full(len(design), np.inf)]),
+                         np.concatenate(lower), np.concatenate(upper))
+        values = raw["w"][self.w.numel():]
+        raw["violations"] = {b.name: float(v) for b, v in zip(design, values)}
+        raw["sigma"], raw["w"] = float(np.max(values)), raw["w"][:self.w.numel()]
+        return raw
+
+    def block_violations(self, w: np.ndarray) -> dict[str, float]:
+        """Largest relative violation per design block at w (≤ 0: satisfied)."""
         g = np.asarray(self.functions(w)[1]).ravel()
+        found, offset = {}, 0
+        for block in self.blocks:
+            size = block.lower.size
+            if block.name.startswith(DESIGN_BLOCKS):
+                values = g[offset:offset + size]
+                found[block.name] = float(np.max(np.maximum(block.lower - values, values - block.upper)))
+            offset += size
+        return found
+
+    def unscaled_measures(self, raw: dict) -> dict:
+        """Constraint violation (max over bounds of g and w) and ‖∇f + Jᵀλ_g + λ_x‖_∞ at the solution.
+
+        Evaluated with the very Functions IPOPT used (``nlp_jac_g``, ``nlp_grad_f``).
+        """
+        w, lam_g, lam_x = raw["w"], raw["lam_g"], raw["lam_x"]
+        g, jac = (np.asarray(v) for v in raw["jacobian"](w, []))
+        g = g.ravel()
         violation = max(float(np.max(np.maximum(self.lbg - g, 0.0), initial=0.0)),
                         float(np.max(np.maximum(g - self.ubg, 0.0), initial=0.0)),
                         float(np.max(np.maximum(self.lbw - w, 0.0), initial=0.0)),
                         float(np.max(np.maximum(w - self.ubw, 0.0), initial=0.0)))
-        grad = ca.Function("kkt", [self.w], [ca.gradient(self.objective, self.w), ca.jacobian(self.g, self.w)])
-        df, jac = (np.asarray(v) for v in grad(w))
-        stationarity = df.ravel() + jac.T @ lam_g + lam_x
+        df = np.asarray(raw["gradient"](w, [])[1]).ravel()
+        stationarity = df + jac.T @ lam_g + lam_x
         return {"constraint_violation": violation, "stationarity": float(np.max(np.abs(stationarity))),
                 "max_shooting_residual": float(np.max(np.abs(g[:self.blocks[0].lower.size])))}
 
@@ -456,6 +533,43 @@ class MinTcotProblem:
         return OrbitGuess(seq, float(sh.section_time(p)), parts["nodes"][:, 0, :], parts["durations"]), p
 
 
+def _infeasible(model: CargoModel, problem: MinTcotProblem, phase1: dict, options: MinTcotOptions,
+                started: float) -> MinTcotResult:
+    """The result of a phase 1 that proved the design constraints infeasible: the least violation and where."""
+    w = phase1["w"]
+    guess, p = problem.optimum_guess(w)
+    worst = [f"{name} (relative violation {value:.3g})" for name, value in phase1["violations"].items()
+             if value > INFEASIBLE_VIOLATION]
+    message = (f"no orbit of this mode sequence meets the design constraints; phase 1 (IPOPT "
+               f"{phase1['return_status']}, {phase1['iterations']} iterations) ends at a least relative violation of "
+               f"{phase1['sigma']:.4g} in: " + ", ".join(worst or ["(none named)"]))
+    ipopt = {key: phase1[key] for key in ("return_status", "iterations", "primal_infeasibility",
+                                          "dual_infeasibility", "solve_time")}
+    ipopt.update(hessian=options.hessian, unknowns=int(w.size), constraints=int(problem.lbg.size),
+                 phase1={"sigma": phase1["sigma"], "violated": worst})
+    actuation = {name: float(w[problem.nz + k]) for k, name in enumerate(problem.free)}
+    result = MinTcotResult(float(p[model.parameter_names.index("payload_mass")]), "infeasible", message, math.nan,
+                           actuation, p, ipopt, problem.shooting.sequence.describe(), w=w)
+    result.wall_time = time.perf_counter() - started
+    return result
+
+
+def _run_ipopt(nlp: dict, options: dict, start: dict, lbx, ubx, lbg, ubg) -> dict:
+    """One IPOPT solve: point, multipliers, IPOPT's status and its own final infeasibilities, the Functions it used."""
+    solver = ca.nlpsol("min_tcot", "ipopt", nlp, options)
+    started = time.perf_counter()
+    sol = solver(**start, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+    stats = solver.stats()
+    iterations = stats.get("iterations", {})
+    return {"w": np.asarray(sol["x"]).ravel(), "lam_g": np.asarray(sol["lam_g"]).ravel(),
+            "lam_x": np.asarray(sol["lam_x"]).ravel(), "f": float(sol["f"]),
+            "return_status": stats["return_status"], "iterations": int(stats["iter_count"]),
+            "primal_infeasibility": float(iterations["inf_pr"][-1]) if iterations.get("inf_pr") else math.nan,
+            "dual_infeasibility": float(iterations["inf_du"][-1]) if iterations.get("inf_du") else math.nan,
+            "solve_time": time.perf_counter() - started, "options": options,
+            "jacobian": solver.get_function("nlp_jac_g"), "gradient": solver.get_function("nlp_grad_f")}
+
+
 def orbit_guess(orbit: ShootingResult) -> OrbitGuess:
     """A converged orbit as the guess of a new shooting problem (its sequence, section, segment starts)."""
     return OrbitGuess(orbit.sequence, orbit.t_section, orbit.nodes[:, 0, :], orbit.durations)
@@ -469,18 +583,28 @@ def _status(return_status: str) -> str:
     return "not_converged"
 
 
-def minimise_tcot(model: CargoModel, start: Gait, options: MinTcotOptions | None = None) -> MinTcotResult:
-    """The minimum-TCOT gait near the converged gait ``start`` (its mode sequence; see the module docs)."""
+def minimise_tcot(model: CargoModel, guess: OrbitGuess, p0: np.ndarray, options: MinTcotOptions | None = None,
+                  warm: MinTcotResult | None = None) -> MinTcotResult:
+    """The minimum-TCOT gait of ``guess``'s mode sequence, starting from ``guess`` at parameters p0 (see the module docs).
+
+    The guess need not be an exact orbit (a settled simulation's cycle will
+    do): IPOPT restores feasibility and optimises at once. ``warm``, an
+    earlier optimum of the same sequence and layout (e.g. at a nearby bound),
+    starts IPOPT at its point and multipliers.
+    """
     options = options or MinTcotOptions()
     started = time.perf_counter()
-    if not start.success:
-        raise ValueError(f"the start needs a converged gait: {start.message}")
-    problem = MinTcotProblem(model, start.orbit, options)
+    problem = MinTcotProblem(model, guess, p0, options)
     built = time.perf_counter()
-    raw = problem.solve()
+    phase1 = None
+    if warm is None and problem.design_violation(problem.w0) > 0:
+        phase1 = problem.least_violation(problem.w0)
+        if _status(phase1["return_status"]) == OPTIMAL and phase1["sigma"] > INFEASIBLE_VIOLATION:
+            return _infeasible(model, problem, phase1, options, started)
+    raw = problem.solve(warm, None if phase1 is None else phase1["w"])
     solved = time.perf_counter()
     w, lam_g, lam_x = raw["w"], raw["lam_g"], raw["lam_x"]
-    measures = problem.unscaled_measures(w, lam_g, lam_x)
+    measures = problem.unscaled_measures(raw)
     ipopt = {key: raw[key] for key in ("return_status", "iterations", "primal_infeasibility", "dual_infeasibility",
                                        "solve_time")}
     ipopt.update(measures)
@@ -497,7 +621,8 @@ def minimise_tcot(model: CargoModel, start: Gait, options: MinTcotOptions | None
                    "current": problem.block_multiplier("cycle-mean current", lam_g)}
     result = MinTcotResult(payload, status, f"IPOPT: {raw['return_status']} after {raw['iterations']} iterations",
                            raw["f"], actuation, p, ipopt, problem.shooting.sequence.describe(), active, boundary,
-                           multipliers, w=w)
+                           multipliers, w=w, lam_g=lam_g, lam_x=lam_x)
+    checked = time.perf_counter()
     if status == OPTIMAL:
         gait = solve_gait(model, guess, p, options.shooting_options())
         result.gait = gait
@@ -509,6 +634,10 @@ def minimise_tcot(model: CargoModel, start: Gait, options: MinTcotOptions | None
             result.message += (f"; orbit re-solved ({gait.orbit.message}); {gait.stability.verdict}")
             if boundary:
                 result.message += "; the optimum lies on a boundary of the mode sequence"
-    result.timings = {"build": built - started, "ipopt": solved - built, "checks": time.perf_counter() - solved}
+    if phase1 is not None:
+        result.ipopt["phase1"] = {"sigma": phase1["sigma"], "return_status": phase1["return_status"],
+                                  "iterations": phase1["iterations"], "solve_time": phase1["solve_time"]}
+    result.timings = {"build": built - started, "ipopt": raw["solve_time"], "measures": checked - solved,
+                      "orbit_checks": time.perf_counter() - checked}
     result.wall_time = time.perf_counter() - started
     return result

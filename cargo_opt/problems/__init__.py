@@ -11,6 +11,7 @@ from cargo_opt.problems.errors import ProblemError
 from cargo_opt.problems.loader import Problem, load_parameters, load_problem, output_directory, solve
 from cargo_opt.problems.registry import ProblemKind, Solved, get_kind, kinds, register
 from cargo_opt.problems import natural_frequency, running_map, simulation  # noqa: F401  (register the kinds)
+from cargo_opt.problems import min_tcot  # noqa: F401,E402  (register min_tcot and payload_sweep)
 
 __all__ = ["Problem", "ProblemError", "ProblemKind", "Solved", "get_kind", "kinds", "load_parameters",
            "load_problem", "output_directory", "register", "solve"]

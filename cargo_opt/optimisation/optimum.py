@@ -1,0 +1,237 @@
+"""The verified minimum-TCOT gait at one payload: start, NLP, orbit checks, simulator proof.
+
+Steps (each documented in its module):
+
+1. **Start** (:func:`starting_gait`): a protocol run at f = Eq. 17's f_nat
+   (``statics.eq17_frequency``, or a hint) with a moderate amplitude (20 N m,
+   or a hint), stepping the amplitude by 5 N m up to 55 N m until the run
+   settles into periodic running (successful, or unsteady only by hopping
+   too low); the settled run's last cycles give the mode sequence, and
+   :func:`~cargo_opt.analysis.gait.solve_gait` shoots the exact orbit.
+2. **NLP** (:func:`cargo_opt.optimisation.min_tcot.minimise_tcot`) from that orbit.
+3. **Proof** (:func:`cargo_opt.optimisation.verification.verify_optimum`): the
+   paper's protocol from standstill at the optimal actuation.
+
+**Hop height at the bound.** The optimum's steady orbit sits on the hop
+bound (2 mm by default: lower hops cost less). The protocol, however, checks
+every analysed step of the *transient* from standstill, and when the
+transient approaches the orbit from below, cycles 26-50 still hop slightly
+less than the orbit (at 100 kg: 1.98 mm against 2.00 mm, a transient of
+ρ^26 ≈ 1 % at spectral radius 0.85), so the paper's filter calls the run
+unsteady although it converges to the optimum. Such an optimum is not the
+answer to the paper's question (the cheapest gait that *passes the filter
+from standstill*), so the NLP is re-solved, warm-started at the last optimum,
+with the hop bound raised by twice the shortfall the run showed, at most
+``MAX_REFINEMENTS`` times. Every bound tried, and why, is recorded
+(``refinements``); the result is reported at the requested bound only when
+that one verified. Any other failure of the proof is not refined: it is
+reported (``verified: false`` with the reasons).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cargo_opt.analysis.gait import Gait, gait_guess, solve_gait
+from cargo_opt.analysis.protocol import Protocol, RunResult, run
+from cargo_opt.models.cargo.model import CargoModel
+from cargo_opt.models.cargo.statics import eq17_frequency
+from cargo_opt.optimisation.min_tcot import MinTcotOptions, MinTcotResult, minimise_tcot, orbit_guess
+from cargo_opt.optimisation.verification import Verification, verify_optimum
+
+#: Start search: first amplitude [N m], step [N m], last amplitude [N m] (the paper's grid ends at 55).
+START_AMPLITUDE = 20.0
+AMPLITUDE_STEP = 5.0
+MAX_AMPLITUDE = 55.0
+#: Re-solves with a raised hop bound when the protocol's transient hops below the bound.
+MAX_REFINEMENTS = 3
+
+
+@dataclass
+class PayloadOptimum:
+    """Everything about the minimum-TCOT gait at one payload (see the module docs).
+
+    ``status``: ``"verified"`` (optimal and proven by the simulator),
+    ``"unverified"`` (optimal, but the simulator check failed: ``verification``
+    says why), ``"no_start"`` (no successful protocol run to start from), or
+    the NLP's failure status (``"infeasible"``, ``"not_converged"``,
+    ``"inconsistent_orbit"``).
+    """
+
+    payload_mass: float
+    status: str
+    message: str
+    f_nat: float
+    result: MinTcotResult | None = None
+    verification: Verification | None = None
+    start: dict = field(default_factory=dict)
+    refinements: list = field(default_factory=list)
+    max_spectral_radius: float | None = None
+    wall_time: float = 0.0
+    timings: dict = field(default_factory=dict)
+
+    @property
+    def optimal(self) -> bool:
+        return self.result is not None and self.result.success
+
+    @property
+    def verified(self) -> bool:
+        return self.status == "verified"
+
+    @property
+    def stable(self) -> bool:
+        return self.optimal and self.result.gait.stability.stable
+
+    @property
+    def within_margin(self) -> bool:
+        """Stable, and ρ ≤ ρ_max when a stability margin was asked for."""
+        if not self.stable:
+            return False
+        return self.max_spectral_radius is None or self.result.spectral_radius <= self.max_spectral_radius
+
+    def as_dict(self) -> dict:
+        """JSON-ready record: the keys the CLI prints and the sweep table holds (SI units)."""
+        record = {"payload_mass": self.payload_mass, "status": self.status, "message": self.message,
+                  "verified": self.verified, "optimal": self.optimal, "f_nat": self.f_nat, "start": self.start,
+                  "refinements": self.refinements, "wall_time": self.wall_time, "timings": self.timings}
+        result = self.result
+        if result is None:
+            return record
+        metrics = result.metrics
+        ver = self.verification
+        record.update({
+            "tcot": result.tcot if result.success else None,
+            "cot_mech": metrics.get("cot_mech"),
+            "speed": metrics.get("speed"),
+            "amplitude": result.actuation.get("amplitude"),
+            "frequency": result.actuation.get("frequency"),
+            "actuation": result.actuation,
+            "hop_height": metrics.get("hop_height"),
+            "min_hop_height": self.refinements[-1]["min_hop_height"] if self.refinements else None,
+            "mean_abs_current": metrics.get("mean_abs_current"),
+            "max_motor_speed": metrics.get("max_motor_speed"),
+            "max_hip_deflection": metrics.get("max_hip_deflection"),
+            "duty_factor": metrics.get("duty_factor"),
+            "period": metrics.get("period"),
+            "tcot_gap": metrics.get("tcot_gap"),
+            "cyclic_deviation": ver.cyclic_deviation if ver else None,
+            "spectral_radius": result.spectral_radius if result.success else None,
+            "stable": self.stable,
+            "within_margin": self.within_margin,
+            "max_spectral_radius": self.max_spectral_radius,
+            "multipliers": result.multipliers,
+            "floquet_multipliers": ([[float(m.real), float(m.imag)] for m in result.gait.stability.nontrivial]
+                                    if result.success else None),
+            "active_constraints": result.active,
+            "at_sequence_boundary": result.at_sequence_boundary,
+            "sequence": result.sequence,
+            "ipopt": result.ipopt,
+            "verification": ver.as_dict() if ver else None,
+        })
+        return record
+
+
+def starting_gait(model: CargoModel, payload_mass: float, protocol: Protocol, options: MinTcotOptions,
+                  amplitudes: list[float] | None = None, frequency: float | None = None) -> tuple[Gait | None, list]:
+    """The first periodic running gait that protocol runs over ``amplitudes`` at ``frequency`` [Hz] settle into.
+
+    Defaults: Eq. 17's f_nat and START_AMPLITUDE, +AMPLITUDE_STEP, … ≤
+    MAX_AMPLITUDE. A run need not pass the paper's filter to start from: one
+    that runs forward with flight in every cycle but hops too low, or breaks
+    a Table II limit (the NLP enforces both), will do, provided one torque period of it
+    shoots to a periodic orbit with a flight phase. With a Fourier profile
+    the amplitude is the first sine coefficient. Returns the gait (None if
+    none) and the tries [{amplitude, frequency, status, message}].
+    """
+    frequency = frequency or eq17_frequency(model.parameters, payload_mass)
+    if amplitudes is None:
+        amplitudes = list(np.arange(START_AMPLITUDE, MAX_AMPLITUDE + 1e-9, AMPLITUDE_STEP))
+    sine = "amplitude" in model.parameter_names
+    tries = []
+    for amplitude in amplitudes:
+        actuation = {} if sine else {"sin_1": float(amplitude)}
+        run_result = run(model, payload_mass, float(amplitude), frequency, protocol, keep_simulation=True,
+                         **actuation)
+        gait = None
+        if run_result.classification in ("successful_running", "limits_exceeded") or _hops_too_low(run_result):
+            p = model.parameter_vector(payload_mass=payload_mass, frequency=frequency, **actuation,
+                                       **({"amplitude": float(amplitude)} if sine else {}))
+            gait = solve_gait(model, gait_guess(run_result, frequency, protocol), p, options.shooting_options(),
+                              run_result)
+            if gait.success and "flight" not in gait.orbit.sequence.modes:
+                gait.status, gait.message = "no_flight", "the periodic orbit has no flight phase"
+        status = gait.status if gait else "not_running"
+        message = gait.message if gait else f"{run_result.classification}: {run_result.reason}"
+        tries.append({"amplitude": float(amplitude), "frequency": frequency, "status": status,
+                      "classification": run_result.classification, "message": message})
+        if gait is not None and gait.success:
+            return gait, tries
+    return None, tries
+
+
+def _hops_too_low(run_result: RunResult) -> bool:
+    """Unsteady only because some steps clear the ground by less than the protocol's minimum."""
+    return run_result.classification == "unsteady_running" and "foot clearance below" in run_result.reason
+
+
+def optimise_payload(model: CargoModel, payload_mass: float, options: MinTcotOptions | None = None,
+                     protocol: Protocol | None = None, hint: dict | None = None) -> PayloadOptimum:
+    """The verified minimum-TCOT gait at ``payload_mass`` [kg] (see the module docs).
+
+    ``hint`` {amplitude, frequency} (e.g. the previous payload's optimum)
+    is tried first, then the cold start search.
+    """
+    options = options or MinTcotOptions()
+    protocol = protocol or Protocol()
+    started = time.perf_counter()
+    f_nat = eq17_frequency(model.parameters, payload_mass)
+    gait, tries = None, []
+    if hint:
+        gait, tries = starting_gait(model, payload_mass, protocol, options, [hint["amplitude"]], hint["frequency"])
+    if gait is None:
+        gait, cold = starting_gait(model, payload_mass, protocol, options)
+        tries += cold
+    found = time.perf_counter()
+    start = {"tries": tries}
+    if gait is None:
+        return PayloadOptimum(payload_mass, "no_start", "no successful protocol run to start from: "
+                              + "; ".join(f"A = {t['amplitude']:g} N m: {t['message']}" for t in tries), f_nat,
+                              start=start, max_spectral_radius=options.max_spectral_radius,
+                              wall_time=time.perf_counter() - started, timings={"start": found - started})
+    start.update(amplitude=tries[-1]["amplitude"], frequency=tries[-1]["frequency"], tcot=gait.metrics["tcot"])
+    guess, p = orbit_guess(gait.orbit), gait.p
+    bound = options.min_hop_height
+    refinements, result = [], None
+    timings = {"start": found - started, "nlp": 0.0, "verification": 0.0}
+    for attempt in range(MAX_REFINEMENTS + 1):
+        solve_started = time.perf_counter()
+        result = minimise_tcot(model, guess, p, dataclasses.replace(options, min_hop_height=bound), warm=result)
+        timings["nlp"] += time.perf_counter() - solve_started
+        step = {"min_hop_height": bound, "status": result.status, "tcot": result.tcot,
+                "iterations": result.ipopt["iterations"]}
+        refinements.append(step)
+        if not result.success:
+            return PayloadOptimum(payload_mass, result.status, result.message, f_nat, result, None, start,
+                                  refinements, options.max_spectral_radius, time.perf_counter() - started, timings)
+        check_started = time.perf_counter()
+        verification = verify_optimum(model, payload_mass, result.actuation, result.p, result.gait.orbit,
+                                      result.tcot, protocol)
+        timings["verification"] += time.perf_counter() - check_started
+        step["verified"] = verification.verified
+        shortfall = protocol.min_clearance - verification.run.summary.get("hop_height_min", math.nan)
+        hop_active = any(a["name"].startswith("hop height") for a in result.active)
+        if verification.verified or not (hop_active and shortfall > 0) or attempt == MAX_REFINEMENTS:
+            break
+        step["reason"] = (f"the protocol's transient hops {shortfall * 1e3:.3g} mm below the "
+                          f"{protocol.min_clearance * 1e3:g} mm filter; re-solving with the bound raised by twice that")
+        bound += 2 * shortfall
+    status = "verified" if verification.verified else "unverified"
+    message = result.message + ("; verified by the protocol from standstill" if verification.verified
+                                else "; NOT verified: " + "; ".join(verification.reasons))
+    return PayloadOptimum(payload_mass, status, message, f_nat, result, verification, start, refinements,
+                          options.max_spectral_radius, time.perf_counter() - started, timings)

@@ -1,0 +1,117 @@
+"""The minimum-TCOT gait against payload (the paper's Fig. 9, by optimisation), resumable.
+
+Payloads are solved in order (default 0-200 kg in 25 kg steps), each by
+:func:`cargo_opt.optimisation.optimum.optimise_payload`, **warm-started**
+along payload: the start search first tries the previous payload's optimal
+amplitude plus ``WARM_AMPLITUDE_MARGIN`` (the optimum itself hops exactly at
+the bound, so a protocol run there is on the filter's edge) at its optimal
+frequency scaled by the ratio of the two payloads' Eq. 17 f_nat, and falls
+back to the cold search (Eq. 17, 20 N m and up) when that run does not
+settle into successful running; the settled run re-detects the mode
+sequence, which may change with payload.
+
+**Resumable.** Every payload's record is appended to a JSON-lines log as it
+finishes (:func:`cargo_opt.analysis.sweep.run_sweep`, one point per payload,
+evaluated in this process). The point holds the payload and the warm start
+it used, which is computed from the previous payload's record *as logged*,
+so a resumed sweep asks for exactly the points an uninterrupted one would
+and reads the finished ones back from the log.
+
+The sweep's answer: per payload TCOT_min, COT_mech, speed, A, f, f_nat,
+D_c, multipliers, active constraints, the simulator's verdict, and the
+largest payload with a verified, stable gait (within the stability margin
+ρ_max when one was asked for).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Sequence
+
+from tqdm import tqdm
+
+from cargo_opt.analysis.model_cache import cargo_model
+from cargo_opt.analysis.protocol import Protocol
+from cargo_opt.analysis.sweep import Executor, SweepResult, run_sweep
+from cargo_opt.models.cargo import CargoParameters
+from cargo_opt.models.cargo.statics import eq17_frequency
+from cargo_opt.optimisation.min_tcot import MinTcotOptions
+from cargo_opt.optimisation.optimum import optimise_payload
+
+#: Default payloads [kg]: 0-200 in 25 kg steps (the paper's).
+PAYLOADS = tuple(25.0 * k for k in range(9))
+#: The warm start's amplitude above the previous optimum's [N m].
+WARM_AMPLITUDE_MARGIN = 2.0
+
+
+def optimum_point(context: dict, point: dict) -> dict:
+    """Sweep worker: the optimum at ``point["payload_mass"]`` with the point's warm start, as a record."""
+    model = cargo_model(context["parameters"], context["actuation"])
+    options = MinTcotOptions.from_dict(context["options"])
+    protocol = Protocol(**context["protocol"])
+    return optimise_payload(model, point["payload_mass"], options, protocol, point.get("warm_start")).as_dict()
+
+
+def sweep_context(parameters: CargoParameters, actuation: dict, options: MinTcotOptions,
+                  protocol: Protocol) -> dict[str, Any]:
+    """What the worker needs, as plain data (the header of the log)."""
+    return {"parameters": parameters.as_dict(), "actuation": dict(actuation),
+            "options": dataclasses.asdict(options), "protocol": dataclasses.asdict(protocol)}
+
+
+def warm_start(parameters: CargoParameters, previous: dict | None, payload_mass: float) -> dict | None:
+    """The start hint at ``payload_mass`` from the previous payload's logged record (None without an optimum)."""
+    if not previous or previous.get("amplitude") is None or not previous.get("optimal"):
+        return None
+    ratio = eq17_frequency(parameters, payload_mass) / eq17_frequency(parameters, previous["payload_mass"])
+    return {"amplitude": round(previous["amplitude"] + WARM_AMPLITUDE_MARGIN, 9),
+            "frequency": round(previous["frequency"] * ratio, 9)}
+
+
+@dataclass
+class PayloadSweep:
+    """The records of every payload (in order) and the sweep's bookkeeping."""
+
+    payloads: tuple[float, ...]
+    records: list[dict]
+    computed: int
+    reused: int
+    max_spectral_radius: float | None
+
+    def largest_payload(self) -> float | None:
+        """The largest payload [kg] whose optimum is verified and stable (within ρ_max if set)."""
+        good = [r["payload_mass"] for r in self.records if r.get("verified") and r.get("within_margin")]
+        return max(good) if good else None
+
+    def all_verified(self) -> bool:
+        return all(r.get("verified") for r in self.records)
+
+
+def payload_sweep(parameters: CargoParameters, payloads: Sequence[float], options: MinTcotOptions,
+                  protocol: Protocol, log: str | Path, actuation: dict | None = None,
+                  progress: bool | None = None) -> PayloadSweep:
+    """Solve (or resume from ``log``) the optimum at every payload, warm-started along the list."""
+    actuation = actuation or {"profile": "sine"}
+    context = sweep_context(parameters, actuation, options, protocol)
+    records, previous, computed, reused = [], None, 0, 0
+    bar = tqdm(total=len(payloads), desc="minimum-TCOT payload sweep", unit="payload", file=sys.stderr,
+               disable=(not sys.stderr.isatty()) if progress is None else not progress, dynamic_ncols=True)
+    try:
+        for payload in payloads:
+            point = {"payload_mass": float(payload), "warm_start": warm_start(parameters, previous, payload)}
+            done: SweepResult = run_sweep(optimum_point, [point], context, log, Executor(workers=1), progress=False)
+            computed, reused = computed + done.computed, reused + done.reused
+            record = done.records[0]
+            result = record["result"] if record["status"] == "ok" else {
+                "payload_mass": float(payload), "status": "failed", "message": record["error"], "verified": False,
+                "optimal": False}
+            records.append(result)
+            previous = result if result.get("optimal") else previous
+            bar.set_postfix_str(f"{payload:g} kg: {result['status']}")
+            bar.update()
+    finally:
+        bar.close()
+    return PayloadSweep(tuple(float(m) for m in payloads), records, computed, reused, options.max_spectral_radius)

@@ -1,0 +1,118 @@
+"""Proof of an optimum by simulation: the paper's protocol from standstill must settle onto the optimal orbit.
+
+An NLP optimum is an orbit of a fixed mode sequence that the optimiser
+found; whether the robot *runs* it is a separate question. The check runs the
+paper's protocol (``analysis.protocol.run``: rest in the static equilibrium,
+the optimal torque for 50 cycles, the last 25 analysed) with the
+event-driven simulator, and asks three things:
+
+1. **successful**: the protocol classifies the run as successful running
+   (forward in every analysed cycle, flight with ≥ 2 mm clearance in every
+   step, the Table II limits, speed ratio ≤ 1.2);
+2. **converged to the optimal orbit**: at the stroboscopic section of the
+   orbit (the same phase in each of the last ``compared_cycles`` torque
+   cycles) the simulated state equals the orbit's section state, up to the
+   forward position x_C (a free translation), within ``state_tolerance`` in
+   every other coordinate (m, rad, m/s, rad/s), and in the same mode. The
+   simulated state at the section is integrated exactly to the section time
+   from the last output sample before it;
+3. **TCOT agrees**: the protocol's TCOT (the mean over the analysed steps,
+   Eq. 16) is within ``tcot_tolerance`` (0.5 %) of the optimum's.
+
+``verified`` is the conjunction; ``reasons`` lists every failed item. The
+cyclic deviation D_c (Eq. 15) of an exact periodic orbit is 0; the D_c
+reported for an optimum is the verifying run's.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cargo_opt.analysis.protocol import Protocol, RunResult, run
+from cargo_opt.hybrid.shooting import ShootingResult
+from cargo_opt.hybrid.simulate import simulator_for
+from cargo_opt.models.cargo.model import CargoModel
+
+TCOT_TOLERANCE = 0.005
+STATE_TOLERANCE = 1e-3
+COMPARED_CYCLES = 5
+
+
+@dataclass
+class Verification:
+    """The simulator's verdict on one optimum (see the module docs)."""
+
+    verified: bool
+    successful: bool
+    converged: bool
+    tcot_agrees: bool
+    classification: str
+    reason: str
+    tcot_run: float
+    tcot_orbit: float
+    tcot_error: float  # relative
+    state_deviation: float  # max over compared sections and non-translation coordinates
+    cyclic_deviation: float  # D_c of the run [rad]
+    reasons: list = field(default_factory=list)
+    run: RunResult | None = field(default=None, repr=False)
+
+    def as_dict(self) -> dict:
+        return {key: getattr(self, key) for key in (
+            "verified", "successful", "converged", "tcot_agrees", "classification", "reason", "tcot_run",
+            "tcot_orbit", "tcot_error", "state_deviation", "cyclic_deviation", "reasons")}
+
+
+def section_deviation(model: CargoModel, run_result: RunResult, orbit: ShootingResult, p: np.ndarray,
+                      protocol: Protocol, compared_cycles: int = COMPARED_CYCLES) -> float:
+    """Max |x_sim(t_k) − x_orbit(t_section)| over the last cycles' sections, x_C left out (inf on a mode mismatch)."""
+    sim = run_result.simulation
+    period = 1.0 / float(p[model.parameter_names.index("frequency")])
+    phase = orbit.t_section % period
+    keep = [i for i in range(model.system.nx) if i not in orbit.translation]
+    target = orbit.x_section[keep]
+    mode0 = orbit.sequence.modes[0]
+    simulator = simulator_for(model.system, rtol=protocol.rtol, atol=protocol.atol)
+    worst = 0.0
+    for k in range(protocol.cycles - compared_cycles, protocol.cycles):
+        t_k = k * period + phase
+        before = int(np.searchsorted(sim.t, t_k, side="right")) - 1
+        if before < 0 or t_k > sim.t_final:
+            return math.inf
+        step = simulator.run(sim.x[before], sim.mode[before], t_k, p, t0=float(sim.t[before]))
+        if not step.ok or step.mode[-1] != mode0:
+            return math.inf
+        worst = max(worst, float(np.max(np.abs(step.x[-1][keep] - target))))
+    return worst
+
+
+def verify_optimum(model: CargoModel, payload_mass: float, actuation: dict, p: np.ndarray, orbit: ShootingResult,
+                   tcot_orbit: float, protocol: Protocol | None = None, tcot_tolerance: float = TCOT_TOLERANCE,
+                   state_tolerance: float = STATE_TOLERANCE) -> Verification:
+    """Run the protocol at the optimal actuation and compare it with the optimal orbit (see the module docs)."""
+    protocol = protocol or Protocol()
+    values = dict(actuation)
+    amplitude = values.pop("amplitude", 0.0)
+    frequency = values.pop("frequency")
+    result = run(model, payload_mass, amplitude, frequency, protocol, keep_simulation=True, **values)
+    successful = result.successful
+    tcot_run = float(result.summary.get("tcot", math.nan))
+    error = abs(tcot_run - tcot_orbit) / tcot_orbit if math.isfinite(tcot_run) else math.inf
+    deviation = section_deviation(model, result, orbit, p, protocol) if result.simulation.ok else math.inf
+    converged = deviation <= state_tolerance
+    agrees = error <= tcot_tolerance
+    reasons = []
+    if not successful:
+        reasons.append(f"the protocol run is {result.classification.replace('_', ' ')}: {result.reason}")
+    if not converged:
+        reasons.append("the run does not settle onto the optimal orbit: " + (
+            f"state deviation at the section {deviation:.3g} > {state_tolerance:g}" if math.isfinite(deviation)
+            else "at the section it is in another contact mode than the orbit"))
+    if not agrees:
+        reasons.append(f"the run's TCOT {tcot_run:.6g} differs from the optimum's {tcot_orbit:.6g} by "
+                       f"{error * 100:.3g} % > {tcot_tolerance * 100:g} %")
+    return Verification(successful and converged and agrees, successful, converged, agrees, result.classification,
+                        result.reason, tcot_run, tcot_orbit, error, deviation,
+                        float(result.summary.get("cyclic_deviation", math.nan)), reasons, result)

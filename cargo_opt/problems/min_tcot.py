@@ -1,0 +1,157 @@
+"""Problem kinds ``min_tcot`` (one payload) and ``payload_sweep``: minimum-TCOT gaits by optimisation.
+
+``min_tcot`` keys (besides ``description``, ``model``, ``outputs``,
+``quick``): ``payload`` [kg]; ``optimisation`` (``min_hop_height`` [m],
+``max_spectral_radius``, ``frequency_half_width`` [Hz], ``nodes_per_segment``,
+``hessian``, ``max_iterations``); ``actuation`` (``profile: sine`` or
+``fourier`` with ``harmonics``); ``protocol`` (the verifying run). Writes
+``result.json`` (the optimum, IPOPT's measures, the simulator's verdict,
+checks, provenance), ``table.csv`` and ``report.md``.
+
+``payload_sweep`` adds ``payloads`` (a list or a ``{start, stop, step}``
+range, default 0-200 kg in 25 kg steps) instead of ``payload``, and writes
+``sweep.jsonl`` (the resumable log, one line per finished payload),
+``table.csv``, ``result.json`` (rows, the largest payload with a verified
+stable gait), the Fig. 9-style figure ``min_tcot_payload.<format>`` and
+``report.md``. An existing ``sweep.jsonl`` is never overwritten:
+``cargo-opt solve --resume`` continues it.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from cargo_opt.analysis.model_cache import cargo_model
+from cargo_opt.analysis.protocol import Protocol
+from cargo_opt.models.cargo.actuation import PROFILES
+from cargo_opt.optimisation.min_tcot import HESSIANS, MinTcotOptions
+from cargo_opt.optimisation.optimum import optimise_payload
+from cargo_opt.optimisation.payload_sweep import PAYLOADS as DEFAULT_PAYLOADS, payload_sweep
+from cargo_opt.problems.common import PAYLOAD_MASS, PAYLOADS, PROTOCOL
+from cargo_opt.problems.errors import ProblemError
+from cargo_opt.problems.loader import Problem
+from cargo_opt.problems.provenance import provenance, provenance_lines
+from cargo_opt.problems.registry import ProblemKind, Solved, register
+from cargo_opt.problems.schema import Key, Number, Record, Text
+from cargo_opt.report.jsonfile import write_json
+from cargo_opt.report.markdown import Check, embedded_figures, write_report
+from cargo_opt.report.min_tcot import markdown, plot_payload_sweep, summary_text, write_table_csv
+
+LOG_NAME = "sweep.jsonl"
+_DEFAULTS = MinTcotOptions()
+
+OPTIMISATION = Record({
+    "min_hop_height": Key(Number(low=0.0, unit="m"), "least apex foot clearance of the optimal orbit",
+                          default=_DEFAULTS.min_hop_height),
+    "max_spectral_radius": Key(Number(low=0.0, low_open=True), "stability margin rho_max (a post-check of the "
+                               "optimum's Floquet multipliers; null: only rho < 1)", default=None),
+    "frequency_half_width": Key(Number(low=0.0, low_open=True, unit="Hz"), "the frequency stays within f_nat "
+                                "(Eq. 17) +- this", default=_DEFAULTS.frequency_half_width),
+    "nodes_per_segment": Key(Number(low=1, integer=True), "shooting nodes per mode segment (path constraints at "
+                             "the interior ones)", default=_DEFAULTS.nodes_per_segment),
+    "hessian": Key(Text(HESSIANS), "IPOPT's Hessian: limited-memory (L-BFGS) or exact",
+                   default=_DEFAULTS.hessian),
+    "max_iterations": Key(Number(low=1, integer=True), "IPOPT iterations at most", default=_DEFAULTS.max_iterations),
+})
+
+ACTUATION = Record({
+    "profile": Key(Text(tuple(PROFILES)), "the hip torque profile: sine (A, f) or fourier (f and coefficients)",
+                   default="sine"),
+    "harmonics": Key(Number(low=1, integer=True), "fourier: number of harmonics", default=3),
+})
+
+
+def _actuation(data: dict) -> dict:
+    spec = data["actuation"]
+    return {"profile": "sine"} if spec["profile"] == "sine" else {"profile": "fourier",
+                                                                   "harmonics": spec["harmonics"]}
+
+
+def _options(data: dict) -> MinTcotOptions:
+    return MinTcotOptions(**data["optimisation"])
+
+
+def _checks(records: list[dict]) -> list[Check]:
+    """Per payload: the optimum solved and verified by the simulator."""
+    checks = []
+    for r in records:
+        label = f"{r['payload_mass']:g} kg: optimum found and verified by the protocol from standstill"
+        detail = r["message"] if not r.get("verified") else (
+            f"TCOT {r['tcot']:.5f}, run's TCOT within {r['verification']['tcot_error'] * 100:.3f} %, "
+            f"state deviation {r['verification']['state_deviation']:.1e}")
+        checks.append(Check(label, bool(r.get("verified")), detail))
+    return checks
+
+
+def solve_one(problem: Problem, directory: Path) -> Solved:
+    """The optimum at one payload: result.json, table.csv, report.md."""
+    data = problem.data
+    started = time.perf_counter()
+    model = cargo_model(problem.parameters.as_dict(), _actuation(data))
+    optimum = optimise_payload(model, data["payload"], _options(data), Protocol(**data["protocol"]))
+    record = optimum.as_dict()
+    computed = time.perf_counter()
+    files = [write_table_csv([record], directory / "table.csv")]
+    prov = provenance(problem, {"optimisation": computed - started, "files": time.perf_counter() - computed})
+    checks = _checks([record])
+    files.append(write_json(directory / "result.json", {"kind": problem.kind.name, "optimum": record,
+                                                        "checks": [c.as_dict() for c in checks],
+                                                        "provenance": prov}))
+    files.append(write_report(directory, f"Minimum-TCOT gait ({problem.file.name})", problem.description,
+                              [markdown([record]), record["message"]], (), checks, provenance_lines(prov)))
+    return Solved(summary=summary_text([record]) + f"\n  {record['message']}", files=tuple(files))
+
+
+def solve_sweep(problem: Problem, directory: Path, resume: bool = False) -> Solved:
+    """The optimum at every payload (resumable): log, table, figure, result.json, report.md."""
+    data = problem.data
+    log = directory / LOG_NAME
+    if log.exists() and not resume:
+        raise ProblemError(f"{log} holds the payloads of an earlier solve: pass --resume to continue it, or "
+                           "remove it or choose another --out to start afresh")
+    started = time.perf_counter()
+    payloads = data["payloads"] or list(DEFAULT_PAYLOADS)
+    sweep = payload_sweep(problem.parameters, payloads, _options(data), Protocol(**data["protocol"]), log,
+                          _actuation(data))
+    computed = time.perf_counter()
+    records = sweep.records
+    formats = data["outputs"]["formats"]
+    figures = plot_payload_sweep(records, directory, formats)
+    files = [log, write_table_csv(records, directory / "table.csv"), *figures]
+    prov = provenance(problem, {"sweep": computed - started, "files_and_figures": time.perf_counter() - computed})
+    checks = _checks(records)
+    largest = sweep.largest_payload()
+    files.append(write_json(directory / "result.json", {
+        "kind": problem.kind.name, "rows": records, "largest_payload_with_verified_stable_gait": largest,
+        "computed": sweep.computed, "reused": sweep.reused, "log": LOG_NAME,
+        "checks": [c.as_dict() for c in checks], "provenance": prov}))
+    conclusion = (f"largest payload with a verified, stable minimum-TCOT gait: "
+                  + (f"{largest:g} kg" if largest is not None else "none"))
+    body = [f"Minimum-TCOT gaits by optimisation at {len(payloads)} payloads ({sweep.computed} solved, "
+            f"{sweep.reused} reused from the log).", markdown(records), conclusion]
+    files.append(write_report(directory, f"Minimum-TCOT gaits against payload ({problem.file.name})",
+                              problem.description, body, embedded_figures(figures), checks, provenance_lines(prov)))
+    return Solved(summary=summary_text(records) + f"\n  {conclusion}", files=tuple(files))
+
+
+_COMMON = {
+    "optimisation": Key(OPTIMISATION, "the NLP's settings", default=None),
+    "actuation": Key(ACTUATION, "the hip torque profile whose parameters are optimised", default=None),
+    "protocol": Key(PROTOCOL, "the paper's protocol of the verifying run (Section III-D)", default=None),
+}
+
+KIND = register(ProblemKind(
+    name="min_tcot",
+    summary="the minimum-TCOT gait at one payload as a nonlinear program (IPOPT), verified by simulation",
+    keys={"payload": Key(PAYLOAD_MASS, "payload mass m_pl [kg]"), **_COMMON},
+    solve=solve_one,
+))
+
+SWEEP_KIND = register(ProblemKind(
+    name="payload_sweep",
+    summary="minimum-TCOT gaits against payload (Fig. 9 by optimisation), warm-started and resumable",
+    keys={"payloads": Key(PAYLOADS, "payload masses [kg] (default 0-200 in 25 kg steps)", default=None), **_COMMON},
+    solve=solve_sweep,
+    resumable=True,
+))

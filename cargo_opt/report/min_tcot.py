@@ -1,0 +1,112 @@
+"""Outputs of the minimum-TCOT optimum: the Fig. 9-style figure, the CSV/JSON table, text and report lines.
+
+Every row carries its simulator verdict: an optimum that the protocol did
+not confirm is marked ``NOT VERIFIED`` in the printed table, ``verified =
+False`` in the CSV, and drawn as an open marker in the figure, so that it is
+never read as if it held.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Sequence
+
+from cargo_opt.report.figures import new_figure, save_figure
+from cargo_opt.report.tables import markdown_table, text_table, write_csv
+
+#: Table columns: (record key, header, unit, format).
+COLUMNS = (
+    ("payload_mass", "payload", "kg", "{:g}"),
+    ("tcot", "TCOT_min", "-", "{:.4f}"),
+    ("cot_mech", "COT_mech", "-", "{:.4f}"),
+    ("speed", "speed", "m/s", "{:.4f}"),
+    ("amplitude", "A", "N m", "{:.2f}"),
+    ("frequency", "f", "Hz", "{:.4f}"),
+    ("f_nat", "f_nat", "Hz", "{:.4f}"),
+    ("hop_height", "hop", "mm", "{:.3f}"),
+    ("cyclic_deviation", "D_c", "rad", "{:.2e}"),
+    ("spectral_radius", "rho", "-", "{:.3f}"),
+)
+#: Extra CSV columns beyond the table's.
+CSV_EXTRA = ("status", "verified", "stable", "within_margin", "mean_abs_current", "max_motor_speed",
+             "max_hip_deflection", "duty_factor", "min_hop_height", "tcot_gap", "at_sequence_boundary")
+
+
+def _cell(record: dict, key: str, fmt: str) -> str:
+    value = record.get(key)
+    if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
+        return "-"
+    return fmt.format(value * 1e3 if key == "hop_height" else value)
+
+
+def _verdict(record: dict) -> str:
+    if record.get("verified"):
+        return "verified" + ("" if record.get("within_margin") else " (outside the stability margin)")
+    if record.get("optimal"):
+        return "NOT VERIFIED"
+    return record.get("status", "failed")
+
+
+def _active(record: dict) -> str:
+    if not record.get("optimal"):
+        return "-"
+    names = [a["name"].split(" (")[0] for a in record.get("active_constraints") or []]
+    return ", ".join(dict.fromkeys(names)) or "-"
+
+
+def table_rows(records: Sequence[dict]) -> tuple[list[str], list[list[str]]]:
+    """Headers (with units) and formatted rows, with the verdict and the active constraints."""
+    headers = [f"{header} [{unit}]" if unit != "-" else header for _, header, unit, _ in COLUMNS]
+    rows = [[_cell(r, key, fmt) for key, _, _, fmt in COLUMNS] + [_verdict(r), _active(r)] for r in records]
+    return headers + ["simulator", "active constraints"], rows
+
+
+def summary_text(records: Sequence[dict], indent: str = "  ") -> str:
+    headers, rows = table_rows(records)
+    return text_table(headers, rows, indent)
+
+
+def markdown(records: Sequence[dict]) -> str:
+    headers, rows = table_rows(records)
+    return markdown_table(headers, rows)
+
+
+def write_table_csv(records: Sequence[dict], path: Path) -> Path:
+    """One row per payload at full precision (SI units; hop height in m)."""
+    keys = [key for key, *_ in COLUMNS] + list(CSV_EXTRA)
+    return write_csv(path, keys, [["" if r.get(k) is None else r.get(k) for k in keys] for r in records])
+
+
+def plot_payload_sweep(records: Sequence[dict], directory: Path, formats: Sequence[str],
+                       stem: str = "min_tcot_payload") -> tuple[Path, ...]:
+    """Fig. 9 style: TCOT_min (and COT_mech), speed, A and f (with f_nat) against payload.
+
+    Filled markers: verified optima; open markers: optima the simulator did not confirm.
+    """
+    figure, axes = new_figure(7.5, 6.5)
+    figure.delaxes(axes)
+    grid = figure.subplots(2, 2, sharex=True)
+    panels = [(grid[0, 0], ("tcot", "cot_mech"), "TCOT_min, COT_mech [-]"),
+              (grid[0, 1], ("speed",), "speed [m/s]"),
+              (grid[1, 0], ("amplitude",), "A_hip [N m]"),
+              (grid[1, 1], ("frequency", "f_nat"), "f_hip, f_nat (Eq. 17) [Hz]")]
+    optimal = [r for r in records if r.get("optimal")]
+    for ax, keys, label in panels:
+        ax.grid(True, alpha=0.3)
+        for key, style in zip(keys, ("o-", "s--")):
+            data = [r for r in (optimal if key != "f_nat" else records) if r.get(key) is not None]
+            xs = [r["payload_mass"] for r in data]
+            line, = ax.plot(xs, [r[key] for r in data], style[1:], label=key, alpha=0.7)
+            if key != "f_nat":
+                for flag, face in ((True, line.get_color()), (False, "none")):
+                    pts = [r for r in data if bool(r.get("verified")) == flag]
+                    ax.plot([r["payload_mass"] for r in pts], [r[key] for r in pts], style[0], color=line.get_color(),
+                            markerfacecolor=face, linestyle="none")
+        ax.set_ylabel(label)
+        if len(keys) > 1:
+            ax.legend(fontsize=8)
+    for ax in grid[1]:
+        ax.set_xlabel("payload [kg]")
+    figure.suptitle("Minimum-TCOT gaits by optimisation (open markers: not verified by simulation)", fontsize=10)
+    return save_figure(figure, directory / stem, formats)
