@@ -308,7 +308,9 @@ def test_every_shipped_problem_runs_in_its_quick_form(problem, capsys, tmp_path)
     result = json.loads((tmp_path / problem.stem / "result.json").read_text())
     assert result["provenance"]["problem"]["quick_form"] is True
     expected = {"natural_frequency": ["table.csv"], "simulation": ["steps.csv", "cycles.csv"],
-                "running_map": ["map.jsonl", "map.csv", "map.npz", "patterns.png", "tcot.png", "speed.png"]}
+                "running_map": ["map.jsonl", "map.csv", "map.npz", "patterns.png", "tcot.png", "speed.png"],
+                "min_tcot": ["table.csv"],
+                "payload_sweep": ["sweep.jsonl", "table.csv", "min_tcot_payload.png", "min_tcot_payload.svg"]}
     for name in expected[result["kind"]]:
         assert (tmp_path / problem.stem / name).exists(), name
     report = (tmp_path / problem.stem / "report.md").read_text()

@@ -179,8 +179,10 @@ class MinTcotResult:
     ``metrics``/``gait`` the re-solved orbit's (with Floquet ``stability``),
     ``active`` the active inequality constraints [{name, value, bound,
     multiplier}], ``at_sequence_boundary`` whether one of them is a
-    guard/outcome constraint, ``multipliers`` of the hop-height and current
-    constraints (dTCOT/d bound).
+    guard/outcome constraint, ``multipliers`` the sensitivities of TCOT_min to
+    the hop-height bound [1/m] and to the current limit [1/A], from the
+    constraints' multipliers (df*/db = −λ for a row ≤ b in CasADi's sign
+    convention).
     """
 
     payload_mass: float
@@ -617,8 +619,9 @@ def minimise_tcot(model: CargoModel, guess: OrbitGuess, p0: np.ndarray, options:
     status = _status(raw["return_status"])
     active = problem.active_constraints(w, lam_g, lam_x)
     boundary = any(a["name"].startswith(("guard", "firing guard", "outcome")) for a in active)
-    multipliers = {"hop_height": problem.block_multiplier("hop height", lam_g),
-                   "current": problem.block_multiplier("cycle-mean current", lam_g)}
+    multipliers = {"dtcot_dmin_hop_height": -problem.block_multiplier("hop height", lam_g) / problem.hop_scale,
+                   "dtcot_dmax_current": -problem.block_multiplier("cycle-mean current", lam_g)
+                   / model.parameters.max_continuous_current}
     result = MinTcotResult(payload, status, f"IPOPT: {raw['return_status']} after {raw['iterations']} iterations",
                            raw["f"], actuation, p, ipopt, problem.shooting.sequence.describe(), active, boundary,
                            multipliers, w=w, lam_g=lam_g, lam_x=lam_x)

@@ -11,11 +11,14 @@ event-driven simulator, and asks three things:
    step, the Table II limits, speed ratio ≤ 1.2);
 2. **converged to the optimal orbit**: at the stroboscopic section of the
    orbit (the same phase in each of the last ``compared_cycles`` torque
-   cycles) the simulated state equals the orbit's section state, up to the
-   forward position x_C (a free translation), within ``state_tolerance`` in
-   every other coordinate (m, rad, m/s, rad/s), and in the same mode. The
-   simulated state at the section is integrated exactly to the section time
-   from the last output sample before it;
+   cycles) the simulated state is in the orbit's mode and equals the orbit's
+   section state up to the forward position x_C (a free translation): every
+   other coordinate within ``state_tolerance`` (1 %) of that coordinate's
+   range over the orbit (the units differ: m, rad, m/s, rad/s), and the
+   deviation does not grow over the compared cycles (the run converges,
+   at the rate of the leading Floquet multiplier, rather than sitting near
+   the orbit by chance). The simulated state at the section is integrated
+   exactly to the section time from the last output sample before it;
 3. **TCOT agrees**: the protocol's TCOT (the mean over the analysed steps,
    Eq. 16) is within ``tcot_tolerance`` (0.5 %) of the optimum's.
 
@@ -37,7 +40,7 @@ from cargo_opt.hybrid.simulate import simulator_for
 from cargo_opt.models.cargo.model import CargoModel
 
 TCOT_TOLERANCE = 0.005
-STATE_TOLERANCE = 1e-3
+STATE_TOLERANCE = 0.01
 COMPARED_CYCLES = 5
 
 
@@ -54,7 +57,7 @@ class Verification:
     tcot_run: float
     tcot_orbit: float
     tcot_error: float  # relative
-    state_deviation: float  # max over compared sections and non-translation coordinates
+    state_deviation: float  # at the last compared section, relative to each coordinate's range on the orbit
     cyclic_deviation: float  # D_c of the run [rad]
     reasons: list = field(default_factory=list)
     run: RunResult | None = field(default=None, repr=False)
@@ -65,27 +68,33 @@ class Verification:
             "tcot_orbit", "tcot_error", "state_deviation", "cyclic_deviation", "reasons")}
 
 
-def section_deviation(model: CargoModel, run_result: RunResult, orbit: ShootingResult, p: np.ndarray,
-                      protocol: Protocol, compared_cycles: int = COMPARED_CYCLES) -> float:
-    """Max |x_sim(t_k) − x_orbit(t_section)| over the last cycles' sections, x_C left out (inf on a mode mismatch)."""
+def section_deviations(model: CargoModel, run_result: RunResult, orbit: ShootingResult, p: np.ndarray,
+                       protocol: Protocol, compared_cycles: int = COMPARED_CYCLES) -> list[float]:
+    """Per compared cycle: max_i |x_sim,i(t_k) − x_orbit,i| / range_i over the non-translation coordinates.
+
+    range_i is coordinate i's range over the orbit's samples; inf when the
+    run is in another mode at the section (or the short run to it fails).
+    """
     sim = run_result.simulation
     period = 1.0 / float(p[model.parameter_names.index("frequency")])
     phase = orbit.t_section % period
     keep = [i for i in range(model.system.nx) if i not in orbit.translation]
     target = orbit.x_section[keep]
+    samples = orbit.samples.x[:, keep]
+    scale = np.maximum(samples.max(axis=0) - samples.min(axis=0), 1e-12)
     mode0 = orbit.sequence.modes[0]
     simulator = simulator_for(model.system, rtol=protocol.rtol, atol=protocol.atol)
-    worst = 0.0
+    deviations = []
     for k in range(protocol.cycles - compared_cycles, protocol.cycles):
         t_k = k * period + phase
         before = int(np.searchsorted(sim.t, t_k, side="right")) - 1
         if before < 0 or t_k > sim.t_final:
-            return math.inf
+            return [math.inf]
         step = simulator.run(sim.x[before], sim.mode[before], t_k, p, t0=float(sim.t[before]))
         if not step.ok or step.mode[-1] != mode0:
-            return math.inf
-        worst = max(worst, float(np.max(np.abs(step.x[-1][keep] - target))))
-    return worst
+            return [math.inf]
+        deviations.append(float(np.max(np.abs(step.x[-1][keep] - target) / scale)))
+    return deviations
 
 
 def verify_optimum(model: CargoModel, payload_mass: float, actuation: dict, p: np.ndarray, orbit: ShootingResult,
@@ -100,15 +109,19 @@ def verify_optimum(model: CargoModel, payload_mass: float, actuation: dict, p: n
     successful = result.successful
     tcot_run = float(result.summary.get("tcot", math.nan))
     error = abs(tcot_run - tcot_orbit) / tcot_orbit if math.isfinite(tcot_run) else math.inf
-    deviation = section_deviation(model, result, orbit, p, protocol) if result.simulation.ok else math.inf
-    converged = deviation <= state_tolerance
+    deviations = section_deviations(model, result, orbit, p, protocol) if result.simulation.ok else [math.inf]
+    deviation = deviations[-1]
+    growing = len(deviations) > 1 and deviations[-1] > deviations[0]
+    converged = deviation <= state_tolerance and not growing
     agrees = error <= tcot_tolerance
     reasons = []
     if not successful:
         reasons.append(f"the protocol run is {result.classification.replace('_', ' ')}: {result.reason}")
     if not converged:
         reasons.append("the run does not settle onto the optimal orbit: " + (
-            f"state deviation at the section {deviation:.3g} > {state_tolerance:g}" if math.isfinite(deviation)
+            f"state deviation at the section {deviation:.3g} of the orbit's range > {state_tolerance:g}"
+            if math.isfinite(deviation) and not growing else
+            f"the deviation at the section grows from {deviations[0]:.3g} to {deviation:.3g}" if growing
             else "at the section it is in another contact mode than the orbit"))
     if not agrees:
         reasons.append(f"the run's TCOT {tcot_run:.6g} differs from the optimum's {tcot_orbit:.6g} by "

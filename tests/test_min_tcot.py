@@ -1,0 +1,127 @@
+"""The minimum-TCOT NLP: optimality and feasibility at the solution, sensitivity, simulator proof, infeasibility.
+
+The 100 kg optimum is solved once per module (two shooting nodes per
+segment, as in the problem files' quick forms) and shared.
+"""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from cargo_opt.analysis.model_cache import cargo_model
+from cargo_opt.analysis.protocol import Protocol
+from cargo_opt.cli import main
+from cargo_opt.models.cargo import CargoParameters
+from cargo_opt.optimisation.min_tcot import MinTcotOptions, MinTcotProblem, minimise_tcot, orbit_guess
+from cargo_opt.optimisation.optimum import optimise_payload, starting_gait
+from cargo_opt.optimisation.payload_sweep import payload_sweep
+
+OPTIONS = MinTcotOptions(nodes_per_segment=2)
+
+
+@pytest.fixture(scope="module")
+def model():
+    return cargo_model({})
+
+
+@pytest.fixture(scope="module")
+def start(model):
+    gait, tries = starting_gait(model, 100.0, Protocol(), OPTIONS)
+    assert gait is not None, tries
+    return gait
+
+
+@pytest.fixture(scope="module")
+def optimum(model, start):
+    return minimise_tcot(model, orbit_guess(start.orbit), start.p, OPTIONS)
+
+
+def test_the_solution_is_feasible_and_first_order_optimal_by_ipopts_measures(optimum, start):
+    assert optimum.status == "optimal", optimum.message
+    ipopt = optimum.ipopt
+    assert ipopt["return_status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    # IPOPT's own final measures, and the same recomputed unscaled with the Functions IPOPT used
+    assert ipopt["primal_infeasibility"] <= 1e-8 and ipopt["constraint_violation"] <= 1e-8
+    assert ipopt["dual_infeasibility"] <= 1e-6 and ipopt["stationarity"] <= 1e-6
+    assert ipopt["max_shooting_residual"] <= 1e-8
+    # the orbit re-solved by Newton at the optimal (A, f) is consistent and has the NLP's TCOT
+    assert optimum.gait.success
+    assert optimum.metrics["tcot_gap"] <= 1e-6
+    assert optimum.tcot < start.metrics["tcot"]  # it improved on the start
+    # the Table II limits and the hop bound hold on the re-solved orbit's fine samples
+    par = CargoParameters()
+    assert optimum.metrics["max_motor_speed"] <= par.max_motor_speed
+    assert optimum.metrics["max_hip_deflection"] <= par.max_hip_deflection
+    assert optimum.metrics["mean_abs_current"] <= par.max_continuous_current
+    assert optimum.metrics["hop_height"] >= OPTIONS.min_hop_height * (1 - 1e-4)
+    assert optimum.metrics["speed"] > 0
+
+
+def test_the_objective_is_the_orbit_tcot_and_the_brute_force_best_is_not_better(optimum):
+    # the paper's map at 100 kg: least successful TCOT 0.1546 (A = 18 N m) with this model
+    assert optimum.tcot <= 0.1546
+    assert optimum.actuation["amplitude"] < 18.0
+
+
+def test_raising_the_hop_bound_cannot_lower_tcot_and_the_multiplier_predicts_it(model, optimum):
+    names = [a["name"] for a in optimum.active]
+    assert any(name.startswith("hop height") for name in names)
+    slope = optimum.multipliers["dtcot_dmin_hop_height"]
+    assert slope > 0
+    raised = dataclasses.replace(OPTIONS, min_hop_height=OPTIONS.min_hop_height + 2e-4)
+    higher = minimise_tcot(model, orbit_guess(optimum.gait.orbit), optimum.p, raised, warm=optimum)
+    assert higher.status == "optimal", higher.message
+    assert higher.tcot >= optimum.tcot
+    # first-order prediction from the multiplier, to within the curvature over 0.2 mm
+    assert (higher.tcot - optimum.tcot) / 2e-4 == pytest.approx(slope, rel=0.1)
+
+
+def test_the_nlp_jacobian_matches_finite_differences(model, start):
+    problem = MinTcotProblem(model, orbit_guess(start.orbit), start.p, OPTIONS)
+    import casadi as ca
+
+    jacobian = ca.Function("j", [problem.w], [ca.jacobian(problem.g, problem.w)])
+    w = problem.w0
+    exact = np.asarray(jacobian(w))
+    rng = np.random.default_rng(0)
+    direction = rng.standard_normal(w.size) * np.maximum(np.abs(w), 1e-2) * 1e-6
+    g = problem.functions
+    central = (np.asarray(g(w + direction)[1]) - np.asarray(g(w - direction)[1])).ravel() / 2
+    assert np.max(np.abs(central - exact @ direction)) <= 1e-6 * max(1.0, np.max(np.abs(central)))
+
+
+@pytest.mark.heavy
+@pytest.mark.parametrize("payload", [100.0, 150.0])
+def test_the_optimum_is_verified_by_the_protocol_from_standstill(model, payload):
+    result = optimise_payload(model, payload, OPTIONS)
+    assert result.verified, result.message
+    ver = result.verification
+    assert ver.classification == "successful_running"
+    assert ver.tcot_error <= 0.005
+    assert ver.state_deviation <= 0.01
+    assert result.as_dict()["cyclic_deviation"] == ver.cyclic_deviation > 0
+
+
+def test_a_current_limit_of_half_an_ampere_is_infeasible_with_a_clear_status(tmp_path, capsys):
+    limits = tmp_path / "limits.yaml"
+    limits.write_text("max_continuous_current: 0.5\n")
+    code = main(["min-tcot", "--payload", "100", "--parameters", str(limits), "--json"])
+    out, err = capsys.readouterr()
+    assert code == 1
+    record = json.loads(out)
+    assert record["status"] == "infeasible" and record["verified"] is False
+    assert "cycle-mean current limit" in record["message"]
+    assert "infeasible" in err and "Traceback" not in err
+    assert record["ipopt"]["phase1"]["sigma"] > 1  # the current cannot come within twice the limit
+
+
+def test_the_payload_sweep_resumes_from_its_log(tmp_path):
+    log = tmp_path / "sweep.jsonl"
+    first = payload_sweep(CargoParameters(), [100.0], OPTIONS, Protocol(), log, progress=False)
+    assert first.computed == 1 and first.records[0]["verified"]
+    again = payload_sweep(CargoParameters(), [100.0], OPTIONS, Protocol(), log, progress=False)
+    assert again.computed == 0 and again.reused == 1
+    assert again.records == first.records
+    assert again.largest_payload() == 100.0
