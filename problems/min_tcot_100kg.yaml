@@ -11,6 +11,6 @@ description: the minimum-TCOT gait at 100 kg by optimisation, verified by the pa
 payload: 100
 optimisation:
   min_hop_height: 0.002
-# the quick form (cargo-opt solve --quick, and the tests): two shooting nodes per segment
+# the quick form (cargo-opt solve --quick, and the tests): at most 100 IPOPT iterations
 quick:
-  optimisation: {nodes_per_segment: 2}
+  optimisation: {max_iterations: 100}

@@ -8,7 +8,7 @@
 kind: payload_sweep
 description: minimum-TCOT gaits against payload, 0-200 kg in 25 kg steps, by optimisation (Fig. 9)
 payloads: {start: 0, stop: 200, step: 25}
-# the quick form (cargo-opt solve --quick, and the tests): two payloads, two nodes per segment
+# the quick form (cargo-opt solve --quick, and the tests): two payloads
 quick:
   payloads: [100, 125]
-  optimisation: {nodes_per_segment: 2}
+  optimisation: {max_iterations: 100}

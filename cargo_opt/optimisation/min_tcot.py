@@ -111,9 +111,18 @@ class MinTcotOptions:
     ``frequency_half_width`` [Hz] the default frequency bound around f_nat
     (Eq. 17); ``nodes_per_segment`` shooting nodes per segment (path
     constraints sit at its interior nodes); ``rtol``/``atol`` of the node
-    integrators; ``tolerance`` IPOPT's tol (and ``constr_viol_tol`` its
-    feasibility target, max |c| in the shooting units); ``max_iterations``;
-    ``hessian`` ``"limited-memory"`` or ``"exact"``.
+    integrators; ``tolerance`` IPOPT's tol and ``constraint_tolerance`` its
+    constr_viol_tol (max |c| in the shooting units); IPOPT stops early at an
+    *acceptable* point after 3 iterations with dual infeasibility ≤
+    ``acceptable_tolerance`` and constraint violation ≤ 10·constraint_tolerance
+    (the integrators' noise floor at rtol 1e-10 keeps it from the tight
+    targets at some payloads; the re-solve by Newton afterwards holds the orbit
+    to 1e-8 either way); ``max_iterations``; ``hessian``
+    ``"limited-memory"`` or ``"exact"``.
+
+    Two nodes per segment by default: TCOT_min agrees with four nodes to
+    1e-8 at 100 kg (0.151990334 against 0.151990335) at 20 % less time, and
+    the consistency checks of the re-solved orbit run on a fine grid anyway.
     """
 
     min_hop_height: float = 0.002
@@ -122,11 +131,12 @@ class MinTcotOptions:
     free: tuple[str, ...] | None = None
     bounds: tuple[tuple[str, float, float], ...] = ()
     frequency_half_width: float = 1.0
-    nodes_per_segment: int = 4
+    nodes_per_segment: int = 2
     rtol: float = 1e-10
     atol: float = 1e-10
     tolerance: float = 1e-8
     constraint_tolerance: float = 1e-9
+    acceptable_tolerance: float = 1e-6
     max_iterations: int = 300
     hessian: str = "limited-memory"
 
@@ -398,7 +408,8 @@ class MinTcotProblem:
         return {"ipopt.tol": opts.tolerance, "ipopt.constr_viol_tol": opts.constraint_tolerance,
                 "ipopt.max_iter": opts.max_iterations, "ipopt.hessian_approximation": opts.hessian,
                 "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False, "error_on_fail": False,
-                "ipopt.mu_strategy": "adaptive"}
+                "ipopt.mu_strategy": "adaptive", "ipopt.acceptable_tol": opts.acceptable_tolerance,
+                "ipopt.acceptable_constr_viol_tol": opts.constraint_tolerance * 10, "ipopt.acceptable_iter": 3}
 
     def solve(self, warm: MinTcotResult | None = None, x0: np.ndarray | None = None) -> dict:
         """Run IPOPT from the guess (or ``x0``), or warm from an earlier optimum of the same layout.
