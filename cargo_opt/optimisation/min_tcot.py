@@ -10,13 +10,20 @@ Unknowns
     durations, shift along x_C) over the fixed mode sequence of a settled
     gait, the free actuation parameters a (A_hip [N m] and f_hip [Hz] for the
     sine; the frequency and the coefficients of a Fourier series, or any
-    subset), and one *apex offset* δ_k [s] per flight segment k.
+    subset), one *apex offset* δ_k [s] per flight segment k, and per node
+    interval its supply energy e_{j,i} [J] and current charge q_{j,i} [A s]
+    (equal to the node integrator's quadratures by constraint).
 
 Objective
-    TCOT = E_supply / (m g Δx) (Eq. 16 on an exact periodic orbit: the supply
-    energy is the shooting integrators' quadrature over the period, Δx the
-    shift), the same expression as :func:`cargo_opt.analysis.gait.orbit_metrics`
-    (checked at the solution: ``tcot_gap``).
+    TCOT = Σ e_{j,i} / (m g Δx) (Eq. 16 on an exact periodic orbit: the supply
+    energy over the period, Δx the shift), the quantity
+    :func:`cargo_opt.analysis.gait.orbit_metrics` computes from the shooting
+    problem's orbit quadratures q(z, p) (checked at the solution:
+    ``tcot_gap``). The per-node unknowns are for speed: the period's energy
+    as one quadrature is a dense Jacobian row, which defeats CasADi's column
+    colouring (0.56 s per Jacobian at 100 kg, against 0.09 s with sparse rows,
+    the shooting residual inlined so that ``cse`` shares its integrator calls
+    with the quadrature rows and the event states below).
 
 Constraints
     * c(z, p(a)) = 0: continuity, guards at the events, resets, periodicity
@@ -48,9 +55,10 @@ Derivatives
     sensitivities, so the constraint Jacobian and the objective gradient are
     exact to the integrator tolerance. The Hessian of the Lagrangian is
     IPOPT's limited-memory (L-BFGS) approximation by default: exact second
-    derivatives need second-order sensitivities through every integrator,
-    measured at 100 kg to cost more than the iterations they save
-    (``hessian="exact"`` is available; see the benchmarks README).
+    derivatives need second-order sensitivities through every integrator.
+    Measured at 100 kg from the same start: exact Hessian 18 iterations in
+    25.6 s, L-BFGS 13 iterations in 2.3 s, the same optimum to 3e-9
+    (``hessian="exact"`` stays available).
 
 Stability
     The monodromy needs the state-transition matrices of the segments, so a
