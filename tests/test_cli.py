@@ -342,6 +342,6 @@ def test_the_quick_form_goes_to_its_own_folder_and_its_mistakes_are_reported_at_
 
 def test_resume_and_executor_options_apply_only_to_sweeps(capsys):
     code, _, err = run(capsys, "solve", str(PROBLEM), "--resume")
-    assert code == 2 and "--resume applies to the kinds that log their progress (running_map)" in err
+    assert code == 2 and "--resume applies to the kinds that log their progress (running_map" in err
     code, _, err = run(capsys, "solve", str(PROBLEM), "--workers", "2")
     assert code == 2 and "apply to sweep kinds, not to natural_frequency" in err

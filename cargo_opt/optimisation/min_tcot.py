@@ -84,6 +84,7 @@ After the solve
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -94,6 +95,7 @@ import numpy as np
 from cargo_opt.analysis.gait import Gait, solve_gait
 from cargo_opt.hybrid.shooting import OrbitGuess, ShootingOptions, ShootingProblem, ShootingResult
 from cargo_opt.models.cargo.model import CargoModel
+from cargo_opt.models.cargo.statics import eq17_frequency
 
 #: Status of an NLP solved to IPOPT's tolerance whose optimum re-solves as a consistent orbit.
 OPTIMAL = "optimal"
@@ -390,8 +392,6 @@ class MinTcotProblem:
         return w0, lbw, ubw
 
     def _default_bounds(self) -> dict[str, tuple[float, float]]:
-        from cargo_opt.models.cargo.statics import eq17_frequency
-
         payload = float(self.p0[self.model.parameter_names.index("payload_mass")])
         f_nat = eq17_frequency(self.model.parameters, payload)
         half = self.options.frequency_half_width
@@ -542,15 +542,12 @@ class MinTcotProblem:
 
     def optimum_guess(self, w: np.ndarray) -> tuple[OrbitGuess, np.ndarray]:
         """The optimum's orbit as a guess for the shooting solver, and the optimal parameter vector."""
-        sh, lay = self.shooting, self.shooting.layout
+        sh = self.shooting
         p = self.p0.copy()
         p[self.free_index] = w[self.nz:self.nz + len(self.free)]
         parts = sh.unpack(w[:self.nz])
         period = float(sh.period(p))
-        seq = sh.sequence
-        import dataclasses
-
-        seq = dataclasses.replace(seq, forcing_period=period / seq.periods)
+        seq = dataclasses.replace(sh.sequence, forcing_period=period / sh.sequence.periods)
         return OrbitGuess(seq, float(sh.section_time(p)), parts["nodes"][:, 0, :], parts["durations"]), p
 
 

@@ -22,10 +22,10 @@ unsteady although it converges to the optimum. Such an optimum is not the
 answer to the paper's question (the cheapest gait that *passes the filter
 from standstill*), so the NLP is re-solved, warm-started at the last optimum,
 with the hop bound raised by twice the shortfall the run showed, at most
-``MAX_REFINEMENTS`` times. Every bound tried, and why, is recorded
-(``refinements``); the result is reported at the requested bound only when
-that one verified. Any other failure of the proof is not refined: it is
-reported (``verified: false`` with the reasons).
+``MAX_REFINEMENTS`` times. Every bound tried, with its TCOT and why it was
+raised, is recorded (``refinements``); the record's ``min_hop_height`` is
+the bound of the reported optimum. Any other failure of the proof is not
+refined: it is reported (``verified: false`` with the reasons).
 """
 
 from __future__ import annotations

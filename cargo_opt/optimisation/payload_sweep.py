@@ -86,9 +86,6 @@ class PayloadSweep:
         good = [r["payload_mass"] for r in self.records if r.get("verified") and r.get("within_margin")]
         return max(good) if good else None
 
-    def all_verified(self) -> bool:
-        return all(r.get("verified") for r in self.records)
-
 
 def payload_sweep(parameters: CargoParameters, payloads: Sequence[float], options: MinTcotOptions,
                   protocol: Protocol, log: str | Path, actuation: dict | None = None,

@@ -126,7 +126,7 @@ def solve_sweep(problem: Problem, directory: Path, resume: bool = False) -> Solv
         "kind": problem.kind.name, "rows": records, "largest_payload_with_verified_stable_gait": largest,
         "computed": sweep.computed, "reused": sweep.reused, "log": LOG_NAME,
         "checks": [c.as_dict() for c in checks], "provenance": prov}))
-    conclusion = (f"largest payload with a verified, stable minimum-TCOT gait: "
+    conclusion = ("largest payload with a verified, stable minimum-TCOT gait: "
                   + (f"{largest:g} kg" if largest is not None else "none"))
     body = [f"Minimum-TCOT gaits by optimisation at {len(payloads)} payloads ({sweep.computed} solved, "
             f"{sweep.reused} reused from the log).", markdown(records), conclusion]
