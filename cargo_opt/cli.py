@@ -1,4 +1,4 @@
-"""The ``cargo-opt`` command line: ``info``, ``simulate``, ``orbit``, ``solve``, ``validate``, ``list``, ``kinds``,
+"""The ``cargo-opt`` command line: ``info``, ``simulate``, ``orbit``, ``min-tcot``, ``solve``, ``validate``, ``list``, ``kinds``,
 ``schema``.
 
 Exit codes (:mod:`cargo_opt.exit_codes`): 0 success; 2 bad input (a
@@ -117,6 +117,23 @@ def run_orbit(args: argparse.Namespace) -> int:
           else gait_text(gait, args.amplitude, args.frequency))
     if not gait.success:
         print(f"cargo-opt: orbit failed: {gait.status}: {gait.message}", file=sys.stderr)
+        return ExitCode.SOLVE_FAILED
+    return ExitCode.OK
+
+
+def run_min_tcot(args: argparse.Namespace) -> int:
+    """The verified minimum-TCOT gait at one payload; exit 3 unless it is optimal and verified."""
+    from cargo_opt.optimisation.min_tcot import MinTcotOptions
+    from cargo_opt.optimisation.optimum import optimise_payload
+    from cargo_opt.report.min_tcot import summary_text
+
+    parameters = load_parameters(args.parameters) if args.parameters else CargoParameters()
+    options = MinTcotOptions(min_hop_height=args.min_hop_height, max_spectral_radius=args.max_spectral_radius)
+    optimum = optimise_payload(cargo_model(parameters.as_dict()), args.payload, options)
+    record = optimum.as_dict()
+    print(dumps(record) if args.json else summary_text([record]) + f"\n  {record['message']}")
+    if not optimum.verified:
+        print(f"cargo-opt: min-tcot: {optimum.status}: {optimum.message}", file=sys.stderr)
         return ExitCode.SOLVE_FAILED
     return ExitCode.OK
 
@@ -277,7 +294,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run the paper's protocol from standstill; from its settled cycles take the gait's mode "
                     "sequence and a guess, solve the periodic orbit by multiple shooting, its Floquet multipliers "
                     "from saltation matrices, and print the status, residual, mode sequence, multipliers, "
-                    "stability verdict and exact per-period metrics (TCOT, speed, ...). Exit code 1 when there is "
+                    "stability verdict and exact per-period metrics (TCOT, speed, ...). Exit code 3 when there is "
                     "no orbit (the protocol run does not settle into running, or the solver does not converge).",
         epilog="examples:\n  cargo-opt orbit --payload 100 --amplitude 30 --frequency 2.6\n"
                "  cargo-opt orbit --payload 100 --amplitude 30 --frequency 2.6 --nodes 3 --json\n"
@@ -294,6 +311,25 @@ def build_parser() -> argparse.ArgumentParser:
                        help="print one JSON object (status, residual, multipliers, stable, spectral_radius, tcot, "
                             "speed, period, sequence, ...) instead of tables")
     orbit.set_defaults(handler=run_orbit)
+
+    min_tcot = commands.add_parser(
+        "min-tcot", formatter_class=_FORMATTER, help="the minimum-TCOT gait at one payload, verified by simulation",
+        description="Minimise TCOT over the hip torque (A, f) and the periodic orbit (multiple shooting) with IPOPT, "
+                    "subject to the hybrid, periodicity and Table II constraints, a minimum hop height and positive "
+                    "speed; then re-solve the orbit, compute its Floquet multipliers and run the paper's protocol "
+                    "from standstill at the optimum. Exit code 0 only for an optimum the simulator verified; 3 for "
+                    "an infeasible, failed or unverified one (with IPOPT's status).",
+        epilog="examples:\n  cargo-opt min-tcot --payload 100\n  cargo-opt min-tcot --payload 100 --json\n"
+               "  cargo-opt min-tcot --payload 100 --parameters limits.yaml   # limits.yaml: max_continuous_current: 0.5")
+    min_tcot.add_argument("--payload", type=_payload, required=True, metavar="KG", help="payload mass [kg], >= 0")
+    min_tcot.add_argument("--min-hop-height", type=_number("m"), default=0.002, metavar="M",
+                          help="least apex foot clearance [m] (default 0.002, the paper's filter)")
+    min_tcot.add_argument("--max-spectral-radius", type=_number("-", positive=True), metavar="RHO",
+                          help="stability margin: flag optima whose spectral radius exceeds RHO (post-check)")
+    min_tcot.add_argument("--parameters", metavar="FILE.yaml", help="YAML mapping of parameter overrides")
+    min_tcot.add_argument("--json", action="store_true",
+                          help="print one JSON object (tcot, amplitude, frequency, verified, ipopt, ...)")
+    min_tcot.set_defaults(handler=run_min_tcot)
 
     solve_cmd = commands.add_parser(
         "solve", formatter_class=_FORMATTER, help="solve a problem file and write its results",

@@ -412,7 +412,9 @@ def test_every_shipped_problem_runs_in_its_quick_form(problem, capsys, tmp_path)
     expected = {"natural_frequency": ["table.csv"], "simulation": ["steps.csv", "cycles.csv"],
                 "running_map": ["map.jsonl", "map.csv", "map.npz", "patterns.png", "tcot.png", "speed.png"],
                 "orbit": ["orbit.csv", "orbit.npz", "orbit.png", "multipliers.png"],
-                "floquet": ["floquet.npz", "orbit.csv", "multipliers.png", "convergence.png"]}
+                "floquet": ["floquet.npz", "orbit.csv", "multipliers.png", "convergence.png"],
+                "min_tcot": ["table.csv"],
+                "payload_sweep": ["sweep.jsonl", "table.csv", "min_tcot_payload.png", "min_tcot_payload.svg"]}
     for name in expected[result["kind"]]:
         assert (tmp_path / problem.stem / name).exists(), name
     report = (tmp_path / problem.stem / "report.md").read_text()
@@ -444,6 +446,6 @@ def test_the_quick_form_goes_to_its_own_folder_and_its_mistakes_are_reported_at_
 
 def test_resume_and_executor_options_apply_only_to_sweeps(capsys):
     code, _, err = run(capsys, "solve", str(PROBLEM), "--resume")
-    assert code == 2 and "--resume applies to the kinds that log their progress (running_map)" in err
+    assert code == 2 and "--resume applies to the kinds that log their progress (running_map" in err
     code, _, err = run(capsys, "solve", str(PROBLEM), "--workers", "2")
     assert code == 2 and "apply to sweep kinds, not to natural_frequency" in err
