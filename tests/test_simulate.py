@@ -313,9 +313,13 @@ def test_integrator_failure_is_reported_with_time_and_mode():
     result = simulate(system, [1.0], "only", 2.0, output_step=0.1)
     assert result.status == "integrator_failure"
     assert "'only'" in result.message and "integrator failed" in result.message
-    assert 1 - 1e-6 < result.t_final < 1.0  # shorter and shorter windows close in on the singularity
-    np.testing.assert_allclose(result.t, 0.1 * np.arange(10), atol=1e-12)  # what was computed is kept
-    np.testing.assert_allclose(result.x[:, 0], 1 / (1 - result.t), rtol=1e-7)  # errors grow like x²
+    # shorter and shorter steps close in on the singularity; the computed solution's own blow-up lies
+    # within its global error of t = 1 (CVODES stops ~1e-8 before it, DOP853 ~1e-11 after it)
+    assert abs(result.t_final - 1.0) < 1e-6
+    before = result.t < 1.0
+    assert before.sum() >= len(result.t) - 1 and (before.all() or result.t_final >= 1.0)
+    np.testing.assert_allclose(result.t[before], 0.1 * np.arange(10), atol=1e-12)  # what was computed is kept
+    np.testing.assert_allclose(result.x[before, 0], 1 / (1 - result.t[before]), rtol=1e-7)  # errors grow like x²
 
 
 def test_inconsistent_outcome_is_reported():
@@ -332,17 +336,27 @@ def test_inconsistent_outcome_is_reported():
 def test_integrators_are_built_once_and_runs_are_repeatable():
     system = bouncing_ball(G, 0.8)
     defaults = dict(rtol=1e-10, atol=1e-12, points_per_window=120, method="adams", max_num_steps=20000, jit=None)
-    first = simulate(system, [1.0, 0.0], "flight", 3.0)
+    first = simulate(system, [1.0, 0.0], "flight", 3.0, method="adams")
     sim = simulator_for(system, **defaults)  # the simulator that simulate() built and cached
     built = {"flight", ("flight", 1)}  # windows, and single intervals for event location
     assert simulator_for(system, **defaults) is sim and set(sim._integrators) == built
     integrator = sim.integrator("flight")
-    second = simulate(system, [1.0, 0.0], "flight", 3.0)
+    second = simulate(system, [1.0, 0.0], "flight", 3.0, method="adams")
     assert sim.integrator("flight") is integrator and set(sim._integrators) == built
     np.testing.assert_array_equal(first.event_times(), second.event_times())
     np.testing.assert_array_equal(first.x, second.x)
     other = Simulator(system, method="bdf").run([1.0, 0.0], "flight", 3.0)
     np.testing.assert_allclose(other.event_times(), first.event_times(), atol=1e-8)
+    # the default, compiled DOP853: one library per simulator, built on the first run, repeatable bit for bit
+    compiled = simulate(system, [1.0, 0.0], "flight", 3.0)
+    sim = simulator_for(system, **{**defaults, "method": "dop853"})
+    library = sim.compiled_modes()
+    assert library is not None and sim.method == "dop853" and sim._integrators == {}
+    again = simulate(system, [1.0, 0.0], "flight", 3.0)
+    assert sim.compiled_modes() is library
+    np.testing.assert_array_equal(compiled.event_times(), again.event_times())
+    np.testing.assert_array_equal(compiled.x, again.x)
+    np.testing.assert_allclose(compiled.event_times(), first.event_times(), atol=1e-8)
 
 
 # --------------------------------------------------------------------------- compiled evaluation, JIT cache
@@ -355,7 +369,7 @@ import json
 from cargo_opt.hybrid import Simulator, jit
 from cargo_opt.hybrid import jit
 from cargo_opt.models.bouncing_ball import bouncing_ball
-sim = Simulator(bouncing_ball(9.81, 0.8, 0.01, 3.0), jit=True)
+sim = Simulator(bouncing_ball(9.81, 0.8, 0.01, 3.0), jit=True, method="adams")
 result = sim.run([0.5, 0.0], "flight", 1.5)
 print(json.dumps({"stats": jit.stats, "compiled": sorted(sim.compiled), "events": result.event_times().tolist()}))
 """
@@ -378,14 +392,14 @@ def _jit_report(process):
 def test_jit_compiled_simulation_is_identical_to_the_virtual_machine(tmp_path, monkeypatch):
     monkeypatch.setenv("CARGO_OPT_JIT_CACHE", str(tmp_path))
     system = bouncing_ball(G, 0.8, 0.01, 3.0)  # vibrating table: time-dependent guard and reset
-    plain = Simulator(system, jit=False).run([0.5, 0.0], "flight", 3.0, output_step=0.01)
-    sim = Simulator(system, jit=True)
+    plain = Simulator(system, jit=False, method="adams").run([0.5, 0.0], "flight", 3.0, output_step=0.01)
+    sim = Simulator(system, jit=True, method="adams")  # compiled Functions inside CVODES
     compiled = sim.run([0.5, 0.0], "flight", 3.0, output_step=0.01)
     assert {"bouncing_ball_flight_ode", "flight_guards", "flight_guards_values", "flight_guard0_outcomes"} <= sim.compiled
     assert compiled.ok and len(compiled.events) == len(plain.events) > 5
     np.testing.assert_array_equal(compiled.event_times(), plain.event_times())  # same floating point
     np.testing.assert_array_equal(compiled.x, plain.x)
-    assert Simulator(system).compiled == set()  # jit=None: too small to be worth compiling
+    assert Simulator(system, method="adams").compiled == set()  # jit=None: too small to be worth compiling
 
 
 @needs_gcc

@@ -44,6 +44,7 @@ import subprocess
 import tempfile
 import time
 from pathlib import Path
+from typing import Callable, TypeVar
 
 import casadi as ca
 
@@ -64,6 +65,7 @@ FORMAT = "cargo_opt-jit-1"
 stats = {"compiled": 0, "loaded": 0, "failed": 0, "compile_time": 0.0}
 _warned = False
 _loaded: dict[str, ca.Function] = {}  # key -> external, loaded once per process
+T = TypeVar("T")
 
 
 def enabled() -> bool:
@@ -107,21 +109,16 @@ def compile_function(function: ca.Function, flags: tuple[str, ...] = FLAGS,
     memo = key + repr(sorted((options or {}).items()))
     if memo in _loaded:
         return _loaded[memo]
+
+    def build(work: Path) -> Path:
+        source = work / f"{function.name()}.c"
+        generator = ca.CodeGenerator(source.name, {"with_header": False})
+        generator.add(function)
+        generator.generate(str(work) + os.sep)
+        return compile_sources([source], work / "lib.so", flags)
+
     try:
-        directory = cache_dir()
-        directory.mkdir(parents=True, exist_ok=True)
-        library = directory / f"{key}.so"
-        compiled = _load(function.name(), library, options)
-        if compiled is None:
-            with _locked(directory / f"{key}.lock"):
-                compiled = _load(function.name(), library, options)  # compiled meanwhile by another process?
-                if compiled is None:
-                    _compile(function, library, flags)
-                    compiled = _load(function.name(), library, options)
-                    if compiled is None:
-                        raise RuntimeError(f"{library} does not load after compilation")
-        else:
-            stats["loaded"] += 1
+        compiled = cached_library(key, build, lambda path: ca.external(function.name(), str(path), options or {}))
     except Exception as err:  # noqa: BLE001 - any failure falls back to the virtual machine
         stats["failed"] += 1
         _warn(f"JIT compilation of CasADi function {function.name()!r} failed, using CasADi's virtual "
@@ -129,6 +126,44 @@ def compile_function(function: ca.Function, flags: tuple[str, ...] = FLAGS,
         return function
     _loaded[memo] = compiled
     return compiled
+
+
+def cached_library(key: str, build: Callable[[Path], Path], load: Callable[[Path], T]) -> T:
+    """``load(path)`` of the verified cache entry ``<key>.so``, built first if it is missing or corrupted.
+
+    ``build(work)`` writes its sources into the private directory ``work``
+    and returns the shared library it compiled there (see
+    :func:`compile_sources`); the library is then moved into place with its
+    checksum. ``load`` returns the loaded object or raises. The per-key lock
+    makes a second process wait for the first one's build and load it.
+    Raises when the build fails or the built library does not load.
+    """
+    directory = cache_dir()
+    directory.mkdir(parents=True, exist_ok=True)
+    library = directory / f"{key}.so"
+    loaded = _load(library, load)
+    if loaded is not None:
+        stats["loaded"] += 1
+        return loaded
+    with _locked(directory / f"{key}.lock"):
+        loaded = _load(library, load)  # built meanwhile by another process?
+        if loaded is None:
+            _build(library, build)
+            loaded = _load(library, load)
+            if loaded is None:
+                raise RuntimeError(f"{library} does not load after compilation")
+    return loaded
+
+
+def compile_sources(sources: list[Path], output: Path, flags: tuple[str, ...]) -> Path:
+    """Compile C ``sources`` into the shared library ``output`` with the system compiler; returns ``output``."""
+    if shutil.which(compiler()) is None:
+        raise RuntimeError(f"no C compiler {compiler()!r} on PATH")
+    result = subprocess.run([compiler(), *flags, "-fPIC", "-shared", "-o", str(output), *map(str, sources), "-lm"],
+                            capture_output=True, text=True)
+    if result.returncode != 0:
+        raise RuntimeError(f"{compiler()} failed: {result.stderr.strip()[-500:]}")
+    return output
 
 
 def _warn(message: str):
@@ -144,8 +179,8 @@ def _checksum(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def _load(name: str, library: Path, options: dict | None) -> ca.Function | None:
-    """The external Function from a verified cache entry, or None if absent, corrupted or unloadable."""
+def _load(library: Path, load: Callable[[Path], T]) -> T | None:
+    """The loaded library from a verified cache entry, or None if absent, corrupted or unloadable."""
     checksum = library.with_suffix(".sha256")
     try:
         expected = checksum.read_text().strip()
@@ -154,27 +189,17 @@ def _load(name: str, library: Path, options: dict | None) -> ca.Function | None:
     except OSError:
         return None
     try:
-        return ca.external(name, str(library), options or {})
-    except RuntimeError:
+        return load(library)
+    except (RuntimeError, OSError):
         return None
 
 
-def _compile(function: ca.Function, library: Path, flags: tuple[str, ...]):
-    """Generate C, compile it in a private directory, move library and checksum into place."""
-    if shutil.which(compiler()) is None:
-        raise RuntimeError(f"no C compiler {compiler()!r} on PATH")
+def _build(library: Path, build: Callable[[Path], Path]):
+    """Build in a private directory, then move library and checksum into place."""
     started = time.perf_counter()
     work = Path(tempfile.mkdtemp(prefix="build-", dir=library.parent))
     try:
-        source = work / f"{function.name()}.c"
-        generator = ca.CodeGenerator(source.name, {"with_header": False})
-        generator.add(function)
-        generator.generate(str(work) + os.sep)
-        built = work / "lib.so"
-        result = subprocess.run([compiler(), *flags, "-fPIC", "-shared", "-o", str(built), str(source), "-lm"],
-                                capture_output=True, text=True)
-        if result.returncode != 0:
-            raise RuntimeError(f"{compiler()} failed: {result.stderr.strip()[-500:]}")
+        built = build(work)
         digest = _checksum(built)
         os.replace(built, library)
         note = work / "sha256"
@@ -184,7 +209,7 @@ def _compile(function: ca.Function, library: Path, flags: tuple[str, ...]):
         shutil.rmtree(work, ignore_errors=True)
     stats["compiled"] += 1
     stats["compile_time"] += time.perf_counter() - started
-    log.debug("compiled %s into %s in %.2f s", function.name(), library, time.perf_counter() - started)
+    log.debug("compiled %s in %.2f s", library, time.perf_counter() - started)
 
 
 @contextlib.contextmanager

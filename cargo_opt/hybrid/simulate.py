@@ -61,7 +61,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from cargo_opt.hybrid import jit
+from cargo_opt.hybrid import jit as _jit
+from cargo_opt.hybrid.compiled import EVENT, FAILURES, REACHED, CompiledModes, Session
 from cargo_opt.hybrid.system import HybridSystem, Mode
 
 #: Status of a run that reached ``t_final``; anything else is a failure.
@@ -210,22 +211,42 @@ class Simulator:
     JIT_MIN_INSTRUCTIONS = 200
 
     def __init__(self, system: HybridSystem, *, rtol: float = 1e-10, atol: float = 1e-12,
-                 points_per_window: int = 120, method: str = "adams", max_num_steps: int = 20000,
+                 points_per_window: int = 120, method: str = "dop853", max_num_steps: int = 20000,
                  jit: bool | None = None):
-        if method not in ("adams", "bdf"):
-            raise ValueError(f"method must be 'adams' or 'bdf', not {method!r}")
+        if method not in METHODS:
+            raise ValueError(f"method must be one of {', '.join(map(repr, METHODS))}, not {method!r}")
         if points_per_window < 1:
             raise ValueError("points_per_window must be at least 1")
         self.system = system
         self.rtol, self.atol = rtol, atol
         self.points_per_window = int(points_per_window)
         self.method = method
+        self._modes: CompiledModes | None = None
+        if method == "dop853" and (jit is False or not _jit.enabled()):
+            self.method = "adams"  # compiled integration needs the compiler: CVODES on the virtual machine
         self.max_num_steps = int(max_num_steps)
         self.jit = jit
         self._integrators: dict = {}  # mode, or (mode, intervals) when not points_per_window
         self._guards: dict[tuple, ca.Function] = {}  # guard, nudge and outcome Functions
         self._evaluators: dict[tuple, _Evaluator] = {}
         self.compiled: set[str] = set()  # names of the Functions evaluated by compiled code
+
+    def compiled_modes(self) -> CompiledModes | None:
+        """The system's compiled library (method "dop853"), built or loaded on first use.
+
+        None after a failed build, which falls back to CVODES (``method``
+        becomes "adams") with one logged warning.
+        """
+        if self._modes is None and self.method == "dop853":
+            try:
+                self._modes = CompiledModes(self.system)
+                self.compiled.add("modes")
+            except Exception as err:  # noqa: BLE001 - any failure falls back to CVODES
+                _jit.stats["failed"] += 1
+                _jit._warn(f"compiled integration of {self.system.name!r} failed, using CVODES instead "
+                           f"({type(err).__name__}: {str(err).strip().splitlines()[-1] if str(err) else ''})")
+                self.method = "adams"
+        return self._modes
 
     def directions(self, mode: str) -> tuple[np.ndarray, np.ndarray]:
         """(two-sided flags, directions) of the guards of ``mode``, as arrays (cached)."""
@@ -242,11 +263,11 @@ class Simulator:
         ``hot`` Functions (evaluated thousands of times per run) get optimised
         code (``jit.FLAGS``), the others code that compiles fast (``jit.LIGHT_FLAGS``).
         """
-        if self.jit is False or not jit.enabled():
+        if self.jit is False or not _jit.enabled():
             return function
         if self.jit is None and function.n_instructions() < self.JIT_MIN_INSTRUCTIONS:
             return function
-        compiled = jit.compile_function(function, jit.FLAGS if hot else jit.LIGHT_FLAGS, options=options or None)
+        compiled = _jit.compile_function(function, _jit.FLAGS if hot else _jit.LIGHT_FLAGS, options=options or None)
         if compiled is not function:
             self.compiled.add(function.name())
         return compiled
@@ -418,10 +439,18 @@ class Simulator:
         if min(window, event_time_tol, zeno_window) <= 0 or (output_step is not None and output_step <= 0):
             raise ValueError("window, event_time_tol, zeno_window and output_step must be positive")
         n = self.points_per_window
-        grid = _FreeGrid(t_final, n) if output_step is None else _FixedGrid(t0, t_final, output_step, window / n, n)
+        grid = (_FreeGrid(t0, t_final, n, window / n) if output_step is None
+                else _FixedGrid(t0, t_final, output_step, window / n, n))
         settings = _Settings(window, max_events, event_time_tol, zeno_events, zeno_window, guard_zero_tol)
-        return _Run(self, grid, settings, p).execute(float(t0), x0, mode, float(t_final))
+        modes = self.compiled_modes()
+        session = None if modes is None else modes.session(
+            p, *grid.lattice(), rtol=self.rtol, atol=self.atol, event_tol=event_time_tol, hmax=window,
+            eps=guard_zero_tol)
+        return _Run(self, grid, settings, p, session).execute(float(t0), x0, mode, float(t_final))
 
+
+#: Integration methods: compiled DOP853 (default), CVODES Adams–Moulton or BDF.
+METHODS = ("dop853", "adams", "bdf")
 
 _SIMULATORS: dict[int, dict[tuple, Simulator]] = {}
 
@@ -448,7 +477,7 @@ def simulator_for(system: HybridSystem, **options) -> Simulator:
 def simulate(system: HybridSystem, x0, mode: str, t_final: float, p=None, *, t0: float = 0.0,
              rtol: float = 1e-10, atol: float = 1e-12, output_step: float | None = None,
              max_events: int = 10000, event_time_tol: float = 1e-10, window: float = 0.5,
-             points_per_window: int = 120, method: str = "adams", max_num_steps: int = 20000,
+             points_per_window: int = 120, method: str = "dop853", max_num_steps: int = 20000,
              jit: bool | None = None,
              zeno_events: int = 50, zeno_window: float = 1e-6, guard_zero_tol: float = 1e-9) -> SimulationResult:
     """Simulate ``system`` from ``x0`` in ``mode`` over [t0, t_final] [s]; see :meth:`Simulator.run`.
@@ -531,8 +560,15 @@ class _FreeGrid:
 
     records_events = True
 
-    def __init__(self, t_final: float, n: int):
-        self.t_final, self.n = t_final, n
+    def __init__(self, t0: float, t_final: float, n: int, detect_step: float):
+        self.t0, self.t_final, self.n, self.detect_step = t0, t_final, n, detect_step
+
+    def lattice(self) -> tuple[np.ndarray, np.ndarray]:
+        """(times, output flags) of the compiled integrator: t0 + k·detect_step and t_final, all output."""
+        count = max(0, math.ceil((self.t_final - self.t0) / self.detect_step - 1e-9))
+        times = self.t0 + self.detect_step * np.arange(1, count + 1)
+        times = np.append(times[times < self.t_final], self.t_final)
+        return times, np.ones(times.size, dtype=bool)
 
     def next_window(self, t: float, length: float, at_most: bool = False) -> _Window:
         """The window of about ``length`` [s] starting at ``t`` (``at_most``: see _FixedGrid)."""
@@ -578,6 +614,10 @@ class _FixedGrid:
 
     def _is_output(self, j):
         return (j % self.m == 0) | (j == len(self.times) - 1)
+
+    def lattice(self) -> tuple[np.ndarray, np.ndarray]:
+        """(times, output flags) of the compiled integrator: the lattice and its output points."""
+        return self.times, self._is_output(np.arange(len(self.times)))
 
     def next_window(self, t: float, length: float, at_most: bool = False) -> _Window:
         """The window of about ``length`` [s] starting at ``t`` (t0 ≤ t < t_final).
@@ -678,8 +718,9 @@ class _Run:
     #: First window of a segment: this times the mode's last duration (clamped to [window/16, window]).
     LENGTH_FACTOR = 1.1
 
-    def __init__(self, sim: Simulator, grid, settings: _Settings, p: np.ndarray):
+    def __init__(self, sim: Simulator, grid, settings: _Settings, p: np.ndarray, session: Session | None = None):
         self.sim, self.system, self.grid, self.settings, self.p = sim, sim.system, grid, settings, p
+        self.session = session  # compiled integration (method "dop853"), else CVODES windows
         self.nq = len(self.system.quadrature_names)
         self.pz = np.concatenate([p, [0.0, 0.0]])  # integrator parameters: p, t_s, h
         self.out_t, self.out_x, self.out_mode, self.out_q = [], [], [], []
@@ -688,7 +729,7 @@ class _Run:
         self.recent_events: deque[float] = deque(maxlen=max(1, settings.zeno_events))
         self.q_done = np.zeros(self.nq)  # quadratures of the completed segments
         self.durations: dict[str, float] = {}  # last duration [s] of each mode, to size windows
-        self.stats = {"windows": 0, "location_steps": 0, "retries": 0}
+        self.stats = {"integrator_calls": 0} if session else {"windows": 0, "location_steps": 0, "retries": 0}
 
     # -- driver
 
@@ -696,16 +737,46 @@ class _Run:
         """Run to t_final or to the first stop; always returns a result."""
         wall = time.perf_counter()
         status, message = COMPLETED, f"reached t_final = {t_final:.12g} s"
+        self.t_final = t_final
+        advance = self._advance if self.session is None else self._advance_compiled
         try:
             self._cascade(self._begin(mode, t0, x0))
             while self.point.t < t_final:
-                self._advance()
+                advance()
         except _Stop as stop:
             status, message = stop.status, str(stop)
         self._close_segment()
-        self.stats.update(events=len(self.events), wall_time=time.perf_counter() - wall,
-                          integrator_calls=self.stats["windows"] + self.stats["location_steps"])
+        if self.session is None:
+            self.stats["integrator_calls"] = self.stats["windows"] + self.stats["location_steps"]
+        else:
+            self.stats.update(self.session.stats)
+        self.stats.update(events=len(self.events), wall_time=time.perf_counter() - wall)
         return self._result(status, message)
+
+    def _advance_compiled(self):
+        """Integrate the current segment by compiled code up to its first event (applied) or t_final."""
+        session, start, nx = self.session, self.point, self.system.nx
+        first = session.call.n_out
+        steps = self.sim.max_num_steps * max(1, math.ceil((self.t_final - start.t) / self.settings.window))
+        status = session.advance(self.mode, start.t, start.x, self.t_final, self.q_done, self.orientation,
+                                 self.armed, self.grazing, self.grazing_offset, self.two_sided, steps)
+        self.stats["integrator_calls"] += 1
+        last = session.call.n_out
+        if last > first:
+            self.out_t.append(session.t[first:last])
+            self.out_x.append(session.x[first:last])
+            self.out_q.append(session.q[first:last])
+            self.out_mode += [self.mode] * (last - first)
+        y = session.y.copy()
+        self.point = _Point(session.call.t_end, y[:nx], y[nx:], np.empty(0), None)
+        if status == REACHED:
+            return
+        if status != EVENT:
+            raise _Stop("integrator_failure", f"integrator failed in mode {self.mode!r} at t = "
+                                              f"{self.point.t:.12g} s: {FAILURES.get(status, status)}")
+        if self.grid.records_events:
+            self._record([self.point.t], self.point.x[:, None], self.point.q[:, None], [True])
+        self._cascade(session.call.guard, self.point)
 
     def _advance(self):
         """Integrate one window; accept it up to its first event and apply that event."""
