@@ -76,7 +76,35 @@ class _Call(ctypes.Structure):
         ("next", ctypes.c_long), ("n_out", ctypes.c_long), ("t_end", ctypes.c_double),
         ("h_used", ctypes.c_double), ("guard", ctypes.c_int), ("steps", ctypes.c_long),
         ("rejected", ctypes.c_long), ("rhs_evals", ctypes.c_long), ("guard_evals", ctypes.c_long),
+        ("switch_evals", ctypes.c_long), ("splits", ctypes.c_long),
     ]
+
+
+#: Operations whose result switches branch (or kinks) where an argument changes sign, with that argument.
+_KINKS = {ca.OP_LT: lambda e: e.dep(0) - e.dep(1), ca.OP_LE: lambda e: e.dep(0) - e.dep(1),
+          ca.OP_FMAX: lambda e: e.dep(0) - e.dep(1), ca.OP_FMIN: lambda e: e.dep(0) - e.dep(1),
+          ca.OP_FABS: lambda e: e.dep(0), ca.OP_SIGN: lambda e: e.dep(0), ca.OP_COPYSIGN: lambda e: e.dep(1)}
+
+
+def switching_functions(expr: ca.SX, variables: ca.SX) -> list[ca.SX]:
+    """The switching functions of ``expr``: arguments of its comparisons, fabs, fmax, ... that depend on ``variables``.
+
+    Where one changes sign, ``expr`` jumps or kinks (an ``if_else`` on a
+    power's sign, the |I| of a charge integrand); one each, deduplicated.
+    """
+    found, seen, stack = {}, set(), [expr[i] for i in range(expr.numel())]
+    while stack:
+        node = stack.pop()
+        if node.is_leaf() or node.element_hash() in seen:
+            continue
+        seen.add(node.element_hash())
+        kink = _KINKS.get(node.op())
+        if kink is not None:
+            argument = kink(node)
+            if ca.depends_on(argument, variables):
+                found.setdefault(argument.element_hash(), argument)
+        stack.extend(node.dep(k) for k in range(node.n_dep()))
+    return list(found.values())
 
 
 def _pointer(array: np.ndarray, kind=_double_p):
@@ -125,6 +153,7 @@ class CompiledModes:
         system = self.system
         t, x, p = system.symbols()
         functions = []
+        self.switch_counts = []
         generator = ca.CodeGenerator("modes.c", {"with_header": False})
         for k, mode in enumerate(system.modes.values()):
             quad = (mode.quadratures(t, x, p) if mode.quadratures is not None and self.nq else ca.SX.zeros(self.nq))
@@ -132,6 +161,12 @@ class CompiledModes:
                               {"cse": True})
             generator.add(rhs)
             functions.append(rhs)
+            kinks = switching_functions(ca.vertcat(mode.flow(t, x, p), quad), ca.vertcat(t, x))
+            self.switch_counts.append(len(kinks))
+            if kinks:
+                switches = ca.Function(f"m{k}_switches", [t, x, p], [ca.densify(ca.vertcat(*kinks))], {"cse": True})
+                generator.add(switches)
+                functions.append(switches)
             if mode.guards:
                 values = ca.vertcat(*[g.function(t, x, p) for g in mode.guards])
                 guards = ca.Function(f"m{k}_guards", [t, x, p], [ca.densify(values)], {"cse": True})
@@ -153,6 +188,10 @@ class CompiledModes:
             "static const cfun GUARDS[] = {"
             + ", ".join(f"m{k}_guards" if f"m{k}_guards" in names else "0" for k in modes) + "};",
             f"static const int NG[] = {{{', '.join(str(len(m.guards)) for m in self.system.modes.values())}}};",
+            f"#define MAXS {max(1, *self.switch_counts)}",
+            "static const cfun SWITCHES[] = {"
+            + ", ".join(f"m{k}_switches" if f"m{k}_switches" in names else "0" for k in modes) + "};",
+            f"static const int NS[] = {{{', '.join(map(str, self.switch_counts))}}};",
             _c_array("RK_C", dop853.C), _c_array("RK_A", dop853.A), _c_array("RK_E3", dop853.E3),
             _c_array("RK_E5", dop853.E5), _c_array("RK_D", dop853.D),
         ]
@@ -223,7 +262,7 @@ class Session:
     def stats(self) -> dict[str, int]:
         c = self.call
         return {"steps": c.steps, "rejected_steps": c.rejected, "rhs_evaluations": c.rhs_evals,
-                "guard_evaluations": c.guard_evals}
+                "guard_evaluations": c.guard_evals, "switch_evaluations": c.switch_evals, "switch_splits": c.splits}
 
 
 def available() -> bool:

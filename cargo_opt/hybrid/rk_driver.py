@@ -7,7 +7,7 @@ generated prelude (sizes, per-mode function tables, the DOP853 tableau).
 SOURCE = r"""/* Event-driven DOP853 integration of one mode of a hybrid system.
  *
  * Included after a generated prelude that defines NX, NQ, NP, MAXG, N_MODES,
- * SZ_ARG, SZ_RES, SZ_IW, SZ_W, the per-mode tables RHS[], GUARDS[], NG[] and
+ * SZ_ARG, SZ_RES, SZ_IW, SZ_W, MAXS, the per-mode tables RHS[], GUARDS[], NG[], SWITCHES[], NS[] and
  * the tableau RK_C[16], RK_A[16][16], RK_E3[13], RK_E5[13], RK_D[4][16]
  * (Hairer's DOP853, with its 7th-order dense output).  See compiled.py for
  * the algorithm; this file is its C half. */
@@ -16,6 +16,7 @@ SOURCE = r"""/* Event-driven DOP853 integration of one mode of a hybrid system.
 #define MIN_FACTOR 0.2
 #define MAX_FACTOR 10.0
 #define CRASH_FACTOR 0.25
+#define CLUSTER 1e-10  /* [s] switches this close to the first are stepped over with it */
 
 enum { REACHED = 0, EVENT = 1, STEP_TOO_SMALL = -1, TOO_MANY_STEPS = -2, NOT_FINITE = -3 };
 
@@ -43,7 +44,7 @@ typedef struct {
   /* per segment, out */
   double t_end, h_used;
   int guard;
-  long steps, rejected, rhs_evals, guard_evals;
+  long steps, rejected, rhs_evals, guard_evals, switch_evals, splits;
 } rk_call;
 
 typedef struct {
@@ -96,6 +97,12 @@ static void guards(rk_work *k, double t, const double *y, double *g) {
   k->arg[0] = &t; k->arg[1] = y; k->arg[2] = k->c->p; k->res[0] = g;
   GUARDS[k->c->mode](k->arg, k->res, k->iw, k->w, 0);
   k->c->guard_evals++;
+}
+
+static void switches(rk_work *k, double t, const double *y, double *v) {
+  k->arg[0] = &t; k->arg[1] = y; k->arg[2] = k->c->p; k->res[0] = v;
+  SWITCHES[k->c->mode](k->arg, k->res, k->iw, k->w, 0);
+  k->c->switch_evals++;
 }
 
 static double rms(const double *v, const double *scale) {
@@ -301,6 +308,52 @@ static double locate(rk_work *k, rk_step *s, double a, double right, int i, doub
   return t;
 }
 
+/* The first sign change of a switching function on the (attempted) step s, located on its
+ * interpolant: returns 1 and its bracket [*before, *after] (the old sign holds at *before, the new one
+ * at *after, ~1e-13 s apart), 0 if none changes; sign[j] is the new sign of each switch stepped over
+ * (0 for the others). s0 holds the switching functions at the step start. */
+static int switch_time(rk_work *k, rk_step *s, const double *s0, double *before, double *after,
+                       double *sign) {
+  enum { SAMPLES = 4 };
+  double v[SAMPLES + 1][MAXS + 1], tk[SAMPLES + 1], y[NY], u[MAXS + 1], los[MAXS + 1], his[MAXS + 1];
+  int ns = NS[k->c->mode], found = 0, crossed[MAXS + 1] = {0};
+  for (int q = 0; q <= SAMPLES; q++) {  /* the ends, and three interior points of the interpolant */
+    tk[q] = q == SAMPLES ? s->t0 + s->h : s->t0 + s->h * q / SAMPLES;
+    if (q == 0) { memcpy(v[0], s0, sizeof(double) * ns); continue; }
+    state_at(k, s, tk[q], y);
+    switches(k, tk[q], y, v[q]);
+  }
+  for (int j = 0; j < ns; j++) {
+    int q = 0;
+    while (q < SAMPLES && (v[q][j] == 0 || (v[q][j] > 0) == (v[q + 1][j] > 0))) q++;
+    if (q == SAMPLES) continue;
+    double o = v[q][j] > 0 ? 1 : -1, lo = tk[q], hi = tk[q + 1], wlo = o * v[q][j], whi = o * v[q + 1][j];
+    double tol = 1e-13 * fmax(1.0, fabs(hi));
+    int side = 0;
+    for (int it = 0; it < 60 && hi - lo > tol; it++) {
+      double t = hi - whi * (hi - lo) / (whi - wlo);
+      if (!(t > lo && t < hi)) t = 0.5 * (lo + hi);
+      state_at(k, s, t, y);
+      switches(k, t, y, u);
+      double w = o * u[j];
+      if (w <= 0) { hi = t; whi = w; if (side == -1) wlo *= 0.5; side = -1; }
+      else { lo = t; wlo = w; if (side == 1) whi *= 0.5; side = 1; }
+    }
+    los[j] = lo; his[j] = hi; crossed[j] = 1;
+    if (!found || lo < *before) { *before = lo; found = 1; }
+  }
+  /* past every switch located together with the first (coinciding switching functions) */
+  *after = *before;
+  for (int j = 0; j < ns; j++) {
+    sign[j] = 0;
+    if (crossed[j] && los[j] <= *before + CLUSTER) {
+      sign[j] = v[0][j] > 0 ? -1 : 1;
+      if (his[j] > *after) *after = his[j];
+    }
+  }
+  return found;
+}
+
 /* Evaluate guards at p->t (in step s; prev: the point before, NULL at the segment start) from
  * state y and update the grazing state; fills p's w, o, off. */
 static void detect_values(rk_work *k, rk_point *p, const rk_point *prev, rk_step *s, const double *y) {
@@ -378,18 +431,52 @@ int rk_advance(rk_call *c) {
   int status = REACHED, rejected = 0;
   while (t < c->t_final) {
     /* one accepted step [t, t + h] */
-    double min_step = 10 * (nextafter(t, INFINITY) - t);
+    double min_step = 10 * (nextafter(t, INFINITY) - t), split = 0, past = 0, s0[MAXS + 1], sign[MAXS + 1];
+    int have_s0 = 0, splitting = 0, corrections = 0;
     for (;;) {
       if (h > c->hmax) h = c->hmax;
       if (h < min_step) { status = STEP_TOO_SMALL; break; }
-      double t1 = t + h;
+      double t1 = splitting ? split : t + h;
       if (t1 >= c->t_final || c->t_final - t1 < min_step) t1 = c->t_final;
       s->t0 = t; s->h = t1 - t; s->dense = 0; s->serial = serial;
       if (stages(&k, t, s->y0, s->h, s->K, s->y1)) {
-        h = s->h * CRASH_FACTOR; rejected = 1; c->rejected++;
+        h = s->h * CRASH_FACTOR; rejected = 1; c->rejected++; splitting = 0;
         continue;
       }
       double err = error_norm(s, c->rtol, c->atol);
+      if (NS[c->mode] > 0) {
+        double v[MAXS + 1];
+        if (!have_s0) { switches(&k, t, s->y0, s0); have_s0 = 1; }
+        switches(&k, t1, s->y1, v);
+        if (splitting) {
+          if (err >= 1 && corrections < 4) {
+            /* the real step went past a switch the interpolant put after it: back off by a secant step */
+            double back = 0;
+            for (int j = 0; j < NS[c->mode]; j++)
+              if (sign[j] != 0 && sign[j] * v[j] > 0) {
+                double slope = (v[j] - s0[j]) / (t1 - t);
+                if (slope != 0) back = fmax(back, 2 * fabs(v[j] / slope));
+              }
+            if (back > 0 && t1 - back > t + min_step) {
+              split = t1 - back; h = split - t; corrections++; c->rejected++;
+              continue;
+            }
+          }
+        } else {
+          int changed = 0;
+          for (int j = 0; j < NS[c->mode]; j++)
+            if (s0[j] != 0 && (s0[j] > 0) != (v[j] > 0)) changed = 1;
+          /* a switch inside (seen at the ends, or behind a failed error test): end the step just before it,
+           * so that all its stages lie on one branch and its interpolant is smooth */
+          double before, after;
+          if ((changed || err >= 1) && switch_time(&k, s, s0, &before, &after, sign)
+              && before > t + min_step && after < t1) {
+            split = before; past = after; splitting = 1; h = before - t; c->rejected++; c->splits++;
+            continue;
+          }
+        }
+      }
+      if (err >= 1) splitting = 0;  /* an accepted split step: the next one starts past the switch */
       if (err < 1) {
         double factor = err == 0 ? MAX_FACTOR : fmin(MAX_FACTOR, SAFETY * pow(err, -1.0 / 8));
         if (rejected) factor = fmin(1.0, factor);
@@ -487,10 +574,34 @@ int rk_advance(rk_call *c) {
       memcpy(c->y, ybest, sizeof(double) * NY);
       return EVENT;
     }
-    /* the next step starts at t1 (first stage: the last one of this step) */
+    /* the next step starts at t1 (first stage: the last one of this step) or, after a switch, just
+     * past it (the state moved there by an Euler step of ~1e-13 s, the first stage on the new branch) */
     rk_step *n = step_of(&k, serial + 1);
-    memcpy(n->y0, s->y1, sizeof(double) * NY);
-    memcpy(n->K[0], s->K[12], sizeof(double) * NY);
+    if (splitting && past < c->t_final) {
+      /* widen the gap (up to CLUSTER) until the moved state shows every stepped-over switch's new sign */
+      double first = past;
+      for (;;) {
+        double v[MAXS + 1];
+        int ok = 1;
+        for (int i = 0; i < NY; i++) n->y0[i] = s->y1[i] + (past - t1) * s->K[12][i];
+        switches(&k, past, n->y0, v);
+        for (int j = 0; j < NS[c->mode]; j++)
+          if (sign[j] != 0 && !(sign[j] * v[j] > 0)) ok = 0;
+        if (ok) break;
+        double wider = t1 + 2 * (past - t1);
+        if (wider - t1 > CLUSTER || wider >= c->t_final) {  /* a switch that does not go through */
+          past = first;
+          for (int i = 0; i < NY; i++) n->y0[i] = s->y1[i] + (past - t1) * s->K[12][i];
+          break;
+        }
+        past = wider;
+      }
+      t1 = past;
+      if (rhs(&k, t1, n->y0, n->K[0])) { status = NOT_FINITE; t = t1; s = n; break; }
+    } else {
+      memcpy(n->y0, s->y1, sizeof(double) * NY);
+      memcpy(n->K[0], s->K[12], sizeof(double) * NY);
+    }
     serial++;
     s = n;
     t = t1;
