@@ -16,6 +16,8 @@ from dataclasses import asdict, dataclass
 import casadi as ca
 import numpy as np
 
+from cargo_opt.hybrid import jit
+from cargo_opt.hybrid.buffers import Evaluator
 from cargo_opt.hybrid.simulate import SimulationResult
 from cargo_opt.models.cargo.model import CargoModel
 
@@ -36,17 +38,38 @@ class Trajectory:
     quadratures: np.ndarray  # accumulated since t0, shape (n, nq)
 
 
-@functools.lru_cache(maxsize=8)
-def _sample_function(model: CargoModel, n: int) -> ca.Function:
-    """(t[1×n], X[8×n], p) -> stacked COM (4), paper q (4), hip (5), energies (4), contact (3) per sample.
+@functools.lru_cache(maxsize=4)
+def _point_function(model: CargoModel) -> ca.Function:
+    """(t, x, p) -> stacked COM (4), paper q (4), hip (5), energies (4), contact (3) at one point.
 
-    One mapped Function per model and sample count, built once: a protocol
-    at fixed settings always has the same number of samples.
+    Compiled by the JIT (same floating-point results as the virtual machine, ~10x faster).
     """
     t, x, p = model.system.symbols()
     stacked = ca.vertcat(model.total_com(t, x, p), model.paper_q(t, x, p), model.hip(t, x, p),
                          model.energy(t, x, p), model.contact_kinematics(t, x, p))
-    return ca.Function("samples", [t, x, p], [stacked]).map(n)
+    return jit.compile_function(ca.Function("samples", [t, x, p], [ca.densify(stacked)], {"cse": True}))
+
+
+@functools.lru_cache(maxsize=16)
+def _sample_evaluator(model: CargoModel, n: int) -> Evaluator:
+    """The stacked outputs of :func:`_point_function` at n points: (t (n), X (8 × n), p) -> (20 × n).
+
+    One mapped Function per model and sample count, built once (a protocol at
+    fixed settings always has the same number of samples), evaluated through
+    buffers. Not thread-safe (shared buffers), as the simulator's evaluators.
+    """
+    mapped = _point_function(model).map(f"samples_{n}", "serial", n, [2], [])  # p shared
+    return Evaluator(mapped, ("i0", "i1", "i2"), ("o0",))
+
+
+def _evaluate_points(model: CargoModel, t: np.ndarray, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """The stacked outputs (20 × n) at n points t [s] (n), x (n × 8), in chunks of a few map sizes."""
+    out, start = [], 0
+    while start < t.size:
+        size = 1 << max(0, min(10, (t.size - start).bit_length() - 1))  # powers of two: few cached maps
+        out.append(_sample_evaluator(model, size)(t[start:start + size], x[start:start + size].T, p)[0])
+        start += size
+    return np.hstack(out) if out else np.zeros((20, 0))
 
 
 def trajectory(model: CargoModel, result: SimulationResult, p: np.ndarray) -> Trajectory:
@@ -57,7 +80,7 @@ def trajectory(model: CargoModel, result: SimulationResult, p: np.ndarray) -> Tr
 def sampled_trajectory(model: CargoModel, t: np.ndarray, x: np.ndarray, mode, quadratures: np.ndarray,
                        p: np.ndarray) -> Trajectory:
     """The derived time series at samples t [s] of states x (n × 8) in modes ``mode`` (a run or an orbit)."""
-    values = np.asarray(_sample_function(model, t.size)(t, x.T, p))
+    values = _sample_evaluator(model, t.size)(t, x.T, p)[0] if t.size else np.zeros((20, 0))
     com, q_paper, hip, energy, contact = np.split(values, [4, 8, 13, 17])
     rest = model.parameters.spring_rest_angle
     return Trajectory(
@@ -101,50 +124,72 @@ class StepMetrics:
         return {k: float(v) for k, v in asdict(self).items()}
 
 
-def _segment_com_travel(model: CargoModel, segment, p) -> float:
-    start = np.asarray(model.total_com(segment.t_start, segment.x_start, p)).ravel()
-    end = np.asarray(model.total_com(segment.t_end, segment.x_end, p)).ravel()
-    return float(end[0] - start[0])
-
-
 def step_metrics(model: CargoModel, result: SimulationResult, traj: Trajectory, p: np.ndarray,
                  t_from: float) -> list[StepMetrics]:
-    """Metrics of every complete step that starts at or after ``t_from`` [s]."""
+    """Metrics of every complete step that starts at or after ``t_from`` [s].
+
+    All point evaluations (COM at the touchdowns, segment ends and liftoffs,
+    the paper's q at touchdown) are gathered into one vectorised call.
+    """
     names = result.quadrature_names
     index = {n: names.index(n) for n in names}
     weight = float(p[model.parameter_names.index("payload_mass")] + model.parameters.upper_body_mass
                    + model.parameters.lower_body_mass) * model.parameters.gravity
     radius = float(p[model.parameter_names.index("foot_radius")])
+    offset = model.parameters.hip_angle_offset
     touchdowns = [e for e in result.events if e.kind == "touchdown"]
+    pairs = [(a, b) for a, b in zip(touchdowns, touchdowns[1:]) if a.time >= t_from]
+    if not pairs:
+        return []
+    seg_start = np.array([s.t_start for s in result.segments])
+    seg_end = np.array([s.t_end for s in result.segments])
+    liftoff_times = np.array([e.time for e in result.events if e.kind == "liftoff"])
+    liftoff_events = [e for e in result.events if e.kind == "liftoff"]
+    is_flight = traj.mode == "flight"
+    # the points to evaluate, and where each step's are
+    times, states, plan = [], [], []
+    for first, second in pairs:
+        segments = [result.segments[k] for k in np.flatnonzero((seg_start >= first.time) & (seg_end <= second.time))]
+        moving = [s for s in segments if s.mode == "roll" or s.mode.startswith("slip")]
+        k = int(np.searchsorted(liftoff_times, first.time, side="left"))
+        liftoff = liftoff_events[k] if k < len(liftoff_events) and liftoff_events[k].time <= second.time else None
+        base = len(times)
+        times += [first.time, second.time, first.time]
+        states += [first.x_after, second.x_before, first.x_before]
+        for s in moving:
+            times += [s.t_start, s.t_end]
+            states += [s.x_start, s.x_end]
+        if liftoff is not None:
+            times.append(liftoff.time)
+            states.append(liftoff.x_after)
+        plan.append((first, second, segments, moving, liftoff, base))
+    values = _evaluate_points(model, np.array(times), np.array(states), p)
+    com_x, com_v, q_paper = values[0], values[2:4], values[4:8]
     steps = []
-    for first, second in zip(touchdowns, touchdowns[1:]):
-        if first.time < t_from:
-            continue
-        segments = [s for s in result.segments if s.t_start >= first.time and s.t_end <= second.time]
+    for first, second, segments, moving, liftoff, base in plan:
         quad = np.sum([s.quadratures for s in segments], axis=0)
-        com_start = np.asarray(model.total_com(first.time, first.x_after, p)).ravel()
-        com_end = np.asarray(model.total_com(second.time, second.x_before, p)).ravel()
-        length = float(com_end[0] - com_start[0])
+        length = float(com_x[base + 1] - com_x[base])
         duration = second.time - first.time
         stance = [s for s in segments if s.mode != "flight"]
-        roll = sum(_segment_com_travel(model, s, p) for s in segments if s.mode == "roll")
-        slide = sum(_segment_com_travel(model, s, p) for s in segments if s.mode.startswith("slip"))
-        in_step = (traj.t >= first.time) & (traj.t <= second.time)
-        flight = in_step & (traj.mode == "flight")
-        stance_samples = in_step & (traj.mode != "flight")
-        theta2 = np.concatenate([traj.q_paper[stance_samples, 2]] + [
-            [model.parameters.hip_angle_offset - s.x_start[2], model.parameters.hip_angle_offset - s.x_end[2]]
-            for s in stance])
-        liftoffs = [e for e in result.events if e.kind == "liftoff" and first.time <= e.time <= second.time]
-        if liftoffs:
-            v = np.asarray(model.total_com(liftoffs[0].time, liftoffs[0].x_after, p)).ravel()[2:]
+        travel = com_x[base + 4:base + 3 + 2 * len(moving):2] - com_x[base + 3:base + 3 + 2 * len(moving):2]
+        roll = sum(float(d) for s, d in zip(moving, travel) if s.mode == "roll")
+        slide = sum(float(d) for s, d in zip(moving, travel) if s.mode.startswith("slip"))
+        i0 = int(np.searchsorted(traj.t, first.time, side="left"))
+        i1 = int(np.searchsorted(traj.t, second.time, side="right"))
+        window = slice(i0, i1)
+        flight = is_flight[window]
+        theta2 = np.concatenate([traj.q_paper[window][~flight, 2]] + [
+            [offset - s.x_start[2], offset - s.x_end[2]] for s in stance])
+        if liftoff is not None:
+            v = com_v[:, base + 3 + 2 * len(moving)]
             liftoff_angle = float(np.arctan2(v[1], v[0]))
         else:
             liftoff_angle = float("nan")
-        q_touchdown = model.evaluate(model.paper_q, first.x_before, p, first.time)
+        q_touchdown = q_paper[:, base + 2]
         work = quad[index["hip_work"]]
         positive = quad[index["positive_hip_work"]]
         absolute = 2 * positive - work
+        gap = traj.gap[window][flight]
         steps.append(StepMetrics(
             t_touchdown=first.time,
             duration=duration,
@@ -153,13 +198,13 @@ def step_metrics(model: CargoModel, result: SimulationResult, traj: Trajectory, 
             tcot=quad[index["supply_energy"]] / (weight * length),
             cot_mech=work / (weight * length),
             duty_factor=sum(s.t_end - s.t_start for s in stance) / duration,
-            hop_height=float(traj.gap[flight].max()) if flight.any() else 0.0,
+            hop_height=float(gap.max()) if gap.size else 0.0,
             liftoff_angle=liftoff_angle,
             rolling_distance=roll / length,
             sliding_distance=slide / length,
             effective_foot_length=radius * float(np.ptp(theta2)) if theta2.size else 0.0,
-            peak_spring_torque=float(np.abs(traj.spring_torque[in_step]).max()),
-            peak_spring_energy=float(traj.spring_energy[in_step].max()),
+            peak_spring_torque=float(np.abs(traj.spring_torque[window]).max()),
+            peak_spring_energy=float(traj.spring_energy[window].max()),
             hip_energy=float(work),
             positive_work_share=float(positive / absolute) if absolute > 0 else float("nan"),
             q3_touchdown=float(q_touchdown[2]),

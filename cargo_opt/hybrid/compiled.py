@@ -55,28 +55,37 @@ from cargo_opt.hybrid.system import HybridSystem
 #: Bumped whenever the prelude or the calling convention changes.
 FORMAT = "cargo_opt-rk-1"
 #: Status codes of ``rk_advance`` (see rk_driver.SOURCE).
-REACHED, EVENT = 0, 1
+REACHED, LOG_FULL = 0, 2
 FAILURES = {-1: "step size too small", -2: "more than max_num_steps steps", -3: "right-hand side not finite"}
+NO_OUTCOME, ZENO, MAX_EVENTS = -4, -5, -6
+#: Admissibility entries down to this are accepted (HybridSystem.select_outcome's tolerance).
+OUTCOME_TOL = 1e-10
 
 _double_p = ctypes.POINTER(ctypes.c_double)
 _int_p = ctypes.POINTER(ctypes.c_int)
+_long = ctypes.c_long
 
 
 class _Call(ctypes.Structure):
     """Mirror of the driver's ``rk_call`` (field for field)."""
 
     _fields_ = [
-        ("p", _double_p), ("lattice", _double_p), ("output", ctypes.POINTER(ctypes.c_ubyte)),
-        ("n_lattice", ctypes.c_long), ("out_t", _double_p), ("out_x", _double_p), ("out_q", _double_p),
-        ("capacity", ctypes.c_long), ("rtol", ctypes.c_double), ("atol", ctypes.c_double),
-        ("event_tol", ctypes.c_double), ("hmax", ctypes.c_double), ("max_steps", ctypes.c_long),
-        ("mode", ctypes.c_int), ("t", ctypes.c_double), ("t_final", ctypes.c_double), ("h", ctypes.c_double),
+        ("p", _double_p), ("lattice", _double_p), ("output", ctypes.POINTER(ctypes.c_ubyte)), ("n_lattice", _long),
+        ("out_t", _double_p), ("out_x", _double_p), ("out_q", _double_p), ("out_mode", _int_p), ("capacity", _long),
+        ("rtol", ctypes.c_double), ("atol", ctypes.c_double), ("event_tol", ctypes.c_double),
+        ("hmax", ctypes.c_double), ("eps", ctypes.c_double), ("outcome_tol", ctypes.c_double),
+        ("t_final", ctypes.c_double), ("max_steps", _long), ("record_events", ctypes.c_int),
+        ("max_events", _long), ("zeno_events", _long), ("zeno_window", ctypes.c_double), ("zeno_ring", _double_p),
+        ("log_capacity", _long), ("n_log", _long), ("ev_t", _double_p), ("ev_x_before", _double_p),
+        ("ev_x_after", _double_p), ("ev_q", _double_p), ("ev_guard", _int_p), ("ev_before", _int_p),
+        ("ev_after", _int_p), ("ev_outcome", _int_p),
+        ("started", ctypes.c_int), ("mode", ctypes.c_int), ("fire", ctypes.c_int), ("t", ctypes.c_double),
         ("y", _double_p), ("q_offset", _double_p), ("orient", _double_p), ("offset", _double_p),
-        ("armed", _int_p), ("grazing", _int_p), ("two_sided", _int_p), ("eps", ctypes.c_double),
-        ("next", ctypes.c_long), ("n_out", ctypes.c_long), ("t_end", ctypes.c_double),
-        ("h_used", ctypes.c_double), ("guard", ctypes.c_int), ("steps", ctypes.c_long),
-        ("rejected", ctypes.c_long), ("rhs_evals", ctypes.c_long), ("guard_evals", ctypes.c_long),
-        ("switch_evals", ctypes.c_long), ("splits", ctypes.c_long),
+        ("armed", _int_p), ("grazing", _int_p), ("two_sided", _int_p),
+        ("next", _long), ("next_start_output", _long), ("n_out", _long), ("n_events", _long),
+        ("t_end", ctypes.c_double), ("h_used", ctypes.c_double), ("guard", ctypes.c_int),
+        ("steps", _long), ("rejected", _long), ("rhs_evals", _long), ("guard_evals", _long),
+        ("switch_evals", _long), ("splits", _long),
     ]
 
 
@@ -122,7 +131,7 @@ class CompiledModes:
     """The compiled library of one system (built or loaded from the JIT cache on construction).
 
     Raises when the compiler or the library fails (the simulator then falls
-    back to CVODES). ``mode_index`` maps mode names to the library's indices.
+    back to CVODES). ``mode_names[k]`` is the mode of the library's index k.
     """
 
     def __init__(self, system: HybridSystem, flags: tuple[str, ...] = jit.FLAGS):
@@ -144,127 +153,156 @@ class CompiledModes:
             return jit.compile_sources([path], work / "lib.so", flags)
 
         self.library = jit.cached_library(digest.hexdigest()[:40], build, lambda path: ctypes.CDLL(str(path)))
-        self._advance = self.library.rk_advance
-        self._advance.argtypes = [ctypes.POINTER(_Call)]
-        self._advance.restype = ctypes.c_int
+        self.run = self.library.rk_run
+        self.run.argtypes = [ctypes.POINTER(_Call)]
+        self.run.restype = ctypes.c_int
 
     def _generate(self) -> tuple[str, list[ca.Function]]:
-        """C code of every mode's right-hand side and guards, and the Functions."""
+        """C code of every mode's right-hand side, switching functions, guards, guard rates and outcomes."""
         system = self.system
         t, x, p = system.symbols()
-        functions = []
-        self.switch_counts = []
+        functions, self.switch_counts = [], []
         generator = ca.CodeGenerator("modes.c", {"with_header": False})
-        for k, mode in enumerate(system.modes.values()):
+
+        def add(name: str, outputs: list) -> None:
+            function = ca.Function(name, [t, x, p], [ca.densify(o) for o in outputs], {"cse": True})
+            generator.add(function)
+            functions.append(function)
+
+        for k, (name, mode) in enumerate(system.modes.items()):
             quad = (mode.quadratures(t, x, p) if mode.quadratures is not None and self.nq else ca.SX.zeros(self.nq))
-            rhs = ca.Function(f"m{k}_rhs", [t, x, p], [ca.densify(ca.vertcat(mode.flow(t, x, p), quad))],
-                              {"cse": True})
-            generator.add(rhs)
-            functions.append(rhs)
-            kinks = switching_functions(ca.vertcat(mode.flow(t, x, p), quad), ca.vertcat(t, x))
+            rhs = ca.vertcat(mode.flow(t, x, p), quad)
+            add(f"m{k}_rhs", [rhs])
+            kinks = switching_functions(rhs, ca.vertcat(t, x))
             self.switch_counts.append(len(kinks))
             if kinks:
-                switches = ca.Function(f"m{k}_switches", [t, x, p], [ca.densify(ca.vertcat(*kinks))], {"cse": True})
-                generator.add(switches)
-                functions.append(switches)
+                add(f"m{k}_switches", [ca.vertcat(*kinks)])
             if mode.guards:
-                values = ca.vertcat(*[g.function(t, x, p) for g in mode.guards])
-                guards = ca.Function(f"m{k}_guards", [t, x, p], [ca.densify(values)], {"cse": True})
-                generator.add(guards)
-                functions.append(guards)
+                add(f"m{k}_guards", [ca.vertcat(*[g.function(t, x, p) for g in mode.guards])])
+                add(f"m{k}_rates", [ca.vertcat(*[system.guard_rate(name, i)(t, x, p) for i in range(len(mode.guards))])])
+            for i, guard in enumerate(mode.guards):
+                checks = [o.admissible(t, x, p) for o in guard.outcomes if o.admissible is not None]
+                add(f"m{k}_g{i}_outcomes", [ca.vertcat(*checks) if checks else ca.SX(0, 1),
+                                            ca.horzcat(*[o.reset(t, x, p) for o in guard.outcomes])])
         return generator.dump(), functions
 
     def _prelude(self, functions: list[ca.Function]) -> str:
-        """Sizes, the per-mode tables and the DOP853 tableau for the driver."""
+        """Sizes, the per-mode and per-guard tables and the DOP853 tableau for the driver."""
         names = {f.name() for f in functions}
-        modes = range(len(self.mode_names))
+        modes = list(self.system.modes.values())
+        g_max, o_max = max(1, self.max_guards), max((len(g.outcomes) for m in modes for g in m.guards), default=1)
+
+        def table(kind: str) -> str:
+            return ", ".join(f"m{k}_{kind}" if f"m{k}_{kind}" in names else "0" for k in range(len(modes)))
+
+        def per_guard(value, size: int, fill="0") -> str:  # one row per mode, g_max entries
+            return ", ".join("{" + ", ".join([value(g) for g in m.guards] + [fill] * (size - len(m.guards))) + "}"
+                             for m in modes)
+
+        def per_outcome(value) -> str:
+            return per_guard(lambda g: "{" + ", ".join([value(o) for o in g.outcomes]
+                                                       + ["0"] * (o_max - len(g.outcomes))) + "}", g_max, "{0}")
+
+        outcome_functions = ", ".join(f"m{k}_g{i}_outcomes" if i < len(m.guards) else "0"
+                                      for k, m in enumerate(modes) for i in range(g_max))
+        admissibility = max((f.numel_out(0) for f in functions if f.name().endswith("_outcomes")), default=1)
         lines = [
             "#include <math.h>", "#include <string.h>",
             "typedef long long cint;", "typedef int (*cfun)(const double **, double **, cint *, double *, int);",
-            f"#define NX {self.nx}", f"#define NQ {self.nq}", f"#define MAXG {max(1, self.max_guards)}",
+            f"#define NX {self.nx}", f"#define NQ {self.nq}", f"#define MAXG {g_max}", f"#define MAXO {o_max}",
+            f"#define MAXA {max(1, admissibility)}", f"#define MAXS {max(1, *self.switch_counts)}",
             f"#define SZ_ARG {max(f.sz_arg() for f in functions)}", f"#define SZ_RES {max(f.sz_res() for f in functions)}",
             f"#define SZ_IW {max(f.sz_iw() for f in functions)}", f"#define SZ_W {max(f.sz_w() for f in functions)}",
-            f"static const cfun RHS[] = {{{', '.join(f'm{k}_rhs' for k in modes)}}};",
-            "static const cfun GUARDS[] = {"
-            + ", ".join(f"m{k}_guards" if f"m{k}_guards" in names else "0" for k in modes) + "};",
-            f"static const int NG[] = {{{', '.join(str(len(m.guards)) for m in self.system.modes.values())}}};",
-            f"#define MAXS {max(1, *self.switch_counts)}",
-            "static const cfun SWITCHES[] = {"
-            + ", ".join(f"m{k}_switches" if f"m{k}_switches" in names else "0" for k in modes) + "};",
+            f"static const cfun RHS[] = {{{table('rhs')}}};",
+            f"static const cfun SWITCHES[] = {{{table('switches')}}};",
+            f"static const cfun GUARDS[] = {{{table('guards')}}};",
+            f"static const cfun RATES[] = {{{table('rates')}}};",
+            f"static const cfun OUTCOMES[] = {{{outcome_functions}}};",
+            f"static const int NG[] = {{{', '.join(str(len(m.guards)) for m in modes)}}};",
             f"static const int NS[] = {{{', '.join(map(str, self.switch_counts))}}};",
+            f"static const int DIR[][MAXG] = {{{per_guard(lambda g: str(g.direction), g_max)}}};",
+            f"static const int N_OUT[][MAXG] = {{{per_guard(lambda g: str(len(g.outcomes)), g_max)}}};",
+            "static const int ADM[][MAXG][MAXO] = {"
+            + per_outcome(lambda o: str(o.admissible.numel_out(0) if o.admissible is not None else 0)) + "};",
+            "static const int TARGET[][MAXG][MAXO] = {"
+            + per_outcome(lambda o: str(self.mode_index[o.target])) + "};",
             _c_array("RK_C", dop853.C), _c_array("RK_A", dop853.A), _c_array("RK_E3", dop853.E3),
             _c_array("RK_E5", dop853.E5), _c_array("RK_D", dop853.D),
         ]
         return "\n".join(lines)
 
-    def session(self, p: np.ndarray, lattice: np.ndarray, output: np.ndarray, *, rtol: float, atol: float,
-                event_tol: float, hmax: float, eps: float) -> Session:
-        """A run's buffers and settings (see :class:`Session`)."""
-        return Session(self, p, lattice, output, rtol=rtol, atol=atol, event_tol=event_tol, hmax=hmax, eps=eps)
-
 
 class Session:
-    """One simulation run through a :class:`CompiledModes`: buffers owned here, one ``advance`` per segment.
+    """One simulation run through a :class:`CompiledModes`, its buffers owned here.
 
     ``lattice`` [s] is the detection lattice (increasing, ending at t_final)
-    and ``output`` flags its output points; the output rows are
-    ``t[:n_out]``, ``x[:n_out]``, ``q[:n_out]``.
+    and ``output`` flags its output points; ``record_events`` also outputs
+    both sides of every event and each segment start. :meth:`run` runs to
+    the end or a stop, collecting the output rows and the event log.
     """
 
-    def __init__(self, modes: CompiledModes, p, lattice, output, *, rtol, atol, event_tol, hmax, eps):
+    LOG_CAPACITY = 1024  # events per C call (the log is emptied and the call repeated when full)
+
+    def __init__(self, modes: CompiledModes, p, lattice, output, *, record_events: bool, rtol: float, atol: float,
+                 event_tol: float, hmax: float, eps: float, max_steps: int, max_events: int, zeno_events: int,
+                 zeno_window: float):
         self.modes = modes
         nx, nq, g = modes.nx, modes.nq, max(1, modes.max_guards) + 1
         self.p = np.ascontiguousarray(p, dtype=float)
         self.lattice = np.ascontiguousarray(lattice, dtype=float)
         self.output_flags = np.ascontiguousarray(output, dtype=np.uint8)
-        capacity = int(self.output_flags.sum())
-        self.t = np.zeros(capacity)
-        self.x = np.zeros((capacity, nx))
-        self.q = np.zeros((capacity, nq))
-        self.y = np.zeros(nx + nq)
-        self.q_offset = np.zeros(nq)
+        log = self.LOG_CAPACITY
+        capacity = int(self.output_flags.sum()) + (2 * log + 1 if record_events else 0)
+        self.t, self.x, self.q = np.zeros(capacity), np.zeros((capacity, nx)), np.zeros((capacity, nq))
+        self.mode = np.zeros(capacity, dtype=np.intc)
+        self.y, self.q_offset = np.zeros(nx + nq), np.zeros(nq)
         self.orient, self.offset = np.zeros(g), np.zeros(g)
         self.armed, self.grazing, self.two_sided = (np.zeros(g, dtype=np.intc) for _ in range(3))
+        self.zeno_ring = np.zeros(max(1, zeno_events))
+        self.ev_t, self.ev_q = np.zeros(log), np.zeros((log, nq))
+        self.ev_x_before, self.ev_x_after = np.zeros((log, nx)), np.zeros((log, nx))
+        self.ev_guard, self.ev_before, self.ev_after, self.ev_outcome = (np.zeros(log, dtype=np.intc) for _ in range(4))
         c = self.call = _Call()
-        c.p, c.lattice, c.output = _pointer(self.p), _pointer(self.lattice), _pointer(
-            self.output_flags, ctypes.POINTER(ctypes.c_ubyte))
-        c.n_lattice, c.capacity = self.lattice.size, capacity
-        c.out_t, c.out_x, c.out_q = _pointer(self.t), _pointer(self.x), _pointer(self.q)
-        c.rtol, c.atol, c.event_tol, c.hmax, c.eps = rtol, atol, event_tol, hmax, eps
-        c.y, c.q_offset = _pointer(self.y), _pointer(self.q_offset)
-        c.orient, c.offset = _pointer(self.orient), _pointer(self.offset)
-        c.armed, c.grazing, c.two_sided = (_pointer(a, _int_p) for a in (self.armed, self.grazing, self.two_sided))
-        self.hmax = hmax
+        for name in ("p", "lattice", "y", "q_offset", "orient", "offset", "zeno_ring", "ev_t", "ev_q",
+                     "ev_x_before", "ev_x_after"):
+            setattr(c, name, _pointer(getattr(self, name)))
+        for name in ("armed", "grazing", "two_sided", "ev_guard", "ev_before", "ev_after", "ev_outcome"):
+            setattr(c, name, _pointer(getattr(self, name), _int_p))
+        c.output = _pointer(self.output_flags, ctypes.POINTER(ctypes.c_ubyte))
+        c.out_t, c.out_x, c.out_q, c.out_mode = (_pointer(self.t), _pointer(self.x), _pointer(self.q),
+                                                 _pointer(self.mode, _int_p))
+        c.n_lattice, c.capacity, c.log_capacity = self.lattice.size, capacity, log
+        c.rtol, c.atol, c.event_tol, c.hmax, c.eps, c.outcome_tol = rtol, atol, event_tol, hmax, eps, OUTCOME_TOL
+        c.t_final, c.max_steps, c.record_events = self.lattice[-1], max_steps, int(record_events)
+        c.max_events, c.zeno_events, c.zeno_window = max_events, max(1, zeno_events), zeno_window
+        self.rows: list[tuple[np.ndarray, ...]] = []  # (t, x, q, mode index) chunks of output rows
+        self.log: list[tuple[np.ndarray, ...]] = []  # event log chunks (see _flush)
 
-    def advance(self, mode: str, t: float, x: np.ndarray, t_final: float, q_offset: np.ndarray, orientation,
-                armed, grazing, offset, two_sided, max_steps: int) -> int:
-        """Integrate ``mode`` from (t, x) to its first event or t_final; returns the driver's status.
-
-        Afterwards ``call.t_end``, ``y`` (state and segment quadratures there)
-        and ``call.guard`` (the event's guard, −1 at t_final) describe where
-        it stopped, and rows up to ``call.n_out`` are written.
-        """
+    def run(self, mode: str, t0: float, x0: np.ndarray) -> int:
+        """Simulate from (t0, x0) in ``mode``; returns the final status (REACHED or a stop code)."""
         c = self.call
-        n = len(orientation)
-        self.orient[:n], self.offset[:n] = orientation, offset
-        self.armed[:n], self.grazing[:n], self.two_sided[:n] = armed, grazing, two_sided
-        self.y[:self.modes.nx] = x
-        self.y[self.modes.nx:] = 0.0
-        self.q_offset[:] = q_offset
-        c.mode, c.t, c.t_final, c.h, c.max_steps = self.modes.mode_index[mode], t, t_final, 0.0, max_steps
-        c.next = int(np.searchsorted(self.lattice, t, side="right"))
-        return self._advance_c(c)
+        c.mode, c.t, c.started = self.modes.mode_index[mode], t0, 0
+        self.y[:self.modes.nx] = x0
+        while True:
+            status = self.modes.run(ctypes.byref(c))
+            self._flush()
+            if status != LOG_FULL:
+                return status
 
-    def _advance_c(self, c) -> int:
-        return self.modes._advance(ctypes.byref(c))
+    def _flush(self):
+        """Move the output rows and the event log written so far out of the C buffers."""
+        c = self.call
+        n, e = c.n_out, c.n_log
+        if n:
+            self.rows.append((self.t[:n].copy(), self.x[:n].copy(), self.q[:n].copy(), self.mode[:n].copy()))
+        if e:
+            self.log.append(tuple(a[:e].copy() for a in (self.ev_t, self.ev_guard, self.ev_before, self.ev_after,
+                                                         self.ev_outcome, self.ev_x_before, self.ev_x_after,
+                                                         self.ev_q)))
+        c.n_out = c.n_log = 0
 
     @property
     def stats(self) -> dict[str, int]:
         c = self.call
         return {"steps": c.steps, "rejected_steps": c.rejected, "rhs_evaluations": c.rhs_evals,
                 "guard_evaluations": c.guard_evals, "switch_evaluations": c.switch_evals, "switch_splits": c.splits}
-
-
-def available() -> bool:
-    """Whether compiled integration can be used here (JIT enabled)."""
-    return jit.enabled() and os.environ.get("CARGO_OPT_COMPILED", "1") != "0"

@@ -4,13 +4,14 @@ Compiled together with the CasADi-generated code of a system's modes and a
 generated prelude (sizes, per-mode function tables, the DOP853 tableau).
 """
 
-SOURCE = r"""/* Event-driven DOP853 integration of one mode of a hybrid system.
+SOURCE = r"""/* Event-driven simulation of a hybrid system: DOP853 integration of each mode, event detection,
+ * location, outcome choice, reset and mode entry, with an event log.
  *
- * Included after a generated prelude that defines NX, NQ, NP, MAXG, N_MODES,
- * SZ_ARG, SZ_RES, SZ_IW, SZ_W, MAXS, the per-mode tables RHS[], GUARDS[], NG[], SWITCHES[], NS[] and
- * the tableau RK_C[16], RK_A[16][16], RK_E3[13], RK_E5[13], RK_D[4][16]
- * (Hairer's DOP853, with its 7th-order dense output).  See compiled.py for
- * the algorithm; this file is its C half. */
+ * Compiled after a generated prelude that defines NX, NQ, MAXG, MAXS, MAXO, MAXA, SZ_ARG, SZ_RES,
+ * SZ_IW, SZ_W, the per-mode tables RHS[], GUARDS[], RATES[], NG[], SWITCHES[], NS[], DIR[][MAXG],
+ * the per-guard tables OUTCOMES[], N_OUT[][MAXG], ADM[][MAXG][MAXO], TARGET[][MAXG][MAXO], and the
+ * tableau RK_C[16], RK_A[16][16], RK_E3[13], RK_E5[13], RK_D[4][16] (Hairer's DOP853 with its
+ * 7th-order dense output).  See compiled.py for the algorithm; this file is its C half. */
 #define NY (NX + NQ)
 #define SAFETY 0.9
 #define MIN_FACTOR 0.2
@@ -18,7 +19,8 @@ SOURCE = r"""/* Event-driven DOP853 integration of one mode of a hybrid system.
 #define CRASH_FACTOR 0.25
 #define CLUSTER 1e-10  /* [s] switches this close to the first are stepped over with it */
 
-enum { REACHED = 0, EVENT = 1, STEP_TOO_SMALL = -1, TOO_MANY_STEPS = -2, NOT_FINITE = -3 };
+enum { REACHED = 0, EVENT = 1, LOG_FULL = 2, STEP_TOO_SMALL = -1, TOO_MANY_STEPS = -2, NOT_FINITE = -3,
+       NO_OUTCOME = -4, ZENO = -5, MAX_EVENTS = -6 };
 
 typedef struct {
   /* per run */
@@ -27,21 +29,27 @@ typedef struct {
   const unsigned char *output;        /* per lattice point: is an output point */
   long n_lattice;
   double *out_t, *out_x, *out_q;      /* output rows (capacity rows each, row-major) */
+  int *out_mode;
   long capacity;
-  double rtol, atol, event_tol, hmax;
-  long max_steps;
-  /* per segment, in */
-  int mode;
-  double t, t_final, h;               /* h: first step size (<= 0: automatic) */
-  double *y;                          /* NY: state and segment quadratures at t; out: at t_end */
-  const double *q_offset;             /* NQ: quadratures of the completed segments */
-  double *orient, *offset;            /* per guard: orientation (+-1), detection offset */
-  int *armed, *grazing;
-  const int *two_sided;
-  double eps;                         /* guard_zero_tol */
-  long next;                          /* in/out: first lattice index after t */
-  long n_out;                         /* in/out: output rows written */
-  /* per segment, out */
+  double rtol, atol, event_tol, hmax, eps, outcome_tol, t_final;
+  long max_steps;                     /* per hmax of integration */
+  int record_events;                  /* output both sides of every event (else: lattice outputs only) */
+  long max_events, zeno_events;
+  double zeno_window;
+  double *zeno_ring;                  /* zeno_events times */
+  /* event log (log_capacity rows) */
+  long log_capacity, n_log;
+  double *ev_t, *ev_x_before, *ev_x_after, *ev_q;
+  int *ev_guard, *ev_before, *ev_after, *ev_outcome;
+  /* state */
+  int started, mode, fire;            /* fire: a guard that fires at the current point, -1 if none */
+  double t;
+  double *y;                          /* NY: state and segment quadratures at t */
+  double *q_offset;                   /* NQ: quadratures of the completed segments */
+  double *orient, *offset;            /* per guard of the current mode: orientation (+-1), detection offset */
+  int *armed, *grazing, *two_sided;
+  long next, next_start_output, n_out, n_events;
+  /* results of a segment */
   double t_end, h_used;
   int guard;
   long steps, rejected, rhs_evals, guard_evals, switch_evals, splits;
@@ -388,6 +396,7 @@ static void write_output(rk_call *c, double t, const double *y) {
   if (c->n_out >= c->capacity) return;
   long r = c->n_out++;
   c->out_t[r] = t;
+  c->out_mode[r] = c->mode;
   memcpy(c->out_x + r * NX, y, sizeof(double) * NX);
   for (int j = 0; j < NQ; j++) c->out_q[r * NQ + j] = c->q_offset[j] + y[NX + j];
 }
@@ -410,7 +419,9 @@ static double initial_step(rk_work *k, double t, const double *y, const double *
   return fmin(fmax(fmin(100 * h0, h1), floor), c->hmax);
 }
 
-int rk_advance(rk_call *c) {
+/* Integrate the current mode from (c->t, c->y) to its first event (EVENT: c->guard, the state there
+ * in c->y at c->t_end) or t_final (REACHED), or a failure (the last accepted point). */
+static int segment(rk_call *c) {
   rk_work k;
   k.c = c;
   k.ng = NG[c->mode];
@@ -422,7 +433,11 @@ int rk_advance(rk_call *c) {
   double t = c->t;
   memcpy(s->y0, c->y, sizeof(double) * NY);
   if (rhs(&k, t, s->y0, s->K[0])) { c->t_end = t; return NOT_FINITE; }
-  double h = c->h > 0 ? fmin(c->h, c->hmax) : initial_step(&k, t, s->y0, s->K[0], c->t_final - t);
+  long lo = 0, hi = c->n_lattice;  /* the first lattice point after t */
+  while (lo < hi) { long mid = (lo + hi) / 2; if (c->lattice[mid] <= t) lo = mid + 1; else hi = mid; }
+  c->next = lo;
+  long max_steps = c->max_steps * (long)fmax(1.0, ceil((c->t_final - t) / c->hmax));
+  double h = initial_step(&k, t, s->y0, s->K[0], c->t_final - t);
   /* the segment start is the first detection point */
   pts[2].t = t; pts[2].serial = 0; pts[2].n_out = c->n_out;
   for (int i = 0; i < k.ng; i++) k.fall[i].seen = 0;
@@ -490,7 +505,7 @@ int rk_advance(rk_call *c) {
     }
     if (status != REACHED) break;
     c->steps++;
-    if (++steps > c->max_steps) { status = TOO_MANY_STEPS; break; }
+    if (++steps > max_steps) { status = TOO_MANY_STEPS; break; }
     double t1 = s->t0 + s->h;
     /* detection points in (t, t1]: the lattice points there, and t1 */
     int done = 0;
@@ -610,5 +625,102 @@ int rk_advance(rk_call *c) {
   memcpy(c->y, s->y0, sizeof(double) * NY);
   if (status == REACHED && t >= c->t_final) return REACHED;
   return status;
+}
+
+/* Enter c->mode at (t, c->y): output the start if it is one, set the guards' orientation, arming and
+ * grazing (the rules of simulate._Run._begin); returns the guard that fires at once, or -1. */
+static int enter(rk_work *k, double t) {
+  rk_call *c = k->c;
+  int m = c->mode, ng = NG[m], fire = -1;
+  double *y = c->y;
+  for (int j = 0; j < NQ; j++) y[NX + j] = 0;
+  if (c->record_events) write_output(c, t, y);
+  else {
+    long lo = 0, hi = c->n_lattice;  /* the first lattice point at or after t */
+    while (lo < hi) { long mid = (lo + hi) / 2; if (c->lattice[mid] < t) lo = mid + 1; else hi = mid; }
+    if (lo < c->n_lattice && c->lattice[lo] == t && lo >= c->next_start_output && c->output[lo]) {
+      write_output(c, t, y);
+      c->next_start_output = lo + 1;
+    }
+  }
+  if (ng == 0) return -1;
+  double g[MAXG + 1], r[MAXG + 1];
+  k->ng = ng;
+  guards(k, t, y, g);
+  k->arg[0] = &t; k->arg[1] = y; k->arg[2] = c->p; k->res[0] = r;
+  RATES[m](k->arg, k->res, k->iw, k->w, 0);
+  double tau = 10 * c->event_tol, eps = c->eps;
+  for (int i = 0; i < ng; i++) {
+    int two_sided = DIR[m][i] == 0, significant = fabs(r[i]) * tau > eps;
+    int at_zero = fabs(g[i]) <= eps + fabs(r[i]) * tau;
+    double o = two_sided ? (((at_zero ? r[i] : g[i]) < 0) ? -1.0 : 1.0) : -(double)DIR[m][i];
+    double w = o * g[i], rate = o * r[i];
+    int fires = !two_sided && significant && rate < 0 && w + rate * tau < -eps;
+    c->orient[i] = o;
+    c->two_sided[i] = two_sided;
+    c->armed[i] = !fires && (w > 0 || at_zero);
+    c->grazing[i] = c->armed[i] && at_zero && !significant;
+    c->offset[i] = c->grazing[i] ? (two_sided ? INFINITY : eps) : 0;
+    if (fires && fire < 0) fire = i;
+  }
+  return fire;
+}
+
+/* Apply guard g's event at the current point: the first admissible outcome's reset, the event log,
+ * the next mode's entry, then the Zeno and max_events limits. */
+static int apply(rk_work *k, int g) {
+  rk_call *c = k->c;
+  int m = c->mode, slot = m * MAXG + g;
+  if (c->n_log >= c->log_capacity) return LOG_FULL;
+  double adm[MAXA + 1], resets[NX * MAXO + 1], t = c->t;
+  k->arg[0] = &t; k->arg[1] = c->y; k->arg[2] = c->p; k->res[0] = adm; k->res[1] = resets;
+  OUTCOMES[slot](k->arg, k->res, k->iw, k->w, 0);
+  int chosen = -1;
+  for (int o = 0, start = 0; o < N_OUT[m][g] && chosen < 0; o++) {
+    int n = ADM[m][g][o], ok = 1;
+    for (int j = 0; j < n; j++) if (!(adm[start + j] >= -c->outcome_tol)) ok = 0;
+    if (n > 0) start += n;
+    if (ok) chosen = o;
+  }
+  if (chosen < 0) { c->guard = g; return NO_OUTCOME; }
+  long e = c->n_log++;
+  c->ev_t[e] = t; c->ev_guard[e] = g; c->ev_before[e] = m; c->ev_outcome[e] = chosen;
+  c->ev_after[e] = TARGET[m][g][chosen];
+  memcpy(c->ev_x_before + e * NX, c->y, sizeof(double) * NX);
+  memcpy(c->ev_x_after + e * NX, resets + chosen * NX, sizeof(double) * NX);
+  memcpy(c->ev_q + e * NQ, c->y + NX, sizeof(double) * NQ);
+  for (int j = 0; j < NQ; j++) c->q_offset[j] += c->y[NX + j];
+  memcpy(c->y, resets + chosen * NX, sizeof(double) * NX);
+  c->mode = TARGET[m][g][chosen];
+  c->fire = enter(k, t);
+  long n = ++c->n_events, z = c->zeno_events;
+  c->zeno_ring[(n - 1) % z] = t;
+  if (n >= z && t - c->zeno_ring[n % z] <= c->zeno_window) return ZENO;
+  if (n >= c->max_events) return MAX_EVENTS;
+  return 0;
+}
+
+/* Run from the current state to t_final, a stop (status < 0) or a full event log (LOG_FULL: call
+ * again after emptying it). The first call enters c->mode at (c->t, c->y). */
+int rk_run(rk_call *c) {
+  rk_work k;
+  k.c = c;
+  if (!c->started) {
+    c->started = 1;
+    c->fire = enter(&k, c->t);
+  }
+  for (;;) {
+    if (c->fire >= 0) {
+      int fire = c->fire, status = apply(&k, fire);
+      if (status != 0) return status;
+      continue;
+    }
+    if (c->t >= c->t_final) return REACHED;
+    int status = segment(c);
+    c->t = c->t_end;
+    if (status != EVENT) return status;
+    if (c->record_events) write_output(c, c->t, c->y);
+    c->fire = c->guard;
+  }
 }
 """

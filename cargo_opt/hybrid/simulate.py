@@ -62,7 +62,8 @@ import casadi as ca
 import numpy as np
 
 from cargo_opt.hybrid import jit as _jit
-from cargo_opt.hybrid.compiled import EVENT, FAILURES, REACHED, CompiledModes, Session
+from cargo_opt.hybrid.buffers import Evaluator
+from cargo_opt.hybrid.compiled import FAILURES, MAX_EVENTS, NO_OUTCOME, REACHED, ZENO, CompiledModes, Session
 from cargo_opt.hybrid.system import HybridSystem, Mode
 
 #: Status of a run that reached ``t_final``; anything else is a failure.
@@ -228,7 +229,7 @@ class Simulator:
         self.jit = jit
         self._integrators: dict = {}  # mode, or (mode, intervals) when not points_per_window
         self._guards: dict[tuple, ca.Function] = {}  # guard, nudge and outcome Functions
-        self._evaluators: dict[tuple, _Evaluator] = {}
+        self._evaluators: dict[tuple, Evaluator] = {}
         self.compiled: set[str] = set()  # names of the Functions evaluated by compiled code
 
     def compiled_modes(self) -> CompiledModes | None:
@@ -363,21 +364,21 @@ class Simulator:
                 ["t", "x", "p"], ["admissibility", "resets"], {"cse": True}), hot=False)
         return self._guards[key]
 
-    def evaluator(self, kind: str, mode: str, n: int = 1, rates: bool = False) -> _Evaluator:
+    def evaluator(self, kind: str, mode: str, n: int = 1, rates: bool = False) -> Evaluator:
         """Cached numpy evaluator of ``integrator(mode, n)`` ("flow"), ``nudge(mode)``, ``guards(mode, n, rates)``
         or ``outcomes(mode, n)`` ("outcomes", n the guard index)."""
         key = (kind, mode, n, rates)
         if key not in self._evaluators:
             if kind == "flow":  # n: the number of intervals
-                self._evaluators[key] = _Evaluator(self.integrator(mode, n), ("x0", "p"), ("xf", "qf"))
+                self._evaluators[key] = Evaluator(self.integrator(mode, n), ("x0", "p"), ("xf", "qf"))
             elif kind == "nudge":
-                self._evaluators[key] = _Evaluator(self.nudge(mode), ("t", "x", "p", "delta"), ("x_next", "dq"))
+                self._evaluators[key] = Evaluator(self.nudge(mode), ("t", "x", "p", "delta"), ("x_next", "dq"))
             elif kind == "outcomes":
-                self._evaluators[key] = _Evaluator(self.outcomes(mode, n), ("t", "x", "p"),
+                self._evaluators[key] = Evaluator(self.outcomes(mode, n), ("t", "x", "p"),
                                                    ("admissibility", "resets"))
             else:
                 outputs = ("values", "rates") if rates else ("values",)
-                self._evaluators[key] = _Evaluator(self.guards(mode, n, rates), ("t", "x", "p"), outputs)
+                self._evaluators[key] = Evaluator(self.guards(mode, n, rates), ("t", "x", "p"), outputs)
         return self._evaluators[key]
 
     def _build_integrator(self, mode: Mode, n: int) -> ca.Function:
@@ -443,10 +444,9 @@ class Simulator:
                 else _FixedGrid(t0, t_final, output_step, window / n, n))
         settings = _Settings(window, max_events, event_time_tol, zeno_events, zeno_window, guard_zero_tol)
         modes = self.compiled_modes()
-        session = None if modes is None else modes.session(
-            p, *grid.lattice(), rtol=self.rtol, atol=self.atol, event_tol=event_time_tol, hmax=window,
-            eps=guard_zero_tol)
-        return _Run(self, grid, settings, p, session).execute(float(t0), x0, mode, float(t_final))
+        if modes is not None:
+            return _run_compiled(self, modes, grid, settings, p, float(t0), x0, mode, float(t_final))
+        return _Run(self, grid, settings, p).execute(float(t0), x0, mode, float(t_final))
 
 
 #: Integration methods: compiled DOP853 (default), CVODES Adams–Moulton or BDF.
@@ -490,49 +490,6 @@ def simulate(system: HybridSystem, x0, mode: str, t_final: float, p=None, *, t0:
     return sim.run(x0, mode, t_final, p, t0=t0, output_step=output_step, window=window, max_events=max_events,
                    event_time_tol=event_time_tol, zeno_events=zeno_events, zeno_window=zeno_window,
                    guard_zero_tol=guard_zero_tol)
-
-
-# --------------------------------------------------------------------------- numpy evaluation
-
-
-class _Evaluator:
-    """Evaluates a CasADi Function on numpy arrays through its buffer interface.
-
-    ``Function.call`` converts each numpy argument to a DM and each result
-    back (tens of µs per call, comparable to integrating a short interval);
-    the buffer interface reads and writes preallocated arrays in place.
-    Arguments are given in the order of ``inputs`` (names), results come back
-    as fresh arrays of the outputs' shapes, in the order of ``outputs``; the
-    inputs not named are zero/empty. All used inputs and outputs must be dense.
-    """
-
-    def __init__(self, function: ca.Function, inputs: tuple[str, ...], outputs: tuple[str, ...]):
-        self.function = function
-        self.buffer, self.trigger = function.buffer()
-        self.inputs = [self._bind(function.sparsity_in(name), self.buffer.set_arg, function.index_in(name))
-                       for name in inputs]
-        self.outputs = [self._bind(function.sparsity_out(name), self.buffer.set_res, function.index_out(name))
-                        for name in outputs]
-        # per input: a flat view (column-major order, for scalars and vectors) and a (rows × columns) view
-        self._targets = [(array.reshape(-1), array.T) for array in self.inputs]
-
-    @staticmethod
-    def _bind(sparsity: ca.Sparsity, setter, index: int) -> np.ndarray:
-        if not sparsity.is_dense():
-            raise ValueError(f"buffer evaluation needs dense arguments, got {sparsity.dim()} with "
-                             f"{sparsity.nnz()} nonzeros")
-        array = np.zeros((sparsity.size2(), sparsity.size1()))  # CasADi stores column-major
-        setter(index, memoryview(array))
-        return array
-
-    def __call__(self, *values) -> list[np.ndarray]:
-        for (flat, matrix), value in zip(self._targets, values):
-            if np.ndim(value) <= 1:
-                flat[:] = value
-            else:
-                matrix[...] = value
-        self.trigger()
-        return [array.T.copy() for array in self.outputs]
 
 
 # --------------------------------------------------------------------------- window grids
@@ -718,9 +675,8 @@ class _Run:
     #: First window of a segment: this times the mode's last duration (clamped to [window/16, window]).
     LENGTH_FACTOR = 1.1
 
-    def __init__(self, sim: Simulator, grid, settings: _Settings, p: np.ndarray, session: Session | None = None):
+    def __init__(self, sim: Simulator, grid, settings: _Settings, p: np.ndarray):
         self.sim, self.system, self.grid, self.settings, self.p = sim, sim.system, grid, settings, p
-        self.session = session  # compiled integration (method "dop853"), else CVODES windows
         self.nq = len(self.system.quadrature_names)
         self.pz = np.concatenate([p, [0.0, 0.0]])  # integrator parameters: p, t_s, h
         self.out_t, self.out_x, self.out_mode, self.out_q = [], [], [], []
@@ -729,7 +685,7 @@ class _Run:
         self.recent_events: deque[float] = deque(maxlen=max(1, settings.zeno_events))
         self.q_done = np.zeros(self.nq)  # quadratures of the completed segments
         self.durations: dict[str, float] = {}  # last duration [s] of each mode, to size windows
-        self.stats = {"integrator_calls": 0} if session else {"windows": 0, "location_steps": 0, "retries": 0}
+        self.stats = {"windows": 0, "location_steps": 0, "retries": 0}
 
     # -- driver
 
@@ -737,46 +693,16 @@ class _Run:
         """Run to t_final or to the first stop; always returns a result."""
         wall = time.perf_counter()
         status, message = COMPLETED, f"reached t_final = {t_final:.12g} s"
-        self.t_final = t_final
-        advance = self._advance if self.session is None else self._advance_compiled
         try:
             self._cascade(self._begin(mode, t0, x0))
             while self.point.t < t_final:
-                advance()
+                self._advance()
         except _Stop as stop:
             status, message = stop.status, str(stop)
         self._close_segment()
-        if self.session is None:
-            self.stats["integrator_calls"] = self.stats["windows"] + self.stats["location_steps"]
-        else:
-            self.stats.update(self.session.stats)
-        self.stats.update(events=len(self.events), wall_time=time.perf_counter() - wall)
+        self.stats.update(events=len(self.events), wall_time=time.perf_counter() - wall,
+                          integrator_calls=self.stats["windows"] + self.stats["location_steps"])
         return self._result(status, message)
-
-    def _advance_compiled(self):
-        """Integrate the current segment by compiled code up to its first event (applied) or t_final."""
-        session, start, nx = self.session, self.point, self.system.nx
-        first = session.call.n_out
-        steps = self.sim.max_num_steps * max(1, math.ceil((self.t_final - start.t) / self.settings.window))
-        status = session.advance(self.mode, start.t, start.x, self.t_final, self.q_done, self.orientation,
-                                 self.armed, self.grazing, self.grazing_offset, self.two_sided, steps)
-        self.stats["integrator_calls"] += 1
-        last = session.call.n_out
-        if last > first:
-            self.out_t.append(session.t[first:last])
-            self.out_x.append(session.x[first:last])
-            self.out_q.append(session.q[first:last])
-            self.out_mode += [self.mode] * (last - first)
-        y = session.y.copy()
-        self.point = _Point(session.call.t_end, y[:nx], y[nx:], np.empty(0), None)
-        if status == REACHED:
-            return
-        if status != EVENT:
-            raise _Stop("integrator_failure", f"integrator failed in mode {self.mode!r} at t = "
-                                              f"{self.point.t:.12g} s: {FAILURES.get(status, status)}")
-        if self.grid.records_events:
-            self._record([self.point.t], self.point.x[:, None], self.point.q[:, None], [True])
-        self._cascade(session.call.guard, self.point)
 
     def _advance(self):
         """Integrate one window; accept it up to its first event and apply that event."""
@@ -940,36 +866,16 @@ class _Run:
         self._check_event_limits(point.t)
         return fires
 
-    def _select_outcome(self, index: int, guard, point: _Point, tol: float = 1e-10):
-        """(outcome, post-event state): the first outcome whose admissibility entries are all ≥ −tol.
-
-        As :meth:`HybridSystem.select_outcome` (same rule, tolerance and
-        message), from one evaluation of all outcomes' admissibility and resets.
-        """
-        admissibility, resets = self.sim.evaluator("outcomes", self.mode, index)(point.t, point.x, self.p)
-        admissibility = admissibility.ravel()
-        start, worst = 0, []
-        for k, outcome in enumerate(guard.outcomes):
-            if outcome.admissible is None:
-                return outcome, resets[:, k].copy()
-            size = outcome.admissible.numel_out(0)
-            values = admissibility[start:start + size]
-            start += size
-            if np.all(values >= -tol):
-                return outcome, resets[:, k].copy()
-            worst.append(f"{outcome.label or outcome.target}: min {values.min():.3e}")
-        raise _Stop("no_admissible_outcome", f"in mode {self.mode!r}: guard {guard.kind!r}: no admissible outcome "
-                                             f"at t={point.t:.9g} ({'; '.join(worst)})")
+    def _select_outcome(self, index: int, guard, point: _Point):
+        """(outcome, post-event state), see :func:`_choose_outcome`."""
+        return _choose_outcome(self.sim, self.mode, index, point.t, point.x, self.p)
 
     def _check_event_limits(self, t: float):
         """Stop on Zeno (zeno_events events within zeno_window seconds) or after max_events."""
         recent = self.recent_events
         recent.append(t)
         if len(recent) == recent.maxlen and recent[-1] - recent[0] <= self.settings.zeno_window:
-            last = self.events[-1]
-            raise _Stop("zeno", f"Zeno/chattering: {len(recent)} events within {recent[-1] - recent[0]:.3g} s "
-                                f"up to t = {t:.12g} s (last: {last.kind!r}, {last.mode_before!r} -> "
-                                f"{last.mode_after!r})")
+            raise _Stop("zeno", _zeno_message(list(recent), self.events[-1]))
         if len(self.events) >= self.settings.max_events:
             raise _Stop("max_events", f"max_events = {self.settings.max_events} reached at t = {t:.12g} s")
 
@@ -1145,6 +1051,95 @@ class _Run:
             q=np.concatenate(self.out_q), events=self.events, segments=self.segments,
             t_final=final.t_end, x_final=final.x_end, mode_final=final.mode, quadrature_names=names,
             quadratures=dict(zip(names, self.q_done.tolist())), status=status, message=message, stats=self.stats)
+
+
+def _choose_outcome(sim: Simulator, mode: str, index: int, t: float, x: np.ndarray, p: np.ndarray,
+                    tol: float = 1e-10):
+    """(outcome, post-event state): the first outcome whose admissibility entries are all ≥ −tol.
+
+    As :meth:`HybridSystem.select_outcome` (same rule, tolerance and
+    message), from one evaluation of all outcomes' admissibility and resets;
+    raises _Stop("no_admissible_outcome") when none holds.
+    """
+    guard = sim.system.modes[mode].guards[index]
+    admissibility, resets = sim.evaluator("outcomes", mode, index)(t, x, p)
+    admissibility = admissibility.ravel()
+    start, worst = 0, []
+    for k, outcome in enumerate(guard.outcomes):
+        if outcome.admissible is None:
+            return outcome, resets[:, k].copy()
+        size = outcome.admissible.numel_out(0)
+        values = admissibility[start:start + size]
+        start += size
+        if np.all(values >= -tol):
+            return outcome, resets[:, k].copy()
+        worst.append(f"{outcome.label or outcome.target}: min {values.min():.3e}")
+    raise _Stop("no_admissible_outcome", f"in mode {mode!r}: guard {guard.kind!r}: no admissible outcome "
+                                         f"at t={t:.9g} ({'; '.join(worst)})")
+
+
+def _zeno_message(recent: list[float], last: Event) -> str:
+    return (f"Zeno/chattering: {len(recent)} events within {recent[-1] - recent[0]:.3g} s up to t = "
+            f"{recent[-1]:.12g} s (last: {last.kind!r}, {last.mode_before!r} -> {last.mode_after!r})")
+
+
+def _run_compiled(sim: Simulator, modes: CompiledModes, grid, settings: _Settings, p: np.ndarray, t0: float,
+                  x0: np.ndarray, mode: str, t_end: float) -> SimulationResult:
+    """One run by the compiled library (method "dop853"): a single C call, its event log turned into the result."""
+    wall = time.perf_counter()
+    system, names, nx = sim.system, modes.mode_names, sim.system.nx
+    lattice, output = grid.lattice()
+    session = Session(modes, p, lattice, output, record_events=grid.records_events, rtol=sim.rtol, atol=sim.atol,
+                      event_tol=settings.event_time_tol, hmax=settings.window, eps=settings.guard_zero_tol,
+                      max_steps=sim.max_num_steps, max_events=settings.max_events,
+                      zeno_events=settings.zeno_events, zeno_window=settings.zeno_window)
+    code = session.run(mode, t0, x0)
+    c = session.call
+    events, segments = [], []
+    start_t, start_x = t0, x0
+    for times, guards, before, after, chosen, x_before, x_after, quadratures in session.log:
+        for k in range(times.size):
+            mode_before = names[before[k]]
+            guard = system.modes[mode_before].guards[guards[k]]
+            outcome = guard.outcomes[chosen[k]]
+            t = float(times[k])
+            segments.append(Segment(mode_before, start_t, t, start_x, x_before[k], quadratures[k]))
+            events.append(Event(t, guard.kind, int(guards[k]), mode_before, outcome.target,
+                                outcome.label or outcome.target, x_before[k], x_after[k]))
+            start_t, start_x = t, x_after[k]
+    final_mode, t_final = names[c.mode], float(c.t)
+    x_final, q_final = session.y[:nx].copy(), session.y[nx:].copy()
+    segments.append(Segment(final_mode, start_t, t_final, start_x, x_final, q_final))
+    if code == REACHED:
+        status, message = COMPLETED, f"reached t_final = {t_end:.12g} s"
+    elif code == ZENO:
+        recent = [e.time for e in events[-settings.zeno_events:]]
+        status, message = "zeno", _zeno_message(recent, events[-1])
+    elif code == MAX_EVENTS:
+        status, message = "max_events", f"max_events = {settings.max_events} reached at t = {t_final:.12g} s"
+    elif code == NO_OUTCOME:
+        try:
+            _choose_outcome(sim, final_mode, c.guard, t_final, x_final, p)
+            raise AssertionError("the compiled and the CasADi outcome choices disagree")  # pragma: no cover
+        except _Stop as stop:
+            status, message = stop.status, str(stop)
+    else:
+        status, message = "integrator_failure", (f"integrator failed in mode {final_mode!r} at t = {t_final:.12g} s: "
+                                                 f"{FAILURES.get(code, code)}")
+    rows = session.rows
+    labels = np.array(names, dtype=object)
+    names_q = system.quadrature_names
+    q_total = session.q_offset + q_final
+    stats = {"integrator_calls": len(session.log) or 1, **session.stats, "events": len(events),
+             "wall_time": time.perf_counter() - wall}
+    return SimulationResult(
+        t=np.concatenate([r[0] for r in rows]) if rows else np.zeros(0),
+        x=np.concatenate([r[1] for r in rows]) if rows else np.zeros((0, nx)),
+        mode=labels[np.concatenate([r[3] for r in rows])].tolist() if rows else [],
+        q=np.concatenate([r[2] for r in rows]) if rows else np.zeros((0, len(names_q))),
+        events=events, segments=segments, t_final=t_final, x_final=x_final, mode_final=final_mode,
+        quadrature_names=names_q, quadratures=dict(zip(names_q, q_total.tolist())), status=status, message=message,
+        stats=stats)
 
 
 # --------------------------------------------------------------------------- Hermite cubics
