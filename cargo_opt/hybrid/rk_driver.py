@@ -316,30 +316,32 @@ static double locate(rk_work *k, rk_step *s, double a, double right, int i, doub
   return t;
 }
 
-/* The first sign change of a switching function on the (attempted) step s, located on its
- * interpolant: returns 1 and its bracket [*before, *after] (the old sign holds at *before, the new one
- * at *after, ~1e-13 s apart), 0 if none changes; sign[j] is the new sign of each switch stepped over
+/* The first sign change of a switching function on the (attempted) step s, sampled at SAMPLES + 1
+ * points of its interpolant (the end excluded unless with_end) and located between two of them:
+ * returns 1 and its bracket [*before, *after] (the old sign holds at *before, the new one at *after,
+ * ~1e-13 s apart), 0 if none changes; sign[j] is the new sign of each switch stepped over with it
  * (0 for the others). s0 holds the switching functions at the step start. */
-static int switch_time(rk_work *k, rk_step *s, const double *s0, double *before, double *after,
+static int switch_time(rk_work *k, rk_step *s, const double *s0, int with_end, double *before, double *after,
                        double *sign) {
-  enum { SAMPLES = 4 };
+  enum { SAMPLES = 16 };
   double v[SAMPLES + 1][MAXS + 1], tk[SAMPLES + 1], y[NY], u[MAXS + 1], los[MAXS + 1], his[MAXS + 1];
   int ns = NS[k->c->mode], found = 0, crossed[MAXS + 1] = {0};
-  for (int q = 0; q <= SAMPLES; q++) {  /* the ends, and three interior points of the interpolant */
+  for (int q = 0; q <= SAMPLES; q++) {  /* the ends and the interior samples */
     tk[q] = q == SAMPLES ? s->t0 + s->h : s->t0 + s->h * q / SAMPLES;
     if (q == 0) { memcpy(v[0], s0, sizeof(double) * ns); continue; }
     state_at(k, s, tk[q], y);
     switches(k, tk[q], y, v[q]);
   }
+  int last = with_end ? SAMPLES : SAMPLES - 1;
   for (int j = 0; j < ns; j++) {
     int q = 0;
-    while (q < SAMPLES && (v[q][j] == 0 || (v[q][j] > 0) == (v[q + 1][j] > 0))) q++;
-    if (q == SAMPLES) continue;
+    while (q < last && (v[q][j] == 0 || (v[q][j] > 0) == (v[q + 1][j] > 0))) q++;
+    if (q == last) continue;
     double o = v[q][j] > 0 ? 1 : -1, lo = tk[q], hi = tk[q + 1], wlo = o * v[q][j], whi = o * v[q + 1][j];
     double tol = 1e-13 * fmax(1.0, fabs(hi));
     int side = 0;
-    for (int it = 0; it < 60 && hi - lo > tol; it++) {
-      double t = hi - whi * (hi - lo) / (whi - wlo);
+    for (int it = 0; it < 200 && hi - lo > tol; it++) {  /* Illinois, then bisection (a jumping switch) */
+      double t = it < 30 ? hi - whi * (hi - lo) / (whi - wlo) : 0.5 * (lo + hi);
       if (!(t > lo && t < hi)) t = 0.5 * (lo + hi);
       state_at(k, s, t, y);
       switches(k, t, y, u);
@@ -444,18 +446,24 @@ static int segment(rk_call *c) {
   detect_values(&k, &pts[2], NULL, s, s->y0);
   npts = 1;
   int status = REACHED, rejected = 0;
+  /* a located switch ahead: steps end at its old side (before) until they reach it, then restart at its
+   * new side (past); sign[j]: the new sign of each switch stepped over there (0 for the others) */
+  int pending = 0;
+  double before = 0, past = 0, sign[MAXS + 1];
   while (t < c->t_final) {
     /* one accepted step [t, t + h] */
-    double min_step = 10 * (nextafter(t, INFINITY) - t), split = 0, past = 0, s0[MAXS + 1], sign[MAXS + 1];
-    int have_s0 = 0, splitting = 0, corrections = 0;
+    double min_step = 10 * (nextafter(t, INFINITY) - t), s0[MAXS + 1];
+    int have_s0 = 0, corrections = 0, reached = 0;
     for (;;) {
       if (h > c->hmax) h = c->hmax;
       if (h < min_step) { status = STEP_TOO_SMALL; break; }
-      double t1 = splitting ? split : t + h;
+      double t1 = t + h;
+      if (pending && t1 >= before - min_step) t1 = before;
       if (t1 >= c->t_final || c->t_final - t1 < min_step) t1 = c->t_final;
+      int at_switch = pending && t1 == before;
       s->t0 = t; s->h = t1 - t; s->dense = 0; s->serial = serial;
       if (stages(&k, t, s->y0, s->h, s->K, s->y1)) {
-        h = s->h * CRASH_FACTOR; rejected = 1; c->rejected++; splitting = 0;
+        h = s->h * CRASH_FACTOR; rejected = 1; c->rejected++;
         continue;
       }
       double err = error_norm(s, c->rtol, c->atol);
@@ -463,7 +471,7 @@ static int segment(rk_call *c) {
         double v[MAXS + 1];
         if (!have_s0) { switches(&k, t, s->y0, s0); have_s0 = 1; }
         switches(&k, t1, s->y1, v);
-        if (splitting) {
+        if (at_switch) {
           if (err >= 1 && corrections < 4) {
             /* the real step went past a switch the interpolant put after it: back off by a secant step */
             double back = 0;
@@ -472,32 +480,32 @@ static int segment(rk_call *c) {
                 double slope = (v[j] - s0[j]) / (t1 - t);
                 if (slope != 0) back = fmax(back, 2 * fabs(v[j] / slope));
               }
-            if (back > 0 && t1 - back > t + min_step) {
-              split = t1 - back; h = split - t; corrections++; c->rejected++;
+            if (back > 0 && back <= CLUSTER && t1 - back > t + min_step) {
+              before = t1 - back; h = before - t; corrections++; c->rejected++;
               continue;
             }
           }
-        } else {
-          int changed = 0;
-          for (int j = 0; j < NS[c->mode]; j++)
-            if (s0[j] != 0 && (s0[j] > 0) != (v[j] > 0)) changed = 1;
-          /* a switch inside (seen at the ends, or behind a failed error test): end the step just before it,
-           * so that all its stages lie on one branch and its interpolant is smooth */
-          double before, after;
-          if ((changed || err >= 1) && switch_time(&k, s, s0, &before, &after, sign)
-              && before > t + min_step && after < t1) {
-            split = before; past = after; splitting = 1; h = before - t; c->rejected++; c->splits++;
+        }
+        {
+          /* a switch inside (before the pending one): steps end just before it, so that their stages
+           * lie on one branch and their interpolants are smooth */
+          double b, a, sg[MAXS + 1];
+          if (switch_time(&k, s, s0, !at_switch, &b, &a, sg)
+              && b > t + min_step && a < t1 && a - b <= CLUSTER) {
+            pending = 1; before = b; past = a;
+            memcpy(sign, sg, sizeof(double) * NS[c->mode]);
+            h = before - t; c->rejected++; c->splits++;
             continue;
           }
         }
       }
-      if (err >= 1) splitting = 0;  /* an accepted split step: the next one starts past the switch */
       if (err < 1) {
         double factor = err == 0 ? MAX_FACTOR : fmin(MAX_FACTOR, SAFETY * pow(err, -1.0 / 8));
         if (rejected) factor = fmin(1.0, factor);
         c->h_used = s->h;
         h = s->h * factor;
         rejected = 0;
+        reached = at_switch;
         break;
       }
       h = s->h * fmax(MIN_FACTOR, SAFETY * pow(err, -1.0 / 8));
@@ -592,7 +600,9 @@ static int segment(rk_call *c) {
     /* the next step starts at t1 (first stage: the last one of this step) or, after a switch, just
      * past it (the state moved there by an Euler step of ~1e-13 s, the first stage on the new branch) */
     rk_step *n = step_of(&k, serial + 1);
-    if (splitting && past < c->t_final) {
+    int restart = reached;
+    if (restart) pending = 0;
+    if (restart && past < c->t_final && past - t1 <= CLUSTER) {
       /* widen the gap (up to CLUSTER) until the moved state shows every stepped-over switch's new sign */
       double first = past;
       for (;;) {

@@ -1,0 +1,147 @@
+"""The compiled DOP853 integrator (the simulator's default method) against closed forms and CVODES.
+
+Order of accuracy and dense-output error on a harmonic oscillator; integrand
+jumps and kinks handled by switching functions (exact integrals, bounded
+rejections); the same events, states and metrics as the CVODES path on Cargo
+runs, including a run whose interpolated outputs once went wrong; the
+fallback to CVODES without a compiler.
+"""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from cargo_opt.analysis.protocol import Protocol, run
+from cargo_opt.hybrid import HybridSystem, Mode, Simulator, make_function, simulate, simulator_for
+from cargo_opt.hybrid.compiled import switching_functions
+from cargo_opt.models.cargo.statics import equilibrium
+
+
+def oscillator(quadratures: bool = False) -> HybridSystem:
+    """x'' = −x; with quadratures ∫ (2 if x > 0 else −1) dt (jumps) and ∫ |ẋ| dt (kinks)."""
+    t, x, p = ca.SX.sym("t"), ca.SX.sym("x", 2), ca.SX.sym("p", 1)
+    flow = make_function("flow", t, x, p, ca.vertcat(x[1], -x[0]), "xdot")
+    rates = make_function("rates", t, x, p, ca.vertcat(ca.if_else(x[0] > 0, 2.0, -1.0), ca.fabs(x[1])), "rates")
+    mode = Mode("a", flow, quadratures=rates if quadratures else None)
+    return HybridSystem("oscillator_q" if quadratures else "oscillator", ("x", "v"), ("unused",), np.zeros(1),
+                        {"a": mode}, quadrature_names=("signed_time", "path") if quadratures else ())
+
+
+def test_eighth_order_steps_and_errors_proportional_to_the_tolerance():
+    system = oscillator()
+    steps, errors = [], []
+    for rtol in (1e-10, 1e-11, 1e-12):
+        result = simulate(system, [1.0, 0.0], "a", 20.0, rtol=rtol, atol=rtol, output_step=0.01)
+        assert result.ok and result.stats["rejected_steps"] == 0
+        steps.append(result.stats["steps"])
+        errors.append(np.abs(result.x[:, 0] - np.cos(result.t)).max())  # dense output between the steps
+        assert errors[-1] < 20 * rtol
+    ratios = np.array(steps[1:]) / np.array(steps[:-1])
+    assert np.all((ratios > 1.2) & (ratios < 1.45)), ratios  # 10^(1/8) = 1.33 per decade; order 5 gives 1.58
+    assert errors[0] > 5 * errors[1] > 25 * errors[2]
+
+
+def test_dense_output_is_as_accurate_as_the_step_ends():
+    system = oscillator()
+    coarse = simulate(system, [1.0, 0.0], "a", 20.0, rtol=1e-10, atol=1e-10, output_step=0.5)  # step ends
+    fine = simulate(system, [1.0, 0.0], "a", 20.0, rtol=1e-10, atol=1e-10, output_step=0.001)  # interpolated
+    assert fine.stats["steps"] == coarse.stats["steps"]  # outputs do not shorten the steps
+    error_fine = np.abs(fine.x - np.column_stack([np.cos(fine.t), -np.sin(fine.t)])).max()
+    error_coarse = np.abs(coarse.x - np.column_stack([np.cos(coarse.t), -np.sin(coarse.t)])).max()
+    assert error_fine < 3 * error_coarse < 3e-9
+
+
+def test_switching_functions_are_the_arguments_of_the_non_smooth_operations():
+    t, x = ca.SX.sym("t"), ca.SX.sym("x", 2)
+    expr = ca.vertcat(ca.if_else(x[0] > 1, x[1], 2 * x[1]), ca.fabs(x[1] - t) + ca.fmax(x[0], 0.5), ca.sin(x[0]))
+    found = switching_functions(expr, ca.vertcat(t, x))
+    values = ca.Function("s", [t, x], [ca.vertcat(*found)])(0.3, [2.0, 5.0])
+    assert sorted(np.abs(np.asarray(values).ravel()).tolist()) == pytest.approx([1.0, 1.5, 4.7])
+    assert switching_functions(ca.sin(x[0]) * x[1], ca.vertcat(t, x)) == []
+
+
+def test_integrand_jumps_and_kinks_are_integrated_exactly_with_few_rejections():
+    system = oscillator(quadratures=True)
+    t_end = 20.0
+    # cos t > 0 on |t − 2πk| < π/2: the time spent there, and ∫|sin t| dt = 2 per half period plus the rest
+    positive = sum(max(0.0, min(t_end, 2 * math.pi * k + math.pi / 2) - max(0.0, 2 * math.pi * k - math.pi / 2))
+                   for k in range(5))
+    half_periods = math.floor(t_end / math.pi)
+    exact = {"signed_time": 2 * positive - (t_end - positive),
+             "path": 2 * half_periods + (1 - math.cos(t_end - math.pi * half_periods))}
+    switches = 6 + 6  # sign changes of x (jumps: π/2 + kπ) and of ẋ (kinks: kπ, k ≥ 1) in 20 s
+    errors = []
+    for rtol in (1e-10, 1e-12):
+        result = simulate(system, [1.0, 0.0], "a", t_end, rtol=rtol, atol=rtol * 1e-2, output_step=0.1)
+        assert result.ok
+        errors.append(max(abs(result.quadratures[name] / value - 1) for name, value in exact.items()))
+        # each step's local error may reach rtol·|q|: the global error stays within steps·rtol
+        assert errors[-1] <= result.stats["steps"] * rtol
+        assert result.stats["switch_splits"] == switches
+        assert result.stats["rejected_steps"] <= 4 * switches  # the splits included
+    assert errors[1] < errors[0] / 10
+
+
+@pytest.fixture(scope="module")
+def cargo_runs(cargo):
+    """Two 12-cycle Cargo runs from the equilibrium (100 kg, 30 N m, 2.6 Hz) at rtol 1e-10: DOP853 and CVODES."""
+    p = cargo.parameter_vector(payload_mass=100.0, amplitude=30.0, frequency=2.6)
+    x0 = equilibrium(cargo, p).state
+    return {method: simulate(cargo.system, x0, "roll", 12 / 2.6, p, rtol=1e-10, atol=1e-12, method=method,
+                             output_step=1 / 520) for method in ("dop853", "adams")}
+
+
+def test_cargo_events_states_and_quadratures_agree_with_cvodes(cargo_runs):
+    ours, cvodes = cargo_runs["dop853"], cargo_runs["adams"]
+    assert ours.ok and cvodes.ok and len(ours.events) > 30
+    assert [(e.kind, e.mode_before, e.mode_after) for e in ours.events] == \
+        [(e.kind, e.mode_before, e.mode_after) for e in cvodes.events]
+    np.testing.assert_allclose(ours.event_times(), cvodes.event_times(), rtol=0, atol=1e-8)
+    np.testing.assert_array_equal(ours.t, cvodes.t)
+    np.testing.assert_allclose(ours.x, cvodes.x, rtol=0, atol=1e-6)  # every output sample, interpolated
+    scale = np.abs(cvodes.q).max(axis=0)
+    charge = ours.quadrature_names.index("current_charge")
+    others = [k for k in range(len(scale)) if k != charge]
+    np.testing.assert_allclose(ours.q[:, others] / scale[others], cvodes.q[:, others] / scale[others], rtol=0,
+                               atol=1e-7)
+    # ∫|I| dt: CVODES's value moves by ~2e-7 (relative) with the output grid at any tolerance (its
+    # windows restart there, and the kinks of |I| are left to its error test); DOP853's does not
+    np.testing.assert_allclose(ours.q[:, charge] / scale[charge], cvodes.q[:, charge] / scale[charge], rtol=0,
+                               atol=1e-6)
+    assert ours.stats["integrator_calls"] == 1 and ours.stats["switch_splits"] > 0
+
+
+def test_outputs_do_not_change_the_computed_trajectory(cargo):
+    p = cargo.parameter_vector(payload_mass=100.0, amplitude=30.0, frequency=2.6)
+    x0 = equilibrium(cargo, p).state
+    coarse, fine = (simulate(cargo.system, x0, "roll", 0.6, p, rtol=1e-10, atol=1e-12, output_step=step)
+                    for step in (0.05, 1 / 5200))
+    assert coarse.quadratures == fine.quadratures
+    np.testing.assert_array_equal(coarse.event_times(), fine.event_times())
+    np.testing.assert_array_equal(coarse.x_final, fine.x_final)
+
+
+def test_a_run_whose_outputs_once_broke_matches_cvodes(cargo):
+    # 52 N m, 2.4325 Hz: a jumping switching function once let a step restart 6 ms late, and an output
+    # sample before that step was extrapolated (motor speed 6.8e7 rad/s, "limits exceeded")
+    frequency = 2.432514053736
+    protocol = Protocol(cycles=16, analysed=8)
+    results = {method: run(cargo, 100.0, 52.0, frequency, protocol,
+                           simulator=simulator_for(cargo.system, rtol=protocol.rtol, atol=protocol.atol,
+                                                   method=method)) for method in ("dop853", "adams")}
+    ours, cvodes = results["dop853"].summary, results["adams"].summary
+    assert results["dop853"].classification == results["adams"].classification
+    for key in ("max_motor_speed", "max_mean_abs_current", "max_hip_deflection", "tcot", "speed"):
+        assert ours[key] == pytest.approx(cvodes[key], rel=1e-5), key
+
+
+def test_without_a_compiler_the_simulator_falls_back_to_cvodes(monkeypatch):
+    monkeypatch.setenv("CARGO_OPT_JIT", "0")
+    sim = Simulator(oscillator())
+    assert sim.method == "adams" and sim.compiled_modes() is None
+    assert sim.run([1.0, 0.0], "a", 1.0).ok
+    assert Simulator(oscillator(), jit=False).method == "adams"
