@@ -42,12 +42,13 @@ class Trajectory:
 def _point_function(model: CargoModel) -> ca.Function:
     """(t, x, p) -> stacked COM (4), paper q (4), hip (5), energies (4), contact (3) at one point.
 
-    Compiled by the JIT (same floating-point results as the virtual machine, ~10x faster).
+    Compiled by the JIT unless it is off (same floating-point results as the virtual machine, ~10x faster).
     """
     t, x, p = model.system.symbols()
     stacked = ca.vertcat(model.total_com(t, x, p), model.paper_q(t, x, p), model.hip(t, x, p),
                          model.energy(t, x, p), model.contact_kinematics(t, x, p))
-    return jit.compile_function(ca.Function("samples", [t, x, p], [ca.densify(stacked)], {"cse": True}))
+    function = ca.Function("samples", [t, x, p], [ca.densify(stacked)], {"cse": True})
+    return jit.compile_function(function) if jit.enabled() else function
 
 
 @functools.lru_cache(maxsize=16)

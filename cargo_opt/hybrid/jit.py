@@ -1,6 +1,8 @@
 """Compiled CasADi Functions with an on-disk cache shared by processes and runs.
 
-:func:`compile_function` turns a CasADi Function into an equivalent one
+:func:`cached_library` builds any shared library once per machine into the
+cache (the simulator's compiled integrator, :mod:`cargo_opt.hybrid.compiled`,
+uses it directly); :func:`compile_function` turns a CasADi Function into an equivalent one
 evaluated by machine code: CasADi generates C for it, the system C compiler
 (``gcc``, as CasADi's "shell" JIT would use) builds a shared library, and
 ``casadi.external`` loads it. The library is kept in a cache directory,
