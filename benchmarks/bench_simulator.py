@@ -5,7 +5,8 @@ A = 30 N m and f = 2.6 Hz, 50 torque cycles from the static equilibrium,
 the last 25 analysed (TCOT = mean over the analysed steps, speed = mean COM
 speed over the analysed cycles).
 
-* **ours**: ``cargo_opt.analysis.protocol.run`` with ``Protocol(rtol, atol)``,
+* **ours**: ``cargo_opt.analysis.protocol.run`` with ``Protocol(rtol, atol)``
+  and the default simulator (compiled DOP853, ``cargo_opt.hybrid.compiled``),
   so the time includes the protocol's post-processing (trajectory, step and
   cycle metrics, classification) besides the simulation; both are printed.
   Warm: the simulator of each tolerance has run once before it is timed and
@@ -27,7 +28,7 @@ accuracy (for each target relative error, the fastest tolerance of each
 whose TCOT and speed errors both meet it).
 
 Run: ``python benchmarks/bench_simulator.py [--repeats 5] [--cpu 1] [--json FILE]``
-(about a minute and a half; ``--quick`` for a shorter sweep). Wall times on a
+(about a minute; ``--quick`` for a shorter sweep). Wall times on a
 shared virtual machine vary by tens of percent from process to process (on
 this one, one vCPU runs CasADi code up to 1.6× slower at times); the runs are
 interleaved so that both simulators see the same conditions, and the CPU-time
