@@ -70,7 +70,7 @@ from cargo_opt.hybrid.rk_driver import SOURCE as DRIVER
 from cargo_opt.hybrid.system import HybridSystem
 
 #: Bumped whenever the prelude or the calling convention changes.
-FORMAT = "cargo_opt-rk-1"
+FORMAT = "cargo_opt-rk-2"
 #: Status codes of ``rk_run`` (see rk_driver.SOURCE).
 REACHED, LOG_FULL = 0, 2
 FAILURES = {-1: "step size too small", -2: "more than max_num_steps steps", -3: "right-hand side not finite"}
@@ -100,7 +100,7 @@ class _Call(ctypes.Structure):
         ("y", _double_p), ("q_offset", _double_p), ("orient", _double_p), ("offset", _double_p),
         ("armed", _int_p), ("grazing", _int_p), ("two_sided", _int_p),
         ("next", _long), ("next_start_output", _long), ("n_out", _long), ("n_events", _long),
-        ("t_end", ctypes.c_double), ("h_used", ctypes.c_double), ("guard", ctypes.c_int),
+        ("t_end", ctypes.c_double), ("guard", ctypes.c_int),
         ("steps", _long), ("rejected", _long), ("rhs_evals", _long), ("guard_evals", _long),
         ("switch_evals", _long), ("splits", _long),
     ]

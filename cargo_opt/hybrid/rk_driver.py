@@ -50,7 +50,7 @@ typedef struct {
   int *armed, *grazing, *two_sided;
   long next, next_start_output, n_out, n_events;
   /* results of a segment */
-  double t_end, h_used;
+  double t_end;
   int guard;
   long steps, rejected, rhs_evals, guard_evals, switch_evals, splits;
 } rk_call;
@@ -502,7 +502,6 @@ static int segment(rk_call *c) {
       if (err < 1) {
         double factor = err == 0 ? MAX_FACTOR : fmin(MAX_FACTOR, SAFETY * pow(err, -1.0 / 8));
         if (rejected) factor = fmin(1.0, factor);
-        c->h_used = s->h;
         h = s->h * factor;
         rejected = 0;
         reached = at_switch;
