@@ -4,6 +4,18 @@ This is the reference every optimised gait is checked against, so it owns the
 event logic instead of relying on CasADi's experimental integrator events
 (which silently ignore rising crossings, see ``shared/design/casadi-notes.md``).
 
+Two implementations of the same event logic, chosen by ``method``:
+
+* ``"dop853"`` (default): the whole run in compiled C, a DOP853 integrator
+  with dense output around the CasADi-generated code of the system
+  (:mod:`cargo_opt.hybrid.compiled`, which describes it). Needs gcc (the
+  JIT); without it, or with ``jit=False`` / ``CARGO_OPT_JIT=0``, the
+  simulator falls back to ``"adams"``.
+* ``"adams"`` / ``"bdf"``: CVODES windows driven from Python, described
+  below (a stiff flow needs ``"bdf"``).
+
+The CVODES path:
+
 * **Flow.** Each mode's vector field is integrated by CVODES with adaptive
   error control (``rtol``/``atol``, on the state and, by CVODES' separate
   quadrature error test, on the quadratures). One integrator call covers a
@@ -61,7 +73,9 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from cargo_opt.hybrid import jit
+from cargo_opt.hybrid import jit as _jit
+from cargo_opt.hybrid.buffers import Evaluator
+from cargo_opt.hybrid.compiled import FAILURES, MAX_EVENTS, NO_OUTCOME, REACHED, ZENO, CompiledModes, Session
 from cargo_opt.hybrid.system import HybridSystem, Mode
 
 #: Status of a run that reached ``t_final``; anything else is a failure.
@@ -127,10 +141,12 @@ class SimulationResult:
     ``mode_final`` are where the run ended; ``quadratures`` the totals.
     ``status`` is ``"completed"``, ``"zeno"``, ``"max_events"``,
     ``"integrator_failure"`` or ``"no_admissible_outcome"``, and ``message``
-    says what happened, when and in which mode. ``stats`` counts windows,
-    location steps (integrations to trial times), window retries after an
-    integrator failure, events and integrator calls, and gives the wall time
-    [s].
+    says what happened, when and in which mode. ``stats`` counts events and
+    integrator calls and gives the wall time [s]; for CVODES also windows,
+    location steps (integrations to trial times) and window retries after an
+    integrator failure; for DOP853 steps, rejected steps (switch splits
+    included), right-hand-side, guard and switching-function evaluations and
+    switch splits.
     """
 
     t: np.ndarray
@@ -172,26 +188,32 @@ class SimulationResult:
 class Simulator:
     """Event-driven simulator of one hybrid system with fixed integrator settings.
 
-    Holds one CVODES integrator per mode (over ``points_per_window``
-    intervals; windows and location trials differ only in the interval
-    length, a parameter), built on first use, so that repeated runs with any
-    p, x0 and horizon reuse them.
+    With ``method="dop853"`` (default) it holds the system's compiled library
+    (:meth:`compiled_modes`, built or loaded on the first run); with
+    ``"adams"``/``"bdf"`` one CVODES integrator per mode (over
+    ``points_per_window`` intervals; windows and location trials differ only
+    in the interval length, a parameter), built on first use. Either way
+    repeated runs with any p, x0 and horizon reuse them.
 
-    ``rtol``/``atol`` are CVODES' relative and absolute tolerances (state and
-    quadratures); ``points_per_window`` is the number of grid intervals per
+    ``rtol``/``atol`` are the relative and absolute tolerances of the state
+    and the quadratures (the error control of DOP853, CVODES' tolerances);
+    ``points_per_window`` is the number of grid intervals per
     integrator call, at each of which the guards are checked (120 by
     default: with its many divisors, a window on an output lattice can cover
     nearly any whole number of lattice intervals up to 120, and fewer
     windows mean fewer CVODES restarts, ~90 µs each on a Cargo run, while a
-    grid point costs ~0.5 µs); ``method`` is
-    ``"adams"`` (Adams–Moulton with functional iteration: cheapest for
+    grid point costs ~0.5 µs; for DOP853 it sets the detection lattice
+    window/points_per_window); ``method`` is ``"dop853"`` (compiled, see
+    :mod:`cargo_opt.hybrid.compiled`; falls back to ``"adams"`` without the
+    JIT), ``"adams"`` (Adams–Moulton with functional iteration: cheapest for
     non-stiff mechanics, the Cargo flows included, about 2.5× faster than BDF
     there) or ``"bdf"`` (BDF with Newton iteration, for stiff flows, where
     Adams fails or crawls); ``max_num_steps`` caps CVODES steps per call and
     the minimum step (1e-14 of a grid interval) makes a flow that blows up
-    fail fast instead of stalling.
+    fail fast instead of stalling (for DOP853: steps per ``window`` of
+    integration).
 
-    ``jit`` selects compiled evaluation of the flows, quadrature rates, guards
+    ``jit`` (CVODES path) selects compiled evaluation of the flows, quadrature rates, guards
     and outcome maps (see :mod:`cargo_opt.hybrid.jit`: C code generated by CasADi,
     compiled by gcc, cached on disk across processes; the nudges, a few dozen
     calls per run, stay on the virtual machine): ``True`` compiles all of
@@ -210,22 +232,42 @@ class Simulator:
     JIT_MIN_INSTRUCTIONS = 200
 
     def __init__(self, system: HybridSystem, *, rtol: float = 1e-10, atol: float = 1e-12,
-                 points_per_window: int = 120, method: str = "adams", max_num_steps: int = 20000,
+                 points_per_window: int = 120, method: str = "dop853", max_num_steps: int = 20000,
                  jit: bool | None = None):
-        if method not in ("adams", "bdf"):
-            raise ValueError(f"method must be 'adams' or 'bdf', not {method!r}")
+        if method not in METHODS:
+            raise ValueError(f"method must be one of {', '.join(map(repr, METHODS))}, not {method!r}")
         if points_per_window < 1:
             raise ValueError("points_per_window must be at least 1")
         self.system = system
         self.rtol, self.atol = rtol, atol
         self.points_per_window = int(points_per_window)
         self.method = method
+        self._modes: CompiledModes | None = None
+        if method == "dop853" and (jit is False or not _jit.enabled()):
+            self.method = "adams"  # compiled integration needs the compiler: CVODES on the virtual machine
         self.max_num_steps = int(max_num_steps)
         self.jit = jit
         self._integrators: dict = {}  # mode, or (mode, intervals) when not points_per_window
         self._guards: dict[tuple, ca.Function] = {}  # guard, nudge and outcome Functions
-        self._evaluators: dict[tuple, _Evaluator] = {}
+        self._evaluators: dict[tuple, Evaluator] = {}
         self.compiled: set[str] = set()  # names of the Functions evaluated by compiled code
+
+    def compiled_modes(self) -> CompiledModes | None:
+        """The system's compiled library (method "dop853"), built or loaded on first use.
+
+        None after a failed build, which falls back to CVODES (``method``
+        becomes "adams") with one logged warning.
+        """
+        if self._modes is None and self.method == "dop853":
+            try:
+                self._modes = CompiledModes(self.system)
+                self.compiled.add("modes")
+            except Exception as err:  # noqa: BLE001 - any failure falls back to CVODES
+                _jit.stats["failed"] += 1
+                _jit._warn(f"compiled integration of {self.system.name!r} failed, using CVODES instead "
+                           f"({type(err).__name__}: {str(err).strip().splitlines()[-1] if str(err) else ''})")
+                self.method = "adams"
+        return self._modes
 
     def directions(self, mode: str) -> tuple[np.ndarray, np.ndarray]:
         """(two-sided flags, directions) of the guards of ``mode``, as arrays (cached)."""
@@ -242,11 +284,11 @@ class Simulator:
         ``hot`` Functions (evaluated thousands of times per run) get optimised
         code (``jit.FLAGS``), the others code that compiles fast (``jit.LIGHT_FLAGS``).
         """
-        if self.jit is False or not jit.enabled():
+        if self.jit is False or not _jit.enabled():
             return function
         if self.jit is None and function.n_instructions() < self.JIT_MIN_INSTRUCTIONS:
             return function
-        compiled = jit.compile_function(function, jit.FLAGS if hot else jit.LIGHT_FLAGS, options=options or None)
+        compiled = _jit.compile_function(function, _jit.FLAGS if hot else _jit.LIGHT_FLAGS, options=options or None)
         if compiled is not function:
             self.compiled.add(function.name())
         return compiled
@@ -342,21 +384,21 @@ class Simulator:
                 ["t", "x", "p"], ["admissibility", "resets"], {"cse": True}), hot=False)
         return self._guards[key]
 
-    def evaluator(self, kind: str, mode: str, n: int = 1, rates: bool = False) -> _Evaluator:
+    def evaluator(self, kind: str, mode: str, n: int = 1, rates: bool = False) -> Evaluator:
         """Cached numpy evaluator of ``integrator(mode, n)`` ("flow"), ``nudge(mode)``, ``guards(mode, n, rates)``
         or ``outcomes(mode, n)`` ("outcomes", n the guard index)."""
         key = (kind, mode, n, rates)
         if key not in self._evaluators:
             if kind == "flow":  # n: the number of intervals
-                self._evaluators[key] = _Evaluator(self.integrator(mode, n), ("x0", "p"), ("xf", "qf"))
+                self._evaluators[key] = Evaluator(self.integrator(mode, n), ("x0", "p"), ("xf", "qf"))
             elif kind == "nudge":
-                self._evaluators[key] = _Evaluator(self.nudge(mode), ("t", "x", "p", "delta"), ("x_next", "dq"))
+                self._evaluators[key] = Evaluator(self.nudge(mode), ("t", "x", "p", "delta"), ("x_next", "dq"))
             elif kind == "outcomes":
-                self._evaluators[key] = _Evaluator(self.outcomes(mode, n), ("t", "x", "p"),
+                self._evaluators[key] = Evaluator(self.outcomes(mode, n), ("t", "x", "p"),
                                                    ("admissibility", "resets"))
             else:
                 outputs = ("values", "rates") if rates else ("values",)
-                self._evaluators[key] = _Evaluator(self.guards(mode, n, rates), ("t", "x", "p"), outputs)
+                self._evaluators[key] = Evaluator(self.guards(mode, n, rates), ("t", "x", "p"), outputs)
         return self._evaluators[key]
 
     def _build_integrator(self, mode: Mode, n: int) -> ca.Function:
@@ -395,9 +437,12 @@ class Simulator:
         ``p`` defaults to the system's default parameters. ``output_step`` [s]
         selects a fixed output grid (guards are then checked on a lattice that
         contains it, spaced at most window/points_per_window). ``window`` [s]
-        is the longest stretch one integrator call covers (the first window of
-        a segment is about 1.1× the mode's last duration); guards are checked
-        at points_per_window equally spaced points of each window.
+        is the longest stretch one integrator call covers (CVODES; the first
+        window of a segment is about 1.1× the mode's last duration), guards
+        being checked at points_per_window equally spaced points of each
+        window; for DOP853 it is the longest step, guards being checked at
+        every step end and on the lattice of spacing at most
+        window/points_per_window.
         ``event_time_tol`` [s] bounds the error of each located event time
         relative to the computed trajectory (the trajectory itself carries the
         integration error set by rtol/atol). The run stops with status
@@ -418,10 +463,17 @@ class Simulator:
         if min(window, event_time_tol, zeno_window) <= 0 or (output_step is not None and output_step <= 0):
             raise ValueError("window, event_time_tol, zeno_window and output_step must be positive")
         n = self.points_per_window
-        grid = _FreeGrid(t_final, n) if output_step is None else _FixedGrid(t0, t_final, output_step, window / n, n)
+        grid = (_FreeGrid(t0, t_final, n, window / n) if output_step is None
+                else _FixedGrid(t0, t_final, output_step, window / n, n))
         settings = _Settings(window, max_events, event_time_tol, zeno_events, zeno_window, guard_zero_tol)
+        modes = self.compiled_modes()
+        if modes is not None:
+            return _run_compiled(self, modes, grid, settings, p, float(t0), x0, mode, float(t_final))
         return _Run(self, grid, settings, p).execute(float(t0), x0, mode, float(t_final))
 
+
+#: Integration methods: compiled DOP853 (default), CVODES Adams–Moulton or BDF.
+METHODS = ("dop853", "adams", "bdf")
 
 _SIMULATORS: dict[int, dict[tuple, Simulator]] = {}
 
@@ -448,62 +500,21 @@ def simulator_for(system: HybridSystem, **options) -> Simulator:
 def simulate(system: HybridSystem, x0, mode: str, t_final: float, p=None, *, t0: float = 0.0,
              rtol: float = 1e-10, atol: float = 1e-12, output_step: float | None = None,
              max_events: int = 10000, event_time_tol: float = 1e-10, window: float = 0.5,
-             points_per_window: int = 120, method: str = "adams", max_num_steps: int = 20000,
+             points_per_window: int = 120, method: str = "dop853", max_num_steps: int = 20000,
              jit: bool | None = None,
              zeno_events: int = 50, zeno_window: float = 1e-6, guard_zero_tol: float = 1e-9) -> SimulationResult:
     """Simulate ``system`` from ``x0`` in ``mode`` over [t0, t_final] [s]; see :meth:`Simulator.run`.
 
-    The integrators are cached per system and (rtol, atol, points_per_window,
-    method, max_num_steps, jit), so repeated calls cost no rebuilding.
+    ``method``: ``"dop853"`` (compiled, default), ``"adams"`` or ``"bdf"``
+    (CVODES), see :class:`Simulator`. The integrators are cached per system
+    and (rtol, atol, points_per_window, method, max_num_steps, jit), so
+    repeated calls cost no rebuilding.
     """
     sim = simulator_for(system, rtol=rtol, atol=atol, points_per_window=points_per_window, method=method,
                         max_num_steps=max_num_steps, jit=jit)
     return sim.run(x0, mode, t_final, p, t0=t0, output_step=output_step, window=window, max_events=max_events,
                    event_time_tol=event_time_tol, zeno_events=zeno_events, zeno_window=zeno_window,
                    guard_zero_tol=guard_zero_tol)
-
-
-# --------------------------------------------------------------------------- numpy evaluation
-
-
-class _Evaluator:
-    """Evaluates a CasADi Function on numpy arrays through its buffer interface.
-
-    ``Function.call`` converts each numpy argument to a DM and each result
-    back (tens of µs per call, comparable to integrating a short interval);
-    the buffer interface reads and writes preallocated arrays in place.
-    Arguments are given in the order of ``inputs`` (names), results come back
-    as fresh arrays of the outputs' shapes, in the order of ``outputs``; the
-    inputs not named are zero/empty. All used inputs and outputs must be dense.
-    """
-
-    def __init__(self, function: ca.Function, inputs: tuple[str, ...], outputs: tuple[str, ...]):
-        self.function = function
-        self.buffer, self.trigger = function.buffer()
-        self.inputs = [self._bind(function.sparsity_in(name), self.buffer.set_arg, function.index_in(name))
-                       for name in inputs]
-        self.outputs = [self._bind(function.sparsity_out(name), self.buffer.set_res, function.index_out(name))
-                        for name in outputs]
-        # per input: a flat view (column-major order, for scalars and vectors) and a (rows × columns) view
-        self._targets = [(array.reshape(-1), array.T) for array in self.inputs]
-
-    @staticmethod
-    def _bind(sparsity: ca.Sparsity, setter, index: int) -> np.ndarray:
-        if not sparsity.is_dense():
-            raise ValueError(f"buffer evaluation needs dense arguments, got {sparsity.dim()} with "
-                             f"{sparsity.nnz()} nonzeros")
-        array = np.zeros((sparsity.size2(), sparsity.size1()))  # CasADi stores column-major
-        setter(index, memoryview(array))
-        return array
-
-    def __call__(self, *values) -> list[np.ndarray]:
-        for (flat, matrix), value in zip(self._targets, values):
-            if np.ndim(value) <= 1:
-                flat[:] = value
-            else:
-                matrix[...] = value
-        self.trigger()
-        return [array.T.copy() for array in self.outputs]
 
 
 # --------------------------------------------------------------------------- window grids
@@ -531,8 +542,15 @@ class _FreeGrid:
 
     records_events = True
 
-    def __init__(self, t_final: float, n: int):
-        self.t_final, self.n = t_final, n
+    def __init__(self, t0: float, t_final: float, n: int, detect_step: float):
+        self.t0, self.t_final, self.n, self.detect_step = t0, t_final, n, detect_step
+
+    def lattice(self) -> tuple[np.ndarray, np.ndarray]:
+        """(times, output flags) of the compiled integrator: t0 + k·detect_step and t_final, all output."""
+        count = max(0, math.ceil((self.t_final - self.t0) / self.detect_step - 1e-9))
+        times = self.t0 + self.detect_step * np.arange(1, count + 1)
+        times = np.append(times[times < self.t_final], self.t_final)
+        return times, np.ones(times.size, dtype=bool)
 
     def next_window(self, t: float, length: float, at_most: bool = False) -> _Window:
         """The window of about ``length`` [s] starting at ``t`` (``at_most``: see _FixedGrid)."""
@@ -578,6 +596,10 @@ class _FixedGrid:
 
     def _is_output(self, j):
         return (j % self.m == 0) | (j == len(self.times) - 1)
+
+    def lattice(self) -> tuple[np.ndarray, np.ndarray]:
+        """(times, output flags) of the compiled integrator: the lattice and its output points."""
+        return self.times, self._is_output(np.arange(len(self.times)))
 
     def next_window(self, t: float, length: float, at_most: bool = False) -> _Window:
         """The window of about ``length`` [s] starting at ``t`` (t0 ≤ t < t_final).
@@ -869,36 +891,16 @@ class _Run:
         self._check_event_limits(point.t)
         return fires
 
-    def _select_outcome(self, index: int, guard, point: _Point, tol: float = 1e-10):
-        """(outcome, post-event state): the first outcome whose admissibility entries are all ≥ −tol.
-
-        As :meth:`HybridSystem.select_outcome` (same rule, tolerance and
-        message), from one evaluation of all outcomes' admissibility and resets.
-        """
-        admissibility, resets = self.sim.evaluator("outcomes", self.mode, index)(point.t, point.x, self.p)
-        admissibility = admissibility.ravel()
-        start, worst = 0, []
-        for k, outcome in enumerate(guard.outcomes):
-            if outcome.admissible is None:
-                return outcome, resets[:, k].copy()
-            size = outcome.admissible.numel_out(0)
-            values = admissibility[start:start + size]
-            start += size
-            if np.all(values >= -tol):
-                return outcome, resets[:, k].copy()
-            worst.append(f"{outcome.label or outcome.target}: min {values.min():.3e}")
-        raise _Stop("no_admissible_outcome", f"in mode {self.mode!r}: guard {guard.kind!r}: no admissible outcome "
-                                             f"at t={point.t:.9g} ({'; '.join(worst)})")
+    def _select_outcome(self, index: int, guard, point: _Point):
+        """(outcome, post-event state), see :func:`_choose_outcome`."""
+        return _choose_outcome(self.sim, self.mode, index, point.t, point.x, self.p)
 
     def _check_event_limits(self, t: float):
         """Stop on Zeno (zeno_events events within zeno_window seconds) or after max_events."""
         recent = self.recent_events
         recent.append(t)
         if len(recent) == recent.maxlen and recent[-1] - recent[0] <= self.settings.zeno_window:
-            last = self.events[-1]
-            raise _Stop("zeno", f"Zeno/chattering: {len(recent)} events within {recent[-1] - recent[0]:.3g} s "
-                                f"up to t = {t:.12g} s (last: {last.kind!r}, {last.mode_before!r} -> "
-                                f"{last.mode_after!r})")
+            raise _Stop("zeno", _zeno_message(list(recent), self.events[-1]))
         if len(self.events) >= self.settings.max_events:
             raise _Stop("max_events", f"max_events = {self.settings.max_events} reached at t = {t:.12g} s")
 
@@ -1074,6 +1076,95 @@ class _Run:
             q=np.concatenate(self.out_q), events=self.events, segments=self.segments,
             t_final=final.t_end, x_final=final.x_end, mode_final=final.mode, quadrature_names=names,
             quadratures=dict(zip(names, self.q_done.tolist())), status=status, message=message, stats=self.stats)
+
+
+def _choose_outcome(sim: Simulator, mode: str, index: int, t: float, x: np.ndarray, p: np.ndarray,
+                    tol: float = 1e-10):
+    """(outcome, post-event state): the first outcome whose admissibility entries are all ≥ −tol.
+
+    As :meth:`HybridSystem.select_outcome` (same rule, tolerance and
+    message), from one evaluation of all outcomes' admissibility and resets;
+    raises _Stop("no_admissible_outcome") when none holds.
+    """
+    guard = sim.system.modes[mode].guards[index]
+    admissibility, resets = sim.evaluator("outcomes", mode, index)(t, x, p)
+    admissibility = admissibility.ravel()
+    start, worst = 0, []
+    for k, outcome in enumerate(guard.outcomes):
+        if outcome.admissible is None:
+            return outcome, resets[:, k].copy()
+        size = outcome.admissible.numel_out(0)
+        values = admissibility[start:start + size]
+        start += size
+        if np.all(values >= -tol):
+            return outcome, resets[:, k].copy()
+        worst.append(f"{outcome.label or outcome.target}: min {values.min():.3e}")
+    raise _Stop("no_admissible_outcome", f"in mode {mode!r}: guard {guard.kind!r}: no admissible outcome "
+                                         f"at t={t:.9g} ({'; '.join(worst)})")
+
+
+def _zeno_message(recent: list[float], last: Event) -> str:
+    return (f"Zeno/chattering: {len(recent)} events within {recent[-1] - recent[0]:.3g} s up to t = "
+            f"{recent[-1]:.12g} s (last: {last.kind!r}, {last.mode_before!r} -> {last.mode_after!r})")
+
+
+def _run_compiled(sim: Simulator, modes: CompiledModes, grid, settings: _Settings, p: np.ndarray, t0: float,
+                  x0: np.ndarray, mode: str, t_end: float) -> SimulationResult:
+    """One run by the compiled library (method "dop853"): a single C call, its event log turned into the result."""
+    wall = time.perf_counter()
+    system, names, nx = sim.system, modes.mode_names, sim.system.nx
+    lattice, output = grid.lattice()
+    session = Session(modes, p, lattice, output, record_events=grid.records_events, rtol=sim.rtol, atol=sim.atol,
+                      event_tol=settings.event_time_tol, hmax=settings.window, eps=settings.guard_zero_tol,
+                      max_steps=sim.max_num_steps, max_events=settings.max_events,
+                      zeno_events=settings.zeno_events, zeno_window=settings.zeno_window)
+    code = session.run(mode, t0, x0)
+    c = session.call
+    events, segments = [], []
+    start_t, start_x = t0, x0
+    for times, guards, before, after, chosen, x_before, x_after, quadratures in session.log:
+        for k in range(times.size):
+            mode_before = names[before[k]]
+            guard = system.modes[mode_before].guards[guards[k]]
+            outcome = guard.outcomes[chosen[k]]
+            t = float(times[k])
+            segments.append(Segment(mode_before, start_t, t, start_x, x_before[k], quadratures[k]))
+            events.append(Event(t, guard.kind, int(guards[k]), mode_before, outcome.target,
+                                outcome.label or outcome.target, x_before[k], x_after[k]))
+            start_t, start_x = t, x_after[k]
+    final_mode, t_final = names[c.mode], float(c.t)
+    x_final, q_final = session.y[:nx].copy(), session.y[nx:].copy()
+    segments.append(Segment(final_mode, start_t, t_final, start_x, x_final, q_final))
+    if code == REACHED:
+        status, message = COMPLETED, f"reached t_final = {t_end:.12g} s"
+    elif code == ZENO:
+        recent = [e.time for e in events[-settings.zeno_events:]]
+        status, message = "zeno", _zeno_message(recent, events[-1])
+    elif code == MAX_EVENTS:
+        status, message = "max_events", f"max_events = {settings.max_events} reached at t = {t_final:.12g} s"
+    elif code == NO_OUTCOME:
+        try:
+            _choose_outcome(sim, final_mode, c.guard, t_final, x_final, p)
+            raise AssertionError("the compiled and the CasADi outcome choices disagree")  # pragma: no cover
+        except _Stop as stop:
+            status, message = stop.status, str(stop)
+    else:
+        status, message = "integrator_failure", (f"integrator failed in mode {final_mode!r} at t = {t_final:.12g} s: "
+                                                 f"{FAILURES.get(code, code)}")
+    rows = session.rows
+    labels = np.array(names, dtype=object)
+    names_q = system.quadrature_names
+    q_total = session.q_offset + q_final
+    stats = {"integrator_calls": len(session.log) or 1, **session.stats, "events": len(events),
+             "wall_time": time.perf_counter() - wall}
+    return SimulationResult(
+        t=np.concatenate([r[0] for r in rows]) if rows else np.zeros(0),
+        x=np.concatenate([r[1] for r in rows]) if rows else np.zeros((0, nx)),
+        mode=labels[np.concatenate([r[3] for r in rows])].tolist() if rows else [],
+        q=np.concatenate([r[2] for r in rows]) if rows else np.zeros((0, len(names_q))),
+        events=events, segments=segments, t_final=t_final, x_final=x_final, mode_final=final_mode,
+        quadrature_names=names_q, quadratures=dict(zip(names_q, q_total.tolist())), status=status, message=message,
+        stats=stats)
 
 
 # --------------------------------------------------------------------------- Hermite cubics
