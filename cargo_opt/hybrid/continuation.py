@@ -255,8 +255,10 @@ class _Continuation:
     """State of one continuation run (see :func:`continue_orbit`)."""
 
     def __init__(self, system: HybridSystem, parameter: str, stop: float, options: ContinuationOptions,
-                 redetect: Callable[[ShootingResult, np.ndarray], ShootingResult] | None):
+                 redetect: Callable[[ShootingResult, np.ndarray], ShootingResult] | None,
+                 progress: Callable[[BranchPoint], None] | None = None):
         self.system, self.parameter, self.stop, self.options = system, parameter, float(stop), options
+        self.progress = progress
         self.index = system.parameter_names.index(parameter)
         self.redetect = redetect or (lambda orbit, p: redetect_by_simulation(system, orbit, p, options))
         self.points: list[BranchPoint] = []
@@ -290,6 +292,8 @@ class _Continuation:
         if self.points:
             self.compare(self.points[-1], point)
         self.points.append(point)
+        if self.progress is not None:
+            self.progress(point)
         return point
 
     # -- events between two accepted points
@@ -459,11 +463,14 @@ class _Continuation:
 
 def continue_orbit(system: HybridSystem, orbit: ShootingResult, parameter: str, stop: float,
                    options: ContinuationOptions | None = None,
-                   redetect: Callable[[ShootingResult, np.ndarray], ShootingResult] | None = None) -> Branch:
+                   redetect: Callable[[ShootingResult, np.ndarray], ShootingResult] | None = None,
+                   progress: Callable[[BranchPoint], None] | None = None) -> Branch:
     """Continue the converged ``orbit`` in ``parameter`` from its value in ``orbit.p`` towards ``stop``.
 
     ``redetect(last_orbit, p)`` finds the orbit past a mode-sequence
-    boundary (default :func:`redetect_by_simulation`). Raises ``ValueError``
+    boundary (default :func:`redetect_by_simulation`). ``progress(point)``,
+    if given, is called after each accepted point (the first: the starting
+    orbit), e.g. to show a progress bar. Raises ``ValueError``
     when the starting orbit is not converged or the parameter is unknown.
     """
     if not orbit.success:
@@ -471,7 +478,7 @@ def continue_orbit(system: HybridSystem, orbit: ShootingResult, parameter: str, 
     if parameter not in system.parameter_names:
         raise ValueError(f"{system.name}: unknown parameter {parameter!r}; known: "
                          f"{', '.join(system.parameter_names)}")
-    return _Continuation(system, parameter, stop, options or ContinuationOptions(), redetect).run(orbit)
+    return _Continuation(system, parameter, stop, options or ContinuationOptions(), redetect, progress).run(orbit)
 
 
 # --------------------------------------------------------------------------- re-detection and descriptions
