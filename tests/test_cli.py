@@ -412,7 +412,9 @@ def test_every_shipped_problem_runs_in_its_quick_form(problem, capsys, tmp_path)
     expected = {"natural_frequency": ["table.csv"], "simulation": ["steps.csv", "cycles.csv"],
                 "running_map": ["map.jsonl", "map.csv", "map.npz", "patterns.png", "tcot.png", "speed.png"],
                 "orbit": ["orbit.csv", "orbit.npz", "orbit.png", "multipliers.png"],
-                "floquet": ["floquet.npz", "orbit.csv", "multipliers.png", "convergence.png"]}
+                "floquet": ["floquet.npz", "orbit.csv", "multipliers.png", "convergence.png"],
+                "continuation": ["branch.csv", "branch.npz", "bifurcation.png", "branch_moduli.png",
+                                 "branch_multipliers.png"]}
     for name in expected[result["kind"]]:
         assert (tmp_path / problem.stem / name).exists(), name
     report = (tmp_path / problem.stem / "report.md").read_text()

@@ -12,6 +12,7 @@ from cargo_opt.problems.loader import Problem, load_parameters, load_problem, ou
 from cargo_opt.problems.registry import ProblemKind, Solved, get_kind, kinds, register
 from cargo_opt.problems import natural_frequency, running_map, simulation  # noqa: F401  (register the kinds)
 from cargo_opt.problems import floquet, orbit  # noqa: F401  (register the kinds)
+from cargo_opt.problems import continuation  # noqa: F401  (register the kind)
 
 __all__ = ["Problem", "ProblemError", "ProblemKind", "Solved", "get_kind", "kinds", "load_parameters",
            "load_problem", "output_directory", "register", "solve"]

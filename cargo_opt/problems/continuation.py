@@ -1,0 +1,284 @@
+"""Problem kind ``continuation``: a gait followed in one parameter, with its bifurcations.
+
+Keys: those of the ``orbit`` kind for the starting gait (``payload``,
+``amplitude``, ``frequency``, ``harmonics``, ``protocol``, ``shooting``),
+then ``parameter``, the model parameter to continue in (the actuation's
+amplitude [N m] or frequency [Hz], or a design parameter: payload_mass
+[kg], spring_stiffness [N m/rad], foot_radius [m], hip_damping, friction_coefficient;
+with ``harmonics``, ``amplitude`` is the Fourier model's sin_1), ``to``, the
+value to continue to, or a list of two, one below and one above the
+starting value, to continue both ways, and the ``continuation`` section
+(steps and limits of :class:`~cargo_opt.hybrid.continuation.ContinuationOptions`,
+its defaults). The starting gait is found as by the ``orbit`` kind, then
+:func:`~cargo_opt.hybrid.continuation.continue_orbit` follows it towards each
+target (pseudo-arclength through folds; stability changes, folds and
+mode-sequence changes located; past a sequence change the new sequence is
+re-detected by simulation).
+
+Writes ``result.json`` (the starting gait; per direction its status,
+message, points — parameter, exact metrics, spectral radius, stability,
+multipliers, mode sequence, residual — and events, each with a one-phrase
+``what``; the checks; provenance), ``branch.csv`` (one row per point),
+``branch.npz`` (the same per point, with every multiplier), the figures
+``bifurcation`` (speed and TCOT against the parameter), ``branch_moduli``
+(|μ| along the branch) and ``branch_multipliers`` (the complex plane) and
+``report.md`` with the events as a table: what happens where. Its checks:
+the starting gait was found (residual and sequence), and every point of
+the branch meets the residual bound with a consistent mode sequence. A
+direction that ends before its target (the gait stops existing, or turns
+into a motion of another period) is a result, reported as information; a
+starting gait that cannot be found is a failure (exit 3).
+
+``to`` is checked against the parameter's accepted range and the starting
+value when the problem is solved (it depends on ``parameter``), before any
+computation, as one message with file, line and key.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from cargo_opt.analysis.gait import Gait, orbit_metrics
+from cargo_opt.hybrid.continuation import Branch, BranchPoint, ContinuationOptions, continue_orbit
+from cargo_opt.models.cargo.actuation import SineTorque
+from cargo_opt.models.cargo.model import DESIGN_PARAMETERS, CargoModel
+from cargo_opt.problems.common import AMPLITUDE, FREQUENCY, parameter_number
+from cargo_opt.problems.loader import Problem
+from cargo_opt.problems.orbit import GAIT_KEYS, find_problem_gait, gait_title, orbit_checks, shooting_options
+from cargo_opt.problems.provenance import provenance, provenance_lines
+from cargo_opt.problems.registry import ProblemKind, Solved, register
+from cargo_opt.problems.schema import Cursor, Key, Number, Record, Spec, Text
+from cargo_opt.problems.source import read_document
+from cargo_opt.report.arrays import write_npz
+from cargo_opt.report.bifurcation import plot_bifurcation, plot_branch_moduli, plot_branch_plane
+from cargo_opt.report.branch_summary import (BranchRun, branch_arrays, branch_markdown, branch_text,
+                                             direction_record, write_branch_csv)
+from cargo_opt.report.jsonfile import write_json
+from cargo_opt.report.markdown import Check, embedded_figures, write_report
+from cargo_opt.report.orbit_summary import gait_markdown, gait_record, gait_text
+
+#: The parameters a gait can be continued in, each with its accepted values (unit and range).
+PARAMETER_SPECS = {**{name: {"amplitude": AMPLITUDE, "frequency": FREQUENCY}[name]
+                      for name in SineTorque().parameter_names},
+                   **{name: parameter_number(name) for name in DESIGN_PARAMETERS}}
+
+
+
+def parameter_unit(name: str) -> str:
+    """The unit of a continued parameter for labels (empty for ratios, written "-" in the parameter table)."""
+    unit = PARAMETER_SPECS[name].unit
+    return "" if unit == "-" else unit
+
+
+_OPTIONS = ContinuationOptions()
+_POSITIVE = Number(low=0.0, low_open=True)
+
+
+class Targets(Spec):
+    """``to``: one number, or a list of two different numbers; normalised to a list."""
+
+    expected = "a number, or a list of two numbers (one below, one above the starting value: both ways)"
+
+    def matches(self, value: Any) -> bool:
+        return not isinstance(value, dict)
+
+    def check(self, value: Any, at: Cursor) -> list[float]:
+        if not isinstance(value, list):
+            return [Number().check(value, at)]
+        if len(value) != 2:
+            raise at.error(f"expected {self.expected}, got a list of {len(value)}")
+        targets = [Number().check(v, at.child(i)) for i, v in enumerate(value)]
+        if targets[0] == targets[1]:
+            raise at.child(1).error(f"expected a value other than the first, {targets[0]:g}")
+        return targets
+
+    def json_schema(self) -> dict[str, Any]:
+        return {"anyOf": [{"type": "number"},
+                          {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2}]}
+
+
+def _steps(values: dict[str, Any], at: Cursor) -> dict[str, Any]:
+    if values["step"] < values["min_step"]:
+        raise at.child("step").error(f"expected at least min_step = {values['min_step']:g}, got {values['step']:g}")
+    if values["step"] > values["max_step"]:
+        raise at.child("step").error(f"expected at most max_step = {values['max_step']:g}, got {values['step']:g}")
+    return values
+
+
+CONTINUATION = Record({
+    "step": Key(_POSITIVE, "first arclength step, scaled: a fraction of the parameter's scale max(|start|, "
+                "|to − start|) (the step also moves the orbit's unknowns)", default=_OPTIONS.step),
+    "min_step": Key(_POSITIVE, "least step: below it the branch ends where the corrector keeps failing",
+                    default=_OPTIONS.min_step),
+    "max_step": Key(_POSITIVE, "largest step (after growth on easy corrections)", default=_OPTIONS.max_step),
+    "max_points": Key(Number(low=2, integer=True), "points per direction at most", default=_OPTIONS.max_points),
+    "redetect_periods": Key(Number(low=1, integer=True), "forcing periods simulated past a mode-sequence change "
+                            "to find the gait that follows", default=_OPTIONS.redetect_periods),
+}, convert=_steps)
+
+
+# --------------------------------------------------------------------------- input the schema cannot check
+
+
+def model_parameter(problem: Problem) -> str:
+    """The name of the continued parameter in the model (``amplitude`` is sin_1 of a Fourier torque)."""
+    name = problem.data["parameter"]
+    return "sin_1" if name == "amplitude" and problem.data["harmonics"] else name
+
+
+def start_value(problem: Problem) -> float:
+    """The continued parameter's value at the starting gait (the gait keys, else the model parameters)."""
+    data = problem.data
+    gait = {"payload_mass": data["payload"], "amplitude": data["amplitude"], "frequency": data["frequency"]}
+    name = data["parameter"]
+    return float(gait[name] if name in gait else problem.parameters.as_dict()[name])
+
+
+def _targets_cursor(problem: Problem) -> Cursor:
+    """Where ``to`` is written: in the quick section for a quick form that sets it, else at the top."""
+    document = read_document(problem.file)
+    quick = document.data.get("quick") if isinstance(document.data, dict) else None
+    base = ("quick",) if problem.quick and isinstance(quick, dict) and "to" in quick else ()
+    return Cursor(document, base + ("to",))
+
+
+def checked_targets(problem: Problem) -> list[float]:
+    """``to``, checked against the parameter's range and the starting value (a ProblemError if not)."""
+    targets, start, name = problem.data["to"], start_value(problem), problem.data["parameter"]
+    spec, unit = PARAMETER_SPECS[name], parameter_unit(name)
+    at = _targets_cursor(problem)
+    written = at.document.data
+    for key in at.path:
+        written = written[key]
+    for i, target in enumerate(targets):
+        here = at.child(i) if isinstance(written, list) else at
+        spec.check(target, here)
+        if target == start:
+            raise here.error(f"expected a value other than the starting {name} = {start:g} {unit}".rstrip())
+    if len(targets) == 2 and (targets[0] - start) * (targets[1] - start) > 0:
+        raise at.error(f"expected one value below and one above the starting {name} = {start:g} {unit}".rstrip()
+                       + f" to continue both ways, got {targets[0]:g} and {targets[1]:g}")
+    return targets
+
+
+# --------------------------------------------------------------------------- running the directions
+
+
+def _progress_bar(start: float, target: float, unit: str, name: str):
+    """A bar on stderr (terminals only) of the distance covered towards ``target``, with points and value."""
+    total = abs(target - start)
+    bar = tqdm(total=total, desc=f"continuation to {target:g} {unit}".rstrip(), file=sys.stderr,
+               disable=not sys.stderr.isatty(), dynamic_ncols=True,
+               bar_format="{desc}: {percentage:3.0f}%|{bar}| [{elapsed}]{postfix}")
+    points: list[BranchPoint] = []
+
+    def progress(point: BranchPoint) -> None:
+        points.append(point)
+        bar.n = min(abs(point.parameter - start), total)
+        bar.set_postfix_str(f"{len(points)} points, {name} = {point.parameter:.6g}")
+
+    return bar, points, progress
+
+
+def run_direction(model: CargoModel, gait: Gait, problem: Problem, target: float,
+                  options: ContinuationOptions) -> BranchRun:
+    """The branch from the starting gait towards ``target``, with each point's exact metrics.
+
+    A CasADi failure inside the continuation ends the direction with status
+    ``"failed"`` and the points accepted before it.
+    """
+    name, unit = model_parameter(problem), parameter_unit(problem.data["parameter"])
+    bar, points, progress = _progress_bar(start_value(problem), target, unit, name)
+    try:
+        branch = continue_orbit(model.system, gait.orbit, name, target, options, progress=progress)
+    except RuntimeError as err:
+        branch = Branch(name, points, [], "failed", f"the continuation stopped on an error: {err}")
+    finally:
+        bar.close()
+    return BranchRun(target, branch, [orbit_metrics(model, p.orbit) for p in branch.points])
+
+
+def branch_checks(runs: list[BranchRun], bound: float) -> list[Check]:
+    """Every point meets the residual bound and is a consistent orbit (the continuation accepts no other)."""
+    points = [p for run in runs for p in run.points]
+    if not points:
+        return []
+    worst = max(points, key=lambda p: p.orbit.residual)
+    inconsistent = [p for p in points if not p.orbit.success or p.orbit.violations]
+    changes = sum(e.kind == "sequence_change" for run in runs for e in run.branch.events)
+    return [
+        Check(f"every point of the branch meets the residual bound max |c| ≤ {bound:.1e}", worst.orbit.residual <= bound,
+              f"largest {worst.orbit.residual:.3e} (at {runs[0].branch.parameter} = {worst.parameter:.6g}) over "
+              f"{len(points)} points in {len(runs)} direction{'s' if len(runs) > 1 else ''}"),
+        Check("every point's mode sequence is consistent with the hybrid system", not inconsistent,
+              "; ".join(f"{p.parameter:.6g}: {'; '.join(p.orbit.violations) or p.orbit.status}" for p in inconsistent)
+              or f"{len(points)} points; {changes} mode-sequence change{'s' if changes != 1 else ''} located and "
+              f"re-detected by simulation"),
+    ]
+
+
+def continuation_options(data: dict[str, Any]) -> ContinuationOptions:
+    """The :class:`ContinuationOptions` of a validated problem (its ``continuation`` and ``shooting`` sections)."""
+    section = data["continuation"]
+    return ContinuationOptions(step=section["step"], min_step=section["min_step"], max_step=section["max_step"],
+                               max_points=section["max_points"], redetect_periods=section["redetect_periods"],
+                               shooting=shooting_options(data["shooting"]))
+
+
+def solve(problem: Problem, directory: Path) -> Solved:
+    """Find the starting gait, continue it towards every target and write the branch into ``directory``."""
+    targets = checked_targets(problem)
+    data, unit = problem.data, parameter_unit(problem.data["parameter"])
+    model, gait, elapsed = find_problem_gait(problem)
+    started = time.perf_counter()
+    options = continuation_options(data)
+    runs = [run_direction(model, gait, problem, target, options) for target in targets] if gait.success else []
+    continued = time.perf_counter()
+    checks = orbit_checks(gait) + branch_checks(runs, options.shooting.max_residual)
+    title, formats = f"{gait_title(problem, gait)}\ncontinued in {data['parameter']}", data["outputs"]["formats"]
+    files: list[Path] = []
+    if runs:
+        files += [write_branch_csv(runs, directory / "branch.csv", unit),
+                  write_npz(directory / "branch.npz", branch_arrays(runs)),
+                  *plot_bifurcation(runs, unit, directory / "bifurcation", formats, f"Bifurcation diagram\n{title}"),
+                  *plot_branch_moduli(runs, unit, directory / "branch_moduli", formats,
+                                      f"Non-trivial multipliers along the branch\n{title}"),
+                  *plot_branch_plane(runs, unit, directory / "branch_multipliers", formats,
+                                     f"Floquet multipliers along the branch\n{title}")]
+    record = provenance(problem, {"gait": elapsed, "continuation": continued - started,
+                                  "files_and_figures": time.perf_counter() - continued})
+    files.append(write_json(directory / "result.json", {
+        "kind": problem.kind.name, "parameter": model_parameter(problem), "unit": unit, "start": start_value(problem),
+        "start_gait": gait_record(gait, model.parameter_names),
+        "directions": [direction_record(run, unit) for run in runs],
+        "checks": [c.as_dict() for c in checks], "provenance": record}))
+    body = ["## The starting gait", *gait_markdown(gait, model.parameters.as_dict())[:3],
+            *(branch_markdown(runs, unit) if runs else [])]
+    files.append(write_report(directory, f"Continuation in {data['parameter']} ({problem.file.name})",
+                              problem.description, body, embedded_figures(files), checks, provenance_lines(record)))
+    summary = gait_text(gait, data["amplitude"], data["frequency"]).splitlines()[0]
+    if runs:
+        summary += "\n" + branch_text(runs, unit)
+    failed = [run for run in runs if run.branch.status == "failed"]
+    failure = (f"no starting gait: {gait.status}: {gait.message}" if not gait.success else
+               "; ".join(f"towards {run.target:g}: {run.branch.message}" for run in failed))
+    return Solved(summary=summary, files=tuple(files), checks=tuple(checks), failure=failure)
+
+
+KIND = register(ProblemKind(
+    name="continuation",
+    summary="one gait followed in a parameter (payload, stiffness, amplitude, ...) through folds: stability "
+            "changes, folds and mode-sequence changes located, the bifurcation diagram",
+    keys={
+        **GAIT_KEYS,
+        "parameter": Key(Text(tuple(PARAMETER_SPECS)), "the model parameter to continue in"),
+        "to": Key(Targets(), "the value to continue to, or [below, above] the start to continue both ways"),
+        "continuation": Key(CONTINUATION, "steps and limits of the pseudo-arclength continuation", default=None),
+    },
+    solve=solve,
+))

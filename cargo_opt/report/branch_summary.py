@@ -1,0 +1,251 @@
+"""A continued branch of Cargo gaits as records, tables and arrays: its points, its events, its pieces.
+
+Used by the ``continuation`` problem kind. A continuation runs from one
+starting gait in one or two directions (:class:`BranchRun`: the target, the
+:class:`~cargo_opt.hybrid.continuation.Branch`, and the exact metrics of
+each point from :func:`~cargo_opt.analysis.gait.orbit_metrics`). This module
+turns the runs into result.json records, branch.csv rows and branch.npz
+arrays, and into the report's answer: what happens where along the branch
+(:func:`event_rows`) and over which parameter ranges the gait keeps one mode
+sequence and one stability verdict (:func:`pieces`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from cargo_opt.hybrid.continuation import Branch, BranchEvent, BranchPoint, describe_sequence_change
+from cargo_opt.report.orbit_summary import METRIC_UNITS, multiplier_kinds, multiplier_records
+from cargo_opt.report.tables import markdown_table, text_table, write_csv
+
+#: How a multiplier leaves (or enters) the unit circle, in the words of the events table.
+CROSSING_WORDS = {"+1": "through +1 (a saddle-node)", "-1": "through −1 (a period doubling)",
+                  "complex pair": "as a complex pair (a Neimark–Sacker bifurcation)"}
+
+#: Status of a direction -> whether it went all the way (anything else ended early: a result, not a failure).
+REACHED = "reached_stop"
+
+
+@dataclass(frozen=True)
+class BranchRun:
+    """One direction of a continuation: the parameter value aimed at, the branch, each point's metrics."""
+
+    target: float
+    branch: Branch
+    metrics: Sequence[dict[str, float]]
+
+    @property
+    def points(self) -> list[BranchPoint]:
+        return self.branch.points
+
+
+def sequence_label(point: BranchPoint) -> str:
+    """The point's modes over one period, ``roll → slip_forward → flight → slip_forward → roll``."""
+    return " → ".join(point.orbit.sequence.modes)
+
+
+def nontrivial_moduli(point: BranchPoint) -> np.ndarray:
+    """|μ| of the point's non-trivial multipliers (no trivial 1s, no zero ones of plastic impacts), descending."""
+    stability = point.stability
+    kinds = multiplier_kinds(stability)
+    return np.sort([abs(v) for v, k in zip(stability.multipliers, kinds) if k == "nontrivial"])[::-1]
+
+
+def _value(value: float, unit: str) -> str:
+    return f"{value:.6g} {unit}".rstrip()
+
+
+# --------------------------------------------------------------------------- events
+
+
+def event_anchors(branch: Branch) -> list[int]:
+    """For each event, the index of the branch point it follows (the first point of its bracket).
+
+    Events are recorded in branch order as the points are, so each is looked
+    for from the previous one's point on: the point whose parameter is the
+    bracket's first value (the nearest one, should rounding intervene).
+    """
+    values = branch.parameters
+    anchors, start = [], 0
+    for event in branch.events:
+        distance = np.abs(values[start:] - event.bracket[0])
+        start = start + int(np.argmin(distance))
+        anchors.append(start)
+    return anchors
+
+
+def _sequence_change(branch: Branch, anchor: int) -> str:
+    """What changes between the point at ``anchor`` and the next (the first of the new mode sequence)."""
+    if anchor + 1 >= len(branch.points):
+        return "the mode sequence changes"
+    old, new = branch.points[anchor].orbit.sequence, branch.points[anchor + 1].orbit.sequence
+    if old.modes == new.modes:
+        return "the gait jumps to another orbit of the same mode sequence"
+    return describe_sequence_change(old.modes, new.modes)
+
+
+def event_summary(branch: Branch, event: BranchEvent, anchor: int, unit: str) -> str:
+    """What happens, in one phrase: ``the gait loses stability as a complex pair ... at 119.1 kg``."""
+    where = f"at {branch.parameter} = {_value(event.parameter, unit)}"
+    if event.kind in ("stability_loss", "stability_gain"):
+        verb = "loses" if event.kind == "stability_loss" else "regains"
+        return f"the gait {verb} stability {where}: a multiplier crosses the unit circle " \
+               f"{CROSSING_WORDS[event.crossing]}"
+    if event.kind == "fold":
+        return f"the branch folds {where}: the gait of this mode sequence does not exist beyond it"
+    if event.kind == "sequence_change":
+        return f"{_sequence_change(branch, anchor)} {where}"
+    return f"the branch ends {where}"
+
+
+def event_record(branch: Branch, event: BranchEvent, anchor: int, unit: str) -> dict[str, Any]:
+    """The event's own record plus the one-phrase summary (``what``) and the point it follows."""
+    return {**event.as_dict(), "what": event_summary(branch, event, anchor, unit), "after_point": anchor}
+
+
+# --------------------------------------------------------------------------- records, CSV, NPZ
+
+
+def point_record(point: BranchPoint, metrics: dict[str, float]) -> dict[str, Any]:
+    """One point of result.json: parameter, metrics, stability, multipliers, mode sequence, residual."""
+    stability = point.stability
+    return {"parameter": point.parameter, **metrics, "spectral_radius": point.spectral_radius,
+            "stable": bool(stability.stable), "margin": stability.margin,
+            "multipliers": multiplier_records(stability),
+            "sequence": {"modes": list(point.orbit.sequence.modes), "description": point.orbit.sequence.describe()},
+            "residual": point.orbit.residual, "dparameter_ds": point.direction}
+
+
+def direction_record(run: BranchRun, unit: str) -> dict[str, Any]:
+    """One direction of result.json: target, status, message, points and events."""
+    branch = run.branch
+    return {"to": run.target, "status": branch.status, "message": branch.message,
+            "reached": branch.status == REACHED, "points": [point_record(p, m) for p, m in zip(run.points, run.metrics)],
+            "events": [event_record(branch, e, a, unit) for e, a in zip(branch.events, event_anchors(branch))]}
+
+
+def _column(name: str, unit: str) -> str:
+    return f"{name}_{unit.replace(' ', '').replace('/', '_per_')}" if unit else name
+
+
+def write_branch_csv(runs: Sequence[BranchRun], path: Path, unit: str) -> Path:
+    """One row per point of every direction: direction target, index along it, parameter, metrics, stability."""
+    runs = list(runs)
+    names = list(runs[0].metrics[0]) if runs and runs[0].metrics else []
+    parameter = runs[0].branch.parameter if runs else "parameter"
+    headers = ["to", "index", _column(parameter, unit), *(_column(n, METRIC_UNITS.get(n, "")) for n in names),
+               "spectral_radius", "stable", "residual", "dparameter_ds", "sequence"]
+    rows = [[repr(run.target), i, repr(p.parameter), *(repr(float(m[n])) for n in names), repr(p.spectral_radius),
+             int(p.stability.stable), repr(p.orbit.residual), repr(p.direction), sequence_label(p)]
+            for run in runs for i, (p, m) in enumerate(zip(run.points, run.metrics))]
+    return write_csv(path, headers, rows)
+
+
+def branch_arrays(runs: Sequence[BranchRun]) -> dict[str, np.ndarray]:
+    """branch.npz: per point (every direction, in order) the target, parameter, metrics, stability, and the
+    multipliers (points × states, complex, NaN-padded), their kinds, and the events."""
+    points = [(run, p, m) for run in runs for p, m in zip(run.points, run.metrics)]
+    width = max((p.stability.multipliers.size for _, p, _ in points), default=0)
+    multipliers = np.full((len(points), width), np.nan, dtype=complex)
+    kinds = np.full((len(points), width), "", dtype=object)
+    for row, (_, p, _) in enumerate(points):
+        multipliers[row, :p.stability.multipliers.size] = p.stability.multipliers
+        kinds[row, :p.stability.multipliers.size] = multiplier_kinds(p.stability)
+    names = list(points[0][2]) if points else []
+    events = [(run.target, e) for run in runs for e in run.branch.events]
+    return {
+        "to": np.array([run.target for run, _, _ in points]),
+        "parameter": np.array([p.parameter for _, p, _ in points]),
+        **{name: np.array([m[name] for _, _, m in points]) for name in names},
+        "spectral_radius": np.array([p.spectral_radius for _, p, _ in points]),
+        "stable": np.array([bool(p.stability.stable) for _, p, _ in points]),
+        "residual": np.array([p.orbit.residual for _, p, _ in points]),
+        "dparameter_ds": np.array([p.direction for _, p, _ in points]),
+        "sequence": np.array([sequence_label(p) for _, p, _ in points], dtype=str),
+        "multipliers": multipliers,
+        "multiplier_kinds": kinds.astype(str),
+        "event_to": np.array([target for target, _ in events]),
+        "event_kind": np.array([e.kind for _, e in events], dtype=str),
+        "event_parameter": np.array([e.parameter for _, e in events]),
+        "event_bracket": np.array([e.bracket for _, e in events]).reshape(-1, 2),
+    }
+
+
+# --------------------------------------------------------------------------- pieces and the report
+
+
+@dataclass(frozen=True)
+class Piece:
+    """Consecutive points of one direction with one mode sequence and one stability verdict."""
+
+    first: float
+    last: float
+    sequence: str
+    stable: bool
+    points: int
+
+
+def pieces(run: BranchRun) -> list[Piece]:
+    """The direction's points grouped into maximal runs of equal mode sequence and stability."""
+    groups: list[list[BranchPoint]] = []
+    for point in run.points:
+        key = (sequence_label(point), point.stability.stable)
+        if groups and (sequence_label(groups[-1][-1]), groups[-1][-1].stability.stable) == key:
+            groups[-1].append(point)
+        else:
+            groups.append([point])
+    return [Piece(g[0].parameter, g[-1].parameter, sequence_label(g[0]), bool(g[0].stability.stable), len(g))
+            for g in groups]
+
+
+def _direction_line(run: BranchRun, unit: str) -> str:
+    branch = run.branch
+    reached = branch.points[-1].parameter
+    how = "reached it" if branch.status == REACHED else f"ended early ({branch.status}) at {_value(reached, unit)}"
+    return (f"towards {_value(run.target, unit)}: {len(branch.points)} points, {how}: {branch.message}")
+
+
+def event_rows(runs: Sequence[BranchRun], unit: str) -> list[list[str]]:
+    """Rows of the events table: direction, where, kind, what happens, the continuation's detail."""
+    return [[_value(run.target, unit), f"{event.parameter:.6g}", event.kind.replace("_", " "),
+             event_summary(run.branch, event, anchor, unit), event.detail]
+            for run in runs for event, anchor in zip(run.branch.events, event_anchors(run.branch))]
+
+
+def piece_rows(runs: Sequence[BranchRun], unit: str) -> list[list[str]]:
+    return [[_value(run.target, unit), f"{piece.first:.6g} → {piece.last:.6g}", str(piece.points),
+             "stable" if piece.stable else "unstable", piece.sequence]
+            for run in runs for piece in pieces(run)]
+
+
+EVENT_HEADERS = ["towards", "at", "event", "what happens", "detail"]
+PIECE_HEADERS = ["towards", "range", "points", "stability", "mode sequence"]
+
+
+def branch_markdown(runs: Sequence[BranchRun], unit: str) -> list[str]:
+    """Report paragraphs: each direction's outcome (information, not a check), the events, the pieces."""
+    parameter = runs[0].branch.parameter
+    parts = ["Directions (a branch that ends before its target is a result, not a failure):\n\n"
+             + "\n".join(f"- {_direction_line(run, unit)}" for run in runs)]
+    rows = event_rows(runs, unit)
+    parts.append("## What happens along the branch\n\n" + (
+        markdown_table(EVENT_HEADERS, rows) if rows else
+        "Nothing: no stability change, fold, mode-sequence change or end between the points."))
+    parts.append(f"## Pieces of the branch ({parameter} [{unit}])\n\n" + markdown_table(PIECE_HEADERS,
+                                                                                      piece_rows(runs, unit)))
+    return parts
+
+
+def branch_text(runs: Sequence[BranchRun], unit: str, indent: str = "  ") -> str:
+    """The directions, the events (what happens where) and the pieces, for the terminal."""
+    lines = [f"{indent}{_direction_line(run, unit)}" for run in runs]
+    rows = [row[:4] for row in event_rows(runs, unit)]
+    if rows:
+        lines.append(text_table(EVENT_HEADERS[:4], rows, indent))
+    lines.append(text_table(PIECE_HEADERS, piece_rows(runs, unit), indent))
+    return "\n".join(lines)
+
