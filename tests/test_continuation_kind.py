@@ -9,8 +9,10 @@
   105 kg is the gait an independent solve (protocol run, then shooting)
   finds at 105 kg, and every point is an orbit of the residual bound whose
   multipliers the report and the arrays carry alike.
-* Events: across the payload where the flight phase vanishes (heavy) the
-  report's events table says so, at the place result.json gives.
+* Events: the continuation's progress hook sees every point; every kind
+  of event is told in words at its place in the report's table; and
+  across the payload where the flight phase vanishes (heavy) the table
+  says so, at the place result.json gives.
 * Mistakes: an unknown parameter, ``to`` outside the parameter's range or
   at the starting value, two targets on one side, steps out of order: one
   message with file, line and key, exit 2, before anything is computed.
@@ -27,9 +29,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cargo_opt.analysis.gait import find_gait
+from cargo_opt.analysis.gait import find_gait, orbit_metrics
+from cargo_opt.analysis.protocol import Protocol
 from cargo_opt.cli import main
 from cargo_opt.exit_codes import ExitCode
+from cargo_opt.hybrid.continuation import Branch, BranchEvent, ContinuationOptions, continue_orbit
+from cargo_opt.report.bifurcation import plot_bifurcation, plot_branch_moduli
+from cargo_opt.report.branch_summary import BranchRun, branch_markdown, event_anchors
 
 REPO = Path(__file__).resolve().parents[1]
 PROBLEM = REPO / "problems" / "continuation_payload_100kg.yaml"
@@ -130,28 +136,68 @@ def test_the_branch_end_is_the_gait_an_independent_solve_finds_there(quick, carg
     assert gait.stability.spectral_radius == pytest.approx(end["spectral_radius"], rel=1e-7)
 
 
-# --------------------------------------------------------------------------- events (heavy: a sequence change)
+# --------------------------------------------------------------------------- events
+
+
+@pytest.fixture(scope="module")
+def short_branch(cargo):
+    """The reference gait continued from 100 to 101 kg, and the points the progress hook saw."""
+    gait = find_gait(cargo, 100.0, 30.0, 2.6, protocol=Protocol(cycles=30, analysed=15))
+    seen = []
+    branch = continue_orbit(cargo.system, gait.orbit, "payload_mass", 101.0,
+                            ContinuationOptions(step=0.1, max_step=0.5), progress=seen.append)
+    return branch, seen, [orbit_metrics(cargo, p.orbit) for p in branch.points]
+
+
+def test_the_progress_hook_sees_every_accepted_point_in_order(short_branch):
+    branch, seen, _ = short_branch
+    assert branch.status == "reached_stop" and len(branch.points) >= 3
+    assert seen == branch.points
+
+
+def test_every_kind_of_event_is_told_in_words_at_its_place(short_branch, tmp_path):
+    points, metrics = short_branch[0].points, short_branch[2]
+    a, b, last = points[1], points[2], points[-1]
+    middle = (a.parameter + b.parameter) / 2
+    events = [BranchEvent("stability_loss", middle, (a.parameter, b.parameter), "detail 1", "complex pair"),
+              BranchEvent("fold", b.parameter, (a.parameter, b.parameter), "detail 2"),
+              BranchEvent("sequence_change", last.parameter, (last.parameter, last.parameter + 0.5), "detail 3"),
+              BranchEvent("end", last.parameter, (last.parameter, last.parameter + 0.5), "detail 4")]
+    run = BranchRun(110.0, Branch("payload_mass", points, events, "branch_ends", "it ends"), metrics)
+    assert event_anchors(run.branch) == [1, 1, len(points) - 1, len(points) - 1]
+    text = "\n".join(branch_markdown([run], "kg"))
+    assert (f"| 110 kg | {middle:.6g} | stability loss | the gait loses stability at payload_mass = {middle:.6g} kg: "
+            "a multiplier crosses the unit circle as a complex pair (a Neimark–Sacker bifurcation) | detail 1 |") in text
+    assert f"| fold | the branch folds at payload_mass = {b.parameter:.6g} kg: the gait of this mode sequence" in text
+    assert f"| sequence change | the mode sequence changes at payload_mass = {last.parameter:.6g} kg |" in text
+    assert f"| end | the branch ends at payload_mass = {last.parameter:.6g} kg | detail 4 |" in text
+    assert f"towards 110 kg: {len(points)} points, ended early (branch_ends) at {last.parameter:.6g} kg" in text
+    assert f"| 110 kg | 100 → {last.parameter:.6g} | {len(points)} | stable | roll → slip_forward → flight" in text
+    files = plot_bifurcation([run], "kg", tmp_path / "bifurcation", ["png"], "test")
+    files += plot_branch_moduli([run], "kg", tmp_path / "moduli", ["png"], "test")
+    assert all(f.stat().st_size > 0 for f in files)
 
 
 @pytest.mark.heavy
 def test_the_flight_phase_vanishing_is_located_and_reported(tmp_path):
-    problem = tmp_path / "down.yaml"
-    problem.write_text("kind: continuation\npayload: 91\namplitude: 30\nfrequency: 2.6\nparameter: payload_mass\n"
-                       "to: 89\nprotocol: {cycles: 30, analysed: 15}\nshooting: {samples_per_segment: 40}\n")
+    problem = tmp_path / "up.yaml"
+    problem.write_text("kind: continuation\npayload: 117\namplitude: 30\nfrequency: 2.6\nparameter: payload_mass\n"
+                       "to: 117.6\nprotocol: {cycles: 60, analysed: 10, min_clearance: 0, max_speed_ratio: 2}\n"
+                       "shooting: {samples_per_segment: 40}\n")
     code, stdout, stderr = solve(problem, "--out", tmp_path / "out")
     assert code == ExitCode.OK, stdout + stderr
     result = json.loads((tmp_path / "out" / "result.json").read_text())
     events = result["directions"][0]["events"]
     change = [e for e in events if e["kind"] == "sequence_change"]
     assert change, events
-    assert 89 < change[0]["parameter"] < 91 and "a flight phase vanishes" in change[0]["what"]
+    assert 117 < change[0]["parameter"] < 117.6 and "a flight phase vanishes" in change[0]["what"]
     points = result["directions"][0]["points"]
-    after = points[change[0]["after_point"] + 1]
-    assert "flight" in points[0]["sequence"]["modes"] and "flight" not in after["sequence"]["modes"]
-    assert after["hop_height"] == 0.0
-    report = (tmp_path / "out" / "report.md").read_text()
-    table = report.split("## What happens along the branch")[1]
-    assert f"| 89 kg | {change[0]['parameter']:.6g} | sequence change | a flight phase vanishes" in table
+    before, after = points[change[0]["after_point"]], points[change[0]["after_point"] + 1]
+    assert before["parameter"] == change[0]["parameter"] and before["hop_height"] < 1e-6  # the touchdown grazes
+    assert "flight" not in after["sequence"]["modes"] and after["hop_height"] == 0.0
+    table = (tmp_path / "out" / "report.md").read_text().split("## What happens along the branch")[1]
+    assert f"| 117.6 kg | {change[0]['parameter']:.6g} | sequence change | a slip_forward phase vanishes, a flight " \
+           f"phase vanishes at payload_mass = {change[0]['parameter']:.6g} kg |" in table
 
 
 # --------------------------------------------------------------------------- mistakes

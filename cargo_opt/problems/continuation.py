@@ -197,7 +197,8 @@ def run_direction(model: CargoModel, gait: Gait, problem: Problem, target: float
     try:
         branch = continue_orbit(model.system, gait.orbit, name, target, options, progress=progress)
     except RuntimeError as err:
-        branch = Branch(name, points, [], "failed", f"the continuation stopped on an error: {err}")
+        cause = str(err).strip().splitlines()[-1] if str(err).strip() else type(err).__name__  # CasADi's last line
+        branch = Branch(name, points, [], "failed", f"the continuation stopped on an error: {cause}")
     finally:
         bar.close()
     return BranchRun(target, branch, [orbit_metrics(model, p.orbit) for p in branch.points])

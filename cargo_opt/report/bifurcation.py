@@ -24,13 +24,18 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from cargo_opt.hybrid.continuation import BranchEvent
-from cargo_opt.report.branch_summary import BranchRun, event_anchors, nontrivial_moduli, sequence_label
+from cargo_opt.report.branch_summary import BranchRun, event_anchors, nontrivial_moduli, quantity, sequence_label
 from cargo_opt.report.figures import save_figure
 from cargo_opt.report.orbit_figures import MultiplierSet, plot_multipliers
 
 #: Marker and colour of each event kind.
 EVENT_STYLES = {"stability_loss": ("X", "tab:red"), "stability_gain": ("P", "tab:green"),
                 "fold": ("D", "tab:purple"), "sequence_change": ("s", "tab:orange"), "end": ("o", "black")}
+#: The TCOT panel turns logarithmic when the positive TCOTs of the branch span more than this factor, and then
+#: shows at most TCOT_CEILING times the least: TCOT = E / (m g Δx) diverges where a gait stops moving forward
+#: (a branch may end there), and a linear axis would flatten everything else.
+LOG_SPAN = 10.0
+TCOT_CEILING = 100.0
 #: Short names of the events in the legend.
 EVENT_NAMES = {"stability_loss": "stability lost", "stability_gain": "stability regained", "fold": "fold",
                "sequence_change": "sequence changes", "end": "branch ends"}
@@ -87,6 +92,16 @@ def _events(runs: Sequence[BranchRun]) -> list[tuple[BranchRun, BranchEvent, int
     return [(run, e, a) for run in runs for e, a in zip(run.branch.events, event_anchors(run.branch))]
 
 
+def _tcot_scale(axes, tcot: np.ndarray) -> None:
+    """A log axis clipped at TCOT_CEILING × the least TCOT when the TCOTs span more than LOG_SPAN (see there)."""
+    positive = tcot[tcot > 0]
+    if positive.size and (positive.max() / positive.min() > LOG_SPAN or positive.size < tcot.size):
+        least = positive.min()
+        axes.set_yscale("log")
+        axes.set_ylim(least / 1.2, min(positive.max() * 1.2, TCOT_CEILING * least))
+        axes.set_ylabel("TCOT (log scale; → ∞ as speed → 0)")
+
+
 def plot_bifurcation(runs: Sequence[BranchRun], unit: str, stem: Path, formats: Iterable[str],
                      title: str) -> tuple[Path, ...]:
     """Speed and TCOT against the parameter, stability by line style, sequences by colour, events numbered."""
@@ -114,6 +129,7 @@ def plot_bifurcation(runs: Sequence[BranchRun], unit: str, stem: Path, formats: 
                           xytext=(5, 5 + 9 * ((number - 1) % 3)), fontsize=8, color=colour)
         axes.set_ylabel(label)
         axes.grid(True, alpha=0.3)
+    _tcot_scale(tcot_axes, np.array([m["tcot"] for run in runs for m in run.metrics]))
     parameter = runs[0].branch.parameter
     tcot_axes.set_xlabel(f"{parameter} [{unit}]" if unit else parameter)
     handles = [Line2D([], [], color=c, lw=2, label=s) for s, c in colours.items()]
@@ -124,7 +140,7 @@ def plot_bifurcation(runs: Sequence[BranchRun], unit: str, stem: Path, formats: 
     handles += [Line2D([], [], ls="none", marker=EVENT_STYLES[e.kind][0], mfc="none", mew=1.6,
                        color=EVENT_STYLES[e.kind][1],
                        label=f"{n}: {EVENT_NAMES[e.kind]}" + (f" ({e.crossing})" if e.crossing else "")
-                       + f" at {e.parameter:.5g} {unit}".rstrip())
+                       + f" at {quantity(e.parameter, unit)}")
                 for n, (_, e, _) in enumerate(events, start=1)]
     figure.legend(handles=handles, loc="outside lower center", ncols=2, fontsize=8)
     figure.suptitle(title)
@@ -173,6 +189,8 @@ def plot_branch_plane(runs: Sequence[BranchRun], unit: str, stem: Path, formats:
     norm = Normalize(min(values), max(values) if max(values) > min(values) else min(values) + 1)
     cmap = matplotlib.colormaps["viridis"]
     parameter = runs[0].branch.parameter
-    sets = [MultiplierSet.from_floquet(f"{parameter} = {p.parameter:.5g} {unit}".rstrip(), p.stability,
+    sets = [MultiplierSet.from_floquet(f"{parameter} = {quantity(p.parameter, unit)}", p.stability,
                                        cmap(norm(p.parameter))) for p in points]
-    return plot_multipliers(sets, stem, formats, title)
+    span = (f"colour: {parameter} from {quantity(values[0], unit)} (dark violet) to {quantity(values[-1], unit)} "
+            f"(yellow)")
+    return plot_multipliers(sets, stem, formats, f"{title}\n{span}")

@@ -55,7 +55,8 @@ def nontrivial_moduli(point: BranchPoint) -> np.ndarray:
     return np.sort([abs(v) for v, k in zip(stability.multipliers, kinds) if k == "nontrivial"])[::-1]
 
 
-def _value(value: float, unit: str) -> str:
+def quantity(value: float, unit: str) -> str:
+    """``119.103 kg`` (six significant digits; no trailing blank for a ratio)."""
     return f"{value:.6g} {unit}".rstrip()
 
 
@@ -90,7 +91,7 @@ def _sequence_change(branch: Branch, anchor: int) -> str:
 
 def event_summary(branch: Branch, event: BranchEvent, anchor: int, unit: str) -> str:
     """What happens, in one phrase: ``the gait loses stability as a complex pair ... at 119.1 kg``."""
-    where = f"at {branch.parameter} = {_value(event.parameter, unit)}"
+    where = f"at {branch.parameter} = {quantity(event.parameter, unit)}"
     if event.kind in ("stability_loss", "stability_gain"):
         verb = "loses" if event.kind == "stability_loss" else "regains"
         return f"the gait {verb} stability {where}: a multiplier crosses the unit circle " \
@@ -205,19 +206,19 @@ def pieces(run: BranchRun) -> list[Piece]:
 def _direction_line(run: BranchRun, unit: str) -> str:
     branch = run.branch
     reached = branch.points[-1].parameter
-    how = "reached it" if branch.status == REACHED else f"ended early ({branch.status}) at {_value(reached, unit)}"
-    return (f"towards {_value(run.target, unit)}: {len(branch.points)} points, {how}: {branch.message}")
+    how = "reached it" if branch.status == REACHED else f"ended early ({branch.status}) at {quantity(reached, unit)}"
+    return (f"towards {quantity(run.target, unit)}: {len(branch.points)} points, {how}: {branch.message}")
 
 
 def event_rows(runs: Sequence[BranchRun], unit: str) -> list[list[str]]:
     """Rows of the events table: direction, where, kind, what happens, the continuation's detail."""
-    return [[_value(run.target, unit), f"{event.parameter:.6g}", event.kind.replace("_", " "),
+    return [[quantity(run.target, unit), f"{event.parameter:.6g}", event.kind.replace("_", " "),
              event_summary(run.branch, event, anchor, unit), event.detail]
             for run in runs for event, anchor in zip(run.branch.events, event_anchors(run.branch))]
 
 
 def piece_rows(runs: Sequence[BranchRun], unit: str) -> list[list[str]]:
-    return [[_value(run.target, unit), f"{piece.first:.6g} → {piece.last:.6g}", str(piece.points),
+    return [[quantity(run.target, unit), f"{piece.first:.6g} → {piece.last:.6g}", str(piece.points),
              "stable" if piece.stable else "unstable", piece.sequence]
             for run in runs for piece in pieces(run)]
 
