@@ -84,9 +84,6 @@ class Targets(Spec):
 
     expected = "a number, or a list of two numbers (one below, one above the starting value: both ways)"
 
-    def matches(self, value: Any) -> bool:
-        return not isinstance(value, dict)
-
     def check(self, value: Any, at: Cursor) -> list[float]:
         if not isinstance(value, list):
             return [Number().check(value, at)]
