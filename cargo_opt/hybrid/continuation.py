@@ -263,8 +263,10 @@ class _Continuation:
     """State of one continuation run (see :func:`continue_orbit`)."""
 
     def __init__(self, system: HybridSystem, parameter: str, stop: float, options: ContinuationOptions,
-                 redetect: Callable[[ShootingResult, np.ndarray], ShootingResult] | None):
+                 redetect: Callable[[ShootingResult, np.ndarray], ShootingResult] | None,
+                 progress: Callable[[BranchPoint], None] | None = None):
         self.system, self.parameter, self.stop, self.options = system, parameter, float(stop), options
+        self.progress = progress
         self.index = system.parameter_names.index(parameter)
         self.redetect = redetect or (lambda orbit, p: redetect_by_simulation(system, orbit, p, options))
         self.points: list[BranchPoint] = []
@@ -302,8 +304,13 @@ class _Continuation:
     def record(self, orbit: ShootingResult) -> BranchPoint:
         """Append the point of ``orbit`` at the current tangent (no comparison with earlier points)."""
         stability = floquet(orbit, monodromy=self._monodromy(self.jac))
-        point = BranchPoint(float(orbit.p[self.index]), orbit, stability, float(self.t[-1]))
+        return self.append(BranchPoint(float(orbit.p[self.index]), orbit, stability, float(self.t[-1])))
+
+    def append(self, point: BranchPoint) -> BranchPoint:
+        """Accept ``point`` onto the branch and report it to the progress callback."""
         self.points.append(point)
+        if self.progress is not None:
+            self.progress(point)
         return point
 
     # -- events between two accepted points, located by bisection of the arclength step
@@ -383,16 +390,23 @@ class _Continuation:
     def orbit_of(self, y: np.ndarray, iterations: int) -> ShootingResult:
         return orbit_at(self.aug.problem, y[:-1], self.aug.params(y[-1]), "continuation", iterations)
 
-    def advance(self, y: np.ndarray, orbit: ShootingResult) -> None:
-        """Accept the corrected point y and locate the events between the current point and it."""
+    def advance(self, y: np.ndarray, orbit: ShootingResult) -> bool:
+        """Accept the corrected point y and locate the events between the current point and it.
+
+        False (nothing accepted) when the integrators fail on the Jacobian there.
+        """
         step = float(self.t @ (y - self.y))
-        jac = self.aug.jacobian(y)
+        try:
+            jac = self.aug.jacobian(y)
+        except RuntimeError:
+            return False
         t = _tangent(jac, self.t, 1.0)
         stability = floquet(orbit, monodromy=self._monodromy(jac))
         point = BranchPoint(float(orbit.p[self.index]), orbit, stability, float(t[-1]))
         self.locate_events(self.points[-1], point, step)
         self.y, self.t, self.jac = y, t, jac
-        self.points.append(point)
+        self.append(point)
+        return True
 
     def locate_boundary(self, step: float, bad_orbit: ShootingResult) -> tuple[
             tuple[np.ndarray, ShootingResult] | None, ShootingResult]:
@@ -450,7 +464,12 @@ class _Continuation:
                     return ended
                 step = options.step
                 continue
-            self.advance(y, candidate)
+            if not self.advance(y, candidate):
+                step /= 2
+                if step < options.min_step:
+                    return self.finish("branch_ends", f"the integrators fail on the Jacobian below the least "
+                                                      f"step near {self.parameter} = {lam_now:.6g}")
+                continue
             if landing:
                 return self.finish("reached_stop", f"reached {self.parameter} = {self.stop:g}")
             lam = self.points[-1].parameter
@@ -501,7 +520,12 @@ class _Continuation:
             "sequence_change", boundary, bracket,
             f"at {self.parameter} ≈ {boundary:.6g} ({_first(reason)}): {change}; "
             f"now {new_orbit.sequence.describe()}"))
-        self.adopt(new_orbit)
+        try:
+            self.adopt(new_orbit)
+        except RuntimeError as err:  # the integrators fail on the new sequence's Jacobian
+            detail = f"the branch cannot start on the new sequence at {lam_past:.6g}: {_short(str(err))}"
+            self.events.append(BranchEvent("end", boundary, bracket, detail))
+            return self.finish("branch_ends", detail)
         return None
 
     def finish(self, status: str, message: str) -> Branch:
@@ -510,11 +534,14 @@ class _Continuation:
 
 def continue_orbit(system: HybridSystem, orbit: ShootingResult, parameter: str, stop: float,
                    options: ContinuationOptions | None = None,
-                   redetect: Callable[[ShootingResult, np.ndarray], ShootingResult] | None = None) -> Branch:
+                   redetect: Callable[[ShootingResult, np.ndarray], ShootingResult] | None = None,
+                   progress: Callable[[BranchPoint], None] | None = None) -> Branch:
     """Continue the converged ``orbit`` in ``parameter`` from its value in ``orbit.p`` towards ``stop``.
 
     ``redetect(last_orbit, p)`` finds the orbit past a mode-sequence
-    boundary (default :func:`redetect_by_simulation`). Raises ``ValueError``
+    boundary (default :func:`redetect_by_simulation`). ``progress(point)``,
+    if given, is called after each accepted point (the first: the starting
+    orbit), e.g. to show a progress bar. Raises ``ValueError``
     when the starting orbit is not converged or the parameter is unknown.
     """
     if not orbit.success:
@@ -522,7 +549,7 @@ def continue_orbit(system: HybridSystem, orbit: ShootingResult, parameter: str, 
     if parameter not in system.parameter_names:
         raise ValueError(f"{system.name}: unknown parameter {parameter!r}; known: "
                          f"{', '.join(system.parameter_names)}")
-    return _Continuation(system, parameter, stop, options or ContinuationOptions(), redetect).run(orbit)
+    return _Continuation(system, parameter, stop, options or ContinuationOptions(), redetect, progress).run(orbit)
 
 
 # --------------------------------------------------------------------------- re-detection and descriptions
