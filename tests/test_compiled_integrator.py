@@ -3,8 +3,9 @@
 Order of accuracy and dense-output error on a harmonic oscillator; integrand
 jumps and kinks handled by switching functions (exact integrals, bounded
 rejections); the same events, states and metrics as the CVODES path on Cargo
-runs, including a run whose interpolated outputs once went wrong; the
-fallback to CVODES without a compiler.
+runs, including a run whose interpolated outputs once went wrong and one
+that once never ended (a switch just before t_final), with the bound that
+ends a step making no progress; the fallback to CVODES without a compiler.
 """
 
 from __future__ import annotations
@@ -137,6 +138,47 @@ def test_a_run_whose_outputs_once_broke_matches_cvodes(cargo):
     assert results["dop853"].classification == results["adams"].classification
     for key in ("max_motor_speed", "max_mean_abs_current", "max_hip_deflection", "tcot", "speed"):
         assert ours[key] == pytest.approx(cvodes[key], rel=1e-5), key
+
+
+#: A standstill-protocol state of the 100 kg, 30 N m, 2.6 Hz gait at the start of its sixth torque period (the
+#: fifth one-period run of the simulation that once hung), exactly (hexadecimal floats).
+STALL_STATE = [float.fromhex(v) for v in (
+    "0x1.33ae4e3c255e8p-9", "0x1.ae147ae147adbp-2", "0x1.b19fd6ac577c8p-3", "-0x1.5abe9f6c540adp-8",
+    "0x1.9fe8c6efd9abcp-3", "-0x1.7a9a96228f4cfp-49", "-0x1.ef214e5a7d1a2p-2", "-0x1.8d9df3d4ccdb4p-2")]
+STALL_T0 = float.fromhex("0x1.ec4ec4ec4ec54p+0")  # [s] ≈ 1.923 = 5 / 2.6
+
+
+def stall_run(cargo, **options):
+    """One torque period from STALL_STATE; its t_final, t0 + 1/f, lies 3 ulps after a torque switch at 6/f."""
+    p = cargo.parameter_vector(payload_mass=100.0, amplitude=30.0, frequency=2.6)
+    return simulate(cargo.system, STALL_STATE, "roll", STALL_T0 + 1 / 2.6, p, t0=STALL_T0, rtol=1e-11, atol=1e-12,
+                    **options)
+
+
+def test_a_switch_within_the_minimum_step_of_t_final_ends_the_run(cargo):
+    # the switch was split off the last step, the step stretched back to t_final over it, the switch found
+    # again: an endless loop in the C call
+    ours, cvodes = stall_run(cargo), stall_run(cargo, method="adams")
+    assert ours.ok and cvodes.ok, (ours.message, cvodes.message)
+    assert ours.t_final == cvodes.t_final == STALL_T0 + 1 / 2.6
+    assert [(e.kind, e.mode_after) for e in ours.events] == [(e.kind, e.mode_after) for e in cvodes.events]
+    np.testing.assert_allclose(ours.event_times(), cvodes.event_times(), rtol=0, atol=1e-8)
+    np.testing.assert_allclose(ours.x_final, cvodes.x_final, rtol=0, atol=1e-7)
+    assert ours.mode_final == cvodes.mode_final
+
+
+def test_a_step_that_makes_no_progress_ends_the_run_with_a_failure(cargo, monkeypatch):
+    # the driver without the t_final rule above: the bound on attempts per step stops the loop
+    from cargo_opt.hybrid import compiled
+    rule = " && c->t_final - b >= min_step"
+    assert rule in compiled.DRIVER
+    monkeypatch.setattr(compiled, "DRIVER", compiled.DRIVER.replace(rule, ""))
+    sim = Simulator(cargo.system, rtol=1e-11, atol=1e-12, method="dop853")
+    p = cargo.parameter_vector(payload_mass=100.0, amplitude=30.0, frequency=2.6)
+    result = sim.run(STALL_STATE, "roll", STALL_T0 + 1 / 2.6, p, t0=STALL_T0)
+    assert not result.ok and result.status == "integrator_failure"
+    assert "no progress" in result.message and "'roll'" in result.message
+    assert STALL_T0 < result.t_final < STALL_T0 + 1 / 2.6
 
 
 def test_without_a_compiler_the_simulator_falls_back_to_cvodes(monkeypatch):

@@ -73,7 +73,8 @@ from cargo_opt.hybrid.system import HybridSystem
 FORMAT = "cargo_opt-rk-2"
 #: Status codes of ``rk_run`` (see rk_driver.SOURCE).
 REACHED, LOG_FULL = 0, 2
-FAILURES = {-1: "step size too small", -2: "more than max_num_steps steps", -3: "right-hand side not finite"}
+FAILURES = {-1: "step size too small", -2: "more than max_num_steps steps", -3: "right-hand side not finite",
+            -7: "no progress (1000 attempts of one step: rejections, switch splits)"}
 NO_OUTCOME, ZENO, MAX_EVENTS = -4, -5, -6
 #: Admissibility entries down to this are accepted (HybridSystem.select_outcome's tolerance).
 OUTCOME_TOL = 1e-10

@@ -18,9 +18,10 @@ SOURCE = r"""/* Event-driven simulation of a hybrid system: DOP853 integration o
 #define MAX_FACTOR 10.0
 #define CRASH_FACTOR 0.25
 #define CLUSTER 1e-10  /* [s] switches this close to the first are stepped over with it */
+#define MAX_ATTEMPTS 1000  /* attempts (rejections, splits, corrections) of one step before NO_PROGRESS */
 
 enum { REACHED = 0, EVENT = 1, LOG_FULL = 2, STEP_TOO_SMALL = -1, TOO_MANY_STEPS = -2, NOT_FINITE = -3,
-       NO_OUTCOME = -4, ZENO = -5, MAX_EVENTS = -6 };
+       NO_OUTCOME = -4, ZENO = -5, MAX_EVENTS = -6, NO_PROGRESS = -7 };
 
 typedef struct {
   /* per run */
@@ -272,7 +273,7 @@ static double locate(rk_work *k, rk_step *s, double a, double right, int i, doub
       outer = tj; wouter = wj;
     }
     if (!found) {  /* never above zero: the first point below it */
-      while (hi - lo > tol) {
+      for (int it = 0; it < 200 && hi - lo > tol; it++) {  /* bounded: tol may be below the spacing of t */
         double mid = 0.5 * (lo + hi);
         if (oriented(k, s, mid, i, o) < 0) hi = mid; else lo = mid;
       }
@@ -454,7 +455,8 @@ static int segment(rk_call *c) {
     /* one accepted step [t, t + h] */
     double min_step = 10 * (nextafter(t, INFINITY) - t), s0[MAXS + 1];
     int have_s0 = 0, corrections = 0, reached = 0;
-    for (;;) {
+    for (long attempts = 0;; attempts++) {
+      if (attempts >= MAX_ATTEMPTS) { status = NO_PROGRESS; break; }
       if (h > c->hmax) h = c->hmax;
       if (h < min_step) { status = STEP_TOO_SMALL; break; }
       double t1 = t + h;
@@ -488,10 +490,13 @@ static int segment(rk_call *c) {
         }
         {
           /* a switch inside (before the pending one): steps end just before it, so that their stages
-           * lie on one branch and their interpolants are smooth */
+           * lie on one branch and their interpolants are smooth. Not one within min_step of t_final:
+           * a step ending there is stretched to t_final (past the switch, so it would be found again
+           * in every retry); it is the run's end, and the stages' last ~1e-15 s on the new branch are
+           * negligible. */
           double b, a, sg[MAXS + 1];
           if (switch_time(&k, s, s0, !at_switch, &b, &a, sg)
-              && b > t + min_step && a < t1 && a - b <= CLUSTER) {
+              && b > t + min_step && a < t1 && a - b <= CLUSTER && c->t_final - b >= min_step) {
             pending = 1; before = b; past = a;
             memcpy(sign, sg, sizeof(double) * NS[c->mode]);
             h = before - t; c->rejected++; c->splits++;
@@ -604,7 +609,7 @@ static int segment(rk_call *c) {
     if (restart && past < c->t_final && past - t1 <= CLUSTER) {
       /* widen the gap (up to CLUSTER) until the moved state shows every stepped-over switch's new sign */
       double first = past;
-      for (;;) {
+      for (int widen = 0;; widen++) {
         double v[MAXS + 1];
         int ok = 1;
         for (int i = 0; i < NY; i++) n->y0[i] = s->y1[i] + (past - t1) * s->K[12][i];
@@ -613,7 +618,7 @@ static int segment(rk_call *c) {
           if (sign[j] != 0 && !(sign[j] * v[j] > 0)) ok = 0;
         if (ok) break;
         double wider = t1 + 2 * (past - t1);
-        if (wider - t1 > CLUSTER || wider >= c->t_final) {  /* a switch that does not go through */
+        if (wider - t1 > CLUSTER || wider >= c->t_final || widen >= 64) {  /* a switch that does not go through */
           past = first;
           for (int i = 0; i < NY; i++) n->y0[i] = s->y1[i] + (past - t1) * s->K[12][i];
           break;
