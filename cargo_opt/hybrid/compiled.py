@@ -21,7 +21,8 @@ one call, returning to Python only at the end (or every
   step's interpolant; a sign change is located on it, steps then end just
   before the switch (all stages on one branch) until they reach it, and the
   next step starts just past it (within 1e-10 s, the state moved by an Euler
-  step). Integrand jumps (Cargo's drivetrain efficiency branches) and kinks
+  step). A switch within the minimum step (10 ulps) of t_final is not split
+  off: the last step ends at t_final. Integrand jumps (Cargo's drivetrain efficiency branches) and kinks
   (|I|) then cost a few steps instead of a cascade of rejections, and the
   interpolants stay smooth.
 * **Detection.** Guard values at every step end and at every point of the
@@ -39,6 +40,10 @@ one call, returning to Python only at the end (or every
   real DOP853 steps from the step's start to the estimate, Newton corrections
   with the bracket's secant slope until the guard is within event_time_tol/2
   of its zero, so the event state is a step's result, not an interpolation.
+* **No endless loops.** Every loop is bounded: a step tried
+  ``MAX_ATTEMPTS`` times without being accepted ends the run
+  ("integrator_failure", no progress), as do a step below 10 ulps of t
+  and more than max_num_steps steps per window.
 * **Jumps.** The first admissible outcome (admissibility ≥ −1e-10, as
   :meth:`HybridSystem.select_outcome`), its reset, the new mode's entry by
   the rules of ``_Run._begin`` (guards that fire at once cascade), the Zeno
@@ -73,8 +78,10 @@ from cargo_opt.hybrid.system import HybridSystem
 FORMAT = "cargo_opt-rk-2"
 #: Status codes of ``rk_run`` (see rk_driver.SOURCE).
 REACHED, LOG_FULL = 0, 2
+#: Tries of one step (rejections, switch splits, corrections) after which a run stops with "no progress".
+MAX_ATTEMPTS = 1000
 FAILURES = {-1: "step size too small", -2: "more than max_num_steps steps", -3: "right-hand side not finite",
-            -7: "no progress (1000 attempts of one step: rejections, switch splits)"}
+            -7: f"no progress (a step tried {MAX_ATTEMPTS} times: rejections, switch splits)"}
 NO_OUTCOME, ZENO, MAX_EVENTS = -4, -5, -6
 #: Admissibility entries down to this are accepted (HybridSystem.select_outcome's tolerance).
 OUTCOME_TOL = 1e-10
@@ -228,7 +235,7 @@ class CompiledModes:
             "#include <math.h>", "#include <string.h>",
             "typedef long long cint;", "typedef int (*cfun)(const double **, double **, cint *, double *, int);",
             f"#define NX {self.nx}", f"#define NQ {self.nq}", f"#define MAXG {g_max}", f"#define MAXO {o_max}",
-            f"#define MAXA {max(1, admissibility)}", f"#define MAXS {max(1, *self.switch_counts)}",
+            f"#define MAXA {max(1, admissibility)}", f"#define MAX_ATTEMPTS {MAX_ATTEMPTS}", f"#define MAXS {max(1, *self.switch_counts)}",
             f"#define SZ_ARG {max(f.sz_arg() for f in functions)}", f"#define SZ_RES {max(f.sz_res() for f in functions)}",
             f"#define SZ_IW {max(f.sz_iw() for f in functions)}", f"#define SZ_W {max(f.sz_w() for f in functions)}",
             f"static const cfun RHS[] = {{{table('rhs')}}};",

@@ -8,7 +8,7 @@ SOURCE = r"""/* Event-driven simulation of a hybrid system: DOP853 integration o
  * location, outcome choice, reset and mode entry, with an event log.
  *
  * Compiled after a generated prelude that defines NX, NQ, MAXG, MAXS, MAXO, MAXA, SZ_ARG, SZ_RES,
- * SZ_IW, SZ_W, the per-mode tables RHS[], GUARDS[], RATES[], NG[], SWITCHES[], NS[], DIR[][MAXG],
+ * SZ_IW, SZ_W, MAX_ATTEMPTS (tries of one step before NO_PROGRESS), the per-mode tables RHS[], GUARDS[], RATES[], NG[], SWITCHES[], NS[], DIR[][MAXG],
  * the per-guard tables OUTCOMES[], N_OUT[][MAXG], ADM[][MAXG][MAXO], TARGET[][MAXG][MAXO], and the
  * tableau RK_C[16], RK_A[16][16], RK_E3[13], RK_E5[13], RK_D[4][16] (Hairer's DOP853 with its
  * 7th-order dense output).  See compiled.py for the algorithm; this file is its C half. */
@@ -18,7 +18,6 @@ SOURCE = r"""/* Event-driven simulation of a hybrid system: DOP853 integration o
 #define MAX_FACTOR 10.0
 #define CRASH_FACTOR 0.25
 #define CLUSTER 1e-10  /* [s] switches this close to the first are stepped over with it */
-#define MAX_ATTEMPTS 1000  /* attempts (rejections, splits, corrections) of one step before NO_PROGRESS */
 
 enum { REACHED = 0, EVENT = 1, LOG_FULL = 2, STEP_TOO_SMALL = -1, TOO_MANY_STEPS = -2, NOT_FINITE = -3,
        NO_OUTCOME = -4, ZENO = -5, MAX_EVENTS = -6, NO_PROGRESS = -7 };
