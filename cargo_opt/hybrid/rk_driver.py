@@ -8,7 +8,7 @@ SOURCE = r"""/* Event-driven simulation of a hybrid system: DOP853 integration o
  * location, outcome choice, reset and mode entry, with an event log.
  *
  * Compiled after a generated prelude that defines NX, NQ, MAXG, MAXS, MAXO, MAXA, SZ_ARG, SZ_RES,
- * SZ_IW, SZ_W, the per-mode tables RHS[], GUARDS[], RATES[], NG[], SWITCHES[], NS[], DIR[][MAXG],
+ * SZ_IW, SZ_W, MAX_ATTEMPTS (tries of one step before NO_PROGRESS), the per-mode tables RHS[], GUARDS[], RATES[], NG[], SWITCHES[], NS[], DIR[][MAXG],
  * the per-guard tables OUTCOMES[], N_OUT[][MAXG], ADM[][MAXG][MAXO], TARGET[][MAXG][MAXO], and the
  * tableau RK_C[16], RK_A[16][16], RK_E3[13], RK_E5[13], RK_D[4][16] (Hairer's DOP853 with its
  * 7th-order dense output).  See compiled.py for the algorithm; this file is its C half. */
@@ -20,7 +20,7 @@ SOURCE = r"""/* Event-driven simulation of a hybrid system: DOP853 integration o
 #define CLUSTER 1e-10  /* [s] switches this close to the first are stepped over with it */
 
 enum { REACHED = 0, EVENT = 1, LOG_FULL = 2, STEP_TOO_SMALL = -1, TOO_MANY_STEPS = -2, NOT_FINITE = -3,
-       NO_OUTCOME = -4, ZENO = -5, MAX_EVENTS = -6 };
+       NO_OUTCOME = -4, ZENO = -5, MAX_EVENTS = -6, NO_PROGRESS = -7 };
 
 typedef struct {
   /* per run */
@@ -272,7 +272,7 @@ static double locate(rk_work *k, rk_step *s, double a, double right, int i, doub
       outer = tj; wouter = wj;
     }
     if (!found) {  /* never above zero: the first point below it */
-      while (hi - lo > tol) {
+      for (int it = 0; it < 200 && hi - lo > tol; it++) {  /* bounded: tol may be below the spacing of t */
         double mid = 0.5 * (lo + hi);
         if (oriented(k, s, mid, i, o) < 0) hi = mid; else lo = mid;
       }
@@ -454,7 +454,8 @@ static int segment(rk_call *c) {
     /* one accepted step [t, t + h] */
     double min_step = 10 * (nextafter(t, INFINITY) - t), s0[MAXS + 1];
     int have_s0 = 0, corrections = 0, reached = 0;
-    for (;;) {
+    for (long attempts = 0;; attempts++) {
+      if (attempts >= MAX_ATTEMPTS) { status = NO_PROGRESS; break; }
       if (h > c->hmax) h = c->hmax;
       if (h < min_step) { status = STEP_TOO_SMALL; break; }
       double t1 = t + h;
@@ -488,10 +489,13 @@ static int segment(rk_call *c) {
         }
         {
           /* a switch inside (before the pending one): steps end just before it, so that their stages
-           * lie on one branch and their interpolants are smooth */
+           * lie on one branch and their interpolants are smooth. Not one within min_step of t_final:
+           * a step ending there is stretched to t_final (past the switch, so it would be found again
+           * in every retry); it is the run's end, and the stages' last ~1e-15 s on the new branch are
+           * negligible. */
           double b, a, sg[MAXS + 1];
           if (switch_time(&k, s, s0, !at_switch, &b, &a, sg)
-              && b > t + min_step && a < t1 && a - b <= CLUSTER) {
+              && b > t + min_step && a < t1 && a - b <= CLUSTER && c->t_final - b >= min_step) {
             pending = 1; before = b; past = a;
             memcpy(sign, sg, sizeof(double) * NS[c->mode]);
             h = before - t; c->rejected++; c->splits++;
@@ -604,7 +608,7 @@ static int segment(rk_call *c) {
     if (restart && past < c->t_final && past - t1 <= CLUSTER) {
       /* widen the gap (up to CLUSTER) until the moved state shows every stepped-over switch's new sign */
       double first = past;
-      for (;;) {
+      for (int widen = 0;; widen++) {
         double v[MAXS + 1];
         int ok = 1;
         for (int i = 0; i < NY; i++) n->y0[i] = s->y1[i] + (past - t1) * s->K[12][i];
@@ -613,7 +617,7 @@ static int segment(rk_call *c) {
           if (sign[j] != 0 && !(sign[j] * v[j] > 0)) ok = 0;
         if (ok) break;
         double wider = t1 + 2 * (past - t1);
-        if (wider - t1 > CLUSTER || wider >= c->t_final) {  /* a switch that does not go through */
+        if (wider - t1 > CLUSTER || wider >= c->t_final || widen >= 64) {  /* a switch that does not go through */
           past = first;
           for (int i = 0; i < NY; i++) n->y0[i] = s->y1[i] + (past - t1) * s->K[12][i];
           break;
