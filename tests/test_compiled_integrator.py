@@ -18,6 +18,7 @@ import pytest
 
 from cargo_opt.analysis.protocol import Protocol, run
 from cargo_opt.hybrid import HybridSystem, Mode, Simulator, make_function, simulate, simulator_for
+from cargo_opt.hybrid import compiled
 from cargo_opt.hybrid.compiled import switching_functions
 from cargo_opt.models.cargo.statics import equilibrium
 
@@ -169,7 +170,6 @@ def test_a_switch_within_the_minimum_step_of_t_final_ends_the_run(cargo):
 
 def test_a_step_that_makes_no_progress_ends_the_run_with_a_failure(cargo, monkeypatch):
     # the driver without the t_final rule above: the bound on attempts per step stops the loop
-    from cargo_opt.hybrid import compiled
     rule = " && c->t_final - b >= min_step"
     assert rule in compiled.DRIVER
     monkeypatch.setattr(compiled, "DRIVER", compiled.DRIVER.replace(rule, ""))
