@@ -783,7 +783,8 @@ def _assemble(problem: ShootingProblem, run: _SolverRun, p: np.ndarray) -> Shoot
     starts = problem.section_time(p) + np.concatenate([[0.0], np.cumsum(durations)])
     if not seq.autonomous:
         seq = dataclasses.replace(seq, forcing_period=problem.period(p) / seq.periods)
-    pieces = [_sample_segment(problem, j, nodes[j], starts[j], durations[j], p) for j in range(seq.segments)]
+    pieces = [_sample_segment(problem, j, nodes[j], starts[j], durations[j], p, starts[j + 1])
+              for j in range(seq.segments)]
     ends = np.array([x[-1] for _, x in pieces])
     violations = [f"segment {j} has a negative duration {h:.3e} s" for j, h in enumerate(durations) if h < 0]
     if finite and not violations:
@@ -803,8 +804,8 @@ def _assemble(problem: ShootingProblem, run: _SolverRun, p: np.ndarray) -> Shoot
 
 
 def _sample_segment(problem: ShootingProblem, j: int, nodes: np.ndarray, t_start: float, duration: float,
-                    p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Times [s] and states of segment j: its start and about ``samples_per_segment`` points up to its end."""
+                    p: np.ndarray, t_end: float) -> tuple[np.ndarray, np.ndarray]:
+    """Times [s] and states of segment j: its start and about ``samples_per_segment`` points up to its end t_end."""
     n = problem.layout.nodes
     per_node = max(1, math.ceil(problem.options.samples_per_segment / n))
     h = duration / n
@@ -814,7 +815,9 @@ def _sample_segment(problem: ShootingProblem, j: int, nodes: np.ndarray, t_start
         tau = t_start + i * h
         states.append(np.asarray(sampler(x0=nodes[i], p=np.concatenate([p, [tau, h]]))["xf"]).T)
         times.append(tau + h * np.arange(1, per_node + 1) / per_node)
-    return np.concatenate(times), np.vstack(states)
+    times = np.concatenate(times)
+    times[-1] = t_end  # the next segment's start time exactly (τ + h can differ from it by an ulp)
+    return times, np.vstack(states)
 
 
 def _check_guards(problem: ShootingProblem, pieces, starts: np.ndarray, p: np.ndarray) -> list[str]:
