@@ -208,6 +208,7 @@ def optimise_payload(model: CargoModel, payload_mass: float, options: MinTcotOpt
     bound = options.min_hop_height
     refinements, result = [], None
     timings = {"start": found - started, "nlp": 0.0, "verification": 0.0}
+    cold_retry = bool(hint) and len(tries) == 1  # the hint gave the start: a failed first NLP retries cold
     for attempt in range(MAX_REFINEMENTS + 1):
         solve_started = time.perf_counter()
         result = minimise_tcot(model, guess, p, dataclasses.replace(options, min_hop_height=bound), warm=result)
@@ -215,6 +216,21 @@ def optimise_payload(model: CargoModel, payload_mass: float, options: MinTcotOpt
         step = {"min_hop_height": bound, "status": result.status, "tcot": result.tcot,
                 "iterations": result.ipopt["iterations"]}
         refinements.append(step)
+        if not result.success and attempt == 0 and cold_retry:
+            cold_retry = False
+            gait, cold = starting_gait(model, payload_mass, protocol, options)
+            tries += cold
+            if gait is not None:
+                step["reason"] = "the NLP from the previous payload's optimum failed; retrying from the cold start"
+                start.update(amplitude=tries[-1]["amplitude"], frequency=tries[-1]["frequency"],
+                             tcot=gait.metrics["tcot"])
+                guess, p = orbit_guess(gait.orbit), gait.p
+                solve_started = time.perf_counter()
+                result = minimise_tcot(model, guess, p, dataclasses.replace(options, min_hop_height=bound))
+                timings["nlp"] += time.perf_counter() - solve_started
+                step = {"min_hop_height": bound, "status": result.status, "tcot": result.tcot,
+                        "iterations": result.ipopt["iterations"]}
+                refinements.append(step)
         if not result.success:
             return PayloadOptimum(payload_mass, result.status, result.message, f_nat, result, None, start,
                                   refinements, options.max_spectral_radius, time.perf_counter() - started, timings)
