@@ -21,6 +21,7 @@ from typing import Any
 from cargo_opt.analysis.protocol import Protocol
 from cargo_opt.analysis.sweep import EXECUTORS, Executor
 from cargo_opt.models.cargo.parameters import CargoParameters, ParameterError
+from cargo_opt.problems.errors import ProblemError
 from cargo_opt.problems.schema import Cursor, Key, ListOf, Number, OneOf, Record, Spec, Text, as_finite_float, shape
 from cargo_opt.problems.source import format_path
 
@@ -202,3 +203,13 @@ EXECUTION = Record({
 def executor_of(execution: dict[str, Any]) -> Executor:
     """The sweep executor of a validated ``execution`` section."""
     return Executor(kind=execution["executor"], workers=execution["workers"], address=execution["address"])
+
+
+def refuse_earlier_log(log, resume: bool, entries: str) -> None:
+    """Raise a ProblemError when a sweep's ``log`` from an earlier solve exists and ``--resume`` was not given.
+
+    ``entries`` names what the log holds (``"runs"``, ``"payloads"``), for the message.
+    """
+    if log.exists() and not resume:
+        raise ProblemError(f"{log} holds the {entries} of an earlier solve: pass --resume to continue it (finished "
+                           f"{entries} are kept), or remove it or choose another --out to start afresh")

@@ -28,8 +28,7 @@ from cargo_opt.models.cargo.actuation import PROFILES
 from cargo_opt.optimisation.min_tcot import HESSIANS, MinTcotOptions
 from cargo_opt.optimisation.optimum import optimise_payload
 from cargo_opt.optimisation.payload_sweep import PAYLOADS as DEFAULT_PAYLOADS, payload_sweep
-from cargo_opt.problems.common import PAYLOAD_MASS, PAYLOADS, PROTOCOL
-from cargo_opt.problems.errors import ProblemError
+from cargo_opt.problems.common import PAYLOAD_MASS, PAYLOADS, PROTOCOL, refuse_earlier_log
 from cargo_opt.problems.loader import Problem
 from cargo_opt.problems.provenance import provenance, provenance_lines
 from cargo_opt.problems.registry import ProblemKind, Solved, register
@@ -120,9 +119,7 @@ def solve_sweep(problem: Problem, directory: Path, resume: bool = False) -> Solv
     """The optimum at every payload (resumable): log, table, figure, result.json, report.md."""
     data = problem.data
     log = directory / LOG_NAME
-    if log.exists() and not resume:
-        raise ProblemError(f"{log} holds the payloads of an earlier solve: pass --resume to continue it, or "
-                           "remove it or choose another --out to start afresh")
+    refuse_earlier_log(log, resume, "payloads")
     started = time.perf_counter()
     payloads = data["payloads"] or list(DEFAULT_PAYLOADS)
     sweep = payload_sweep(problem.parameters, payloads, _options(data), Protocol(**data["protocol"]), log,

@@ -26,8 +26,7 @@ from cargo_opt.analysis.protocol import Protocol
 from cargo_opt.analysis.running_map import (CENTRES, PAPER_AMPLITUDES, PAPER_FREQUENCY_STEP, PAPER_HALF_WIDTH,
                                             MapGrid, centred_frequencies, frequency_centre, running_map)
 from cargo_opt.problems.common import (AMPLITUDE, EXECUTION, FREQUENCY, MAX_RANGE_LENGTH, PAYLOAD_MASS, PROTOCOL,
-                                       executor_of, number_range)
-from cargo_opt.problems.errors import ProblemError
+                                       executor_of, number_range, refuse_earlier_log)
 from cargo_opt.problems.loader import Problem
 from cargo_opt.problems.provenance import provenance, provenance_lines
 from cargo_opt.problems.registry import ProblemKind, Solved, register
@@ -110,9 +109,7 @@ def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
     """Run (or resume) the map and write every output file into ``directory``."""
     data = problem.data
     log = directory / LOG_NAME
-    if log.exists() and not resume:
-        raise ProblemError(f"{log} holds the runs of an earlier solve: pass --resume to continue it (finished runs "
-                           "are kept), or remove it or choose another --out to start afresh")
+    refuse_earlier_log(log, resume, "runs")
     grid, centre = map_grid(problem)
     protocol = Protocol(**data["protocol"])
     executor = executor_of(data["execution"])
