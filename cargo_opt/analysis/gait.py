@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cargo_opt.analysis.metrics import sampled_trajectory
+from cargo_opt.analysis.metrics import sampled_trajectory, weight
 from cargo_opt.analysis.protocol import Protocol, RunResult, run
 from cargo_opt.hybrid.floquet import FloquetResult, floquet
 from cargo_opt.hybrid.shooting import OrbitGuess, ShootingOptions, ShootingResult, sequence_from_simulation, \
@@ -72,11 +72,9 @@ def orbit_metrics(model: CargoModel, orbit: ShootingResult) -> dict:
     samples = orbit.samples
     traj = sampled_trajectory(model, samples.t, samples.x, samples.mode,
                               np.zeros((samples.t.size, len(names))), p)
-    mass = float(p[model.parameter_names.index("payload_mass")] + model.parameters.upper_body_mass
-                 + model.parameters.lower_body_mass)
     distance = float(orbit.shift[0])
     period = orbit.period
-    weight_distance = mass * model.parameters.gravity * distance
+    weight_distance = float(weight(model, p)) * distance
     flight = traj.mode == "flight"
     stance_time = float(sum(h for h, m in zip(orbit.durations, orbit.sequence.modes) if m != "flight"))
     return {
@@ -138,10 +136,6 @@ def find_gait(model: CargoModel, payload_mass: float, amplitude: float, frequenc
     """
     protocol = protocol or Protocol()
     result = run(model, payload_mass, amplitude, frequency, protocol, keep_simulation=True, **actuation)
-    values = dict(payload_mass=payload_mass, frequency=frequency, **actuation)
-    if "amplitude" in model.parameter_names:
-        values["amplitude"] = amplitude
-    p = model.parameter_vector(**values)
     if not result.successful:
-        return Gait(payload_mass, p, "not_running", f"{result.classification}: {result.reason}", run=result)
-    return solve_gait(model, gait_guess(result, frequency, protocol), p, options, result)
+        return Gait(payload_mass, result.p, "not_running", f"{result.classification}: {result.reason}", run=result)
+    return solve_gait(model, gait_guess(result, frequency, protocol), result.p, options, result)

@@ -22,6 +22,7 @@ import numpy as np
 from tqdm import tqdm
 
 from cargo_opt.analysis.gait import Gait
+from cargo_opt.analysis.metrics import weight
 from cargo_opt.hybrid.simulate import simulate
 from cargo_opt.models.cargo.model import CargoModel
 
@@ -75,7 +76,7 @@ def long_simulation(model: CargoModel, gait: Gait, cycles: int = 100, rtol: floa
     start = gait.run.simulation.segments[0]
     period = orbit.period
     keep = [i for i in range(system.nx) if i not in orbit.translation]
-    weight = model.parameters.replace(payload_mass=gait.payload_mass).total_mass * model.parameters.gravity
+    robot_weight = float(weight(model, p))
     forward = orbit.translation[0]  # x_C
     first = (orbit.t_section - start.t_start) % period
     t_end = start.t_start + (first if first > 1e-9 * period else first + period)
@@ -87,7 +88,7 @@ def long_simulation(model: CargoModel, gait: Gait, cycles: int = 100, rtol: floa
         if not run.ok:
             message = f"the simulation stopped at t = {run.t_final:.6g} s: {run.message}"
             break
-        tcot = run.quadratures["supply_energy"] / (weight * (run.x_final[forward] - x[forward]))
+        tcot = run.quadratures["supply_energy"] / (robot_weight * (run.x_final[forward] - x[forward]))
         x, mode, t0 = run.x_final, run.mode_final, t_end
         returns.append(t_end / orbit.sequence.forcing_period)
         distances.append(float(np.linalg.norm(x[keep] - orbit.x_section[keep])))

@@ -125,6 +125,12 @@ class StepMetrics:
         return {k: float(v) for k, v in asdict(self).items()}
 
 
+def weight(model: CargoModel, p):
+    """The robot's weight (m_pl + m1 + m2)·g [N] at parameters p (numeric or symbolic), TCOT's denominator per metre."""
+    par = model.parameters
+    return (p[model.parameter_names.index("payload_mass")] + par.upper_body_mass + par.lower_body_mass) * par.gravity
+
+
 def step_metrics(model: CargoModel, result: SimulationResult, traj: Trajectory, p: np.ndarray,
                  t_from: float) -> list[StepMetrics]:
     """Metrics of every complete step that starts at or after ``t_from`` [s].
@@ -134,8 +140,7 @@ def step_metrics(model: CargoModel, result: SimulationResult, traj: Trajectory, 
     """
     names = result.quadrature_names
     index = {n: names.index(n) for n in names}
-    weight = float(p[model.parameter_names.index("payload_mass")] + model.parameters.upper_body_mass
-                   + model.parameters.lower_body_mass) * model.parameters.gravity
+    robot_weight = float(weight(model, p))
     radius = float(p[model.parameter_names.index("foot_radius")])
     offset = model.parameters.hip_angle_offset
     touchdowns = [e for e in result.events if e.kind == "touchdown"]
@@ -196,8 +201,8 @@ def step_metrics(model: CargoModel, result: SimulationResult, traj: Trajectory, 
             duration=duration,
             length=length,
             speed=length / duration,
-            tcot=quad[index["supply_energy"]] / (weight * length),
-            cot_mech=work / (weight * length),
+            tcot=quad[index["supply_energy"]] / (robot_weight * length),
+            cot_mech=work / (robot_weight * length),
             duty_factor=sum(s.t_end - s.t_start for s in stance) / duration,
             hop_height=float(gap.max()) if gap.size else 0.0,
             liftoff_angle=liftoff_angle,

@@ -70,6 +70,8 @@ class RunResult:
     cycles: list[CycleMetrics]
     simulation: SimulationResult | None = field(default=None, repr=False)
     wall_time: float = 0.0
+    #: The parameter vector the run used (actuation and design parameters).
+    p: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def successful(self) -> bool:
@@ -176,11 +178,11 @@ def run(model: CargoModel, payload_mass: float, amplitude: float, frequency: flo
     keep = result if keep_simulation else None
     if not result.ok:
         return RunResult(payload_mass, amplitude, frequency, "failed", result.message, {}, [], [], keep,
-                         time.perf_counter() - started)
+                         time.perf_counter() - started, p)
     traj = trajectory(model, result, p)
     t_from = (protocol.cycles - protocol.analysed) / frequency
     steps = step_metrics(model, result, traj, p, t_from)
     cycles = cycle_metrics(result, traj, frequency, protocol.cycles)
     label, reason = classify(model, steps, cycles, protocol)
     return RunResult(payload_mass, amplitude, frequency, label, reason, summarise(steps, cycles, protocol.analysed),
-                     steps, cycles, keep, time.perf_counter() - started)
+                     steps, cycles, keep, time.perf_counter() - started, p)

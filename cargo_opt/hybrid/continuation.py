@@ -73,10 +73,6 @@ from cargo_opt.hybrid.system import HybridSystem
 #: A chord iteration must shrink the corrector residual by this factor, or the Jacobian is re-evaluated.
 CHORD_CONTRACTION = 0.3
 
-#: Kinds of :class:`BranchEvent`.
-EVENT_KINDS = ("stability_loss", "stability_gain", "fold", "sequence_change", "end")
-
-
 @dataclass(frozen=True)
 class ContinuationOptions:
     """Settings of :func:`continue_orbit` (steps in scaled units λ̃ = λ / parameter_scale).
@@ -133,7 +129,8 @@ class BranchPoint:
 class BranchEvent:
     """Something that happens between two points of the branch (see the module docs).
 
-    ``parameter`` is the estimated location, ``bracket`` the two parameter
+    ``kind`` is ``"stability_loss"``, ``"stability_gain"``, ``"fold"``,
+    ``"sequence_change"`` or ``"end"``; ``parameter`` is the estimated location, ``bracket`` the two parameter
     values it lies between, ``crossing`` for stability changes ``"+1"``,
     ``"-1"`` or ``"complex pair"``; ``detail`` is a sentence for reports.
     """

@@ -93,6 +93,7 @@ import casadi as ca
 import numpy as np
 
 from cargo_opt.analysis.gait import Gait, solve_gait
+from cargo_opt.analysis.metrics import weight
 from cargo_opt.hybrid.shooting import OrbitGuess, ShootingOptions, ShootingProblem, ShootingResult
 from cargo_opt.models.cargo.model import CargoModel
 from cargo_opt.models.cargo.statics import eq17_frequency
@@ -285,9 +286,8 @@ class MinTcotProblem:
         par = model.parameters
         qnames = system.quadrature_names
         picked = [qnames.index("supply_energy"), qnames.index("current_charge")]
-        mass = p[model.parameter_names.index("payload_mass")] + par.upper_body_mass + par.lower_body_mass
         energy, charge = ca.sum1(aux[0::2]), ca.sum1(aux[1::2])
-        objective = energy / (mass * par.gravity * shift)
+        objective = energy / (weight(model, p) * shift)
         blocks: list[Constraint] = []
 
         def add(name, expr, lower, upper):

@@ -159,10 +159,8 @@ def starting_gait(model: CargoModel, payload_mass: float, protocol: Protocol, op
                          **actuation)
         gait = None
         if run_result.classification in ("successful_running", "limits_exceeded") or _hops_too_low(run_result):
-            p = model.parameter_vector(payload_mass=payload_mass, frequency=frequency, **actuation,
-                                       **({"amplitude": float(amplitude)} if sine else {}))
-            gait = solve_gait(model, gait_guess(run_result, frequency, protocol), p, options.shooting_options(),
-                              run_result)
+            gait = solve_gait(model, gait_guess(run_result, frequency, protocol), run_result.p,
+                              options.shooting_options(), run_result)
             if gait.success and "flight" not in gait.orbit.sequence.modes:
                 gait.status, gait.message = "no_flight", "the periodic orbit has no flight phase"
         status = gait.status if gait else "not_running"
