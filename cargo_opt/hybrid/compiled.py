@@ -75,7 +75,7 @@ from cargo_opt.hybrid.rk_driver import SOURCE as DRIVER
 from cargo_opt.hybrid.system import HybridSystem
 
 #: Bumped whenever the prelude or the calling convention changes.
-FORMAT = "cargo_opt-rk-2"
+FORMAT = "cargo_opt-rk-3"
 #: Status codes of ``rk_run`` (see rk_driver.SOURCE).
 REACHED, LOG_FULL = 0, 2
 #: Tries of one step (rejections, switch splits, corrections) after which a run stops with "no progress".
@@ -157,10 +157,21 @@ class CompiledModes:
 
     Raises when the compiler or the library fails (the simulator then falls
     back to CVODES). ``mode_names[k]`` is the mode of the library's index k.
+    ``switch_jumps(mode, t, y, t_after, y_after, p, switches)``, when given,
+    returns for every switching function of the mode (SX in t, y, p) the
+    change to apply to the state where the driver steps over that switch,
+    from the points on its old side (t, y) and its new side (t_after,
+    y_after), as an NY × (number of switches) matrix; the driver applies the
+    first crossed switch's column. These are the jumps of sensitivities
+    integrated as states (:mod:`cargo_opt.hybrid.interval_flows`); a
+    simulated system has none. ``switches(mode, t, y, p)``, when given, lists
+    the switching functions instead of :func:`switching_functions` of the
+    right-hand side (for a right-hand side whose branches are known to be
+    another's: a variational system's are its flow's).
     """
 
-    def __init__(self, system: HybridSystem, flags: tuple[str, ...] = jit.FLAGS):
-        self.system = system
+    def __init__(self, system: HybridSystem, flags: tuple[str, ...] = jit.FLAGS, switch_jumps=None, switches=None):
+        self.system, self.switch_jumps, self.switches = system, switch_jumps, switches
         self.mode_names = tuple(system.modes)
         self.mode_index = {name: k for k, name in enumerate(self.mode_names)}
         self.nx, self.nq = system.nx, len(system.quadrature_names)
@@ -198,10 +209,18 @@ class CompiledModes:
             quad = (mode.quadratures(t, x, p) if mode.quadratures is not None and self.nq else ca.SX.zeros(self.nq))
             rhs = ca.vertcat(mode.flow(t, x, p), quad)
             add(f"m{k}_rhs", [rhs])
-            kinks = switching_functions(rhs, ca.vertcat(t, x))
+            kinks = (switching_functions(rhs, ca.vertcat(t, x)) if self.switches is None
+                     else self.switches(name, t, x, p))
             self.switch_counts.append(len(kinks))
             if kinks:
                 add(f"m{k}_switches", [ca.vertcat(*kinks)])
+            if kinks and self.switch_jumps is not None:
+                t_after, after = ca.SX.sym("t_after"), ca.SX.sym("y_after", self.nx)
+                jumps = ca.Function(f"m{k}_jumps", [t, x, t_after, after, p],
+                                    [ca.densify(self.switch_jumps(name, t, x, t_after, after, p, kinks))],
+                                    {"cse": True})
+                generator.add(jumps)
+                functions.append(jumps)
             if mode.guards:
                 add(f"m{k}_guards", [ca.vertcat(*[g.function(t, x, p) for g in mode.guards])])
                 add(f"m{k}_rates", [ca.vertcat(*[system.guard_rate(name, i)(t, x, p) for i in range(len(mode.guards))])])
@@ -242,6 +261,7 @@ class CompiledModes:
             f"static const cfun SWITCHES[] = {{{table('switches')}}};",
             f"static const cfun GUARDS[] = {{{table('guards')}}};",
             f"static const cfun RATES[] = {{{table('rates')}}};",
+            f"static const cfun JUMPS[] = {{{table('jumps')}}};",
             f"static const cfun OUTCOMES[] = {{{outcome_functions}}};",
             f"static const int NG[] = {{{', '.join(str(len(m.guards)) for m in modes)}}};",
             f"static const int NS[] = {{{', '.join(map(str, self.switch_counts))}}};",

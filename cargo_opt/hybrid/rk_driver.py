@@ -8,7 +8,7 @@ SOURCE = r"""/* Event-driven simulation of a hybrid system: DOP853 integration o
  * location, outcome choice, reset and mode entry, with an event log.
  *
  * Compiled after a generated prelude that defines NX, NQ, MAXG, MAXS, MAXO, MAXA, SZ_ARG, SZ_RES,
- * SZ_IW, SZ_W, MAX_ATTEMPTS (tries of one step before NO_PROGRESS), the per-mode tables RHS[], GUARDS[], RATES[], NG[], SWITCHES[], NS[], DIR[][MAXG],
+ * SZ_IW, SZ_W, MAX_ATTEMPTS (tries of one step before NO_PROGRESS), the per-mode tables RHS[], GUARDS[], RATES[], NG[], SWITCHES[], NS[], JUMPS[], DIR[][MAXG],
  * the per-guard tables OUTCOMES[], N_OUT[][MAXG], ADM[][MAXG][MAXO], TARGET[][MAXG][MAXO], and the
  * tableau RK_C[16], RK_A[16][16], RK_E3[13], RK_E5[13], RK_D[4][16] (Hairer's DOP853 with its
  * 7th-order dense output).  See compiled.py for the algorithm; this file is its C half. */
@@ -625,6 +625,19 @@ static int segment(rk_call *c) {
         past = wider;
       }
       t1 = past;
+      if (JUMPS[c->mode]) {
+        /* the state's jump at the switch stepped over (sensitivities): one, that of the first switch
+         * crossed, since its rates' difference holds the jump of every switch crossed with it (and
+         * a switching function can appear more than once) */
+        double d[NY * (MAXS + 1)], t0 = s->t0 + s->h;
+        k.arg[0] = &t0; k.arg[1] = s->y1; k.arg[2] = &t1; k.arg[3] = n->y0; k.arg[4] = c->p; k.res[0] = d;
+        JUMPS[c->mode](k.arg, k.res, k.iw, k.w, 0);
+        for (int j = 0; j < NS[c->mode]; j++)
+          if (sign[j] != 0) {
+            for (int i = 0; i < NY; i++) n->y0[i] += d[j * NY + i];
+            break;
+          }
+      }
       if (rhs(&k, t1, n->y0, n->K[0])) { status = NOT_FINITE; t = t1; s = n; break; }
     } else {
       memcpy(n->y0, s->y1, sizeof(double) * NY);

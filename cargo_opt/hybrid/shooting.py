@@ -94,6 +94,7 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
+from cargo_opt.hybrid.interval_flows import CompiledFlowMaps
 from cargo_opt.hybrid.system import HybridSystem, Outcome
 
 if TYPE_CHECKING:
@@ -102,6 +103,7 @@ if TYPE_CHECKING:
 #: Status of a solved and consistent orbit.
 CONVERGED = "converged"
 SOLVERS = ("newton", "ipopt")
+INTEGRATORS = ("cvodes", "compiled")
 
 
 # --------------------------------------------------------------------------- sequence and guess
@@ -288,7 +290,11 @@ class ShootingOptions:
     converged; ``max_iterations`` of the solver; ``guard_tolerance`` and
     ``admissibility_tolerance`` (relative to max(1, the function's largest
     magnitude on the orbit)) for the consistency checks; ``samples_per_segment``
-    sampled points per segment for the guard checks and ``ShootingResult.samples``.
+    sampled points per segment for the guard checks and ``ShootingResult.samples``;
+    ``integrator`` ``"cvodes"`` (``method`` then applies) or ``"compiled"``:
+    the compiled DOP853 driver with variational equations
+    (:class:`~cargo_opt.hybrid.interval_flows.CompiledFlowMaps`, ~10× faster
+    Jacobians, exact across the drivetrain's jumps; the optimiser's default).
     """
 
     nodes_per_segment: int = 1
@@ -303,6 +309,7 @@ class ShootingOptions:
     guard_tolerance: float = 1e-8
     admissibility_tolerance: float = 1e-8
     samples_per_segment: int = 100
+    integrator: str = "cvodes"
 
     def __post_init__(self):
         if self.nodes_per_segment < 1:
@@ -311,6 +318,8 @@ class ShootingOptions:
             raise ValueError(f"method must be 'adams' or 'bdf', not {self.method!r}")
         if self.solver not in SOLVERS:
             raise ValueError(f"solver must be one of {SOLVERS}, not {self.solver!r}")
+        if self.integrator not in INTEGRATORS:
+            raise ValueError(f"integrator must be one of {INTEGRATORS}, not {self.integrator!r}")
         if self.samples_per_segment < 2:
             raise ValueError("samples_per_segment must be at least 2")
 
@@ -373,18 +382,22 @@ class FlowMaps:
 _FLOWS: dict[int, dict[tuple, FlowMaps]] = {}
 
 
-def flow_maps(system: HybridSystem, options: ShootingOptions) -> FlowMaps:
-    """The cached :class:`FlowMaps` of ``system`` with the integrator settings of ``options``.
+def flow_maps(system: HybridSystem, options: ShootingOptions) -> FlowMaps | CompiledFlowMaps:
+    """The cached node-interval flows of ``system`` with the integrator settings of ``options``.
 
     Cached per system object and dropped with it (as ``simulate.simulator_for``).
     """
-    key = (options.rtol, options.atol, options.method, options.max_num_steps)
+    compiled = options.integrator == "compiled"
+    key = (options.integrator, options.rtol, options.atol, None if compiled else options.method, options.max_num_steps)
     if id(system) not in _FLOWS:
         _FLOWS[id(system)] = {}
         weakref.finalize(system, _FLOWS.pop, id(system), None)
     per_system = _FLOWS[id(system)]
     if key not in per_system:
-        per_system[key] = FlowMaps(system, *key)
+        if compiled:
+            per_system[key] = CompiledFlowMaps(system, options.rtol, options.atol, options.max_num_steps)
+        else:
+            per_system[key] = FlowMaps(system, *key[1:])
     return per_system[key]
 
 

@@ -129,7 +129,8 @@ class MinTcotOptions:
     (the integrators' noise floor at rtol 1e-10 keeps it from the tight
     targets at some payloads; the re-solve by Newton afterwards holds the orbit
     to 1e-8 either way); ``max_iterations``; ``hessian``
-    ``"limited-memory"`` or ``"exact"``.
+    ``"limited-memory"`` or ``"exact"``; ``integrator`` of the node intervals
+    (``ShootingOptions.integrator``: ``"compiled"`` or ``"cvodes"``).
 
     Two nodes per segment by default: TCOT_min agrees with four nodes to
     1e-8 at 100 kg (0.151990334 against 0.151990335) at 20 % less time, and
@@ -150,10 +151,13 @@ class MinTcotOptions:
     acceptable_tolerance: float = 1e-6
     max_iterations: int = 300
     hessian: str = "limited-memory"
+    integrator: str = "compiled"
 
     def __post_init__(self):
         if self.hessian not in HESSIANS:
             raise ValueError(f"hessian must be one of {HESSIANS}, not {self.hessian!r}")
+        if self.hessian == "exact" and self.integrator == "compiled":
+            raise ValueError('hessian="exact" needs second derivatives of the node flows: use integrator="cvodes"')
         if self.min_hop_height < 0:
             raise ValueError("min_hop_height must be >= 0")
         if self.max_spectral_radius is not None and not self.max_spectral_radius > 0:
@@ -170,7 +174,8 @@ class MinTcotOptions:
 
     def shooting_options(self) -> ShootingOptions:
         return ShootingOptions(nodes_per_segment=self.nodes_per_segment, rtol=self.rtol, atol=self.atol,
-                               tolerance=self.constraint_tolerance * 1e-1, max_residual=self.constraint_tolerance * 10)
+                               tolerance=self.constraint_tolerance * 1e-1, max_residual=self.constraint_tolerance * 10,
+                               integrator=self.integrator)
 
 
 @dataclass

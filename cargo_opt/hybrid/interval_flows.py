@@ -1,0 +1,326 @@
+"""Compiled node-interval flow maps with exact first derivatives (the optimiser's integrators).
+
+:class:`~cargo_opt.hybrid.shooting.FlowMaps` integrates each node interval
+with CVODES and differentiates through it by forward sensitivities. That is
+general but slow where it matters most: one constraint Jacobian of the
+minimum-TCOT NLP at 100 kg took 0.30 s, most of it CVODES's own overhead
+(JIT-compiling its right-hand sides made a flight interval's Jacobian only 3×
+faster, after 38 s of compilation per process). :class:`CompiledFlowMaps`
+offers the same ``step(mode)`` Functions, (x0, p_aug = (p, τ, h)) → (xf, qf),
+computed by the compiled DOP853 driver of :mod:`cargo_opt.hybrid.compiled`
+(switches of the integrands located and stepped over, error control), with a
+Jacobian from the *variational equations* integrated in the same C call:
+
+    y = (x, q),  ẏ = (f, g)(t, x, p),
+    Ṡ_x = f_x S_x,  Ṡ_p = f_x S_p + f_p,  Q̇_x = g_x S_x,  Q̇_p = g_x S_p + g_p,
+
+from S_x(τ) = I and zero for the others, over t ∈ [τ, τ + h] (f the mode's
+flow, g its quadrature rates). With Φ the flow map, x_f = Φ(τ + h; τ, x0) and
+q_f = ∫ g dt, the remaining columns are closed forms:
+
+    ∂x_f/∂h = f(τ+h, x_f),   ∂x_f/∂τ = f(τ+h, x_f) − S_x f(τ, x0),
+    ∂q_f/∂h = g(τ+h, x_f),   ∂q_f/∂τ = g(τ+h, x_f) − g(τ, x0) − Q_x f(τ, x0).
+
+Every entry of p is differentiated (Cargo has 7 parameters, so the
+augmented state has 14·(1 + 8 + 7) = 224 entries), so the Functions serve
+continuation in any parameter as well as the optimiser's actuation. The
+error control covers the sensitivities too (as CVODES's with ``errconS``).
+
+Where a rate *jumps* (Cargo's drivetrain efficiency branch at a sign change
+of the hip power makes the supply power jump), the variational equations
+alone miss the term the moving switch time adds. The driver locates every
+switch and steps over it; there the sensitivities jump by
+
+    ΔS = (F⁻ − F⁺)·(∂t_s/∂θ)ᵀ,   ∂t_s/∂θ = −(σ_x S_x + ∂σ/∂θ) / (σ_t + σ_x f),
+
+with F = (f, g) on the switch's two sides and σ its switching function
+(θ = (x0, p)). Without it the τ-derivative of an interval's supply energy was
+off by 5 % against central differences; CVODES's forward sensitivities miss
+this term too, and their h-derivative of the supply energy was off by 80 % on
+a flight interval.
+
+Two libraries are compiled per system and cached on disk like the
+simulator's: the nominal flows (y only) for function values, and the
+variational ones for Jacobians; a Jacobian evaluation also stores its
+nominal values, so the values at the same point are not integrated twice.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+
+import casadi as ca
+import numpy as np
+
+from cargo_opt.hybrid.compiled import FAILURES, REACHED, CompiledModes, Session, switching_functions
+from cargo_opt.hybrid.system import HybridSystem, Mode
+
+#: Values kept per Function from Jacobian evaluations (IPOPT asks for g and its Jacobian at the same points).
+CACHE_SIZE = 512
+
+
+def _guardless(system: HybridSystem, name: str, states: int, rhs) -> HybridSystem:
+    """A system with ``system``'s modes, no guards, ``states`` states and flows ``rhs(mode, t, y, p)``."""
+    t, y, p = ca.SX.sym("t"), ca.SX.sym("y", states), ca.SX.sym("p", system.np)
+    modes = {mode: Mode(mode, ca.Function(f"{name}_{mode}", [t, y, p], [rhs(mode, t, y, p)], ["t", "x", "p"], ["f"]))
+             for mode in system.modes}
+    return HybridSystem(f"{system.name}_{name}", tuple(f"y{k}" for k in range(states)), system.parameter_names,
+                        system.default_parameters, modes)
+
+
+class _Integrator:
+    """One reusable run of a guard-less compiled library: y(τ + h) from y(τ) in a mode."""
+
+    def __init__(self, system: HybridSystem, rtol: float, atol: float, max_steps: int, switch_jumps=None,
+                 switches=None):
+        self.library = CompiledModes(system, switch_jumps=switch_jumps, switches=switches)
+        self.session = Session(self.library, system.default_parameters, np.zeros(1), np.zeros(1), record_events=False,
+                               rtol=rtol, atol=atol, event_tol=1e-10, hmax=np.inf, eps=1e-9, max_steps=max_steps,
+                               max_events=1, zeno_events=1, zeno_window=1e-6)
+
+    def __call__(self, mode: str, y0: np.ndarray, p: np.ndarray, tau: float, h: float) -> np.ndarray:
+        if not h >= 0:
+            raise ValueError(f"node interval of negative length {h!r} s")
+        s, c = self.session, self.session.call
+        if h == 0:
+            return np.array(y0, dtype=float)
+        s.p[:] = p
+        s.lattice[0] = c.t_final = tau + h
+        c.hmax = h
+        c.n_out = c.n_log = c.n_events = 0
+        status = s.run(mode, tau, y0)
+        if status != REACHED:
+            raise RuntimeError(f"{mode} interval from t = {tau:.9g} s over {h:.3g} s: the compiled integrator "
+                               f"stopped ({FAILURES.get(status, status)})")
+        return s.y.copy()
+
+
+class CompiledFlowMaps:
+    """``step(mode)`` Functions like :class:`~cargo_opt.hybrid.shooting.FlowMaps`, compiled, with exact Jacobians.
+
+    Built from a system and the integrator tolerances; see the module docs.
+    Each ``step`` Function is a CasADi Callback (numeric evaluation only,
+    usable in MX graphs and by IPOPT), its Jacobian another.
+    """
+
+    def __init__(self, system: HybridSystem, rtol: float, atol: float, max_steps: int = 20000):
+        self.system = system
+        self.nx, self.np, self.nq = system.nx, system.np, len(system.quadrature_names)
+        nx, npar, nq = self.nx, self.np, self.nq
+        self.ny = nx + nq
+        self.nominal = _Integrator(_guardless(system, "nominal", self.ny, self._rates), rtol, atol, max_steps)
+        self.variational = _Integrator(
+            _guardless(system, "variational", self.ny * (1 + nx + npar), self._variational_rates), rtol, atol,
+            max_steps, self._switch_jumps, self._switches)
+        t, x, p = system.symbols()
+        self._end_rates = {mode: ca.Function(f"rates_{mode}", [t, x, p], [self._rates(mode, t, ca.vertcat(x, ca.SX.zeros(nq)), p)])
+                           for mode in system.modes}
+        self._functions: dict[tuple, ca.Callback] = {}
+        self.cache: dict[str, OrderedDict] = {mode: OrderedDict() for mode in system.modes}
+
+    # -- the right-hand sides
+
+    def _rates(self, mode: str, t, y, p):
+        """(f, g) of ``mode`` at (t, x = y[:nx], p): the state's and the quadratures' rates."""
+        m, x = self.system.modes[mode], y[:self.nx]
+        quad = m.quadratures(t, x, p) if m.quadratures is not None and self.nq else ca.SX.zeros(self.nq)
+        return ca.vertcat(m.flow(t, x, p), quad)
+
+    def _variational_rates(self, mode: str, t, y, p):
+        """The rates of (y, S = ∂y/∂(x0, p)) with S stored column-major after y (ny × (nx + np))."""
+        ny, nx = self.ny, self.nx
+        rates = self._rates(mode, t, y, p)
+        sens = ca.reshape(y[ny:], ny, nx + self.np)
+        state = y[:nx]
+        grad_x, grad_p = ca.jacobian(rates, state), ca.jacobian(rates, p)
+        d_sens = ca.mtimes(grad_x, sens[:nx, :]) + ca.horzcat(ca.SX.zeros(ny, nx), grad_p)
+        return ca.vertcat(rates, ca.vec(d_sens))
+
+    def _switches(self, mode: str, t, y, p) -> list:
+        """The switching functions of the variational rates: the rates' own (their derivatives branch alike).
+
+        Found on (f, g), 224 times smaller than the variational expression
+        (whose traversal took 2 s per process).
+        """
+        return switching_functions(self._rates(mode, t, y, p), ca.vertcat(t, y[:self.nx]))
+
+    def _switch_jumps(self, mode: str, t, y, t_after, y_after, p, switches):
+        """ΔS at each switch (columns, stacked below zeros for y) from the points on its two sides."""
+        ny, nx = self.ny, self.nx
+        before, after = self._rates(mode, t, y, p), self._rates(mode, t_after, y_after, p)
+        sens = ca.reshape(y[ny:], ny, nx + self.np)
+        state = y[:nx]
+        columns = []
+        for sigma in switches:
+            grad_x = ca.jacobian(sigma, state)
+            d_sigma = ca.mtimes(grad_x, sens[:nx, :]) + ca.horzcat(ca.SX.zeros(1, nx), ca.jacobian(sigma, p))
+            rate = ca.jacobian(sigma, t) + ca.mtimes(grad_x, before[:nx])
+            columns.append(ca.vertcat(ca.SX.zeros(ny), ca.vec(ca.mtimes(before - after, -d_sigma / rate))))
+        return ca.horzcat(*columns)
+
+    # -- numbers
+
+    def values(self, mode: str, x0: np.ndarray, p_aug: np.ndarray) -> np.ndarray:
+        """(x_f, q_f) after the node interval (τ, h) = p_aug[-2:] from x0 at p = p_aug[:-2]."""
+        key = x0.tobytes() + p_aug.tobytes()
+        found = self.cache[mode].get(key)
+        if found is not None:
+            return found[0]
+        y0 = np.concatenate([x0, np.zeros(self.nq)])
+        return self.nominal(mode, y0, p_aug[:-2], p_aug[-2], p_aug[-1])
+
+    def jacobian(self, mode: str, x0: np.ndarray, p_aug: np.ndarray) -> np.ndarray:
+        """∂(x_f, q_f)/∂(x0, p, τ, h), (nx + nq) × (nx + np + 2), and stores the values with it."""
+        ny, nx, npar = self.ny, self.nx, self.np
+        p, tau, h = p_aug[:-2], float(p_aug[-2]), float(p_aug[-1])
+        sens0 = np.zeros((ny, nx + npar))
+        sens0[:nx, :nx] = np.eye(nx)
+        y0 = np.concatenate([x0, np.zeros(self.nq), sens0.ravel(order="F")])
+        y = self.variational(mode, y0, p, tau, h)
+        end, sens = y[:ny], y[ny:].reshape((ny, nx + npar), order="F")
+        rates = self._end_rates[mode]
+        rate_end = np.asarray(rates(tau + h, end[:nx], p)).ravel()
+        rate_start = np.asarray(rates(tau, x0, p)).ravel()
+        d_tau = rate_end - sens[:, :nx] @ rate_start[:nx]
+        d_tau[nx:] -= rate_start[nx:]
+        jac = np.column_stack([sens, d_tau, rate_end])
+        cache = self.cache[mode]
+        cache[x0.tobytes() + p_aug.tobytes()] = (end, jac)
+        if len(cache) > CACHE_SIZE:
+            cache.popitem(last=False)
+        return jac
+
+    def samples(self, mode: str, x0: np.ndarray, p_aug: np.ndarray, n: int) -> np.ndarray:
+        """States (nx × n) at τ + h·k/n, k = 1 … n, of the node interval (τ, h) = p_aug[-2:] from x0."""
+        p, tau, h = p_aug[:-2], float(p_aug[-2]), float(p_aug[-1])
+        states, y = [], np.concatenate([x0, np.zeros(self.nq)])
+        for k in range(n):
+            start = tau + h * k / n
+            y = self.nominal(mode, y, p, start, tau + h * (k + 1) / n - start)
+            states.append(y[:self.nx])
+        return np.column_stack(states)
+
+    def step(self, mode: str) -> ca.Function:
+        """(x0, p_aug) → (xf, qf) of ``mode`` over one node interval, as CVODES's ``FlowMaps.step``."""
+        return self._function(("step", mode), lambda: _Step(self, mode))
+
+    def sampler(self, mode: str, n: int = 1) -> ca.Function:
+        """(x0, p) → xf, the states (nx × n) at σ = 1/n … 1 of the node interval, as ``FlowMaps.sampler``."""
+        return self._function(("sample", mode, n), lambda: _Numeric(
+            f"compiled_sampler_{mode}_{n}", [("x0", self.nx), ("p", self.np + 2)], [("xf", (self.nx, n))],
+            lambda x0, p_aug: [self.samples(mode, x0, p_aug, n)]))
+
+    def transition_matrix(self, mode: str) -> ca.Function:
+        """(x0, p_aug) → (xf, stm = ∂xf/∂x0) of ``mode`` over one node interval, as ``FlowMaps.transition_matrix``."""
+        nx = self.nx
+
+        def evaluate(x0, p_aug):
+            jac = self.jacobian(mode, x0, p_aug)
+            return [self.values(mode, x0, p_aug)[:nx], jac[:nx, :nx]]
+
+        return self._function(("stm", mode), lambda: _Numeric(
+            f"compiled_stm_{mode}", [("x0", nx), ("p_aug", self.np + 2)], [("xf", (nx, 1)), ("stm", (nx, nx))],
+            evaluate))
+
+    def _function(self, key: tuple, build) -> ca.Function:
+        if key not in self._functions:
+            self._functions[key] = build()
+        return self._functions[key]
+
+
+class _Step(ca.Callback):
+    """The Callback of one mode's node-interval map (see :class:`CompiledFlowMaps`)."""
+
+    def __init__(self, flows: CompiledFlowMaps, mode: str):
+        ca.Callback.__init__(self)
+        self.flows, self.mode = flows, mode
+        self._jacobian = None
+        self.construct(f"compiled_step_{mode}", {"enable_fd": False})
+
+    def get_n_in(self):
+        return 2
+
+    def get_n_out(self):
+        return 2
+
+    def get_name_in(self, i):
+        return ("x0", "p")[i]
+
+    def get_name_out(self, i):
+        return ("xf", "qf")[i]
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(self.flows.nx if i == 0 else self.flows.np + 2, 1)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(self.flows.nx if i == 0 else self.flows.nq, 1)
+
+    def eval(self, args):
+        y = self.flows.values(self.mode, np.asarray(args[0], float).ravel(), np.asarray(args[1], float).ravel())
+        return [y[:self.flows.nx], y[self.flows.nx:]]
+
+    def has_jacobian(self):
+        return True
+
+    def get_jacobian(self, name, inames, onames, opts):
+        self._jacobian = _StepJacobian(self.flows, self.mode, name, opts)
+        return self._jacobian
+
+
+class _StepJacobian(ca.Callback):
+    """∂(xf, qf)/∂(x0, p) of one mode's node-interval map, in CasADi's Jacobian layout."""
+
+    def __init__(self, flows: CompiledFlowMaps, mode: str, name: str, opts: dict):
+        ca.Callback.__init__(self)
+        self.flows, self.mode = flows, mode
+        self.construct(name, opts)
+
+    def get_n_in(self):
+        return 4  # x0, p, and the nominal outputs xf, qf (unused)
+
+    def get_n_out(self):
+        return 4  # d xf/d x0, d xf/d p, d qf/d x0, d qf/d p
+
+    def get_sparsity_in(self, i):
+        return [ca.Sparsity.dense(self.flows.nx, 1), ca.Sparsity.dense(self.flows.np + 2, 1),
+                ca.Sparsity(self.flows.nx, 1), ca.Sparsity(self.flows.nq, 1)][i]
+
+    def get_sparsity_out(self, i):
+        rows = self.flows.nx if i < 2 else self.flows.nq
+        return ca.Sparsity.dense(rows, self.flows.nx if i % 2 == 0 else self.flows.np + 2)
+
+    def eval(self, args):
+        nx = self.flows.nx
+        jac = self.flows.jacobian(self.mode, np.asarray(args[0], float).ravel(), np.asarray(args[1], float).ravel())
+        return [jac[:nx, :nx], jac[:nx, nx:], jac[nx:, :nx], jac[nx:, nx:]]
+
+
+class _Numeric(ca.Callback):
+    """A numeric CasADi Function without derivatives: named dense inputs and outputs, evaluated by ``evaluate``."""
+
+    def __init__(self, name: str, inputs: list[tuple[str, int]], outputs: list[tuple[str, tuple[int, int]]],
+                 evaluate):
+        ca.Callback.__init__(self)
+        self.inputs, self.outputs, self.evaluate = inputs, outputs, evaluate
+        self.construct(name, {"enable_fd": False})
+
+    def get_n_in(self):
+        return len(self.inputs)
+
+    def get_n_out(self):
+        return len(self.outputs)
+
+    def get_name_in(self, i):
+        return self.inputs[i][0]
+
+    def get_name_out(self, i):
+        return self.outputs[i][0]
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(self.inputs[i][1], 1)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(*self.outputs[i][1])
+
+    def eval(self, args):
+        return self.evaluate(*(np.asarray(a, float).ravel() for a in args))
