@@ -12,7 +12,10 @@ Issue 5, item 4. Side by side in one process:
   on one core.
 
 Targets: the optimiser's TCOT_min at most the best successful grid point's,
-in at least 20× less wall time. Printed: both TCOTs and their (A, f), both
+in at least 20× less wall time. The optimiser runs twice: the first call of
+the process also builds the model's CasADi Functions and loads (or, on a new
+machine, compiles) the simulator's and the node flows' libraries, the second
+is what every further payload of a sweep costs; both ratios are printed. Printed: both TCOTs and their (A, f), both
 wall times and their ratio, the optimiser's time split into its stages.
 Run: ``python benchmarks/bench_min_tcot.py [--nodes N] [--json FILE]``
 (a few minutes: the map dominates).
@@ -67,26 +70,30 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     protocol = Protocol()
     options = MinTcotOptions(nodes_per_segment=args.nodes)
+    cold_s, record = optimiser(options, protocol)
     ours_s, record = optimiser(options, protocol)
     grid_s, grid = brute_force(protocol)
     best = grid["tcot_min"]
-    ratio = grid_s / ours_s
+    ratio, cold_ratio = grid_s / ours_s, grid_s / cold_s
     print(f"least TCOT at {PAYLOAD:g} kg")
     print(f"  paper's grid + filter  TCOT {best['value']:.5f} at A = {best['amplitude']:g} N m, "
           f"f = {best['frequency']:.4f} Hz   ({grid['successful']} of {grid['runs']} runs successful, "
           f"{grid_s:.1f} s on {os.cpu_count()} cores)")
     print(f"  optimiser              TCOT {record['tcot']:.5f} at A = {record['amplitude']:.3f} N m, "
-          f"f = {record['frequency']:.4f} Hz   ({ours_s:.1f} s on 1 core; {record['status']})")
+          f"f = {record['frequency']:.4f} Hz   ({ours_s:.2f} s on 1 core; {record['status']}; the first call "
+          f"of the process {cold_s:.2f} s)")
     stages = ", ".join(f"{name} {seconds:.1f} s" for name, seconds in record["timings"].items())
     print(f"    stages: {stages}; NLP solves: "
           + ", ".join(f"h_min {r['min_hop_height'] * 1e3:.4f} mm: {r['iterations']} iterations"
                       for r in record["refinements"]))
     print(f"  TCOT: optimiser <= grid: {record['tcot'] <= best['value']} "
           f"({(best['value'] - record['tcot']) / best['value'] * 100:.2f} % lower)")
-    print(f"  wall time ratio grid/optimiser {ratio:.1f}x (target >= {TARGET_RATIO:g}x: "
-          f"{'met' if ratio >= TARGET_RATIO else 'NOT met'})")
+    for label, value in (("", ratio), (", first call of the process", cold_ratio)):
+        print(f"  wall time ratio grid/optimiser{label} {value:.1f}x (target >= {TARGET_RATIO:g}x: "
+              f"{'met' if value >= TARGET_RATIO else 'NOT met'})")
     if args.json:
         args.json.write_text(json.dumps({"grid_s": grid_s, "grid": grid, "optimiser_s": ours_s,
+                                         "optimiser_first_call_s": cold_s, "first_call_ratio": cold_ratio,
                                          "optimum": {k: record[k] for k in ("tcot", "amplitude", "frequency",
                                                                              "status", "timings", "refinements")},
                                          "ratio": ratio}, indent=2))

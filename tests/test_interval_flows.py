@@ -12,7 +12,7 @@ import pytest
 
 from cargo_opt.analysis.protocol import Protocol, run
 from cargo_opt.hybrid.interval_flows import CompiledFlowMaps
-from cargo_opt.hybrid.shooting import ShootingOptions, flow_maps
+from cargo_opt.hybrid.shooting import FlowMaps, ShootingOptions, flow_maps
 
 
 @pytest.fixture(scope="module")
@@ -128,3 +128,9 @@ def test_negative_interval_is_refused(flows, segments):
     p_aug[-1] = -0.01
     with pytest.raises(ValueError, match="negative length"):
         flows.values(pieces[0].mode, x0, p_aug)
+
+
+def test_without_compilation_the_node_flows_are_cvodes(cargo, monkeypatch):
+    monkeypatch.setenv("CARGO_OPT_JIT", "0")
+    flows = flow_maps(cargo.system, ShootingOptions(rtol=1e-9, atol=1e-9, integrator="compiled"))
+    assert isinstance(flows, FlowMaps)

@@ -94,6 +94,7 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
+from cargo_opt.hybrid import jit as _jit
 from cargo_opt.hybrid.interval_flows import CompiledFlowMaps
 from cargo_opt.hybrid.system import HybridSystem, Outcome
 
@@ -386,6 +387,8 @@ def flow_maps(system: HybridSystem, options: ShootingOptions) -> FlowMaps | Comp
     """The cached node-interval flows of ``system`` with the integrator settings of ``options``.
 
     Cached per system object and dropped with it (as ``simulate.simulator_for``).
+    ``integrator="compiled"`` falls back to CVODES, with one warning, where
+    compilation is off (``CARGO_OPT_JIT=0``) or fails.
     """
     compiled = options.integrator == "compiled"
     key = (options.integrator, options.rtol, options.atol, None if compiled else options.method, options.max_num_steps)
@@ -394,10 +397,15 @@ def flow_maps(system: HybridSystem, options: ShootingOptions) -> FlowMaps | Comp
         weakref.finalize(system, _FLOWS.pop, id(system), None)
     per_system = _FLOWS[id(system)]
     if key not in per_system:
-        if compiled:
-            per_system[key] = CompiledFlowMaps(system, options.rtol, options.atol, options.max_num_steps)
-        else:
-            per_system[key] = FlowMaps(system, *key[1:])
+        flows = None
+        if compiled and _jit.enabled():
+            try:
+                flows = CompiledFlowMaps(system, options.rtol, options.atol, options.max_num_steps)
+            except Exception as err:  # noqa: BLE001 - any failure falls back to CVODES, as the simulator's
+                _jit.stats["failed"] += 1
+                _jit._warn(f"compiled node flows of {system.name!r} failed, using CVODES instead "
+                           f"({type(err).__name__}: {str(err).strip().splitlines()[-1] if str(err) else ''})")
+        per_system[key] = flows or FlowMaps(system, options.rtol, options.atol, options.method, options.max_num_steps)
     return per_system[key]
 
 

@@ -51,24 +51,31 @@ Constraints
       the paper's Eq. 19 range).
 
 Derivatives
-    CasADi differentiates through the CVODES node integrators by forward
-    sensitivities, so the constraint Jacobian and the objective gradient are
-    exact to the integrator tolerance. The Hessian of the Lagrangian is
+    The node intervals are integrated by the compiled DOP853 driver with
+    their variational equations (:mod:`cargo_opt.hybrid.interval_flows`,
+    ``integrator="compiled"``, the default), so the constraint Jacobian and
+    the objective gradient are exact to the integrator tolerance, including
+    the jumps of the supply power where the hip power changes sign (which
+    CVODES's forward sensitivities, ``integrator="cvodes"``, miss). Measured
+    at 100 kg: one constraint Jacobian 0.05 s against 0.30 s with CVODES; the whole NLP
+    12 + 5 IPOPT iterations with the compiled flows against 25 + 9 with
+    CVODES (the same TCOT_min to 2e-9). The Hessian of the Lagrangian is
     IPOPT's limited-memory (L-BFGS) approximation by default: exact second
-    derivatives need second-order sensitivities through every integrator.
-    Measured at 100 kg from the same start: exact Hessian 18 iterations in
-    25.6 s, L-BFGS 13 iterations in 2.3 s, the same optimum to 3e-9
-    (``hessian="exact"`` stays available).
+    derivatives need second-order sensitivities through every integrator,
+    available with CVODES only. Measured at 100 kg from the same start
+    (CVODES): exact Hessian 18 iterations in 25.6 s, L-BFGS 13 iterations in
+    2.3 s, the same optimum to 3e-9 (``hessian="exact"`` stays available).
 
 Stability
-    The monodromy needs the state-transition matrices of the segments, so a
-    constraint ρ(M) ≤ ρ_max would need second-order sensitivities in every
-    Jacobian and a non-smooth spectral radius. It is a post-check instead:
-    the optimum's Floquet multipliers (``hybrid.floquet``) are computed, and
-    ``stable`` / ``within_margin`` say whether ρ < 1 and ρ ≤ ρ_max
-    (``max_spectral_radius``). An optimum above ρ_max is reported as such,
-    never as a stable gait (a documented limitation: the NLP does not
-    steer away from it).
+    With ``max_spectral_radius`` ρ_max, the row ρ̃(a) ≤ ρ_max: the spectral
+    radius of the monodromy of the orbit at the actuation a, a reduced
+    function of a that equals ρ(M) on the feasible set
+    (:mod:`cargo_opt.optimisation.stability_margin`: its value from the
+    shooting Jacobian, its gradient along the orbit manifold's tangents by
+    central differences of the exact Jacobian). Either way the re-solved
+    optimum's Floquet multipliers (``hybrid.floquet``, from the saltation
+    matrices) are computed, and ``stable`` / ``within_margin`` say whether
+    ρ < 1 and ρ ≤ ρ_max.
 
 After the solve
     The optimum's (a, node states, durations) seed
@@ -97,6 +104,7 @@ from cargo_opt.analysis.metrics import weight
 from cargo_opt.hybrid.shooting import OrbitGuess, ShootingOptions, ShootingProblem, ShootingResult
 from cargo_opt.models.cargo.model import CargoModel
 from cargo_opt.models.cargo.statics import eq17_frequency
+from cargo_opt.optimisation.stability_margin import StabilityMargin
 
 #: Status of an NLP solved to IPOPT's tolerance whose optimum re-solves as a consistent orbit.
 OPTIMAL = "optimal"
@@ -105,7 +113,7 @@ SOLVED_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 HESSIANS = ("limited-memory", "exact")
 #: Constraint blocks that the design asks for (relaxed in phase 1), as opposed to the orbit's physics.
 DESIGN_BLOCKS = ("motor speed limit", "hip deflection limit", "cycle-mean current limit", "hop height",
-                 "positive speed")
+                 "positive speed", "stability margin")
 #: Least relative violation σ* above which phase 1 declares the design constraints infeasible.
 INFEASIBLE_VIOLATION = 1e-6
 
@@ -115,8 +123,8 @@ class MinTcotOptions:
     """Settings of the minimum-TCOT NLP.
 
     ``min_hop_height`` [m] the apex clearance bound; ``min_speed`` [m/s] the
-    least mean forward speed; ``max_spectral_radius`` ρ_max of the stability
-    post-check (None: only ρ < 1 is reported); ``free`` the actuation
+    least mean forward speed; ``max_spectral_radius`` ρ_max, the stability
+    margin constrained in the NLP (None: none; ρ < 1 is reported either way); ``free`` the actuation
     parameters optimised (None: all of the torque profile's); ``bounds``
     {name: (low, high)} overriding the default bounds of free parameters;
     ``frequency_half_width`` [Hz] the default frequency bound around f_nat
@@ -338,6 +346,10 @@ class MinTcotProblem:
             add(f"hop height (apex clearance, flight segment {j})", (gap - opts.min_hop_height) / self.hop_scale,
                 0.0, np.inf)
             add(f"apex inside flight segment {j}", h[j] - apex[k], 0.0, np.inf)
+        if opts.max_spectral_radius is not None:
+            self.stability = StabilityMargin(sh, self.p0, self.free_index, slice(self.nz, self.nz + n_free), w.numel())
+            add("stability margin (spectral radius of the monodromy)", self.stability.function(w), -np.inf,
+                opts.max_spectral_radius)
         self.blocks = blocks
         self.w = w
         self.objective = objective
@@ -614,8 +626,22 @@ def minimise_tcot(model: CargoModel, guess: OrbitGuess, p0: np.ndarray, options:
     do): IPOPT restores feasibility and optimises at once. ``warm``, an
     earlier optimum of the same sequence and layout (e.g. at a nearby bound),
     starts IPOPT at its point and multipliers.
+
+    With a stability margin (unless ``warm`` was solved with it), the NLP is
+    first solved without it (from ``warm`` if given); an optimum within the
+    margin is the answer (the row would be inactive), one outside it starts
+    the NLP with the margin, on the orbit manifold already (the margin's row
+    is far costlier per evaluation, and from a settled run's guess IPOPT took
+    300 iterations without converging).
     """
     options = options or MinTcotOptions()
+    if options.max_spectral_radius is not None and not (warm is not None and warm.ipopt.get("margin_row")):
+        free = minimise_tcot(model, guess, p0, dataclasses.replace(options, max_spectral_radius=None), warm)
+        if not free.success or free.spectral_radius <= options.max_spectral_radius:
+            if free.success:
+                free.message += f"; within the stability margin {options.max_spectral_radius:g} unconstrained"
+            return free
+        guess, p0 = orbit_guess(free.gait.orbit), free.p
     started = time.perf_counter()
     problem = MinTcotProblem(model, guess, p0, options)
     built = time.perf_counter()
@@ -632,6 +658,7 @@ def minimise_tcot(model: CargoModel, guess: OrbitGuess, p0: np.ndarray, options:
                                        "solve_time")}
     ipopt.update(measures)
     ipopt["hessian"] = options.hessian
+    ipopt["margin_row"] = options.max_spectral_radius is not None
     ipopt["unknowns"] = int(w.size)
     ipopt["constraints"] = int(problem.lbg.size)
     guess, p = problem.optimum_guess(w)
