@@ -325,7 +325,7 @@ def build_parser() -> argparse.ArgumentParser:
     min_tcot.add_argument("--min-hop-height", type=_number("m"), default=0.002, metavar="M",
                           help="least apex foot clearance [m] (default 0.002, the paper's filter)")
     min_tcot.add_argument("--max-spectral-radius", type=_number("-", positive=True), metavar="RHO",
-                          help="stability margin: flag optima whose spectral radius exceeds RHO (post-check)")
+                          help="stability margin: constrain the spectral radius of the optimum's monodromy to <= RHO")
     min_tcot.add_argument("--parameters", metavar="FILE.yaml", help="YAML mapping of parameter overrides")
     min_tcot.add_argument("--json", action="store_true",
                           help="print one JSON object (tcot, amplitude, frequency, verified, ipopt, ...)")

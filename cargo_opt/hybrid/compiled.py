@@ -167,25 +167,36 @@ class CompiledModes:
     simulated system has none. ``switches(mode, t, y, p)``, when given, lists
     the switching functions instead of :func:`switching_functions` of the
     right-hand side (for a right-hand side whose branches are known to be
-    another's: a variational system's are its flow's).
+    another's: a variational system's are its flow's). ``identity``, when
+    given, replaces the generated source in the cache key: a string that
+    determines that source (the caller's duty), so that a cached library is
+    loaded without generating its code.
     """
 
-    def __init__(self, system: HybridSystem, flags: tuple[str, ...] = jit.FLAGS, switch_jumps=None, switches=None):
+    def __init__(self, system: HybridSystem, flags: tuple[str, ...] = jit.FLAGS, switch_jumps=None, switches=None,
+                 identity: str | None = None):
         self.system, self.switch_jumps, self.switches = system, switch_jumps, switches
         self.mode_names = tuple(system.modes)
         self.mode_index = {name: k for k, name in enumerate(self.mode_names)}
         self.nx, self.nq = system.nx, len(system.quadrature_names)
         self.max_guards = max((len(m.guards) for m in system.modes.values()), default=0)
-        generated, functions = self._generate()
-        source = generated + "\n" + self._prelude(functions) + "\n" + DRIVER
+
+        def source() -> str:
+            generated, functions = self._generate()
+            return generated + "\n" + self._prelude(functions) + "\n" + DRIVER
+
+        # the cache key: the generated source, or (when given) a cheaper identity of it, so that
+        # a cached library loads without generating its code (seconds for a variational system)
+        code = source() if identity is None else None
         digest = hashlib.sha256()
-        for part in (FORMAT, ca.__version__, platform.machine(), jit.compiler(), " ".join(flags), source):
+        for part in (FORMAT, ca.__version__, platform.machine(), jit.compiler(), " ".join(flags),
+                     code if identity is None else DRIVER + identity):
             digest.update(part.encode())
             digest.update(b"\0")
 
         def build(work: Path) -> Path:
             path = work / "modes.c"
-            path.write_text(source)
+            path.write_text(code if code is not None else source())
             return jit.compile_sources([path], work / "lib.so", flags)
 
         self.library = jit.cached_library(digest.hexdigest()[:40], build, lambda path: ctypes.CDLL(str(path)))

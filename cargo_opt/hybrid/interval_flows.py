@@ -47,11 +47,15 @@ nominal values, so the values at the same point are not integrated twice.
 
 from __future__ import annotations
 
+import hashlib
+import inspect
+import sys
 from collections import OrderedDict
 
 import casadi as ca
 import numpy as np
 
+from cargo_opt.hybrid import compiled
 from cargo_opt.hybrid.compiled import FAILURES, REACHED, CompiledModes, Session, switching_functions
 from cargo_opt.hybrid.system import HybridSystem, Mode
 
@@ -68,12 +72,31 @@ def _guardless(system: HybridSystem, name: str, states: int, rhs) -> HybridSyste
                         system.default_parameters, modes)
 
 
+def _identity(system: HybridSystem) -> str:
+    """What determines the generated code of both libraries: the sources that write it and the system's flows.
+
+    (This module's and the code generator's source, and the serialized flow
+    and quadrature Functions of every mode, which hold the model's
+    constants.) A cached library then loads without generating its code,
+    which took ~2 s per process for the variational one.
+    """
+    digest = hashlib.sha256()
+    for module in (sys.modules[__name__], compiled):
+        digest.update(inspect.getsource(module).encode())
+    for name, mode in system.modes.items():
+        digest.update(name.encode())
+        for function in (mode.flow, mode.quadratures):
+            digest.update(function.serialize().encode() if function is not None else b"-")
+    digest.update(repr((system.state_names, system.parameter_names, system.quadrature_names)).encode())
+    return digest.hexdigest()
+
+
 class _Integrator:
     """One reusable run of a guard-less compiled library: y(τ + h) from y(τ) in a mode."""
 
     def __init__(self, system: HybridSystem, rtol: float, atol: float, max_steps: int, switch_jumps=None,
-                 switches=None):
-        self.library = CompiledModes(system, switch_jumps=switch_jumps, switches=switches)
+                 switches=None, identity: str | None = None):
+        self.library = CompiledModes(system, switch_jumps=switch_jumps, switches=switches, identity=identity)
         self.session = Session(self.library, system.default_parameters, np.zeros(1), np.zeros(1), record_events=False,
                                rtol=rtol, atol=atol, event_tol=1e-10, hmax=np.inf, eps=1e-9, max_steps=max_steps,
                                max_events=1, zeno_events=1, zeno_window=1e-6)
@@ -108,10 +131,12 @@ class CompiledFlowMaps:
         self.nx, self.np, self.nq = system.nx, system.np, len(system.quadrature_names)
         nx, npar, nq = self.nx, self.np, self.nq
         self.ny = nx + nq
-        self.nominal = _Integrator(_guardless(system, "nominal", self.ny, self._rates), rtol, atol, max_steps)
+        identity = _identity(system)
+        self.nominal = _Integrator(_guardless(system, "nominal", self.ny, self._rates), rtol, atol, max_steps,
+                                   identity="nominal" + identity)
         self.variational = _Integrator(
             _guardless(system, "variational", self.ny * (1 + nx + npar), self._variational_rates), rtol, atol,
-            max_steps, self._switch_jumps, self._switches)
+            max_steps, self._switch_jumps, self._switches, "variational" + identity)
         t, x, p = system.symbols()
         self._end_rates = {mode: ca.Function(f"rates_{mode}", [t, x, p], [self._rates(mode, t, ca.vertcat(x, ca.SX.zeros(nq)), p)])
                            for mode in system.modes}

@@ -40,18 +40,23 @@ contact force of 10³ N would otherwise put round-off of 1e-10 N into the
 residual); every other block is in state units or seconds.
 
 Integration
-    Each node interval is one call of a CVODES integrator (Adams by default:
-    the mechanics are not stiff, and on the Cargo gait Adams solves 5–6×
-    faster than BDF with the same forward sensitivities) of the time-scaled
-    flow dx/dσ = h·f(τ + h·σ, x, p), σ ∈ [0, 1], with the interval start τ and
-    length h as integrator parameters, so that event times are plain
-    unknowns (casadi-notes: no CasADi integrator events; one integrator per
-    mode over a fixed sequence). CasADi differentiates through it by forward
-    sensitivities (error-controlled), so the constraint Jacobian is the exact
-    derivative of the integrated flow to the integrator tolerance; tight
-    tolerances (rtol = atol = 1e-12 by default) keep the residual function
-    smooth to far below the 1e-10 target. ``max_num_steps`` is capped so that
-    a bad iterate fails fast instead of stalling the solver.
+    Each node interval (τ, h) is one call of a node flow map: the mode's
+    flow from τ over h, with the interval start τ and length h as inputs, so
+    that event times are plain unknowns (casadi-notes: no CasADi integrator
+    events; one flow map per mode over a fixed sequence). By default
+    (``integrator="compiled"``) it is the compiled DOP853 driver of the
+    simulator, integrating the variational equations with the state
+    (:mod:`cargo_opt.hybrid.interval_flows`): the Jacobian is exact to the
+    integrator tolerance, including the jumps of integrands at located
+    switches, and about 6× cheaper than CVODES's. ``integrator="cvodes"``
+    integrates the time-scaled flow dx/dσ = h·f(τ + h·σ, x, p), σ ∈ [0, 1],
+    with CVODES (Adams by default: the mechanics are not stiff, and on the
+    Cargo gait Adams solves 5–6× faster than BDF with the same forward
+    sensitivities), differentiated by CasADi through forward sensitivities
+    (which miss the jump terms). Either way tight tolerances (rtol = atol =
+    1e-12 by default) keep the residual function smooth to far below the
+    1e-10 target, and ``max_num_steps`` is capped so that a bad iterate fails
+    fast instead of stalling the solver.
 
 Solver
     ``"newton"`` (default): CasADi's ``rootfinder('newton')``, Newton steps
@@ -282,9 +287,9 @@ class ShootingOptions:
     """Settings of the shooting solver.
 
     ``nodes_per_segment`` N ≥ 1 shooting nodes per segment (equal node
-    intervals); ``rtol``/``atol`` CVODES tolerances of every node interval
+    intervals); ``rtol``/``atol`` integrator tolerances of every node interval
     (state and forward sensitivities); ``method`` ``"adams"`` or ``"bdf"``;
-    ``max_num_steps`` caps CVODES steps per node interval; ``solver``
+    ``max_num_steps`` caps the steps per node interval; ``solver``
     ``"newton"`` or ``"ipopt"`` (see the module docs); ``tolerance`` the
     solver's target max |c| (the rootfinder's abstol, IPOPT's tol and
     constr_viol_tol); ``max_residual`` the largest max |c| accepted as
@@ -292,10 +297,10 @@ class ShootingOptions:
     ``admissibility_tolerance`` (relative to max(1, the function's largest
     magnitude on the orbit)) for the consistency checks; ``samples_per_segment``
     sampled points per segment for the guard checks and ``ShootingResult.samples``;
-    ``integrator`` ``"cvodes"`` (``method`` then applies) or ``"compiled"``:
-    the compiled DOP853 driver with variational equations
-    (:class:`~cargo_opt.hybrid.interval_flows.CompiledFlowMaps`, ~10× faster
-    Jacobians, exact across the drivetrain's jumps; the optimiser's default).
+    ``integrator`` ``"compiled"`` (default: the compiled DOP853 driver with
+    variational equations, :class:`~cargo_opt.hybrid.interval_flows.CompiledFlowMaps`,
+    ~6× cheaper Jacobians, exact across the drivetrain's jumps) or ``"cvodes"``
+    (``method`` then applies).
     """
 
     nodes_per_segment: int = 1
@@ -310,7 +315,7 @@ class ShootingOptions:
     guard_tolerance: float = 1e-8
     admissibility_tolerance: float = 1e-8
     samples_per_segment: int = 100
-    integrator: str = "cvodes"
+    integrator: str = "compiled"
 
     def __post_init__(self):
         if self.nodes_per_segment < 1:

@@ -43,8 +43,9 @@ _DEFAULTS = MinTcotOptions()
 OPTIMISATION = Record({
     "min_hop_height": Key(Number(low=0.0, unit="m"), "least apex foot clearance of the optimal orbit",
                           default=_DEFAULTS.min_hop_height),
-    "max_spectral_radius": Key(Number(low=0.0, low_open=True), "stability margin rho_max (a post-check of the "
-                               "optimum's Floquet multipliers; null: only rho < 1)", default=None),
+    "max_spectral_radius": Key(Number(low=0.0, low_open=True), "stability margin rho_max: the NLP constrains "
+                               "the spectral radius of the optimum's monodromy to <= rho_max (null: no margin; "
+                               "rho < 1 is reported either way)", default=None),
     "frequency_half_width": Key(Number(low=0.0, low_open=True, unit="Hz"), "the frequency stays within f_nat "
                                 "(Eq. 17) +- this", default=_DEFAULTS.frequency_half_width),
     "nodes_per_segment": Key(Number(low=1, integer=True), "shooting nodes per mode segment (path constraints at "
