@@ -117,8 +117,13 @@ def gait_guess(run_result: RunResult, frequency: float, protocol: Protocol) -> O
 def solve_gait(model: CargoModel, guess: OrbitGuess, p: np.ndarray, options: ShootingOptions | None = None,
                run_result: RunResult | None = None) -> Gait:
     """Shoot the orbit of ``guess`` at parameters p, then its multipliers and metrics."""
+    return gait_of(model, solve_periodic_orbit(model.system, p, guess, options=options), run_result)
+
+
+def gait_of(model: CargoModel, orbit: ShootingResult, run_result: RunResult | None = None) -> Gait:
+    """The Gait of a solved (or checked, :func:`~cargo_opt.hybrid.shooting.orbit_at`) orbit: multipliers and metrics."""
+    p = orbit.p
     payload = float(p[model.parameter_names.index("payload_mass")])
-    orbit = solve_periodic_orbit(model.system, p, guess, options=options)
     if not orbit.success:
         return Gait(payload, p, orbit.status, orbit.message, orbit, run=run_result)
     return Gait(payload, p, orbit.status, orbit.message, orbit, floquet(orbit), orbit_metrics(model, orbit),

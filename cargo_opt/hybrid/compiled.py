@@ -63,7 +63,9 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
+import inspect
 import platform
+import sys
 from pathlib import Path
 
 import casadi as ca
@@ -139,6 +141,39 @@ def switching_functions(expr: ca.SX, variables: ca.SX) -> list[ca.SX]:
                 found.setdefault(argument.element_hash(), argument)
         stack.extend(node.dep(k) for k in range(node.n_dep()))
     return list(found.values())
+
+
+def system_identity(system: HybridSystem, *modules) -> str:
+    """A digest of what determines a system's generated library: the code that writes it and the system's Functions.
+
+    This module's source and those of ``modules`` (code that derives the
+    compiled system), and every mode's serialized flow, quadrature, guard,
+    reset and admissibility Functions (which hold the model's constants)
+    with the guards' directions and the outcomes' targets. As
+    ``CompiledModes(identity=...)`` it lets a cached library load without
+    generating its code (about 1 s per process for the simulator's, 2 s for
+    the variational flows').
+    """
+    digest = hashlib.sha256()
+    for module in (sys.modules[__name__], *modules):
+        digest.update(inspect.getsource(module).encode())
+
+    def add(function) -> None:
+        digest.update(function.serialize().encode() if function is not None else b"-")
+
+    for name, mode in system.modes.items():
+        digest.update(name.encode())
+        add(mode.flow)
+        add(mode.quadratures)
+        for guard in mode.guards:
+            digest.update(f"{guard.kind}/{guard.direction}".encode())
+            add(guard.function)
+            for outcome in guard.outcomes:
+                digest.update(outcome.target.encode())
+                add(outcome.reset)
+                add(outcome.admissible)
+    digest.update(repr((system.state_names, system.parameter_names, system.quadrature_names)).encode())
+    return digest.hexdigest()
 
 
 def _pointer(array: np.ndarray, kind=_double_p):

@@ -47,16 +47,13 @@ nominal values, so the values at the same point are not integrated twice.
 
 from __future__ import annotations
 
-import hashlib
-import inspect
 import sys
 from collections import OrderedDict
 
 import casadi as ca
 import numpy as np
 
-from cargo_opt.hybrid import compiled
-from cargo_opt.hybrid.compiled import FAILURES, REACHED, CompiledModes, Session, switching_functions
+from cargo_opt.hybrid.compiled import FAILURES, REACHED, CompiledModes, Session, switching_functions, system_identity
 from cargo_opt.hybrid.system import HybridSystem, Mode
 
 #: Values kept per Function from Jacobian evaluations (IPOPT asks for g and its Jacobian at the same points).
@@ -70,25 +67,6 @@ def _guardless(system: HybridSystem, name: str, states: int, rhs) -> HybridSyste
              for mode in system.modes}
     return HybridSystem(f"{system.name}_{name}", tuple(f"y{k}" for k in range(states)), system.parameter_names,
                         system.default_parameters, modes)
-
-
-def _identity(system: HybridSystem) -> str:
-    """What determines the generated code of both libraries: the sources that write it and the system's flows.
-
-    (This module's and the code generator's source, and the serialized flow
-    and quadrature Functions of every mode, which hold the model's
-    constants.) A cached library then loads without generating its code,
-    which took ~2 s per process for the variational one.
-    """
-    digest = hashlib.sha256()
-    for module in (sys.modules[__name__], compiled):
-        digest.update(inspect.getsource(module).encode())
-    for name, mode in system.modes.items():
-        digest.update(name.encode())
-        for function in (mode.flow, mode.quadratures):
-            digest.update(function.serialize().encode() if function is not None else b"-")
-    digest.update(repr((system.state_names, system.parameter_names, system.quadrature_names)).encode())
-    return digest.hexdigest()
 
 
 class _Integrator:
@@ -131,7 +109,7 @@ class CompiledFlowMaps:
         self.nx, self.np, self.nq = system.nx, system.np, len(system.quadrature_names)
         nx, npar, nq = self.nx, self.np, self.nq
         self.ny = nx + nq
-        identity = _identity(system)
+        identity = system_identity(system, sys.modules[__name__])
         self.nominal = _Integrator(_guardless(system, "nominal", self.ny, self._rates), rtol, atol, max_steps,
                                    identity="nominal" + identity)
         self.variational = _Integrator(
@@ -253,6 +231,11 @@ class CompiledFlowMaps:
         return self._functions[key]
 
 
+def _vector(value: ca.DM) -> np.ndarray:
+    """A dense Callback input as a flat array (its nonzeros: 5× faster than ``np.asarray`` of a DM)."""
+    return np.array(value.nonzeros())
+
+
 class _Step(ca.Callback):
     """The Callback of one mode's node-interval map (see :class:`CompiledFlowMaps`)."""
 
@@ -281,7 +264,7 @@ class _Step(ca.Callback):
         return ca.Sparsity.dense(self.flows.nx if i == 0 else self.flows.nq, 1)
 
     def eval(self, args):
-        y = self.flows.values(self.mode, np.asarray(args[0], float).ravel(), np.asarray(args[1], float).ravel())
+        y = self.flows.values(self.mode, _vector(args[0]), _vector(args[1]))
         return [y[:self.flows.nx], y[self.flows.nx:]]
 
     def has_jacobian(self):
@@ -316,7 +299,7 @@ class _StepJacobian(ca.Callback):
 
     def eval(self, args):
         nx = self.flows.nx
-        jac = self.flows.jacobian(self.mode, np.asarray(args[0], float).ravel(), np.asarray(args[1], float).ravel())
+        jac = self.flows.jacobian(self.mode, _vector(args[0]), _vector(args[1]))
         return [jac[:nx, :nx], jac[:nx, nx:], jac[nx:, :nx], jac[nx:, nx:]]
 
 
@@ -348,4 +331,4 @@ class _Numeric(ca.Callback):
         return ca.Sparsity.dense(*self.outputs[i][1])
 
     def eval(self, args):
-        return self.evaluate(*(np.asarray(a, float).ravel() for a in args))
+        return self.evaluate(*(_vector(a) for a in args))

@@ -75,7 +75,8 @@ import numpy as np
 
 from cargo_opt.hybrid import jit as _jit
 from cargo_opt.hybrid.buffers import Evaluator
-from cargo_opt.hybrid.compiled import FAILURES, MAX_EVENTS, NO_OUTCOME, REACHED, ZENO, CompiledModes, Session
+from cargo_opt.hybrid.compiled import (FAILURES, MAX_EVENTS, NO_OUTCOME, REACHED, ZENO, CompiledModes, Session,
+                                       system_identity)
 from cargo_opt.hybrid.system import HybridSystem, Mode
 
 #: Status of a run that reached ``t_final``; anything else is a failure.
@@ -260,7 +261,7 @@ class Simulator:
         """
         if self._modes is None and self.method == "dop853":
             try:
-                self._modes = CompiledModes(self.system)
+                self._modes = CompiledModes(self.system, identity=system_identity(self.system))
                 self.compiled.add("modes")
             except Exception as err:  # noqa: BLE001 - any failure falls back to CVODES
                 _jit.stats["failed"] += 1

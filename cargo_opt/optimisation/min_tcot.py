@@ -78,10 +78,12 @@ Stability
     ρ < 1 and ρ ≤ ρ_max.
 
 After the solve
-    The optimum's (a, node states, durations) seed
+    The NLP's point is checked as an orbit at the optimal parameters
+    (:func:`~cargo_opt.hybrid.shooting.orbit_at`: the shooting residual
+    within 10·constraint_tolerance, the consistency checks of the mode
+    sequence on a fine grid); where it is not one, it seeds
     :func:`~cargo_opt.hybrid.shooting.solve_periodic_orbit` (Newton) at the
-    optimal parameters, which re-solves the orbit to 1e-10 and runs the
-    consistency checks on a fine grid; then Floquet and
+    optimal parameters instead. Then Floquet and
     :func:`~cargo_opt.analysis.gait.orbit_metrics`. Inequality constraints
     whose multipliers are non-zero at the solution are listed as active; an
     active guard or outcome constraint means the optimum lies on a boundary
@@ -99,9 +101,9 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from cargo_opt.analysis.gait import Gait, solve_gait
+from cargo_opt.analysis.gait import Gait, gait_of, solve_gait
 from cargo_opt.analysis.metrics import weight
-from cargo_opt.hybrid.shooting import OrbitGuess, ShootingOptions, ShootingProblem, ShootingResult
+from cargo_opt.hybrid.shooting import OrbitGuess, ShootingOptions, ShootingProblem, ShootingResult, orbit_at
 from cargo_opt.models.cargo.model import CargoModel
 from cargo_opt.models.cargo.statics import eq17_frequency
 from cargo_opt.optimisation.stability_margin import StabilityMargin
@@ -675,14 +677,17 @@ def minimise_tcot(model: CargoModel, guess: OrbitGuess, p0: np.ndarray, options:
                            multipliers, w=w, lam_g=lam_g, lam_x=lam_x)
     checked = time.perf_counter()
     if status == OPTIMAL:
-        gait = solve_gait(model, guess, p, options.shooting_options())
+        gait = gait_of(model, orbit_at(problem.shooting, w[:problem.nz], p, raw["return_status"], raw["iterations"]))
+        how = "checked at the NLP's point"
+        if not gait.success:  # not within the residual bound there, or inconsistent: Newton from it
+            gait, how = solve_gait(model, guess, p, options.shooting_options()), "re-solved"
         result.gait = gait
         if not gait.success:
             result.status = "inconsistent_orbit"
             result.message += f"; the optimum does not re-solve as a consistent orbit: {gait.message}"
         else:
             result.metrics["tcot_gap"] = abs(gait.metrics["tcot"] - raw["f"]) / gait.metrics["tcot"]
-            result.message += (f"; orbit re-solved ({gait.orbit.message}); {gait.stability.verdict}")
+            result.message += (f"; orbit {how} ({gait.orbit.message}); {gait.stability.verdict}")
             if boundary:
                 result.message += "; the optimum lies on a boundary of the mode sequence"
     if phase1 is not None:
