@@ -40,9 +40,11 @@ this term too, and their h-derivative of the supply energy was off by 80 % on
 a flight interval.
 
 Two libraries are compiled per system and cached on disk like the
-simulator's: the nominal flows (y only) for function values, and the
-variational ones for Jacobians; a Jacobian evaluation also stores its
-nominal values, so the values at the same point are not integrated twice.
+simulator's: the nominal flows (y only) for function values (kept for the
+last points, which IPOPT's Jacobian evaluations ask for again), and the
+variational ones for Jacobians. Values always come from the nominal
+library, so that they do not depend on which Jacobians were evaluated
+before.
 """
 
 from __future__ import annotations
@@ -56,7 +58,7 @@ import numpy as np
 from cargo_opt.hybrid.compiled import FAILURES, REACHED, CompiledModes, Session, switching_functions, system_identity
 from cargo_opt.hybrid.system import HybridSystem, Mode
 
-#: Values kept per Function from Jacobian evaluations (IPOPT asks for g and its Jacobian at the same points).
+#: Values kept per mode (IPOPT asks for g and its Jacobian at the same points, each of which needs the values).
 CACHE_SIZE = 512
 
 
@@ -102,14 +104,22 @@ class CompiledFlowMaps:
     Built from a system and the integrator tolerances; see the module docs.
     Each ``step`` Function is a CasADi Callback (numeric evaluation only,
     usable in MX graphs and by IPOPT), its Jacobian another.
+    ``sensitivity_parameters`` (indices into p; None: all) are the
+    parameters whose sensitivities are integrated; the Jacobians declare
+    the others' columns structurally zero, so only a caller that holds them
+    constant may use it (the optimiser: its free actuation only, a 31 %
+    smaller variational system for Cargo's sine).
     """
 
-    def __init__(self, system: HybridSystem, rtol: float, atol: float, max_steps: int = 20000):
+    def __init__(self, system: HybridSystem, rtol: float, atol: float, max_steps: int = 20000,
+                 sensitivity_parameters: tuple[int, ...] | None = None):
         self.system = system
         self.nx, self.np, self.nq = system.nx, system.np, len(system.quadrature_names)
-        nx, npar, nq = self.nx, self.np, self.nq
+        self.sensitive = tuple(range(system.np)) if sensitivity_parameters is None else \
+            tuple(sorted(set(sensitivity_parameters)))
+        nx, npar, nq = self.nx, len(self.sensitive), self.nq
         self.ny = nx + nq
-        identity = system_identity(system, sys.modules[__name__])
+        identity = system_identity(system, sys.modules[__name__]) + repr(self.sensitive)
         self.nominal = _Integrator(_guardless(system, "nominal", self.ny, self._rates), rtol, atol, max_steps,
                                    identity="nominal" + identity)
         self.variational = _Integrator(
@@ -130,12 +140,15 @@ class CompiledFlowMaps:
         return ca.vertcat(m.flow(t, x, p), quad)
 
     def _variational_rates(self, mode: str, t, y, p):
-        """The rates of (y, S = ∂y/∂(x0, p)) with S stored column-major after y (ny × (nx + np))."""
+        """The rates of (y, S = ∂y/∂(x0, p_s)) with S stored column-major after y (ny × (nx + n_s)).
+
+        p_s: the sensitivity parameters.
+        """
         ny, nx = self.ny, self.nx
         rates = self._rates(mode, t, y, p)
-        sens = ca.reshape(y[ny:], ny, nx + self.np)
+        sens = ca.reshape(y[ny:], ny, nx + len(self.sensitive))
         state = y[:nx]
-        grad_x, grad_p = ca.jacobian(rates, state), ca.jacobian(rates, p)
+        grad_x, grad_p = ca.jacobian(rates, state), ca.jacobian(rates, self._sensitive(p))
         d_sens = ca.mtimes(grad_x, sens[:nx, :]) + ca.horzcat(ca.SX.zeros(ny, nx), grad_p)
         return ca.vertcat(rates, ca.vec(d_sens))
 
@@ -151,47 +164,49 @@ class CompiledFlowMaps:
         """ΔS at each switch (columns, stacked below zeros for y) from the points on its two sides."""
         ny, nx = self.ny, self.nx
         before, after = self._rates(mode, t, y, p), self._rates(mode, t_after, y_after, p)
-        sens = ca.reshape(y[ny:], ny, nx + self.np)
+        sens = ca.reshape(y[ny:], ny, nx + len(self.sensitive))
         state = y[:nx]
         columns = []
         for sigma in switches:
             grad_x = ca.jacobian(sigma, state)
-            d_sigma = ca.mtimes(grad_x, sens[:nx, :]) + ca.horzcat(ca.SX.zeros(1, nx), ca.jacobian(sigma, p))
+            d_sigma = ca.mtimes(grad_x, sens[:nx, :]) + ca.horzcat(ca.SX.zeros(1, nx), ca.jacobian(sigma, self._sensitive(p)))
             rate = ca.jacobian(sigma, t) + ca.mtimes(grad_x, before[:nx])
             columns.append(ca.vertcat(ca.SX.zeros(ny), ca.vec(ca.mtimes(before - after, -d_sigma / rate))))
         return ca.horzcat(*columns)
+
+    def _sensitive(self, p):
+        return ca.vertcat(*[p[k] for k in self.sensitive])
 
     # -- numbers
 
     def values(self, mode: str, x0: np.ndarray, p_aug: np.ndarray) -> np.ndarray:
         """(x_f, q_f) after the node interval (τ, h) = p_aug[-2:] from x0 at p = p_aug[:-2]."""
         key = x0.tobytes() + p_aug.tobytes()
-        found = self.cache[mode].get(key)
-        if found is not None:
-            return found[0]
-        y0 = np.concatenate([x0, np.zeros(self.nq)])
-        return self.nominal(mode, y0, p_aug[:-2], p_aug[-2], p_aug[-1])
+        cache = self.cache[mode]
+        found = cache.get(key)
+        if found is None:
+            found = cache[key] = self.nominal(mode, np.concatenate([x0, np.zeros(self.nq)]), p_aug[:-2],
+                                              p_aug[-2], p_aug[-1])
+            if len(cache) > CACHE_SIZE:
+                cache.popitem(last=False)
+        return found
 
     def jacobian(self, mode: str, x0: np.ndarray, p_aug: np.ndarray) -> np.ndarray:
-        """∂(x_f, q_f)/∂(x0, p, τ, h), (nx + nq) × (nx + np + 2), and stores the values with it."""
-        ny, nx, npar = self.ny, self.nx, self.np
+        """∂(x_f, q_f)/∂(x0, p, τ, h), (nx + nq) × (nx + np + 2) (zero in the parameters not sensitive)."""
+        ny, nx, ns = self.ny, self.nx, len(self.sensitive)
         p, tau, h = p_aug[:-2], float(p_aug[-2]), float(p_aug[-1])
-        sens0 = np.zeros((ny, nx + npar))
+        sens0 = np.zeros((ny, nx + ns))
         sens0[:nx, :nx] = np.eye(nx)
         y0 = np.concatenate([x0, np.zeros(self.nq), sens0.ravel(order="F")])
         y = self.variational(mode, y0, p, tau, h)
-        end, sens = y[:ny], y[ny:].reshape((ny, nx + npar), order="F")
+        end, sens = y[:ny], np.zeros((ny, nx + self.np))
+        sens[:, list(range(nx)) + [nx + k for k in self.sensitive]] = y[ny:].reshape((ny, nx + ns), order="F")
         rates = self._end_rates[mode]
         rate_end = np.asarray(rates(tau + h, end[:nx], p)).ravel()
         rate_start = np.asarray(rates(tau, x0, p)).ravel()
         d_tau = rate_end - sens[:, :nx] @ rate_start[:nx]
         d_tau[nx:] -= rate_start[nx:]
-        jac = np.column_stack([sens, d_tau, rate_end])
-        cache = self.cache[mode]
-        cache[x0.tobytes() + p_aug.tobytes()] = (end, jac)
-        if len(cache) > CACHE_SIZE:
-            cache.popitem(last=False)
-        return jac
+        return np.column_stack([sens, d_tau, rate_end])
 
     def samples(self, mode: str, x0: np.ndarray, p_aug: np.ndarray, n: int) -> np.ndarray:
         """States (nx × n) at τ + h·k/n, k = 1 … n, of the node interval (τ, h) = p_aug[-2:] from x0."""
@@ -295,12 +310,18 @@ class _StepJacobian(ca.Callback):
 
     def get_sparsity_out(self, i):
         rows = self.flows.nx if i < 2 else self.flows.nq
-        return ca.Sparsity.dense(rows, self.flows.nx if i % 2 == 0 else self.flows.np + 2)
+        if i % 2 == 0:
+            return ca.Sparsity.dense(rows, self.flows.nx)
+        columns = list(self.flows.sensitive) + [self.flows.np, self.flows.np + 1]
+        return ca.Sparsity.triplet(rows, self.flows.np + 2, [r for _ in columns for r in range(rows)],
+                                   [c for c in columns for _ in range(rows)])
 
     def eval(self, args):
-        nx = self.flows.nx
-        jac = self.flows.jacobian(self.mode, _vector(args[0]), _vector(args[1]))
-        return [jac[:nx, :nx], jac[:nx, nx:], jac[nx:, :nx], jac[nx:, nx:]]
+        nx, flows = self.flows.nx, self.flows
+        jac = flows.jacobian(self.mode, _vector(args[0]), _vector(args[1]))
+        columns = [nx + k for k in flows.sensitive] + [nx + flows.np, nx + flows.np + 1]
+        return [jac[:nx, :nx], ca.DM(self.sparsity_out(1), jac[:nx, columns].ravel(order="F")),
+                jac[nx:, :nx], ca.DM(self.sparsity_out(3), jac[nx:, columns].ravel(order="F"))]
 
 
 class _Numeric(ca.Callback):

@@ -300,7 +300,11 @@ class ShootingOptions:
     ``integrator`` ``"compiled"`` (default: the compiled DOP853 driver with
     variational equations, :class:`~cargo_opt.hybrid.interval_flows.CompiledFlowMaps`,
     ~6× cheaper Jacobians, exact across the drivetrain's jumps) or ``"cvodes"``
-    (``method`` then applies).
+    (``method`` then applies); ``sensitivity_parameters`` (compiled only)
+    the indices of the parameters whose sensitivities the node flows
+    integrate, None for all: derivatives in the others come out as zero, so
+    only a caller that holds them constant may restrict them (the optimiser,
+    to its free actuation).
     """
 
     nodes_per_segment: int = 1
@@ -316,6 +320,7 @@ class ShootingOptions:
     admissibility_tolerance: float = 1e-8
     samples_per_segment: int = 100
     integrator: str = "compiled"
+    sensitivity_parameters: tuple[int, ...] | None = None
 
     def __post_init__(self):
         if self.nodes_per_segment < 1:
@@ -396,7 +401,8 @@ def flow_maps(system: HybridSystem, options: ShootingOptions) -> FlowMaps | Comp
     compilation is off (``CARGO_OPT_JIT=0``) or fails.
     """
     compiled = options.integrator == "compiled"
-    key = (options.integrator, options.rtol, options.atol, None if compiled else options.method, options.max_num_steps)
+    key = (options.integrator, options.rtol, options.atol, None if compiled else options.method, options.max_num_steps,
+           options.sensitivity_parameters if compiled else None)
     if id(system) not in _FLOWS:
         _FLOWS[id(system)] = {}
         weakref.finalize(system, _FLOWS.pop, id(system), None)
@@ -405,7 +411,8 @@ def flow_maps(system: HybridSystem, options: ShootingOptions) -> FlowMaps | Comp
         flows = None
         if compiled and _jit.enabled():
             try:
-                flows = CompiledFlowMaps(system, options.rtol, options.atol, options.max_num_steps)
+                flows = CompiledFlowMaps(system, options.rtol, options.atol, options.max_num_steps,
+                                         options.sensitivity_parameters)
             except Exception as err:  # noqa: BLE001 - any failure falls back to CVODES, as the simulator's
                 _jit.stats["failed"] += 1
                 _jit._warn(f"compiled node flows of {system.name!r} failed, using CVODES instead "

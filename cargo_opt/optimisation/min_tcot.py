@@ -259,8 +259,6 @@ class MinTcotProblem:
         self.model, self.options = model, options
         self.system = model.system
         self.p0 = np.asarray(p0, float)
-        self.shooting = ShootingProblem(self.system, guess, self.p0, self.system.translation_invariant,
-                                        options.shooting_options())
         names = model.parameter_names
         self.free = tuple(options.free or model.actuation.parameter_names)
         unknown = [n for n in self.free if n not in model.actuation.parameter_names]
@@ -268,6 +266,9 @@ class MinTcotProblem:
             raise ValueError(f"free parameters {unknown} are not actuation parameters "
                              f"({', '.join(model.actuation.parameter_names)})")
         self.free_index = [names.index(n) for n in self.free]
+        # the other parameters are constants of the NLP: their sensitivities are not integrated
+        shooting = dataclasses.replace(options.shooting_options(), sensitivity_parameters=tuple(self.free_index))
+        self.shooting = ShootingProblem(self.system, guess, self.p0, self.system.translation_invariant, shooting)
         seq = self.shooting.sequence
         self.flights = [j for j, mode in enumerate(seq.modes) if mode == "flight"]
         if not self.flights:
