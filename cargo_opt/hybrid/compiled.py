@@ -64,7 +64,6 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import inspect
-import platform
 import sys
 from pathlib import Path
 
@@ -208,8 +207,8 @@ class CompiledModes:
     loaded without generating its code.
     """
 
-    def __init__(self, system: HybridSystem, flags: tuple[str, ...] = jit.FLAGS, switch_jumps=None, switches=None,
-                 identity: str | None = None):
+    def __init__(self, system: HybridSystem, flags: tuple[str, ...] = jit.NATIVE_FLAGS, switch_jumps=None,
+                 switches=None, identity: str | None = None):
         self.system, self.switch_jumps, self.switches = system, switch_jumps, switches
         self.mode_names = tuple(system.modes)
         self.mode_index = {name: k for k, name in enumerate(self.mode_names)}
@@ -224,7 +223,7 @@ class CompiledModes:
         # a cached library loads without generating its code (seconds for a variational system)
         code = source() if identity is None else None
         digest = hashlib.sha256()
-        for part in (FORMAT, ca.__version__, platform.machine(), jit.compiler(), " ".join(flags),
+        for part in (FORMAT, ca.__version__, jit.host(), jit.compiler(), " ".join(flags),
                      code if identity is None else DRIVER + identity):
             digest.update(part.encode())
             digest.update(b"\0")

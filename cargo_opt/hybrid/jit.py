@@ -28,10 +28,11 @@ compiled again.
 * **Off switch.** ``CARGO_OPT_JIT=0`` (or ``off``/``false``/``no``) disables
   compilation everywhere (see :func:`enabled`).
 
-Floating-point results are identical to the virtual machine's for the flags
-used here (no ``-ffast-math``, no ``-march``: no contraction into fused
-multiply-adds), and the cache stays valid across machines of one
-architecture.
+Floating-point results of :func:`compile_function` are identical to the
+virtual machine's for its flags (no ``-ffast-math``, no ``-march``: no
+contraction into fused multiply-adds), and its cache entries stay valid
+across machines of one architecture; the compiled integrators' libraries
+use :data:`NATIVE_FLAGS` and are keyed by the host's CPU as well.
 """
 
 from __future__ import annotations
@@ -60,6 +61,13 @@ FLAGS: tuple[str, ...] = ("-O2",)
 #: outcome maps): -O0 compiles ~5x faster than -O2 (0.2 s instead of 1 s for
 #: Cargo's roll guard rates) and still runs ~2x faster than the virtual machine.
 LIGHT_FLAGS: tuple[str, ...] = ("-O0",)
+#: Flags of the compiled integrators' libraries (the simulator's and the node flows',
+#: :mod:`cargo_opt.hybrid.compiled`), whose inner loops (stages, dense output, the
+#: variational equations' matrix products) vectorise with the host's instructions.
+#: Measured against -O2 on Cargo: a protocol run 1.3-1.5x, a node interval's Jacobian
+#: 2-2.5x faster. Their results differ from -O2's in the last bits (fused multiply-adds:
+#: a protocol run's TCOT by 1e-11); the host's CPU is part of their cache key (:func:`host`).
+NATIVE_FLAGS: tuple[str, ...] = ("-O3", "-march=native")
 #: Bumped whenever the generated code or the entry layout changes.
 FORMAT = "cargo_opt-jit-1"
 
@@ -68,6 +76,17 @@ stats = {"compiled": 0, "loaded": 0, "failed": 0, "compile_time": 0.0}
 _warned = False
 _loaded: dict[str, ca.Function] = {}  # key -> external, loaded once per process
 T = TypeVar("T")
+
+
+def host() -> str:
+    """The architecture and the CPU's instruction-set flags (Linux), for cache keys of ``-march=native`` code."""
+    flags = ""
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith(("flags", "Features")):
+                flags = line.split(":", 1)[1].strip()
+                break
+    return platform.machine() + " " + hashlib.sha256(flags.encode()).hexdigest()[:16]
 
 
 def enabled() -> bool:

@@ -110,8 +110,9 @@ class HybridSystem:
     #: Names of the quantities integrated along the flow (see Mode.quadratures).
     quadrature_names: tuple[str, ...] = ()
     forcing_frequency: str | None = None
-    #: Derived, built in __post_init__: guard rate dg/dt along each mode's flow.
+    #: Derived, built on first use: guard rate dg/dt along each mode's flow, saltation matrices.
     _guard_rates: dict[tuple[str, int], ca.Function] = field(default_factory=dict, repr=False)
+    _saltations: dict[tuple, ca.Function] = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
         self.default_parameters = np.asarray(self.default_parameters, dtype=float).ravel()
@@ -193,8 +194,17 @@ def saltation_function(system: HybridSystem, mode_before: str, guard_index: int,
     the flow of the outcome's mode at x⁺ = R(t, x⁻, p) (Kong et al., 2023,
     arXiv 2306.06862, Eq. 8, with time-dependent guard and reset). It maps
     state perturbations across the event; it is undefined (infinite) at a
-    grazing event, where the denominator vanishes.
+    grazing event, where the denominator vanishes. Built once per transition
+    and kept on the system (building took ~7 ms, a Floquet analysis needs one
+    per event).
     """
+    key = (mode_before, guard_index, outcome.target, outcome.label, id(outcome.reset))
+    if key not in system._saltations:
+        system._saltations[key] = _saltation_function(system, mode_before, guard_index, outcome)
+    return system._saltations[key]
+
+
+def _saltation_function(system: HybridSystem, mode_before: str, guard_index: int, outcome: Outcome) -> ca.Function:
     t, x, p = system.symbols()
     guard = system.modes[mode_before].guards[guard_index]
     reset = outcome.reset(t, x, p)

@@ -182,10 +182,22 @@ class MinTcotOptions:
         values["bounds"] = tuple(tuple(b) for b in values.get("bounds", ()))
         return cls(**values)
 
-    def shooting_options(self) -> ShootingOptions:
+    def free_parameters(self, model: CargoModel) -> tuple[str, ...]:
+        """The optimised actuation parameters (``free``, or all of the torque profile's)."""
+        return tuple(self.free or model.actuation.parameter_names)
+
+    def shooting_options(self, model: CargoModel) -> ShootingOptions:
+        """The orbit solver's settings for this NLP: its nodes and tolerances; sensitivities of the free actuation only.
+
+        (Every orbit the optimiser solves is at fixed values of the other
+        parameters, so their sensitivities need not be integrated.)
+        """
+        names = model.parameter_names
         return ShootingOptions(nodes_per_segment=self.nodes_per_segment, rtol=self.rtol, atol=self.atol,
                                tolerance=self.constraint_tolerance * 1e-1, max_residual=self.constraint_tolerance * 10,
-                               integrator=self.integrator)
+                               integrator=self.integrator,
+                               sensitivity_parameters=tuple(names.index(n) for n in self.free_parameters(model)
+                                                            if n in names))
 
 
 @dataclass
@@ -260,15 +272,14 @@ class MinTcotProblem:
         self.system = model.system
         self.p0 = np.asarray(p0, float)
         names = model.parameter_names
-        self.free = tuple(options.free or model.actuation.parameter_names)
+        self.free = options.free_parameters(model)
         unknown = [n for n in self.free if n not in model.actuation.parameter_names]
         if unknown:
             raise ValueError(f"free parameters {unknown} are not actuation parameters "
                              f"({', '.join(model.actuation.parameter_names)})")
         self.free_index = [names.index(n) for n in self.free]
-        # the other parameters are constants of the NLP: their sensitivities are not integrated
-        shooting = dataclasses.replace(options.shooting_options(), sensitivity_parameters=tuple(self.free_index))
-        self.shooting = ShootingProblem(self.system, guess, self.p0, self.system.translation_invariant, shooting)
+        self.shooting = ShootingProblem(self.system, guess, self.p0, self.system.translation_invariant,
+                                        options.shooting_options(model))
         seq = self.shooting.sequence
         self.flights = [j for j, mode in enumerate(seq.modes) if mode == "flight"]
         if not self.flights:
@@ -681,7 +692,7 @@ def minimise_tcot(model: CargoModel, guess: OrbitGuess, p0: np.ndarray, options:
         gait = gait_of(model, orbit_at(problem.shooting, w[:problem.nz], p, raw["return_status"], raw["iterations"]))
         how = "checked at the NLP's point"
         if not gait.success:  # not within the residual bound there, or inconsistent: Newton from it
-            gait, how = solve_gait(model, guess, p, options.shooting_options()), "re-solved"
+            gait, how = solve_gait(model, guess, p, options.shooting_options(model)), "re-solved"
         result.gait = gait
         if not gait.success:
             result.status = "inconsistent_orbit"

@@ -160,7 +160,7 @@ def starting_gait(model: CargoModel, payload_mass: float, protocol: Protocol, op
         gait = None
         if run_result.classification in ("successful_running", "limits_exceeded") or _hops_too_low(run_result):
             gait = solve_gait(model, gait_guess(run_result, frequency, protocol), run_result.p,
-                              options.shooting_options(), run_result)
+                              options.shooting_options(model), run_result)
             if gait.success and "flight" not in gait.orbit.sequence.modes:
                 gait.status, gait.message = "no_flight", "the periodic orbit has no flight phase"
         status = gait.status if gait else "not_running"
