@@ -122,12 +122,18 @@ def test_sampler_and_transition_matrix(cargo, flows, segments):
                                                                                         :cargo.system.nx])
 
 
-def test_negative_interval_is_refused(flows, segments):
+def test_a_negative_interval_is_integrated_backwards(cargo, flows, segments):
+    """Trial points past a sequence boundary have negative durations: forward then backward returns to the start."""
     p, pieces = segments
-    x0, p_aug = _interval(p, pieces[0])
-    p_aug[-1] = -0.01
-    with pytest.raises(ValueError, match="negative length"):
-        flows.values(pieces[0].mode, x0, p_aug)
+    x0, p_aug = _interval(p, pieces[3])
+    end = flows.values(pieces[3].mode, x0, p_aug)[:cargo.system.nx]
+    back = p_aug.copy()
+    back[-2], back[-1] = p_aug[-2] + p_aug[-1], -p_aug[-1]
+    assert np.max(np.abs(flows.values(pieces[3].mode, end, back)[:cargo.system.nx] - x0)) < 1e-8
+    jac = flows.jacobian(pieces[3].mode, end, back)
+    assert np.allclose(jac[:cargo.system.nx, :cargo.system.nx],
+                       np.linalg.inv(flows.jacobian(pieces[3].mode, x0, p_aug)[:cargo.system.nx, :cargo.system.nx]),
+                       rtol=1e-6, atol=1e-8)
 
 
 def test_without_compilation_the_node_flows_are_cvodes(cargo, monkeypatch):

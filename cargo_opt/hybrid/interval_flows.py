@@ -102,7 +102,8 @@ class CompiledFlowMaps:
     """``step(mode)`` Functions like :class:`~cargo_opt.hybrid.shooting.FlowMaps`, compiled, with exact Jacobians.
 
     Built from a system and the integrator tolerances; see the module docs.
-    Each ``step`` Function is a CasADi Callback (numeric evaluation only,
+    A node interval of negative length (a trial point past a mode-sequence
+    boundary) is integrated backwards by CVODES instead. Each ``step`` Function is a CasADi Callback (numeric evaluation only,
     usable in MX graphs and by IPOPT), its Jacobian another.
     ``sensitivity_parameters`` (indices into p; None: all) are the
     parameters whose sensitivities are integrated; the Jacobians declare
@@ -113,7 +114,7 @@ class CompiledFlowMaps:
 
     def __init__(self, system: HybridSystem, rtol: float, atol: float, max_steps: int = 20000,
                  sensitivity_parameters: tuple[int, ...] | None = None):
-        self.system = system
+        self.system, self.rtol, self.atol, self.max_steps = system, rtol, atol, max_steps
         self.nx, self.np, self.nq = system.nx, system.np, len(system.quadrature_names)
         self.sensitive = tuple(range(system.np)) if sensitivity_parameters is None else \
             tuple(sorted(set(sensitivity_parameters)))
@@ -128,7 +129,8 @@ class CompiledFlowMaps:
         t, x, p = system.symbols()
         self._end_rates = {mode: ca.Function(f"rates_{mode}", [t, x, p], [self._rates(mode, t, ca.vertcat(x, ca.SX.zeros(nq)), p)])
                            for mode in system.modes}
-        self._functions: dict[tuple, ca.Callback] = {}
+        self._functions: dict[tuple, ca.Function] = {}
+        self._cvodes_flows = None
         self.cache: dict[str, OrderedDict] = {mode: OrderedDict() for mode in system.modes}
 
     # -- the right-hand sides
@@ -179,14 +181,43 @@ class CompiledFlowMaps:
 
     # -- numbers
 
+    def _cvodes(self):
+        """CVODES node flows of the system with the same tolerances (for negative intervals)."""
+        if self._cvodes_flows is None:
+            from cargo_opt.hybrid.shooting import FlowMaps  # shooting imports this module
+
+            self._cvodes_flows = FlowMaps(self.system, self.rtol, self.atol, "adams", self.max_steps)
+        return self._cvodes_flows
+
+    def _backward(self, mode: str) -> ca.Function:
+        """(x0, p_aug) → ((x_f, q_f), their Jacobian) by CVODES, for a node interval of negative length h.
+
+        The compiled driver integrates forward only; a negative duration
+        occurs only at trial points past a mode-sequence boundary (Newton,
+        continuation), where the residual must still be defined and smooth.
+        """
+        key = ("backward", mode)
+        if key not in self._functions:
+            step = self._cvodes().step(mode)
+            x0, p_aug = ca.MX.sym("x0", self.nx), ca.MX.sym("p_aug", self.np + 2)
+            out = step(x0=x0, p=p_aug)
+            y = ca.vertcat(out["xf"], out["qf"]) if self.nq else out["xf"]
+            self._functions[key] = ca.Function(f"backward_{mode}", [x0, p_aug],
+                                               [y, ca.jacobian(y, ca.vertcat(x0, p_aug))])
+        return self._functions[key]
+
     def values(self, mode: str, x0: np.ndarray, p_aug: np.ndarray) -> np.ndarray:
         """(x_f, q_f) after the node interval (τ, h) = p_aug[-2:] from x0 at p = p_aug[:-2]."""
         key = x0.tobytes() + p_aug.tobytes()
         cache = self.cache[mode]
         found = cache.get(key)
         if found is None:
-            found = cache[key] = self.nominal(mode, np.concatenate([x0, np.zeros(self.nq)]), p_aug[:-2],
-                                              p_aug[-2], p_aug[-1])
+            if p_aug[-1] < 0:
+                found = np.asarray(self._backward(mode)(x0, p_aug)[0]).ravel()
+            else:
+                found = self.nominal(mode, np.concatenate([x0, np.zeros(self.nq)]), p_aug[:-2], p_aug[-2],
+                                     p_aug[-1])
+            cache[key] = found
             if len(cache) > CACHE_SIZE:
                 cache.popitem(last=False)
         return found
@@ -195,6 +226,11 @@ class CompiledFlowMaps:
         """∂(x_f, q_f)/∂(x0, p, τ, h), (nx + nq) × (nx + np + 2) (zero in the parameters not sensitive)."""
         ny, nx, ns = self.ny, self.nx, len(self.sensitive)
         p, tau, h = p_aug[:-2], float(p_aug[-2]), float(p_aug[-1])
+        if h < 0:
+            jac = np.asarray(self._backward(mode)(x0, p_aug)[1])
+            fixed = [nx + k for k in range(self.np) if k not in self.sensitive]
+            jac[:, fixed] = 0.0
+            return jac
         sens0 = np.zeros((ny, nx + ns))
         sens0[:nx, :nx] = np.eye(nx)
         y0 = np.concatenate([x0, np.zeros(self.nq), sens0.ravel(order="F")])
@@ -211,6 +247,8 @@ class CompiledFlowMaps:
     def samples(self, mode: str, x0: np.ndarray, p_aug: np.ndarray, n: int) -> np.ndarray:
         """States (nx × n) at τ + h·k/n, k = 1 … n, of the node interval (τ, h) = p_aug[-2:] from x0."""
         p, tau, h = p_aug[:-2], float(p_aug[-2]), float(p_aug[-1])
+        if h < 0:
+            return np.asarray(self._cvodes().sampler(mode, n)(x0=x0, p=p_aug)["xf"])
         states, y = [], np.concatenate([x0, np.zeros(self.nq)])
         for k in range(n):
             start = tau + h * k / n
