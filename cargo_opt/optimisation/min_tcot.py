@@ -137,14 +137,14 @@ class MinTcotOptions:
     *acceptable* point after 3 iterations with dual infeasibility ≤
     ``acceptable_tolerance`` and constraint violation ≤ 10·constraint_tolerance
     (the integrators' noise floor at rtol 1e-10 keeps it from the tight
-    targets at some payloads; the re-solve by Newton afterwards holds the orbit
-    to 1e-8 either way); ``max_iterations``; ``hessian``
+    targets at some payloads; the orbit check afterwards holds the residual
+    to 1e-8 either way, re-solving by Newton where it does not); ``max_iterations``; ``hessian``
     ``"limited-memory"`` or ``"exact"``; ``integrator`` of the node intervals
     (``ShootingOptions.integrator``: ``"compiled"`` or ``"cvodes"``).
 
     Two nodes per segment by default: TCOT_min agrees with four nodes to
     1e-8 at 100 kg (0.151990334 against 0.151990335) at 20 % less time, and
-    the consistency checks of the re-solved orbit run on a fine grid anyway.
+    the consistency checks of the optimum's orbit run on a fine grid anyway.
     """
 
     min_hop_height: float = 0.002
