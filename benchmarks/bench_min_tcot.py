@@ -34,6 +34,7 @@ from cargo_opt.analysis.model_cache import cargo_model
 from cargo_opt.analysis.protocol import Protocol
 from cargo_opt.analysis.running_map import paper_grid, running_map
 from cargo_opt.analysis.sweep import Executor
+from cargo_opt.hybrid.shooting import clear_flow_caches
 from cargo_opt.models.cargo import CargoParameters
 from cargo_opt.optimisation.min_tcot import MinTcotOptions
 from cargo_opt.optimisation.optimum import optimise_payload
@@ -56,9 +57,15 @@ def brute_force(protocol: Protocol) -> tuple[float, dict]:
 
 
 def optimiser(options: MinTcotOptions, protocol: Protocol) -> tuple[float, dict]:
-    """Wall time [s] of one verified optimum at PAYLOAD (model build included) and its record."""
+    """Wall time [s] of one verified optimum at PAYLOAD (model build included) and its record.
+
+    The node flows' kept values and Jacobians are cleared first, so that a
+    repeated call integrates as much as the first (as a sweep's next payload does).
+    """
     started = time.perf_counter()
-    record = optimise_payload(cargo_model({}), PAYLOAD, options, protocol).as_dict()
+    model = cargo_model({})
+    clear_flow_caches(model.system)
+    record = optimise_payload(model, PAYLOAD, options, protocol).as_dict()
     return time.perf_counter() - started, record
 
 

@@ -58,7 +58,9 @@ import numpy as np
 from cargo_opt.hybrid.compiled import FAILURES, REACHED, CompiledModes, Session, switching_functions, system_identity
 from cargo_opt.hybrid.system import HybridSystem, Mode
 
-#: Values kept per mode (IPOPT asks for g and its Jacobian at the same points, each of which needs the values).
+#: Values and Jacobians kept per mode: IPOPT asks for g and its Jacobian at the same points (each needs
+#: the values), one NLP evaluation integrates some intervals twice (an event's outcome rows and the
+#: shooting residual), and the Floquet analysis after the solve asks for the solution's Jacobians again.
 CACHE_SIZE = 512
 
 
@@ -132,6 +134,7 @@ class CompiledFlowMaps:
         self._functions: dict[tuple, ca.Function] = {}
         self._cvodes_flows = None
         self.cache: dict[str, OrderedDict] = {mode: OrderedDict() for mode in system.modes}
+        self.jacobians: dict[str, OrderedDict] = {mode: OrderedDict() for mode in system.modes}
 
     # -- the right-hand sides
 
@@ -181,6 +184,11 @@ class CompiledFlowMaps:
 
     # -- numbers
 
+    def clear(self) -> None:
+        """Forget the kept values and Jacobians (a benchmark's repeated run must integrate again)."""
+        for cache in (*self.cache.values(), *self.jacobians.values()):
+            cache.clear()
+
     def _cvodes(self):
         """CVODES node flows of the system with the same tolerances (for negative intervals)."""
         if self._cvodes_flows is None:
@@ -224,6 +232,15 @@ class CompiledFlowMaps:
 
     def jacobian(self, mode: str, x0: np.ndarray, p_aug: np.ndarray) -> np.ndarray:
         """∂(x_f, q_f)/∂(x0, p, τ, h), (nx + nq) × (nx + np + 2) (zero in the parameters not sensitive)."""
+        key = x0.tobytes() + p_aug.tobytes()
+        cache = self.jacobians[mode]
+        if key not in cache:
+            cache[key] = self._jacobian(mode, x0, p_aug)
+            if len(cache) > CACHE_SIZE:
+                cache.popitem(last=False)
+        return cache[key]
+
+    def _jacobian(self, mode: str, x0: np.ndarray, p_aug: np.ndarray) -> np.ndarray:
         ny, nx, ns = self.ny, self.nx, len(self.sensitive)
         p, tau, h = p_aug[:-2], float(p_aug[-2]), float(p_aug[-1])
         if h < 0:

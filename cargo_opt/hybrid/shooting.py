@@ -393,6 +393,13 @@ class FlowMaps:
 _FLOWS: dict[int, dict[tuple, FlowMaps]] = {}
 
 
+def clear_flow_caches(system: HybridSystem) -> None:
+    """Forget the values and Jacobians the compiled node flows of ``system`` keep (see ``CompiledFlowMaps.clear``)."""
+    for flows in _FLOWS.get(id(system), {}).values():
+        if isinstance(flows, CompiledFlowMaps):
+            flows.clear()
+
+
 def flow_maps(system: HybridSystem, options: ShootingOptions) -> FlowMaps | CompiledFlowMaps:
     """The cached node-interval flows of ``system`` with the integrator settings of ``options``.
 
