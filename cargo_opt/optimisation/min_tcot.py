@@ -58,7 +58,7 @@ Derivatives
     the jumps of the supply power where the hip power changes sign (which
     CVODES's forward sensitivities, ``integrator="cvodes"``, miss). Measured
     at 100 kg: one constraint Jacobian 0.05 s against 0.30 s with CVODES; the whole NLP
-    12 + 5 IPOPT iterations with the compiled flows against 25 + 9 with
+    12–13 + 5 IPOPT iterations with the compiled flows against 25 + 9 with
     CVODES (the same TCOT_min to 2e-9). The Hessian of the Lagrangian is
     IPOPT's limited-memory (L-BFGS) approximation by default: exact second
     derivatives need second-order sensitivities through every integrator,
