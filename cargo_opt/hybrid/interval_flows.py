@@ -105,8 +105,9 @@ class CompiledFlowMaps:
 
     Built from a system and the integrator tolerances; see the module docs.
     A node interval of negative length (a trial point past a mode-sequence
-    boundary) is integrated backwards by CVODES instead. Each ``step`` Function is a CasADi Callback (numeric evaluation only,
-    usable in MX graphs and by IPOPT), its Jacobian another.
+    boundary) is integrated backwards by CVODES instead. Each ``step``
+    Function is a CasADi Callback (numeric evaluation only, usable in MX
+    graphs and by IPOPT), its Jacobian another.
     ``sensitivity_parameters`` (indices into p; None: all) are the
     parameters whose sensitivities are integrated; the Jacobians declare
     the others' columns structurally zero, so only a caller that holds them
@@ -122,15 +123,16 @@ class CompiledFlowMaps:
             tuple(sorted(set(sensitivity_parameters)))
         nx, npar, nq = self.nx, len(self.sensitive), self.nq
         self.ny = nx + nq
-        identity = system_identity(system, sys.modules[__name__]) + repr(self.sensitive)
+        identity = system_identity(system, sys.modules[__name__])
         self.nominal = _Integrator(_guardless(system, "nominal", self.ny, self._rates), rtol, atol, max_steps,
                                    identity="nominal" + identity)
         self.variational = _Integrator(
             _guardless(system, "variational", self.ny * (1 + nx + npar), self._variational_rates), rtol, atol,
-            max_steps, self._switch_jumps, self._switches, "variational" + identity)
+            max_steps, self._switch_jumps, self._switches, f"variational {self.sensitive}" + identity)
         t, x, p = system.symbols()
-        self._end_rates = {mode: ca.Function(f"rates_{mode}", [t, x, p], [self._rates(mode, t, ca.vertcat(x, ca.SX.zeros(nq)), p)])
-                           for mode in system.modes}
+        self._end_rates = {
+            mode: ca.Function(f"rates_{mode}", [t, x, p], [self._rates(mode, t, ca.vertcat(x, ca.SX.zeros(nq)), p)])
+            for mode in system.modes}
         self._functions: dict[tuple, ca.Function] = {}
         self._cvodes_flows = None
         self.cache: dict[str, OrderedDict] = {mode: OrderedDict() for mode in system.modes}
