@@ -21,10 +21,11 @@ q_f = ∫ g dt, the remaining columns are closed forms:
     ∂x_f/∂h = f(τ+h, x_f),   ∂x_f/∂τ = f(τ+h, x_f) − S_x f(τ, x0),
     ∂q_f/∂h = g(τ+h, x_f),   ∂q_f/∂τ = g(τ+h, x_f) − g(τ, x0) − Q_x f(τ, x0).
 
-Every entry of p is differentiated (Cargo has 7 parameters, so the
-augmented state has 14·(1 + 8 + 7) = 224 entries), so the Functions serve
-continuation in any parameter as well as the optimiser's actuation. The
-error control covers the sensitivities too (as CVODES's with ``errconS``).
+Every entry of p is differentiated by default (Cargo has 7 parameters, so
+the augmented state has 14·(1 + 8 + 7) = 224 entries), so the Functions serve
+continuation in any parameter; the optimiser asks for its free actuation
+only (``sensitivity_parameters``: 154 entries for the sine). The error
+control covers the sensitivities too (as CVODES's with ``errconS``).
 
 Where a rate *jumps* (Cargo's drivetrain efficiency branch at a sign change
 of the hip power makes the supply power jump), the variational equations
@@ -218,29 +219,16 @@ class CompiledFlowMaps:
 
     def values(self, mode: str, x0: np.ndarray, p_aug: np.ndarray) -> np.ndarray:
         """(x_f, q_f) after the node interval (τ, h) = p_aug[-2:] from x0 at p = p_aug[:-2]."""
-        key = x0.tobytes() + p_aug.tobytes()
-        cache = self.cache[mode]
-        found = cache.get(key)
-        if found is None:
-            if p_aug[-1] < 0:
-                found = np.asarray(self._backward(mode)(x0, p_aug)[0]).ravel()
-            else:
-                found = self.nominal(mode, np.concatenate([x0, np.zeros(self.nq)]), p_aug[:-2], p_aug[-2],
-                                     p_aug[-1])
-            cache[key] = found
-            if len(cache) > CACHE_SIZE:
-                cache.popitem(last=False)
-        return found
+        return _kept(self.cache[mode], x0, p_aug, lambda: self._values(mode, x0, p_aug))
+
+    def _values(self, mode: str, x0: np.ndarray, p_aug: np.ndarray) -> np.ndarray:
+        if p_aug[-1] < 0:
+            return np.asarray(self._backward(mode)(x0, p_aug)[0]).ravel()
+        return self.nominal(mode, np.concatenate([x0, np.zeros(self.nq)]), p_aug[:-2], p_aug[-2], p_aug[-1])
 
     def jacobian(self, mode: str, x0: np.ndarray, p_aug: np.ndarray) -> np.ndarray:
         """∂(x_f, q_f)/∂(x0, p, τ, h), (nx + nq) × (nx + np + 2) (zero in the parameters not sensitive)."""
-        key = x0.tobytes() + p_aug.tobytes()
-        cache = self.jacobians[mode]
-        if key not in cache:
-            cache[key] = self._jacobian(mode, x0, p_aug)
-            if len(cache) > CACHE_SIZE:
-                cache.popitem(last=False)
-        return cache[key]
+        return _kept(self.jacobians[mode], x0, p_aug, lambda: self._jacobian(mode, x0, p_aug))
 
     def _jacobian(self, mode: str, x0: np.ndarray, p_aug: np.ndarray) -> np.ndarray:
         ny, nx, ns = self.ny, self.nx, len(self.sensitive)
@@ -301,6 +289,16 @@ class CompiledFlowMaps:
         if key not in self._functions:
             self._functions[key] = build()
         return self._functions[key]
+
+
+def _kept(cache: OrderedDict, x0: np.ndarray, p_aug: np.ndarray, compute) -> np.ndarray:
+    """``compute()`` for the node interval (x0, p_aug), from ``cache`` when it was computed lately."""
+    key = x0.tobytes() + p_aug.tobytes()
+    if key not in cache:
+        cache[key] = compute()
+        if len(cache) > CACHE_SIZE:
+            cache.popitem(last=False)
+    return cache[key]
 
 
 def _vector(value: ca.DM) -> np.ndarray:

@@ -141,9 +141,7 @@ def compile_function(function: ca.Function, flags: tuple[str, ...] = FLAGS,
     try:
         compiled = cached_library(key, build, lambda path: ca.external(function.name(), str(path), options or {}))
     except Exception as err:  # noqa: BLE001 - any failure falls back to the virtual machine
-        stats["failed"] += 1
-        _warn(f"JIT compilation of CasADi function {function.name()!r} failed, using CasADi's virtual "
-              f"machine instead ({type(err).__name__}: {str(err).strip().splitlines()[-1] if str(err) else ''})")
+        fallback(f"JIT compilation of CasADi function {function.name()!r}", "CasADi's virtual machine", err)
         return function
     _loaded[memo] = compiled
     return compiled
@@ -185,6 +183,13 @@ def compile_sources(sources: list[Path], output: Path, flags: tuple[str, ...]) -
     if result.returncode != 0:
         raise RuntimeError(f"{compiler()} failed: {result.stderr.strip()[-500:]}")
     return output
+
+
+def fallback(what: str, instead: str, err: Exception) -> None:
+    """Count a failed compilation and warn once per process that ``what`` failed and ``instead`` is used."""
+    stats["failed"] += 1
+    detail = str(err).strip().splitlines()[-1] if str(err) else ""
+    _warn(f"{what} failed, using {instead} instead ({type(err).__name__}: {detail})")
 
 
 def _warn(message: str):

@@ -421,9 +421,7 @@ def flow_maps(system: HybridSystem, options: ShootingOptions) -> FlowMaps | Comp
                 flows = CompiledFlowMaps(system, options.rtol, options.atol, options.max_num_steps,
                                          options.sensitivity_parameters)
             except Exception as err:  # noqa: BLE001 - any failure falls back to CVODES, as the simulator's
-                _jit.stats["failed"] += 1
-                _jit._warn(f"compiled node flows of {system.name!r} failed, using CVODES instead "
-                           f"({type(err).__name__}: {str(err).strip().splitlines()[-1] if str(err) else ''})")
+                _jit.fallback(f"compiled node flows of {system.name!r}", "CVODES", err)
         per_system[key] = flows or FlowMaps(system, options.rtol, options.atol, options.method, options.max_num_steps)
     return per_system[key]
 

@@ -264,9 +264,7 @@ class Simulator:
                 self._modes = CompiledModes(self.system, identity=system_identity(self.system))
                 self.compiled.add("modes")
             except Exception as err:  # noqa: BLE001 - any failure falls back to CVODES
-                _jit.stats["failed"] += 1
-                _jit._warn(f"compiled integration of {self.system.name!r} failed, using CVODES instead "
-                           f"({type(err).__name__}: {str(err).strip().splitlines()[-1] if str(err) else ''})")
+                _jit.fallback(f"compiled integration of {self.system.name!r}", "CVODES", err)
                 self.method = "adams"
         return self._modes
 

@@ -79,7 +79,7 @@ def comparison_sample(orbit: ShootingResult) -> int:
     orbit's mode there (at the orbit's own section, which can lie just
     before an event, a difference of 5e-9 in the optimum flipped the verdict).
     """
-    starts = orbit.t_section + np.concatenate([[0.0], np.cumsum(orbit.durations)[:-1]])
+    starts = orbit.problem.node_times(orbit.durations, orbit.p)[:, 0]
     j = int(np.argmax(orbit.durations))
     middle = starts[j] + orbit.durations[j] / 2
     inside = [k for k, mode in enumerate(orbit.samples.mode) if mode == orbit.sequence.modes[j]
