@@ -125,13 +125,24 @@ def run_min_tcot(args: argparse.Namespace) -> int:
     """The verified minimum-TCOT gait at one payload; exit 3 unless it is optimal and verified."""
     from cargo_opt.optimisation.min_tcot import MinTcotOptions
     from cargo_opt.optimisation.optimum import optimise_payload
-    from cargo_opt.report.min_tcot import summary_text
+    from cargo_opt.report.min_tcot import sensitivity_text, summary_text
 
     parameters = load_parameters(args.parameters) if args.parameters else CargoParameters()
-    options = MinTcotOptions(min_hop_height=args.min_hop_height, max_spectral_radius=args.max_spectral_radius)
-    optimum = optimise_payload(cargo_model(parameters.as_dict()), args.payload, options)
+    sensitivities = tuple(n.strip() for n in args.sensitivities.split(",") if n.strip()) if args.sensitivities else ()
+    model = cargo_model(parameters.as_dict())
+    allowed = [n for n in model.parameter_names if n not in model.actuation.parameter_names]
+    if any(n not in allowed for n in sensitivities):
+        print(f"cargo-opt: min-tcot: --sensitivities takes model parameters ({', '.join(allowed)}), "
+              f"not {args.sensitivities!r}", file=sys.stderr)
+        return ExitCode.INVALID_INPUT
+    options = MinTcotOptions(min_hop_height=args.min_hop_height, max_spectral_radius=args.max_spectral_radius,
+                             sensitivities=sensitivities)
+    optimum = optimise_payload(model, args.payload, options)
     record = optimum.as_dict()
-    print(dumps(record) if args.json else summary_text([record]) + f"\n  {record['message']}")
+    text = summary_text([record]) + f"\n  {record['message']}"
+    if "sensitivities" in record:
+        text += "\n" + sensitivity_text(record)
+    print(dumps(record) if args.json else text)
     if not optimum.verified:
         print(f"cargo-opt: min-tcot: {optimum.status}: {optimum.message}", file=sys.stderr)
         return ExitCode.SOLVE_FAILED
@@ -320,15 +331,20 @@ def build_parser() -> argparse.ArgumentParser:
                     "from standstill at the optimum. Exit code 0 only for an optimum the simulator verified; 3 for "
                     "an infeasible, failed or unverified one (with IPOPT's status).",
         epilog="examples:\n  cargo-opt min-tcot --payload 100\n  cargo-opt min-tcot --payload 100 --json\n"
-               "  cargo-opt min-tcot --payload 100 --parameters limits.yaml   # limits.yaml: max_continuous_current: 0.5")
+               "  cargo-opt min-tcot --payload 100 --parameters limits.yaml   # limits.yaml: max_continuous_current: 0.5\n"
+               "  cargo-opt min-tcot --payload 100 --sensitivities --json")
     min_tcot.add_argument("--payload", type=_payload, required=True, metavar="KG", help="payload mass [kg], >= 0")
     min_tcot.add_argument("--min-hop-height", type=_number("m"), default=0.002, metavar="M",
                           help="least apex foot clearance [m] (default 0.002, the paper's filter)")
     min_tcot.add_argument("--max-spectral-radius", type=_number("-", positive=True), metavar="RHO",
                           help="stability margin: constrain the spectral radius of the optimum's monodromy to <= RHO")
     min_tcot.add_argument("--parameters", metavar="FILE.yaml", help="YAML mapping of parameter overrides")
+    min_tcot.add_argument("--sensitivities", nargs="?", const="spring_stiffness,foot_radius", metavar="NAMES",
+                          help="also the optimum's derivatives dTCOT_min, dA, df by the model parameters NAMES "
+                               "(comma-separated; default spring_stiffness,foot_radius), from the solved NLP")
     min_tcot.add_argument("--json", action="store_true",
-                          help="print one JSON object (tcot, amplitude, frequency, verified, ipopt, ...)")
+                          help="print one JSON object (tcot, amplitude, frequency, verified, ipopt, ...; "
+                               "sensitivities, amplitude_sensitivities, frequency_sensitivities)")
     min_tcot.set_defaults(handler=run_min_tcot)
 
     solve_cmd = commands.add_parser(

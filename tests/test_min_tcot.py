@@ -16,6 +16,7 @@ from cargo_opt.cli import main
 from cargo_opt.exit_codes import ExitCode
 from cargo_opt.models.cargo import CargoParameters
 from cargo_opt.optimisation.min_tcot import MinTcotOptions, MinTcotProblem, minimise_tcot, orbit_guess
+from cargo_opt.optimisation.nlp_layout import ConstraintKind, VariableKind
 from cargo_opt.optimisation.optimum import optimise_payload, starting_gait
 from cargo_opt.optimisation.payload_sweep import payload_sweep
 
@@ -67,8 +68,7 @@ def test_the_objective_is_the_orbit_tcot_and_the_brute_force_best_is_not_better(
 
 
 def test_raising_the_hop_bound_cannot_lower_tcot_and_the_multiplier_predicts_it(model, optimum):
-    names = [a["name"] for a in optimum.active]
-    assert any(name.startswith("hop height") for name in names)
+    assert any(a["kind"] == ConstraintKind.HOP_HEIGHT.name for a in optimum.active)
     slope = optimum.multipliers["dtcot_dmin_hop_height"]
     assert slope > 0
     raised = dataclasses.replace(OPTIONS, min_hop_height=OPTIONS.min_hop_height + 2e-4)
@@ -88,8 +88,7 @@ def test_the_nlp_jacobian_matches_finite_differences(model, start):
     exact = np.asarray(jacobian(w))
     rng = np.random.default_rng(0)
     direction = rng.standard_normal(w.size) * np.maximum(np.abs(w), 1e-2) * 1e-6
-    g = problem.functions
-    central = (np.asarray(g(w + direction)[1]) - np.asarray(g(w - direction)[1])).ravel() / 2
+    central = (problem.values(w + direction)["g"] - problem.values(w - direction)["g"]) / 2
     assert np.max(np.abs(central - exact @ direction)) <= 1e-6 * max(1.0, np.max(np.abs(central)))
 
 
@@ -98,16 +97,17 @@ def test_the_stability_margin_gradient_equals_differences_of_re_solved_orbits(mo
     problem = MinTcotProblem(model, orbit_guess(optimum.gait.orbit), optimum.p,
                              dataclasses.replace(OPTIONS, max_spectral_radius=0.9))
     margin, w = problem.stability, problem.w0.copy()
+    actuation = problem.layout.one(VariableKind.ACTUATION).start
     rho, gradient = margin.evaluate(w)
     # the value is the Floquet spectral radius of the re-solved orbit (saltation matrices, not the Jacobian)
     assert rho == pytest.approx(optimum.spectral_radius, abs=1e-8)
     assert np.all(gradient != 0)
     for k in range(gradient.size):
-        delta = 1e-4 * max(1.0, abs(w[problem.nz + k]))
+        delta = 1e-4 * max(1.0, abs(w[actuation + k]))
         sides = []
         for sign in (1, -1):
             shifted = w.copy()
-            shifted[problem.nz + k] += sign * delta
+            shifted[actuation + k] += sign * delta
             sides.append(margin.evaluate(shifted)[0])
         assert gradient[k] == pytest.approx((sides[0] - sides[1]) / (2 * delta), rel=1e-3)
 
@@ -121,7 +121,7 @@ def test_a_stability_margin_is_met_and_costs_tcot(model, optimum):
                            dataclasses.replace(OPTIONS, max_spectral_radius=margin))
     assert result.status == "optimal", result.message
     assert result.spectral_radius <= margin + 1e-6  # from the re-solved orbit's saltation monodromy
-    assert any(a["name"].startswith("stability margin") for a in result.active)
+    assert any(a["kind"] == ConstraintKind.STABILITY.name for a in result.active)
     assert result.tcot >= optimum.tcot
     # an inactive margin returns the free optimum
     loose = minimise_tcot(model, orbit_guess(optimum.gait.orbit), optimum.p,

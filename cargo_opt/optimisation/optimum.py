@@ -42,6 +42,7 @@ from cargo_opt.analysis.protocol import Protocol, RunResult, run
 from cargo_opt.models.cargo.model import CargoModel
 from cargo_opt.models.cargo.statics import eq17_frequency
 from cargo_opt.optimisation.min_tcot import MinTcotOptions, MinTcotResult, minimise_tcot, orbit_guess
+from cargo_opt.optimisation.nlp_layout import ConstraintKind
 from cargo_opt.optimisation.verification import Verification, verify_optimum
 
 #: Start search: first amplitude [N m], step [N m], last amplitude [N m] (the paper's grid ends at 55).
@@ -133,7 +134,21 @@ class PayloadOptimum:
             "ipopt": result.ipopt,
             "verification": ver.as_dict() if ver else None,
         })
+        if result.sensitivities is not None:
+            record.update(sensitivity_record(result.sensitivities))
         return record
+
+
+def sensitivity_record(sensitivities: dict) -> dict:
+    """The record's sensitivity keys: ``sensitivities`` {θ: dTCOT_min/dθ}, ``amplitude_sensitivities`` and
+    ``frequency_sensitivities`` {θ: dA*/dθ, df*/dθ} (SI units per unit of θ), ``sensitivity_analysis`` (the
+    active set they hold on, every free parameter's derivatives, the chain-rule check, notes)."""
+    actuation = sensitivities["actuation"]
+    return {"sensitivities": sensitivities["tcot"],
+            "amplitude_sensitivities": actuation.get("amplitude"),
+            "frequency_sensitivities": actuation.get("frequency"),
+            "sensitivity_analysis": {key: sensitivities[key] for key in (
+                "active_set", "null_space", "actuation", "tcot_by_chain_rule", "notes")}}
 
 
 def starting_gait(model: CargoModel, payload_mass: float, protocol: Protocol, options: MinTcotOptions,
@@ -238,7 +253,7 @@ def optimise_payload(model: CargoModel, payload_mass: float, options: MinTcotOpt
         timings["verification"] += time.perf_counter() - check_started
         step["verified"] = verification.verified
         shortfall = protocol.min_clearance - verification.run.summary.get("hop_height_min", math.nan)
-        hop_active = any(a["name"].startswith("hop height") for a in result.active)
+        hop_active = any(a["kind"] == ConstraintKind.HOP_HEIGHT.name for a in result.active)
         if verification.verified or not (hop_active and shortfall > 0) or attempt == MAX_REFINEMENTS:
             break
         step["reason"] = (f"the protocol's transient hops {shortfall * 1e3:.3g} mm below the "

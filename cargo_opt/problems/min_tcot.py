@@ -25,7 +25,7 @@ from pathlib import Path
 from cargo_opt.analysis.model_cache import cargo_model
 from cargo_opt.analysis.protocol import Protocol
 from cargo_opt.models.cargo.actuation import PROFILES
-from cargo_opt.optimisation.min_tcot import HESSIANS, MinTcotOptions
+from cargo_opt.optimisation.options import OPTION_TABLE, MinTcotOptions
 from cargo_opt.optimisation.optimum import optimise_payload
 from cargo_opt.optimisation.payload_sweep import PAYLOADS as DEFAULT_PAYLOADS, payload_sweep
 from cargo_opt.problems.common import PAYLOAD_MASS, PAYLOADS, PROTOCOL, refuse_earlier_log
@@ -40,20 +40,20 @@ from cargo_opt.report.min_tcot import markdown, plot_payload_sweep, summary_text
 LOG_NAME = "sweep.jsonl"
 _DEFAULTS = MinTcotOptions()
 
-OPTIMISATION = Record({
-    "min_hop_height": Key(Number(low=0.0, unit="m"), "least apex foot clearance of the optimal orbit",
-                          default=_DEFAULTS.min_hop_height),
-    "max_spectral_radius": Key(Number(low=0.0, low_open=True), "stability margin rho_max: the NLP constrains "
-                               "the spectral radius of the optimum's monodromy to <= rho_max (null: no margin; "
-                               "rho < 1 is reported either way)", default=None),
-    "frequency_half_width": Key(Number(low=0.0, low_open=True, unit="Hz"), "the frequency stays within f_nat "
-                                "(Eq. 17) +- this", default=_DEFAULTS.frequency_half_width),
-    "nodes_per_segment": Key(Number(low=1, integer=True), "shooting nodes per mode segment (path constraints at "
-                             "the interior ones)", default=_DEFAULTS.nodes_per_segment),
-    "hessian": Key(Text(HESSIANS), "IPOPT's Hessian: limited-memory (L-BFGS) or exact",
-                   default=_DEFAULTS.hessian),
-    "max_iterations": Key(Number(low=1, integer=True), "IPOPT iterations at most", default=_DEFAULTS.max_iterations),
-})
+#: The ``optimisation:`` keys a problem file may set (each from its row of the options' table).
+OPTIMISATION_KEYS = ("min_hop_height", "max_spectral_radius", "frequency_half_width", "nodes_per_segment", "hessian",
+                     "max_iterations")
+
+
+def option_key(name: str) -> Key:
+    """The problem-file key of the NLP setting ``name``: its spec, description and default from ``OPTION_TABLE``."""
+    row = OPTION_TABLE[name]
+    spec = Text(row.choices) if row.choices else Number(low=row.low, high=row.high, low_open=row.low_open,
+                                                        unit=row.unit, integer=row.integer)
+    return Key(spec, row.description, default=getattr(_DEFAULTS, name))
+
+
+OPTIMISATION = Record({name: option_key(name) for name in OPTIMISATION_KEYS})
 
 ACTUATION = Record({
     "profile": Key(Text(tuple(PROFILES)), "the hip torque profile: sine (A, f) or fourier (f and coefficients)",

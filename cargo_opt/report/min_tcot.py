@@ -12,6 +12,7 @@ import math
 from pathlib import Path
 from typing import Sequence
 
+from cargo_opt.models.cargo.parameters import CargoParameters
 from cargo_opt.report.figures import new_figure, save_figure
 from cargo_opt.report.tables import markdown_table, text_table, write_csv
 
@@ -65,6 +66,22 @@ def table_rows(records: Sequence[dict]) -> tuple[list[str], list[list[str]]]:
 def summary_text(records: Sequence[dict], indent: str = "  ") -> str:
     headers, rows = table_rows(records)
     return text_table(headers, rows, indent)
+
+
+def sensitivity_text(record: dict, indent: str = "  ") -> str:
+    """The optimum's sensitivities, one line per parameter θ: dTCOT_min/dθ, dA*/dθ, df*/dθ with units."""
+    units = {row["name"]: row["unit"] for row in CargoParameters.describe()}
+    lines = [f"{indent}sensitivities of the optimum (active set: "
+             f"{', '.join(record['sensitivity_analysis']['active_set']) or 'none'}):"]
+    for name, value in record["sensitivities"].items():
+        per = f" per {units.get(name, '-')}" if units.get(name, "-") != "-" else ""
+        parts = [f"dTCOT_min/d{name} = {value:.6g}{per}"]
+        for key, label, unit in (("amplitude_sensitivities", "dA", "N m"), ("frequency_sensitivities", "df", "Hz")):
+            if record.get(key):
+                parts.append(f"{label}/d{name} = {record[key][name]:.6g} {unit}{per}")
+        lines.append(indent * 2 + ", ".join(parts))
+    lines += [indent * 2 + "note: " + note for note in record["sensitivity_analysis"]["notes"]]
+    return "\n".join(lines)
 
 
 def markdown(records: Sequence[dict]) -> str:

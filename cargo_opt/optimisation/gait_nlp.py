@@ -1,0 +1,268 @@
+"""One periodic gait's unknowns and constraints, added to an :class:`~cargo_opt.optimisation.nlp_layout.NlpLayout`.
+
+The minimum-TCOT NLP of one payload is one :class:`GaitBlocks` and its
+TCOT; a co-design NLP is one per payload, sharing the design parameters.
+What the blocks are (the module docs of :mod:`cargo_opt.optimisation.min_tcot`
+say why):
+
+Unknowns (in this order, tagged with the gait)
+    the multiple-shooting unknowns z of
+    :class:`~cargo_opt.hybrid.shooting.ShootingProblem` (node states, segment
+    durations, shift along x_C) over the fixed mode sequence of a settled
+    gait, the free actuation parameters a (named entries), one *apex
+    offset* δ_k [s] per flight segment k, and per node interval its supply
+    energy e_{j,i} [J] and current charge q_{j,i} [A s].
+
+Constraints (in this order)
+    the shooting residual c(z, p) = 0; per segment, every guard stays on its
+    armed side at the interior nodes (each scaled by its largest magnitude
+    on the guess), the motor speed and hip deflection limits at every node
+    (normalised to ±1), the node quadratures' definitions; the outcome rows
+    at every event with cases; the cycle-mean current limit; positive speed;
+    per flight segment the apex (ẏ_C = 0), the hop height and the apex
+    inside the segment; the stability margin when asked for.
+
+The parameter vector p of the gait is p0 with the free actuation entries
+replaced by a and the entries named in ``shared`` by the given expressions
+(design unknowns, or NLP parameters θ for sensitivities): the node flows
+integrate the sensitivities of exactly these entries.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import casadi as ca
+import numpy as np
+
+from cargo_opt.analysis.metrics import weight
+from cargo_opt.hybrid.shooting import OrbitGuess, ShootingProblem
+from cargo_opt.models.cargo.model import CargoModel
+from cargo_opt.models.cargo.statics import eq17_frequency
+from cargo_opt.optimisation.nlp_layout import ConstraintKind as C, NlpLayout, VariableKind as V
+from cargo_opt.optimisation.options import MinTcotOptions
+from cargo_opt.optimisation.stability_margin import StabilityMargin
+
+#: Quadratures summed per node interval (the objective's energy and the current limit's charge).
+NODE_QUADRATURES = ("supply_energy", "current_charge")
+
+
+class GaitBlocks:
+    """The blocks of one periodic gait (see the module docs); ``tcot``, ``period``, ``shift`` as expressions.
+
+    ``gait`` tags every block (e.g. ``"100 kg"``); ``shared`` {parameter
+    name: MX} the entries of p that other parts of the NLP own.
+    """
+
+    def __init__(self, layout: NlpLayout, model: CargoModel, guess: OrbitGuess, p0: np.ndarray,
+                 options: MinTcotOptions, gait: str, shared: dict[str, ca.MX] | None = None):
+        self.layout, self.model, self.options, self.gait = layout, model, options, gait
+        self.system = model.system
+        self.p0 = np.asarray(p0, float)
+        self.shared = dict(shared or {})
+        names = model.parameter_names
+        self.free = options.free_parameters(model)
+        unknown = [n for n in self.free if n not in model.actuation.parameter_names]
+        if unknown:
+            raise ValueError(f"free parameters {unknown} are not actuation parameters "
+                             f"({', '.join(model.actuation.parameter_names)})")
+        missing = [n for n in self.shared if n not in names or n in self.free]
+        if missing:
+            raise ValueError(f"shared parameters {missing} are not model parameters outside the free actuation "
+                             f"({', '.join(n for n in names if n not in self.free)})")
+        self.free_index = [names.index(n) for n in self.free]
+        self.shooting = ShootingProblem(self.system, guess, self.p0, self.system.translation_invariant,
+                                        options.shooting_options(model, tuple(self.shared)))
+        seq = self.shooting.sequence
+        self.flights = [j for j, mode in enumerate(seq.modes) if mode == "flight"]
+        if not self.flights:
+            raise ValueError(f"the mode sequence has no flight segment, so no hop height: {seq.describe()}")
+        self.nz = self.shooting.layout.size
+        #: the hop-height row is (clearance − h_min) / hop_scale, relative like the normalised limits [m]
+        self.hop_scale = max(options.min_hop_height, 1e-3)
+        self._build()
+
+    def tags(self, **more) -> dict:
+        return {"gait": self.gait, **more}
+
+    def p_of(self, a: ca.MX) -> ca.MX:
+        """The full parameter vector with the free actuation entries a and the shared entries."""
+        names = self.model.parameter_names
+        entries = [ca.MX(float(v)) for v in self.p0]
+        for k, index in enumerate(self.free_index):
+            entries[index] = a[k]
+        for name, expr in self.shared.items():
+            entries[names.index(name)] = expr
+        return ca.vertcat(*entries)
+
+    # -- building
+
+    def _build(self) -> None:
+        sh, lay, system, model, layout = self.shooting, self.shooting.layout, self.system, self.model, self.layout
+        seq, opts, n = sh.sequence, self.options, self.shooting.layout.nodes
+        qnames = system.quadrature_names
+        picked = [qnames.index(name) for name in NODE_QUADRATURES]
+        defaults = self.default_bounds()
+        bounds = [defaults.get(name, (-np.inf, np.inf)) for name in self.free]
+        lower_z = np.full(self.nz, -np.inf)
+        lower_z[lay.durations] = 0.0
+        z = layout.add_variable(V.SHOOTING, sh.z0, lower_z, np.inf, **self.tags())
+        a = layout.add_variable(V.ACTUATION, self.p0[self.free_index], [b[0] for b in bounds], [b[1] for b in bounds],
+                                entries=self.free, **self.tags())
+        apex = layout.add_variable(V.APEX_OFFSET, [self._apex_guess(j) for j in self.flights], 0.0, np.inf,
+                                   **self.tags())
+        aux = layout.add_variable(V.NODE_QUADRATURE, self._quadrature_guess(picked), **self.tags())
+        self.z, self.a = z, a
+        p = self.p = self.p_of(a)
+        h = z[lay.durations]
+        shift = z[lay.shift][0]
+        self.period = period = sh.period(p)
+        starts = sh.section_time(p) + ca.vertcat(0, ca.cumsum(h))
+        par = model.parameters
+        energy, charge = ca.sum1(aux[0::2]), ca.sum1(aux[1::2])
+        self.shift = shift
+        self.tcot = energy / (weight(model, p) * shift)
+
+        # the shooting residual, inlined so that its integrator calls are shared (cse) with the ones below
+        layout.add_constraint(C.SHOOTING, sh.residual.call([z, p], True, False)[0], 0.0, 0.0, **self.tags())
+        nodes0 = sh.z0[:lay.durations.start].reshape(lay.segments, lay.nodes, lay.nx)
+        taus0 = sh.node_times(sh.z0[lay.durations], self.p0)
+        quadrature_rows = []
+        for j, mode in enumerate(seq.modes):
+            tags = self.tags(mode=mode, segment=j)
+            tau = [starts[j] + i * h[j] / n for i in range(n)]
+            firing = seq.transitions[j].guard_index if j < len(seq.transitions) else None
+            for gi, guard in enumerate(system.modes[mode].guards):
+                if n < 2:
+                    break
+                sign = -guard.direction if guard.direction else 1.0
+                scale = max(1e-6, max(abs(float(guard.function(taus0[j, i], nodes0[j, i], self.p0)))
+                                      for i in range(1, n)))
+                expr = ca.vertcat(*[sign * guard.function(tau[i], z[lay.node(j, i)], p) / scale for i in range(1, n)])
+                kind = C.FIRING_GUARD if gi == firing else C.GUARD
+                what = "firing guard" if gi == firing else "guard"
+                layout.add_constraint(kind, expr, 0.0, np.inf,
+                                      label=f"{what} {guard.kind} stays armed in segment {j} ({mode})", **tags)
+            hip = [model.hip(tau[i], z[lay.node(j, i)], p) for i in range(n)]
+            layout.add_constraint(C.MOTOR_SPEED,
+                                  ca.vertcat(*[v[1] for v in hip]) * par.gear_ratio / par.max_motor_speed, -1.0, 1.0,
+                                  label=f"motor speed limit in segment {j}", **tags)
+            layout.add_constraint(C.HIP_DEFLECTION,
+                                  (ca.vertcat(*[v[0] for v in hip]) - par.spring_rest_angle) / par.max_hip_deflection,
+                                  -1.0, 1.0, label=f"hip deflection limit in segment {j}", **tags)
+            step = sh.flows.step(mode)
+            for i in range(n):
+                qf = step(x0=z[lay.node(j, i)], p=ca.vertcat(p, tau[i], h[j] / n))["qf"]
+                k = 2 * (j * n + i)
+                quadrature_rows.append(aux[k:k + 2] - qf[picked])
+        layout.add_constraint(C.NODE_QUADRATURE, ca.vertcat(*quadrature_rows), 0.0, 0.0,
+                              label="node quadratures (supply energy, current charge)", **self.tags())
+        self._add_outcomes(z, p, starts, h)
+        layout.add_constraint(C.CURRENT, charge / period / par.max_continuous_current, -np.inf, 1.0, **self.tags())
+        layout.add_constraint(C.SPEED, shift - opts.min_speed * period, 0.0, np.inf, **self.tags())
+        vertical = system.state_names.index("dy_C")
+        for k, j in enumerate(self.flights):
+            tags = self.tags(mode="flight", segment=j)
+            x_apex = sh.flows.step("flight")(x0=z[lay.node(j, 0)], p=ca.vertcat(p, starts[j], apex[k]))["xf"]
+            gap = model.contact_kinematics(starts[j] + apex[k], x_apex, p)[0]
+            layout.add_constraint(C.APEX, x_apex[vertical], 0.0, 0.0,
+                                  label=f"apex of flight segment {j} (vertical foot velocity 0)", **tags)
+            layout.add_constraint(C.HOP_HEIGHT, (gap - opts.min_hop_height) / self.hop_scale, 0.0, np.inf,
+                                  label=f"hop height (apex clearance, flight segment {j})", **tags)
+            layout.add_constraint(C.APEX_INSIDE, h[j] - apex[k], 0.0, np.inf,
+                                  label=f"apex inside flight segment {j}", **tags)
+        self.stability = None
+        if opts.max_spectral_radius is not None:
+            names = self.model.parameter_names
+            varying = ca.vertcat(z, a, *self.shared.values())
+            index = self.free_index + [names.index(name) for name in self.shared]
+            self.stability = StabilityMargin(sh, self.p0, index, slice(self.nz, varying.numel()), varying.numel())
+            layout.add_constraint(C.STABILITY, self.stability.function(varying), -np.inf, opts.max_spectral_radius,
+                                  label="stability margin (spectral radius of the monodromy)", **self.tags())
+
+    def _add_outcomes(self, z, p, starts, h) -> None:
+        """Admissibility of the taken outcome, inadmissibility of the earlier ones, at every event with cases."""
+        sh, lay, system = self.shooting, self.shooting.layout, self.system
+        seq, n = sh.sequence, lay.nodes
+        for j, transition in enumerate(seq.transitions):
+            guard = system.modes[seq.modes[j]].guards[transition.guard_index]
+            taken = seq.outcome_index(system, j)
+            cases = [(i, o) for i, o in enumerate(guard.outcomes[:taken + 1]) if o.admissible is not None]
+            if not cases:
+                continue
+            step = sh.flows.step(seq.modes[j])
+            tau = starts[j] + (n - 1) * h[j] / n
+            x_end = step(x0=z[lay.node(j, n - 1)], p=ca.vertcat(p, tau, h[j] / n))["xf"]
+            x_end0 = np.asarray(step(x0=sh.z0[lay.node(j, n - 1)], p=np.concatenate(
+                [self.p0, [float(sh.node_times(sh.z0[lay.durations], self.p0)[j, n - 1]),
+                           sh.z0[lay.durations][j] / n]]))["xf"]).ravel()
+            t_event0 = float(sh.section_time(self.p0) + np.sum(sh.z0[lay.durations][:j + 1]))
+            for index, outcome in cases:
+                values0 = np.asarray(outcome.admissible(t_event0, x_end0, self.p0)).ravel()
+                scale = max(1e-6, float(np.max(np.abs(values0))))
+                expr = outcome.admissible(starts[j + 1], x_end, p) / scale
+                label = outcome.label or outcome.target
+                tags = self.tags(mode=seq.modes[j], segment=j)
+                if index == taken:
+                    self.layout.add_constraint(C.OUTCOME_TAKEN, expr, 0.0, np.inf,
+                                               label=f"outcome {label} admissible at event {j} ({transition.kind})",
+                                               **tags)
+                else:
+                    k = int(np.argmin(values0))
+                    self.layout.add_constraint(C.OUTCOME_EXCLUDED, expr[k], -np.inf, 0.0,
+                                               label=f"outcome {label} inadmissible at event {j} ({transition.kind})",
+                                               **tags)
+
+    # -- the guess and the bounds
+
+    def _quadrature_guess(self, picked: list[int]) -> np.ndarray:
+        """Each node interval's picked quadratures integrated on the guess."""
+        sh, lay = self.shooting, self.shooting.layout
+        z0 = sh.z0
+        nodes0 = z0[:lay.durations.start].reshape(lay.segments, lay.nodes, lay.nx)
+        taus0, h0 = sh.node_times(z0[lay.durations], self.p0), z0[lay.durations] / lay.nodes
+        return np.concatenate([np.asarray(sh.flows.step(mode)(x0=nodes0[j, i], p=np.concatenate(
+            [self.p0, [taus0[j, i], h0[j]]]))["qf"]).ravel()[picked]
+            for j, mode in enumerate(sh.sequence.modes) for i in range(lay.nodes)])
+
+    def default_bounds(self) -> dict[str, tuple[float, float]]:
+        """Bounds of the free actuation: A ≥ 0, f within f_nat (Eq. 17, at p0) ± the half width, the options' own."""
+        payload = float(self.p0[self.model.parameter_names.index("payload_mass")])
+        f_nat = eq17_frequency(self.model.parameters, payload)
+        half = self.options.frequency_half_width
+        bounds = {"amplitude": (0.0, np.inf), "frequency": (max(0.05, f_nat - half), f_nat + half)}
+        bounds.update({name: (low, high) for name, low, high in self.options.bounds})
+        return bounds
+
+    def _apex_guess(self, j: int) -> float:
+        """Time after the flight segment's start [s] of its highest node on the guess."""
+        sh, lay = self.shooting, self.shooting.layout
+        nodes = sh.z0[:lay.durations.start].reshape(lay.segments, lay.nodes, lay.nx)[j]
+        h = sh.z0[lay.durations][j]
+        sampler = sh.flows.sampler("flight", 50)
+        tau = float(sh.node_times(sh.z0[lay.durations], self.p0)[j, 0])
+        x = np.asarray(sampler(x0=nodes[0], p=np.concatenate([self.p0, [tau, h]]))["xf"])
+        return float(h * (1 + int(np.argmax(x[self.system.state_names.index("y_C")]))) / 50)
+
+    # -- reading a solution
+
+    def parameters_at(self, w: np.ndarray, shared: dict[str, float] | None = None) -> np.ndarray:
+        """The gait's full parameter vector at the NLP point w (with the shared entries' values)."""
+        names = self.model.parameter_names
+        p = self.p0.copy()
+        p[self.free_index] = self.layout.of(w, V.ACTUATION, gait=self.gait)
+        for name, value in (shared or {}).items():
+            p[names.index(name)] = value
+        return p
+
+    def actuation_at(self, w: np.ndarray) -> dict[str, float]:
+        """The free actuation {name: value} at w."""
+        return dict(zip(self.free, map(float, self.layout.of(w, V.ACTUATION, gait=self.gait))))
+
+    def orbit_guess_at(self, w: np.ndarray, p: np.ndarray) -> OrbitGuess:
+        """The gait's orbit at w as a guess for the shooting solver at the parameters p."""
+        sh = self.shooting
+        parts = sh.unpack(self.layout.of(w, V.SHOOTING, gait=self.gait))
+        period = float(sh.period(p))
+        seq = dataclasses.replace(sh.sequence, forcing_period=period / sh.sequence.periods)
+        return OrbitGuess(seq, float(sh.section_time(p)), parts["nodes"][:, 0, :], parts["durations"])

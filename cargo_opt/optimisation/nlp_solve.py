@@ -1,0 +1,100 @@
+"""Solving an assembled :class:`~cargo_opt.optimisation.nlp_layout.NlpLayout` with IPOPT, and what to report of it.
+
+Shared by the minimum-TCOT NLP of one payload and the co-design NLP of
+several: IPOPT's settings from :class:`~cargo_opt.optimisation.options.MinTcotOptions`,
+one solve returning the point, the multipliers, IPOPT's statistics and the
+Functions it used, the unscaled measures recomputed with those Functions,
+and the mapping of IPOPT's return status to ours.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import casadi as ca
+import numpy as np
+
+from cargo_opt.optimisation.nlp_layout import ConstraintKind, NlpLayout
+from cargo_opt.optimisation.options import MinTcotOptions
+
+#: Status of an NLP solved to IPOPT's tolerance whose optimum re-solves as a consistent orbit.
+OPTIMAL = "optimal"
+#: IPOPT return statuses that count as solved.
+SOLVED_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+#: IPOPT return statuses that say the constraints cannot hold.
+INFEASIBLE_STATUSES = ("Infeasible_Problem_Detected", "Restoration_Failed", "Local_Infeasibility")
+#: IPOPT's statistics copied into a result's ``ipopt`` record.
+IPOPT_KEYS = ("return_status", "iterations", "primal_infeasibility", "dual_infeasibility", "solve_time")
+
+
+def ipopt_options(options: MinTcotOptions) -> dict:
+    """IPOPT's settings for ``options`` (tolerances, iterations, Hessian; quiet; adaptive barrier)."""
+    return {"ipopt.tol": options.tolerance, "ipopt.constr_viol_tol": options.constraint_tolerance,
+            "ipopt.max_iter": options.max_iterations, "ipopt.hessian_approximation": options.hessian,
+            "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False, "error_on_fail": False,
+            "ipopt.mu_strategy": "adaptive", "ipopt.acceptable_tol": options.acceptable_tolerance,
+            "ipopt.acceptable_constr_viol_tol": options.constraint_tolerance * 10, "ipopt.acceptable_iter": 3}
+
+
+def warm_start_options() -> dict:
+    """IPOPT's settings for a start at an earlier optimum's point and multipliers."""
+    return {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
+            "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.mu_init": 1e-6}
+
+
+def run_ipopt(nlp: dict, options: dict, start: dict, lbx, ubx, lbg, ubg, p=None) -> dict:
+    """One IPOPT solve: point, multipliers, IPOPT's status and its own final infeasibilities, the Functions it used."""
+    solver = ca.nlpsol("min_tcot", "ipopt", nlp, options)
+    started = time.perf_counter()
+    extra = {} if p is None else {"p": p}
+    sol = solver(**start, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **extra)
+    stats = solver.stats()
+    iterations = stats.get("iterations", {})
+    return {"w": np.asarray(sol["x"]).ravel(), "lam_g": np.asarray(sol["lam_g"]).ravel(),
+            "lam_x": np.asarray(sol["lam_x"]).ravel(), "f": float(sol["f"]),
+            "return_status": stats["return_status"], "iterations": int(stats["iter_count"]),
+            "primal_infeasibility": float(iterations["inf_pr"][-1]) if iterations.get("inf_pr") else math.nan,
+            "dual_infeasibility": float(iterations["inf_du"][-1]) if iterations.get("inf_du") else math.nan,
+            "solve_time": time.perf_counter() - started, "options": options,
+            "jacobian": solver.get_function("nlp_jac_g"), "gradient": solver.get_function("nlp_grad_f")}
+
+
+def solve_layout(layout: NlpLayout, objective: ca.MX, g: ca.MX, options: dict, start: dict) -> dict:
+    """IPOPT on min objective s.t. the layout's rows g and bounds, at the layout's parameter values θ0."""
+    nlp = {"x": layout.w, "f": objective, "g": g}
+    if layout.parameter_names:
+        nlp["p"] = layout.theta
+    return run_ipopt(nlp, options, start, layout.lbw, layout.ubw, layout.lbg, layout.ubg,
+                     np.array(layout.theta0) if layout.parameter_names else None)
+
+
+def unscaled_measures(layout: NlpLayout, raw: dict) -> dict:
+    """Constraint violation (max over bounds of g and w) and ‖∇f + Jᵀλ_g + λ_x‖_∞ at the solution.
+
+    Evaluated with the very Functions IPOPT used (``nlp_jac_g``, ``nlp_grad_f``);
+    ``max_shooting_residual`` over every gait's shooting residual.
+    """
+    w, lam_g, lam_x = raw["w"], raw["lam_g"], raw["lam_x"]
+    theta = np.array(layout.theta0)
+    g, jac = (np.asarray(v) for v in raw["jacobian"](w, theta))
+    g = g.ravel()
+    lbg, ubg, lbw, ubw = layout.lbg, layout.ubg, layout.lbw, layout.ubw
+    violation = max(float(np.max(np.maximum(lbg - g, 0.0), initial=0.0)),
+                    float(np.max(np.maximum(g - ubg, 0.0), initial=0.0)),
+                    float(np.max(np.maximum(lbw - w, 0.0), initial=0.0)),
+                    float(np.max(np.maximum(w - ubw, 0.0), initial=0.0)))
+    df = np.asarray(raw["gradient"](w, theta)[1]).ravel()
+    stationarity = df + jac.T @ lam_g + lam_x
+    residual = np.concatenate([g[b.slice] for b in layout.find(ConstraintKind.SHOOTING)])
+    return {"constraint_violation": violation, "stationarity": float(np.max(np.abs(stationarity))),
+            "max_shooting_residual": float(np.max(np.abs(residual)))}
+
+
+def status_of(return_status: str) -> str:
+    """Our status for IPOPT's: ``optimal`` (before the orbit checks), ``infeasible`` or ``not_converged``."""
+    if return_status in SOLVED_STATUSES:
+        return OPTIMAL
+    if return_status in INFEASIBLE_STATUSES:
+        return "infeasible"
+    return "not_converged"

@@ -1,0 +1,164 @@
+"""The minimum-TCOT NLP's settings, declared once: type, bounds, description; checks and problem-file keys follow.
+
+Each setting of :class:`MinTcotOptions` has an :class:`Option` row in
+:data:`OPTION_TABLE`. ``MinTcotOptions.__post_init__`` checks every value
+against its row, and the problem kinds build their ``optimisation:`` keys
+from the same rows (:func:`schema_number`), so a bound or a description is
+written in one place.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, fields
+
+from cargo_opt.hybrid.shooting import INTEGRATORS, ShootingOptions
+from cargo_opt.models.cargo.model import CargoModel
+
+
+class Hessian(str, enum.Enum):
+    """IPOPT's Hessian of the Lagrangian."""
+
+    LIMITED_MEMORY = "limited-memory"  # L-BFGS from the exact gradients
+    EXACT = "exact"  # second-order sensitivities through every integrator: CVODES only
+
+
+@dataclass(frozen=True)
+class Option:
+    """One setting: its description, the interval it must lie in, integer or not, its unit, its choices.
+
+    ``optional``: None is accepted (and means "none"); ``choices`` the
+    accepted strings (an enum's values).
+    """
+
+    description: str
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    integer: bool = False
+    unit: str = ""
+    optional: bool = False
+    choices: tuple[str, ...] = ()
+
+    def check(self, name: str, value) -> None:
+        """ValueError naming the setting unless ``value`` satisfies this row."""
+        if value is None and self.optional:
+            return
+        if self.choices:
+            if value not in self.choices:
+                raise ValueError(f"{name} must be one of {self.choices}, not {value!r}")
+            return
+        if self.integer and (isinstance(value, bool) or not float(value).is_integer()):
+            raise ValueError(f"{name} must be an integer, not {value!r}")
+        if self.low is not None and (value < self.low or (self.low_open and value == self.low)):
+            raise ValueError(f"{name} must be {'>' if self.low_open else '>='} {self.low:g}, not {value!r}")
+        if self.high is not None and value > self.high:
+            raise ValueError(f"{name} must be <= {self.high:g}, not {value!r}")
+
+
+#: Every numeric or enumerated setting of :class:`MinTcotOptions` (``free``, ``bounds`` and
+#: ``sensitivities`` are names, checked against the model when the NLP is built).
+OPTION_TABLE = {
+    "min_hop_height": Option("least apex foot clearance of the optimal orbit", low=0.0, unit="m"),
+    "min_speed": Option("least mean forward speed of the optimal orbit", low=0.0, unit="m/s"),
+    "max_spectral_radius": Option("stability margin rho_max: the NLP constrains the spectral radius of the "
+                                  "optimum's monodromy to <= rho_max (null: no margin; rho < 1 is reported "
+                                  "either way)", low=0.0, low_open=True, optional=True),
+    "frequency_half_width": Option("the frequency stays within f_nat (Eq. 17) +- this", low=0.0, low_open=True,
+                                   unit="Hz"),
+    "nodes_per_segment": Option("shooting nodes per mode segment (path constraints at the interior ones)", low=1,
+                                integer=True),
+    "rtol": Option("relative tolerance of the node integrators", low=0.0, low_open=True),
+    "atol": Option("absolute tolerance of the node integrators", low=0.0, low_open=True),
+    "tolerance": Option("IPOPT's tol", low=0.0, low_open=True),
+    "constraint_tolerance": Option("IPOPT's constr_viol_tol (max |c| in the shooting units)", low=0.0,
+                                   low_open=True),
+    "acceptable_tolerance": Option("IPOPT's acceptable_tol", low=0.0, low_open=True),
+    "max_iterations": Option("IPOPT iterations at most", low=1, integer=True),
+    "hessian": Option("IPOPT's Hessian: limited-memory (L-BFGS) or exact", choices=tuple(h.value for h in Hessian)),
+    "integrator": Option("the node intervals' integrator", choices=INTEGRATORS),
+}
+
+
+@dataclass(frozen=True)
+class MinTcotOptions:
+    """Settings of the minimum-TCOT NLP (each checked against its :data:`OPTION_TABLE` row).
+
+    ``min_hop_height`` [m] the apex clearance bound; ``min_speed`` [m/s] the
+    least mean forward speed; ``max_spectral_radius`` ρ_max, the stability
+    margin constrained in the NLP (None: none; ρ < 1 is reported either way); ``free`` the actuation
+    parameters optimised (None: all of the torque profile's); ``bounds``
+    {name: (low, high)} overriding the default bounds of free parameters;
+    ``frequency_half_width`` [Hz] the default frequency bound around f_nat
+    (Eq. 17); ``nodes_per_segment`` shooting nodes per segment (path
+    constraints sit at its interior nodes); ``rtol``/``atol`` of the node
+    integrators; ``tolerance`` IPOPT's tol and ``constraint_tolerance`` its
+    constr_viol_tol (max |c| in the shooting units); IPOPT stops early at an
+    *acceptable* point after 3 iterations with dual infeasibility ≤
+    ``acceptable_tolerance`` and constraint violation ≤ 10·constraint_tolerance
+    (the integrators' noise floor at rtol 1e-10 keeps it from the tight
+    targets at some payloads; the orbit check afterwards holds the residual
+    to 1e-8 either way, re-solving by Newton where it does not); ``max_iterations``; ``hessian``
+    ``"limited-memory"`` or ``"exact"`` (:class:`Hessian`); ``integrator`` of the node intervals
+    (``ShootingOptions.integrator``: ``"compiled"`` or ``"cvodes"``);
+    ``sensitivities`` the model parameters θ (by name) by which the optimum is
+    differentiated after the solve (:mod:`cargo_opt.optimisation.sensitivities`):
+    they enter the NLP as parameters and the node flows integrate their
+    sensitivities too.
+
+    Two nodes per segment by default: TCOT_min agrees with four nodes to
+    about 1e-8 at 100 kg at less cost, and the consistency checks of the
+    optimum's orbit run on a fine grid anyway.
+    """
+
+    min_hop_height: float = 0.002
+    min_speed: float = 1e-6
+    max_spectral_radius: float | None = None
+    free: tuple[str, ...] | None = None
+    bounds: tuple[tuple[str, float, float], ...] = ()
+    frequency_half_width: float = 1.0
+    nodes_per_segment: int = 2
+    rtol: float = 1e-10
+    atol: float = 1e-10
+    tolerance: float = 1e-8
+    constraint_tolerance: float = 1e-9
+    acceptable_tolerance: float = 1e-6
+    max_iterations: int = 300
+    hessian: str = Hessian.LIMITED_MEMORY.value
+    integrator: str = "compiled"
+    sensitivities: tuple[str, ...] = ()
+
+    def __post_init__(self):
+        for name, option in OPTION_TABLE.items():
+            option.check(name, getattr(self, name))
+        if self.hessian == Hessian.EXACT and self.integrator == "compiled":
+            raise ValueError('hessian="exact" needs second derivatives of the node flows: use integrator="cvodes"')
+
+    @classmethod
+    def from_dict(cls, values: dict) -> "MinTcotOptions":
+        """The options from their ``dataclasses.asdict`` form (e.g. read back from JSON)."""
+        values = {key: value for key, value in values.items() if key in {f.name for f in fields(cls)}}
+        if values.get("free") is not None:
+            values["free"] = tuple(values["free"])
+        values["bounds"] = tuple(tuple(b) for b in values.get("bounds", ()))
+        values["sensitivities"] = tuple(values.get("sensitivities", ()))
+        return cls(**values)
+
+    def free_parameters(self, model: CargoModel) -> tuple[str, ...]:
+        """The optimised actuation parameters (``free``, or all of the torque profile's)."""
+        return tuple(self.free or model.actuation.parameter_names)
+
+    def shooting_options(self, model: CargoModel, extra: tuple[str, ...] = ()) -> ShootingOptions:
+        """The orbit solver's settings for this NLP: its nodes and tolerances; sensitivities of the free actuation only.
+
+        (Every orbit the optimiser solves is at fixed values of the other
+        parameters, so their sensitivities need not be integrated; the
+        ``sensitivities`` parameters and ``extra`` ones, e.g. a co-design's
+        shared design, are differentiated too.)
+        """
+        names = model.parameter_names
+        wanted = self.free_parameters(model) + tuple(self.sensitivities) + tuple(extra)
+        return ShootingOptions(nodes_per_segment=self.nodes_per_segment, rtol=self.rtol, atol=self.atol,
+                               tolerance=self.constraint_tolerance * 1e-1, max_residual=self.constraint_tolerance * 10,
+                               integrator=self.integrator,
+                               sensitivity_parameters=tuple(sorted({names.index(n) for n in wanted if n in names})))
