@@ -31,6 +31,7 @@ integrate the sensitivities of exactly these entries.
 from __future__ import annotations
 
 import dataclasses
+import re
 
 import casadi as ca
 import numpy as np
@@ -176,7 +177,8 @@ class GaitBlocks:
             names = self.model.parameter_names
             varying = ca.vertcat(z, a, *self.shared.values())
             index = self.free_index + [names.index(name) for name in self.shared]
-            self.stability = StabilityMargin(sh, self.p0, index, slice(self.nz, varying.numel()), varying.numel())
+            self.stability = StabilityMargin(sh, self.p0, index, slice(self.nz, varying.numel()), varying.numel(),
+                                             "spectral_radius_" + re.sub(r"\W", "_", self.gait))
             layout.add_constraint(C.STABILITY, self.stability.function(varying), -np.inf, opts.max_spectral_radius,
                                   label="stability margin (spectral radius of the monodromy)", **self.tags())
 

@@ -56,17 +56,20 @@ class StabilityMargin:
     """ρ̃(w) as a CasADi Function of the NLP's unknowns (see the module docs).
 
     ``shooting`` the NLP's shooting problem, ``p0`` its parameter vector,
-    ``free_index`` the positions of a in p and ``a_slice`` in w.
+    ``free_index`` the positions of a in p and ``a_slice`` in w; ``name``
+    the Function's, unique per NLP (``ca.cse`` takes two Functions of one
+    name for the same Function, so two gaits' margins need two names).
     """
 
-    def __init__(self, shooting: ShootingProblem, p0: np.ndarray, free_index: list[int], a_slice: slice, nw: int):
+    def __init__(self, shooting: ShootingProblem, p0: np.ndarray, free_index: list[int], a_slice: slice, nw: int,
+                 name: str = "spectral_radius"):
         self.shooting, self.p0, self.free_index, self.a_slice, self.nw = shooting, p0, free_index, a_slice, nw
         z, p = ca.MX.sym("z", shooting.layout.size), ca.MX.sym("p", shooting.system.np)
         c = shooting.residual(z, p)
         self.jacobians = ca.Function("shooting_jacobians", [z, p], [c, ca.jacobian(c, z), ca.jacobian(c, p)])
         self.last_orbit = None
         self.cache: dict[bytes, tuple[float, np.ndarray]] = {}
-        self.function = _Radius(self)
+        self.function = _Radius(self, name)
 
     def parameters(self, a: np.ndarray) -> np.ndarray:
         p = self.p0.copy()
@@ -134,11 +137,11 @@ class StabilityMargin:
 class _Radius(ca.Callback):
     """w → ρ̃ (1 × 1), its Jacobian nonzero in the actuation columns only."""
 
-    def __init__(self, margin: StabilityMargin):
+    def __init__(self, margin: StabilityMargin, name: str):
         ca.Callback.__init__(self)
         self.margin = margin
         self._jacobian = None
-        self.construct("spectral_radius", {"enable_fd": False})
+        self.construct(name, {"enable_fd": False})
 
     def get_n_in(self):
         return 1

@@ -1,0 +1,315 @@
+"""Co-design: the hip spring and foot that make one robot cheapest over a set of payloads, in one NLP.
+
+Unknowns
+    the shared design parameters θ (default: ``spring_stiffness`` c [N m/rad]
+    and ``foot_radius`` R [m]), as ratios θ/θ_paper so that they are of
+    order one for IPOPT's L-BFGS, within bounds (default 0.5-2× the model's
+    stiffness and 0.25-0.7 m), and per payload one periodic gait with its own
+    mode sequence, actuation (A, f) and orbit: the blocks of
+    :class:`~cargo_opt.optimisation.gait_nlp.GaitBlocks`, with θ as shared
+    entries of each gait's parameter vector (so that the node flows
+    integrate their sensitivities too: every derivative is exact, as in the
+    one-payload NLP).
+
+Objective
+    the mean TCOT over the payloads, or the worst (``objective: max``)
+    through an epigraph variable t with TCOT_k ≤ t for every payload k.
+
+Constraints
+    every per-payload constraint of the minimum-TCOT NLP (orbit, mode
+    sequence, Table II limits, hop height, speed) and the stability margin
+    ρ_k ≤ ρ_max of :mod:`cargo_opt.optimisation.stability_margin`, its
+    reduced function of (a_k, θ). Unlike
+    :func:`~cargo_opt.optimisation.min_tcot.minimise_tcot`, the margin rows
+    are in the NLP from its start: the baseline optima start it and satisfy
+    them, whereas the co-design optimum without them can lie where the
+    margin's orbit re-solve does not converge (a NaN row at IPOPT's first
+    point ends the solve).
+
+Start and baseline
+    the paper's design (the model's parameters): at every payload the
+    minimum-TCOT gait of the same NLP settings (start search, NLP, margin),
+    whose mean (or worst) TCOT is the *baseline objective*, and whose optima
+    start the joint NLP. ``improvement`` = (baseline − objective) / baseline.
+
+Proof
+    every payload's gait at the co-designed design is re-solved as an orbit
+    (Floquet multipliers) and run by the event-driven simulator from
+    standstill (:func:`cargo_opt.optimisation.verification.verify_optimum`
+    with the model at the co-designed parameters).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from cargo_opt.analysis.model_cache import cargo_model
+from cargo_opt.analysis.protocol import Protocol
+from cargo_opt.hybrid.shooting import OrbitGuess
+from cargo_opt.models.cargo import CargoParameters
+from cargo_opt.optimisation.gait_nlp import GaitBlocks
+from cargo_opt.optimisation.min_tcot import BOUNDARY_KINDS, MinTcotOptions, checked_gait, minimise_tcot, orbit_guess
+from cargo_opt.optimisation.nlp_layout import ConstraintKind, NlpLayout, VariableKind
+from cargo_opt.optimisation.nlp_solve import IPOPT_KEYS, OPTIMAL, ipopt_options, solve_layout, status_of, \
+    unscaled_measures
+from cargo_opt.optimisation.optimum import starting_gait
+from cargo_opt.optimisation.verification import verify_optimum
+
+#: Payloads [kg] of the default co-design.
+PAYLOADS = (0.0, 50.0, 100.0, 150.0)
+#: Default stability margin ρ_max of every payload's gait.
+MAX_SPECTRAL_RADIUS = 0.95
+#: Default bounds: the stiffness as factors of the model's, the foot radius in m.
+STIFFNESS_FACTORS = (0.5, 2.0)
+FOOT_RADIUS_BOUNDS = (0.25, 0.7)
+
+
+class Objective(str, enum.Enum):
+    """What the co-design minimises over the payloads."""
+
+    MEAN = "mean"  # the mean TCOT_min
+    MAX = "max"  # the worst TCOT_min, through an epigraph variable
+
+
+def default_bounds(parameters: CargoParameters) -> dict[str, tuple[float, float]]:
+    """The default design bounds: 0.5-2× the stiffness of ``parameters`` [N m/rad], 0.25-0.7 m foot radius."""
+    c = parameters.spring_stiffness
+    return {"spring_stiffness": (STIFFNESS_FACTORS[0] * c, STIFFNESS_FACTORS[1] * c),
+            "foot_radius": FOOT_RADIUS_BOUNDS}
+
+
+@dataclass(frozen=True)
+class CoDesignOptions:
+    """``payloads`` [kg]; ``objective`` ``"mean"`` or ``"max"`` (:class:`Objective`); ``bounds`` {design
+    parameter: (low, high)} in SI units (its names are the design; default :func:`default_bounds`); ``nlp``
+    the per-payload NLP settings (hop height, tolerances, ``max_spectral_radius`` ρ_max, ...)."""
+
+    payloads: tuple[float, ...] = PAYLOADS
+    objective: str = Objective.MEAN.value
+    bounds: dict | None = None
+    nlp: MinTcotOptions = MinTcotOptions(max_spectral_radius=MAX_SPECTRAL_RADIUS)
+
+    def __post_init__(self):
+        Objective(self.objective)
+        if not self.payloads or len(set(self.payloads)) != len(self.payloads):
+            raise ValueError(f"co-design needs distinct payloads, not {self.payloads}")
+        for name, (low, high) in (self.bounds or {}).items():
+            if not 0 < low <= high:
+                raise ValueError(f"design bounds of {name} must satisfy 0 < low <= high, not ({low}, {high})")
+
+
+@dataclass
+class CoDesignGait:
+    """One payload's gait at the co-designed design, its proof, and its baseline at the paper's design."""
+
+    payload: float
+    tcot: float
+    actuation: dict
+    p: np.ndarray
+    gait: object
+    baseline: object
+    verification: object = None
+
+    @property
+    def spectral_radius(self) -> float:
+        return self.gait.stability.spectral_radius if self.gait.success else math.nan
+
+    @property
+    def verified(self) -> bool:
+        return self.verification is not None and self.verification.verified
+
+    def as_dict(self) -> dict:
+        metrics = self.gait.metrics if self.gait.success else {}
+        return {"payload": self.payload, "tcot": self.tcot, "amplitude": self.actuation.get("amplitude"),
+                "frequency": self.actuation.get("frequency"), "actuation": self.actuation,
+                "spectral_radius": self.spectral_radius, "verified": self.verified,
+                "speed": metrics.get("speed"), "hop_height": metrics.get("hop_height"),
+                "sequence": self.gait.orbit.sequence.describe() if self.gait.orbit is not None else None,
+                "orbit": self.gait.message,
+                "verification": self.verification.as_dict() if self.verification is not None else None,
+                "baseline": {"tcot": self.baseline.tcot, "amplitude": self.baseline.actuation.get("amplitude"),
+                             "frequency": self.baseline.actuation.get("frequency"),
+                             "spectral_radius": self.baseline.spectral_radius, "status": self.baseline.status}}
+
+
+@dataclass
+class CoDesignResult:
+    """The co-design's answer (see the module docs); ``as_dict`` has the documented JSON keys."""
+
+    status: str
+    message: str
+    objective_kind: str
+    design: dict = field(default_factory=dict)
+    bounds: dict = field(default_factory=dict)
+    objective: float = math.nan
+    baseline_objective: float = math.nan
+    gaits: list = field(default_factory=list)
+    active: list = field(default_factory=list)
+    ipopt: dict = field(default_factory=dict)
+    max_spectral_radius: float | None = None
+    timings: dict = field(default_factory=dict)
+
+    @property
+    def improvement(self) -> float:
+        return (self.baseline_objective - self.objective) / self.baseline_objective
+
+    @property
+    def verified(self) -> bool:
+        return self.status == OPTIMAL and all(g.verified for g in self.gaits)
+
+    def as_dict(self) -> dict:
+        return {"status": self.status, "message": self.message, "objective_kind": self.objective_kind,
+                "design": self.design, "design_bounds": self.bounds, "objective": self.objective,
+                "baseline_objective": self.baseline_objective,
+                "improvement": self.improvement if self.status == OPTIMAL else None,
+                "verified": self.verified, "max_spectral_radius": self.max_spectral_radius,
+                "payloads": [g.as_dict() for g in self.gaits], "active_constraints": self.active,
+                "ipopt": self.ipopt, "timings": self.timings}
+
+
+class CoDesignProblem:
+    """The joint NLP: the design ratios, one :class:`GaitBlocks` per payload, the mean or worst TCOT."""
+
+    def __init__(self, model, starts: list[tuple[OrbitGuess, np.ndarray]], design0: dict[str, float],
+                 bounds: dict[str, tuple[float, float]], objective: str, options: MinTcotOptions):
+        self.model, self.options, self.objective_kind = model, options, Objective(objective)
+        names = model.parameter_names
+        self.names = tuple(bounds)
+        self.reference = np.array([getattr(model.parameters, n) for n in self.names], float)
+        self.layout = layout = NlpLayout()
+        ratios = layout.add_variable(VariableKind.DESIGN, [design0[n] / r for n, r in zip(self.names, self.reference)],
+                                     [bounds[n][0] / r for n, r in zip(self.names, self.reference)],
+                                     [bounds[n][1] / r for n, r in zip(self.names, self.reference)],
+                                     entries=tuple(f"{n} / {r:g}" for n, r in zip(self.names, self.reference)))
+        shared = {n: ratios[i] * r for i, (n, r) in enumerate(zip(self.names, self.reference))}
+        self.gaits = []
+        for guess, p in starts:
+            p = np.array(p, float)
+            for n in self.names:
+                p[names.index(n)] = design0[n]
+            payload = float(p[names.index("payload_mass")])
+            self.gaits.append(GaitBlocks(layout, model, guess, p, options, f"{payload:g} kg", shared))
+        self.tcots = ca.vertcat(*[g.tcot for g in self.gaits])
+        if self.objective_kind is Objective.MEAN:
+            self.objective = ca.sum1(self.tcots) / len(self.gaits)
+        else:
+            start = np.asarray(ca.Function("tcots", [layout.w], [self.tcots])(layout.w0)).ravel()
+            worst = layout.add_variable(VariableKind.EPIGRAPH, [float(np.max(start))])
+            for g in self.gaits:
+                layout.add_constraint(ConstraintKind.EPIGRAPH, g.tcot - worst, -np.inf, 0.0, gait=g.gait)
+            self.objective = worst
+        self.g = layout.g()
+        self._values = ca.Function("co_design_values", [layout.w], [self.tcots, self.g])
+
+    def tcots_at(self, w: np.ndarray) -> np.ndarray:
+        """Every gait's TCOT at w."""
+        return np.asarray(self._values(w)[0]).ravel()
+
+    def g_at(self, w: np.ndarray) -> np.ndarray:
+        """The constraint rows at w."""
+        return np.asarray(self._values(w)[1]).ravel()
+
+    def design_at(self, w: np.ndarray) -> dict[str, float]:
+        """The design {name: value} [SI] at w."""
+        ratios = self.layout.of(w, VariableKind.DESIGN)
+        return {n: float(v * r) for n, v, r in zip(self.names, ratios, self.reference)}
+
+    def solve(self) -> dict:
+        """IPOPT from the layout's guess (every gait's start at the start design)."""
+        return solve_layout(self.layout, self.objective, self.g, ipopt_options(self.options), {"x0": self.layout.w0})
+
+
+def _baselines(model, payloads, options: MinTcotOptions, protocol: Protocol) -> list:
+    """The minimum-TCOT optimum at every payload at the model's (the paper's) design, or why there is none."""
+    found = []
+    for payload in payloads:
+        start, tries = starting_gait(model, payload, protocol, options)
+        if start is None:
+            found.append(f"{payload:g} kg: no protocol run to start from ({tries[-1]['message'] if tries else ''})")
+            continue
+        found.append(minimise_tcot(model, orbit_guess(start.orbit), start.p, options))
+    return found
+
+
+def _gaits(model, problem: CoDesignProblem, raw: dict, baselines: list, options: MinTcotOptions):
+    """Every payload's gait at the NLP's point, re-solved as a consistent orbit (None if one is not)."""
+    w = raw["w"]
+    design = problem.design_at(w)
+    found = []
+    for blocks, baseline, tcot in zip(problem.gaits, baselines, problem.tcots_at(w)):
+        p = blocks.parameters_at(w, design)
+        gait, _ = checked_gait(model, blocks, w, p, raw, options)
+        if not gait.success:
+            return None
+        found.append(CoDesignGait(baseline.payload_mass, float(tcot), blocks.actuation_at(w), p, gait, baseline))
+    return found
+
+
+def _stage(model, starts, design, bounds, objective, options, baselines):
+    """One joint solve from ``starts`` at ``design``: the problem, IPOPT's answer, the gaits (None unless optimal)."""
+    problem = CoDesignProblem(model, starts, design, bounds, objective, options)
+    raw = problem.solve()
+    gaits = _gaits(model, problem, raw, baselines, options) if status_of(raw["return_status"]) == OPTIMAL else None
+    return problem, raw, gaits
+
+
+def co_design(parameters: CargoParameters, options: CoDesignOptions | None = None,
+              protocol: Protocol | None = None, actuation: dict | None = None) -> CoDesignResult:
+    """The co-designed robot over ``options.payloads`` (see the module docs)."""
+    options = options or CoDesignOptions()
+    protocol = protocol or Protocol()
+    actuation = actuation or {"profile": "sine"}
+    started = time.perf_counter()
+    model = cargo_model(parameters.as_dict(), actuation)
+    bounds = dict(default_bounds(parameters))
+    bounds.update(options.bounds or {})
+    nlp, margin = options.nlp, options.nlp.max_spectral_radius
+    result = CoDesignResult("not_converged", "", options.objective, bounds=bounds, max_spectral_radius=margin)
+    baselines = _baselines(model, options.payloads, nlp, protocol)
+    result.timings["baseline"] = time.perf_counter() - started
+    failed = [b if isinstance(b, str) else f"{b.payload_mass:g} kg: {b.status}: {b.message}"
+              for b in baselines if isinstance(b, str) or not b.success]
+    if failed:
+        result.status, result.message = "no_baseline", "no optimum at the paper's design: " + "; ".join(failed)
+        return result
+    reduce = np.mean if Objective(options.objective) is Objective.MEAN else np.max
+    result.baseline_objective = float(reduce([b.tcot for b in baselines]))
+    design = {n: float(getattr(parameters, n)) for n in bounds}
+    starts = [(orbit_guess(b.gait.orbit), b.p) for b in baselines]
+    stages = [_stage(model, starts, design, bounds, options.objective, nlp, baselines)]
+    problem, raw, gaits = stages[-1]
+    solved = time.perf_counter()
+    result.timings["nlp"] = solved - started - result.timings["baseline"]
+    w = raw["w"]
+    result.ipopt = {key: raw[key] for key in IPOPT_KEYS}
+    result.ipopt.update(unscaled_measures(problem.layout, raw))
+    result.ipopt.update(stages=len(stages), iterations_per_stage=[s[1]["iterations"] for s in stages],
+                        unknowns=problem.layout.nw, constraints=problem.layout.ng)
+    result.status = status_of(raw["return_status"])
+    result.design, result.objective = problem.design_at(w), float(raw["f"])
+    result.active = problem.layout.active(w, problem.g_at(w), raw["lam_g"], raw["lam_x"])
+    result.message = (f"IPOPT: {raw['return_status']} after {sum(s[1]['iterations'] for s in stages)} iterations "
+                      f"in {len(stages)} stage(s)")
+    if result.status == OPTIMAL and gaits is None:
+        result.status = "inconsistent_orbit"
+        result.message += "; a gait at the co-designed point does not re-solve as a consistent orbit"
+    if result.status != OPTIMAL:
+        return result
+    result.gaits = gaits
+    if any(a["kind"] in BOUNDARY_KINDS for a in result.active):
+        result.message += "; an optimum lies on a boundary of its mode sequence"
+    designed = cargo_model({**parameters.as_dict(), **result.design}, actuation)
+    for g in gaits:
+        g.verification = verify_optimum(designed, g.payload, g.actuation, g.p, g.gait.orbit, g.tcot, protocol)
+    result.timings["verification"] = time.perf_counter() - solved
+    unverified = [f"{g.payload:g} kg ({'; '.join(g.verification.reasons)})" for g in gaits if not g.verified]
+    result.message += ("; every gait verified by the protocol from standstill" if not unverified
+                       else "; NOT verified: " + ", ".join(unverified))
+    return result
