@@ -1,6 +1,6 @@
 """Cargo hopper in plain numpy + scipy: the baseline "a researcher would write".
 
-An independent implementation of the model of ``shared/design/model.md`` (seed
+An independent implementation of the model of ``docs/model.md`` (seed
 paper, Table I), used (a) as the baseline of the wall-time benchmark against the
 CasADi event-driven simulator of ``cargo_opt`` and (b) as a cross-check of its
 physics in ``tests/test_scipy_baseline.py``. No CasADi, no sympy: the equations

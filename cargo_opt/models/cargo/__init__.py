@@ -1,4 +1,4 @@
-"""The Cargo one-legged parallel-elastic hopper (seed paper; shared/design/model.md)."""
+"""The Cargo one-legged parallel-elastic hopper (seed paper; the model is described in docs/model.md)."""
 
 from cargo_opt.models.cargo.actuation import FourierTorque, SineTorque
 from cargo_opt.models.cargo.model import DESIGN_PARAMETERS, MODES, STANCE_MODES, CargoModel

@@ -1,4 +1,4 @@
-"""The drivetrain chain of Eqs. 11–14, read as ``shared/design/model.md`` reads them.
+"""The drivetrain chain of Eqs. 11–14, read as ``docs/model.md`` reads them.
 
 - Eq. 11: T_mot = T_hip/η_gear in forward drive (T_hip·φ̇_hip > 0), else T_hip·η_gear;
   T_mot is on the hip side of the gearbox.

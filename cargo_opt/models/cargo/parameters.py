@@ -1,7 +1,7 @@
 """Every physical quantity of the Cargo model, in one validated structure.
 
 Defaults are Table I and Table II of the seed paper plus the reconstruction
-constants of ``shared/design/model.md``; SI units and radians throughout.
+constants of ``docs/model.md``; SI units and radians throughout.
 Any subset can be overridden from a mapping (e.g. a YAML problem file);
 unknown keys and impossible values are rejected with a message naming the key
 and the accepted range.
