@@ -34,7 +34,7 @@ from cargo_opt.analysis.model_cache import cargo_model
 from cargo_opt.analysis.protocol import Protocol
 from cargo_opt.analysis.running_map import paper_grid, running_map
 from cargo_opt.analysis.sweep import Executor
-from cargo_opt.hybrid.shooting import clear_flow_caches
+from cargo_opt.hybrid.node_flows import clear_flow_caches
 from cargo_opt.models.cargo import CargoParameters
 from cargo_opt.optimisation.min_tcot import MinTcotOptions
 from cargo_opt.optimisation.optimum import optimise_payload

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from cargo_opt.analysis.protocol import Protocol, run
-from cargo_opt.hybrid.simulate import simulate
+from cargo_opt.hybrid.simulation import simulate
 from cargo_opt.models.cargo.statics import equilibrium
 
 

@@ -10,6 +10,7 @@ ends a step making no progress; the fallback to CVODES without a compiler.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import casadi as ca
@@ -18,8 +19,8 @@ import pytest
 
 from cargo_opt.analysis.protocol import Protocol, run
 from cargo_opt.hybrid import HybridSystem, Mode, Simulator, make_function, simulate, simulator_for
-from cargo_opt.hybrid import compiled
-from cargo_opt.hybrid.compiled import switching_functions
+from cargo_opt.hybrid.compiled import CompiledModes, switching_functions
+from cargo_opt.hybrid.simulation import simulator
 from cargo_opt.models.cargo.statics import equilibrium
 
 
@@ -169,10 +170,9 @@ def test_a_switch_within_the_minimum_step_of_t_final_ends_the_run(cargo):
 
 
 def test_a_step_that_makes_no_progress_ends_the_run_with_a_failure(cargo, monkeypatch):
-    # the driver without the t_final rule above: the bound on attempts per step stops the loop
-    rule = " && c->t_final - b >= min_step"
-    assert rule in compiled.DRIVER
-    monkeypatch.setattr(compiled, "DRIVER", compiled.DRIVER.replace(rule, ""))
+    # the driver compiled without the t_final rule above (its macro RK_SPLIT_AT_T_FINAL): the bound on
+    # attempts per step stops the loop
+    monkeypatch.setattr(simulator, "CompiledModes", functools.partial(CompiledModes, defines=("RK_SPLIT_AT_T_FINAL",)))
     sim = Simulator(cargo.system, rtol=1e-11, atol=1e-12, method="dop853")
     p = cargo.parameter_vector(payload_mass=100.0, amplitude=30.0, frequency=2.6)
     result = sim.run(STALL_STATE, "roll", STALL_T0 + 1 / 2.6, p, t0=STALL_T0)

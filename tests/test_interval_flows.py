@@ -1,4 +1,4 @@
-"""The compiled node-interval flows with variational equations (hybrid/interval_flows.py).
+"""The compiled node-interval flows with variational equations (hybrid/node_flows/compiled.py).
 
 Checked against independent references: the event-driven simulator's
 segment ends, CVODES's node integrators, and central finite differences of
@@ -11,13 +11,12 @@ import numpy as np
 import pytest
 
 from cargo_opt.analysis.protocol import Protocol, run
-from cargo_opt.hybrid.interval_flows import CompiledFlowMaps
-from cargo_opt.hybrid.shooting import FlowMaps, ShootingOptions, flow_maps
+from cargo_opt.hybrid.node_flows import CompiledFlows, CvodesFlows, flows_for
 
 
 @pytest.fixture(scope="module")
 def flows(cargo):
-    return flow_maps(cargo.system, ShootingOptions(rtol=1e-10, atol=1e-10, integrator="compiled"))
+    return flows_for(cargo.system, integrator="compiled", rtol=1e-10, atol=1e-10)
 
 
 @pytest.fixture(scope="module")
@@ -32,13 +31,13 @@ def _interval(p, segment):
 
 
 def test_compiled_flows_are_cached_per_system_and_settings(cargo, flows):
-    assert isinstance(flows, CompiledFlowMaps)
-    assert flow_maps(cargo.system, ShootingOptions(rtol=1e-10, atol=1e-10, integrator="compiled")) is flows
+    assert isinstance(flows, CompiledFlows)
+    assert flows_for(cargo.system, integrator="compiled", rtol=1e-10, atol=1e-10) is flows
 
 
 def test_values_equal_the_simulator_and_cvodes(cargo, flows, segments):
     p, pieces = segments
-    cvodes = flow_maps(cargo.system, ShootingOptions(rtol=1e-12, atol=1e-12))
+    cvodes = flows_for(cargo.system, integrator="cvodes", rtol=1e-12, atol=1e-12)
     assert {s.mode for s in pieces} >= {"flight", "roll", "slip_forward"}
     for segment in pieces:
         x0, p_aug = _interval(p, segment)
@@ -60,7 +59,7 @@ def test_jacobian_equals_central_differences_in_every_column(cargo, segments):
     """
     p, pieces = segments
     nx = cargo.system.nx
-    flows = flow_maps(cargo.system, ShootingOptions(rtol=1e-12, atol=1e-12, integrator="compiled"))
+    flows = flows_for(cargo.system, integrator="compiled", rtol=1e-12, atol=1e-12)
     worst = 0.0
     for segment in pieces:
         x0, p_aug = _interval(p, segment)
@@ -84,7 +83,7 @@ def test_state_rows_agree_with_cvodes_forward_sensitivities(cargo, flows, segmen
     """The state's derivatives are exact in both (the flows are smooth inside a mode)."""
     p, pieces = segments
     nx, npar = cargo.system.nx, cargo.system.np
-    cvodes = flow_maps(cargo.system, ShootingOptions(rtol=1e-12, atol=1e-12))
+    cvodes = flows_for(cargo.system, integrator="cvodes", rtol=1e-12, atol=1e-12)
     x_sym, p_sym = ca.MX.sym("x0", nx), ca.MX.sym("p", npar + 2)
     for segment in pieces:
         x0, p_aug = _interval(p, segment)
@@ -138,5 +137,5 @@ def test_a_negative_interval_is_integrated_backwards(cargo, flows, segments):
 
 def test_without_compilation_the_node_flows_are_cvodes(cargo, monkeypatch):
     monkeypatch.setenv("CARGO_OPT_JIT", "0")
-    flows = flow_maps(cargo.system, ShootingOptions(rtol=1e-9, atol=1e-9, integrator="compiled"))
-    assert isinstance(flows, FlowMaps)
+    flows = flows_for(cargo.system, integrator="compiled", rtol=1e-9, atol=1e-9)
+    assert isinstance(flows, CvodesFlows)

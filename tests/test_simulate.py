@@ -339,10 +339,10 @@ def test_integrators_are_built_once_and_runs_are_repeatable():
     first = simulate(system, [1.0, 0.0], "flight", 3.0, method="adams")
     sim = simulator_for(system, **defaults)  # the simulator that simulate() built and cached
     built = {"flight", ("flight", 1)}  # windows, and single intervals for event location
-    assert simulator_for(system, **defaults) is sim and set(sim._integrators) == built
-    integrator = sim.integrator("flight")
+    assert simulator_for(system, **defaults) is sim and set(sim.functions._integrators) == built
+    integrator = sim.functions.integrator("flight")
     second = simulate(system, [1.0, 0.0], "flight", 3.0, method="adams")
-    assert sim.integrator("flight") is integrator and set(sim._integrators) == built
+    assert sim.functions.integrator("flight") is integrator and set(sim.functions._integrators) == built
     np.testing.assert_array_equal(first.event_times(), second.event_times())
     np.testing.assert_array_equal(first.x, second.x)
     other = Simulator(system, method="bdf").run([1.0, 0.0], "flight", 3.0)
@@ -351,7 +351,7 @@ def test_integrators_are_built_once_and_runs_are_repeatable():
     compiled = simulate(system, [1.0, 0.0], "flight", 3.0)
     sim = simulator_for(system, **{**defaults, "method": "dop853"})
     library = sim.compiled_modes()
-    assert library is not None and sim.method == "dop853" and sim._integrators == {}
+    assert library is not None and sim.method == "dop853" and sim.functions._integrators == {}
     again = simulate(system, [1.0, 0.0], "flight", 3.0)
     assert sim.compiled_modes() is library
     np.testing.assert_array_equal(compiled.event_times(), again.event_times())
@@ -367,7 +367,6 @@ needs_gcc = pytest.mark.skipif(shutil.which("gcc") is None, reason="JIT needs th
 JIT_RUN = """
 import json
 from cargo_opt.hybrid import Simulator, jit
-from cargo_opt.hybrid import jit
 from cargo_opt.models.bouncing_ball import bouncing_ball
 sim = Simulator(bouncing_ball(9.81, 0.8, 0.01, 3.0), jit=True, method="adams")
 result = sim.run([0.5, 0.0], "flight", 1.5)

@@ -23,7 +23,7 @@ from tqdm import tqdm
 
 from cargo_opt.analysis.gait import Gait
 from cargo_opt.analysis.metrics import weight
-from cargo_opt.hybrid.simulate import simulate
+from cargo_opt.hybrid.simulation import simulate
 from cargo_opt.models.cargo.model import CargoModel
 
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from cargo_opt.hybrid import jit
 from cargo_opt.hybrid.buffers import Evaluator
-from cargo_opt.hybrid.simulate import SimulationResult
+from cargo_opt.hybrid.simulation import SimulationResult
 from cargo_opt.models.cargo.model import CargoModel
 
 

@@ -21,7 +21,7 @@ from typing import Iterable
 
 import numpy as np
 
-from cargo_opt.hybrid.simulate import simulate
+from cargo_opt.hybrid.simulation import simulate
 from cargo_opt.models.cargo import CargoModel, CargoParameters
 from cargo_opt.models.cargo.statics import Equilibrium, LinearModes, eq17_frequency, equilibrium, linearised_frequencies
 

@@ -1,7 +1,7 @@
 """Model-agnostic hybrid-systems machinery: system description, simulation,
 shooting, Floquet analysis. Nothing here knows about Cargo."""
 
-from cargo_opt.hybrid.simulate import (
+from cargo_opt.hybrid.simulation import (
     Event,
     Segment,
     SimulationError,

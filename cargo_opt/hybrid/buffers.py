@@ -10,7 +10,7 @@ class Evaluator:
     """Evaluates a CasADi Function on numpy arrays through its buffer interface.
 
     ``Function.call`` converts each numpy argument to a DM and each result
-    back (tens of µs per call, comparable to integrating a short interval);
+    back (per call, a cost comparable to integrating a short interval);
     the buffer interface reads and writes preallocated arrays in place.
     Arguments are given in the order of ``inputs`` (names), results come back
     as fresh arrays of the outputs' shapes, in the order of ``outputs``; the

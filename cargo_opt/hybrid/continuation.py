@@ -187,7 +187,7 @@ class _Augmented:
         return np.asarray(self.problem.residual(y[:-1], self.params(y[-1]))).ravel()
 
     def jacobian(self, y: np.ndarray) -> np.ndarray:
-        """[c_z, c_λ̃] at y (forward sensitivities of every node interval; ~40× the cost of c)."""
+        """[c_z, c_λ̃] at y (forward sensitivities of every node interval; far costlier than c)."""
         jz, jl = self.jacobian_function(y[:-1], y[-1])
         return np.hstack([np.asarray(jz), np.asarray(jl)])
 
@@ -560,7 +560,7 @@ def redetect_by_simulation(system: HybridSystem, orbit: ShootingResult, p: np.nd
     (t_section, x_section) and shoots the last one. Raises ``ValueError``
     when the simulation fails or its last period does not fit a sequence.
     """
-    from cargo_opt.hybrid.simulate import simulate  # the simulator imports nothing from here
+    from cargo_opt.hybrid.simulation import simulate  # the simulator imports nothing from here
 
     if orbit.sequence.autonomous:
         raise ValueError("re-detection by simulation needs a forced orbit (a stroboscopic section)")

@@ -65,7 +65,7 @@ import scipy.optimize
 
 from cargo_opt.hybrid.shooting import ModeSequence, OrbitGuess, ShootingOptions, ShootingProblem, \
     ShootingResult, solve_periodic_orbit
-from cargo_opt.hybrid.simulate import simulate
+from cargo_opt.hybrid.simulation import simulate
 from cargo_opt.hybrid.system import saltation_function
 
 

@@ -54,19 +54,18 @@ import casadi as ca
 log = logging.getLogger(__name__)
 
 #: Compiler flags for Functions evaluated tens of thousands of times per run
-#: (right-hand sides inside CVODES, guard values on every grid point). Measured
-#: on Cargo's: -O2 runs as fast as -O3, -O1 ~10 % and -O0 ~2x slower.
+#: (right-hand sides inside CVODES, guard values on every grid point): optimised
+#: code (docs/architecture.md has the measurements behind the flags).
 FLAGS: tuple[str, ...] = ("-O2",)
 #: Flags for Functions evaluated a few hundred times per run (guard rates,
-#: outcome maps): -O0 compiles ~5x faster than -O2 (0.2 s instead of 1 s for
-#: Cargo's roll guard rates) and still runs ~2x faster than the virtual machine.
+#: outcome maps): code that compiles fast and still runs faster than the
+#: virtual machine.
 LIGHT_FLAGS: tuple[str, ...] = ("-O0",)
 #: Flags of the compiled integrators' libraries (the simulator's and the node flows',
 #: :mod:`cargo_opt.hybrid.compiled`), whose inner loops (stages, dense output, the
 #: variational equations' matrix products) vectorise with the host's instructions.
-#: Measured against -O2 on Cargo: a protocol run 1.3-1.5x, a node interval's Jacobian
-#: 2-2.5x faster. Their results differ from -O2's in the last bits (fused multiply-adds:
-#: a protocol run's TCOT by 1e-11); the host's CPU is part of their cache key (:func:`host`).
+#: Their results differ from -O2's in the last bits (fused multiply-adds); the host's
+#: CPU is part of their cache key (:func:`host`).
 NATIVE_FLAGS: tuple[str, ...] = ("-O3", "-march=native")
 #: Bumped whenever the generated code or the entry layout changes.
 FORMAT = "cargo_opt-jit-1"
@@ -174,15 +173,31 @@ def cached_library(key: str, build: Callable[[Path], Path], load: Callable[[Path
     return loaded
 
 
-def compile_sources(sources: list[Path], output: Path, flags: tuple[str, ...]) -> Path:
-    """Compile C ``sources`` into the shared library ``output`` with the system compiler; returns ``output``."""
+def compile_sources(sources: list[Path | tuple[Path, tuple[str, ...]]], output: Path, flags: tuple[str, ...]) -> Path:
+    """Compile C ``sources`` into the shared library ``output`` with the system compiler; returns ``output``.
+
+    Each source is a path or (path, flags of that source alone: warnings,
+    defines). Each is compiled to an object file, then linked; what the
+    compiler prints on success (warnings) is logged as a warning.
+    """
     if shutil.which(compiler()) is None:
         raise RuntimeError(f"no C compiler {compiler()!r} on PATH")
-    result = subprocess.run([compiler(), *flags, "-fPIC", "-shared", "-o", str(output), *map(str, sources), "-lm"],
-                            capture_output=True, text=True)
+    objects = []
+    for source in sources:
+        path, extra = (source, ()) if isinstance(source, Path) else source
+        objects.append(output.with_name(path.stem + ".o"))
+        _compile([*flags, *extra, "-fPIC", "-c", "-o", str(objects[-1]), str(path)], path.name)
+    _compile([*flags, "-fPIC", "-shared", "-o", str(output), *map(str, objects), "-lm"], output.name)
+    return output
+
+
+def _compile(arguments: list[str], what: str) -> None:
+    """Run the compiler with ``arguments``; raise on failure, log what it printed otherwise."""
+    result = subprocess.run([compiler(), *arguments], capture_output=True, text=True)
     if result.returncode != 0:
         raise RuntimeError(f"{compiler()} failed: {result.stderr.strip()[-500:]}")
-    return output
+    if result.stderr.strip():
+        log.warning("%s printed for %s:\n%s", compiler(), what, result.stderr.strip())
 
 
 def fallback(what: str, instead: str, err: Exception) -> None:

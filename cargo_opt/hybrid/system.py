@@ -195,8 +195,7 @@ def saltation_function(system: HybridSystem, mode_before: str, guard_index: int,
     arXiv 2306.06862, Eq. 8, with time-dependent guard and reset). It maps
     state perturbations across the event; it is undefined (infinite) at a
     grazing event, where the denominator vanishes. Built once per transition
-    and kept on the system (building took ~7 ms, a Floquet analysis needs one
-    per event).
+    and kept on the system (a Floquet analysis needs one per event).
     """
     key = (mode_before, guard_index, outcome.target, outcome.label, id(outcome.reset))
     if key not in system._saltations:

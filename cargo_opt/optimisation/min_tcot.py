@@ -52,7 +52,7 @@ Constraints
 
 Derivatives
     The node intervals are integrated by the compiled DOP853 driver with
-    their variational equations (:mod:`cargo_opt.hybrid.interval_flows`,
+    their variational equations (:mod:`cargo_opt.hybrid.node_flows.compiled`,
     ``integrator="compiled"``, the default), so the constraint Jacobian and
     the objective gradient are exact to the integrator tolerance, including
     the jumps of the supply power where the hip power changes sign (which

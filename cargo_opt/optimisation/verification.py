@@ -40,7 +40,7 @@ import numpy as np
 
 from cargo_opt.analysis.protocol import Protocol, RunResult, run
 from cargo_opt.hybrid.shooting import ShootingResult
-from cargo_opt.hybrid.simulate import simulator_for
+from cargo_opt.hybrid.simulation import simulator_for
 from cargo_opt.models.cargo.model import CargoModel
 
 TCOT_TOLERANCE = 0.005

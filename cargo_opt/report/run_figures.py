@@ -25,7 +25,7 @@ from matplotlib.patches import Patch
 from matplotlib.ticker import MaxNLocator
 
 from cargo_opt.analysis.protocol import RunResult
-from cargo_opt.hybrid.simulate import SimulationResult
+from cargo_opt.hybrid.simulation import SimulationResult
 from cargo_opt.models.cargo.model import MODES, CargoModel
 from cargo_opt.models.cargo.statics import equilibrium
 from cargo_opt.report.figures import save_figure

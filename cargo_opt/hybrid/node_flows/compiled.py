@@ -1,11 +1,9 @@
 """Compiled node-interval flow maps with exact first derivatives (the optimiser's integrators).
 
-:class:`~cargo_opt.hybrid.shooting.FlowMaps` integrates each node interval
-with CVODES and differentiates through it by forward sensitivities. That is
-general but slow where it matters most: one constraint Jacobian of the
-minimum-TCOT NLP at 100 kg took 0.30 s, most of it CVODES's own overhead
-(JIT-compiling its right-hand sides made a flight interval's Jacobian only 3×
-faster, after 38 s of compilation per process). :class:`CompiledFlowMaps`
+:class:`~cargo_opt.hybrid.node_flows.cvodes.CvodesFlows` integrates each node
+interval with CVODES and differentiates through it by forward sensitivities:
+general, but slow where it matters most (the optimiser's constraint
+Jacobians, most of their time CVODES's own overhead). :class:`CompiledFlows`
 offers the same ``step(mode)`` Functions, (x0, p_aug = (p, τ, h)) → (xf, qf),
 computed by the compiled DOP853 driver of :mod:`cargo_opt.hybrid.compiled`
 (switches of the integrands located and stepped over, error control), with a
@@ -21,11 +19,11 @@ q_f = ∫ g dt, the remaining columns are closed forms:
     ∂x_f/∂h = f(τ+h, x_f),   ∂x_f/∂τ = f(τ+h, x_f) − S_x f(τ, x0),
     ∂q_f/∂h = g(τ+h, x_f),   ∂q_f/∂τ = g(τ+h, x_f) − g(τ, x0) − Q_x f(τ, x0).
 
-Every entry of p is differentiated by default (Cargo has 7 parameters, so
-the augmented state has 14·(1 + 8 + 7) = 224 entries), so the Functions serve
-continuation in any parameter; the optimiser asks for its free actuation
-only (``sensitivity_parameters``: 154 entries for the sine). The error
-control covers the sensitivities too (as CVODES's with ``errconS``).
+Every entry of p is differentiated by default (the augmented state has
+ny·(1 + nx + np) entries, ny = nx + nq), so the Functions serve continuation
+in any parameter; the optimiser asks for its free actuation only
+(``sensitivity_parameters``). The error control covers the sensitivities too
+(as CVODES's with ``errconS``).
 
 Where a rate *jumps* (Cargo's drivetrain efficiency branch at a sign change
 of the hip power makes the supply power jump), the variational equations
@@ -35,10 +33,7 @@ switch and steps over it; there the sensitivities jump by
     ΔS = (F⁻ − F⁺)·(∂t_s/∂θ)ᵀ,   ∂t_s/∂θ = −(σ_x S_x + ∂σ/∂θ) / (σ_t + σ_x f),
 
 with F = (f, g) on the switch's two sides and σ its switching function
-(θ = (x0, p)). Without it the τ-derivative of an interval's supply energy was
-off by 5 % against central differences; CVODES's forward sensitivities miss
-this term too, and their h-derivative of the supply energy was off by 80 % on
-a flight interval.
+(θ = (x0, p)). CVODES's forward sensitivities miss this term.
 
 Two libraries are compiled per system and cached on disk like the
 simulator's: the nominal flows (y only) for function values (kept for the
@@ -57,6 +52,8 @@ import casadi as ca
 import numpy as np
 
 from cargo_opt.hybrid.compiled import FAILURES, REACHED, CompiledModes, Session, switching_functions, system_identity
+from cargo_opt.hybrid.node_flows.callbacks import NumericFunction, Step
+from cargo_opt.hybrid.node_flows.cvodes import CvodesFlows
 from cargo_opt.hybrid.system import HybridSystem, Mode
 
 #: Values and Jacobians kept per mode: IPOPT asks for g and its Jacobian at the same points (each needs
@@ -101,8 +98,8 @@ class _Integrator:
         return s.y.copy()
 
 
-class CompiledFlowMaps:
-    """``step(mode)`` Functions like :class:`~cargo_opt.hybrid.shooting.FlowMaps`, compiled, with exact Jacobians.
+class CompiledFlows:
+    """The compiled :class:`~cargo_opt.hybrid.node_flows.NodeFlows`, with exact Jacobians.
 
     Built from a system and the integrator tolerances; see the module docs.
     A node interval of negative length (a trial point past a mode-sequence
@@ -112,8 +109,8 @@ class CompiledFlowMaps:
     ``sensitivity_parameters`` (indices into p; None: all) are the
     parameters whose sensitivities are integrated; the Jacobians declare
     the others' columns structurally zero, so only a caller that holds them
-    constant may use it (the optimiser: its free actuation only, a 31 %
-    smaller variational system for Cargo's sine).
+    constant may use it (the optimiser: its free actuation only, a smaller
+    variational system).
     """
 
     def __init__(self, system: HybridSystem, rtol: float, atol: float, max_steps: int = 20000,
@@ -163,8 +160,8 @@ class CompiledFlowMaps:
     def _switches(self, mode: str, t, y, p) -> list:
         """The switching functions of the variational rates: the rates' own (their derivatives branch alike).
 
-        Found on (f, g), 224 times smaller than the variational expression
-        (whose traversal took 2 s per process).
+        Found on (f, g), far smaller than the variational expression (whose
+        traversal is slow).
         """
         return switching_functions(self._rates(mode, t, y, p), ca.vertcat(t, y[:self.nx]))
 
@@ -192,12 +189,10 @@ class CompiledFlowMaps:
         for cache in (*self.cache.values(), *self.jacobians.values()):
             cache.clear()
 
-    def _cvodes(self):
+    def _cvodes(self) -> CvodesFlows:
         """CVODES node flows of the system with the same tolerances (for negative intervals)."""
         if self._cvodes_flows is None:
-            from cargo_opt.hybrid.shooting import FlowMaps  # shooting imports this module
-
-            self._cvodes_flows = FlowMaps(self.system, self.rtol, self.atol, "adams", self.max_steps)
+            self._cvodes_flows = CvodesFlows(self.system, self.rtol, self.atol, "adams", self.max_steps)
         return self._cvodes_flows
 
     def _backward(self, mode: str) -> ca.Function:
@@ -264,24 +259,24 @@ class CompiledFlowMaps:
         return np.column_stack(states)
 
     def step(self, mode: str) -> ca.Function:
-        """(x0, p_aug) → (xf, qf) of ``mode`` over one node interval, as CVODES's ``FlowMaps.step``."""
-        return self._function(("step", mode), lambda: _Step(self, mode))
+        """(x0, p_aug) → (xf, qf) of ``mode`` over one node interval (see ``NodeFlows.step``)."""
+        return self._function(("step", mode), lambda: Step(self, mode))
 
     def sampler(self, mode: str, n: int = 1) -> ca.Function:
-        """(x0, p) → xf, the states (nx × n) at σ = 1/n … 1 of the node interval, as ``FlowMaps.sampler``."""
-        return self._function(("sample", mode, n), lambda: _Numeric(
+        """(x0, p) → xf, the states (nx × n) at σ = 1/n … 1 of the node interval (see ``NodeFlows.sampler``)."""
+        return self._function(("sample", mode, n), lambda: NumericFunction(
             f"compiled_sampler_{mode}_{n}", [("x0", self.nx), ("p", self.np + 2)], [("xf", (self.nx, n))],
             lambda x0, p_aug: [self.samples(mode, x0, p_aug, n)]))
 
     def transition_matrix(self, mode: str) -> ca.Function:
-        """(x0, p_aug) → (xf, stm = ∂xf/∂x0) of ``mode`` over one node interval, as ``FlowMaps.transition_matrix``."""
+        """(x0, p_aug) → (xf, stm = ∂xf/∂x0) of ``mode`` over one node interval (see ``NodeFlows``)."""
         nx = self.nx
 
         def evaluate(x0, p_aug):
             jac = self.jacobian(mode, x0, p_aug)
             return [self.values(mode, x0, p_aug)[:nx], jac[:nx, :nx]]
 
-        return self._function(("stm", mode), lambda: _Numeric(
+        return self._function(("stm", mode), lambda: NumericFunction(
             f"compiled_stm_{mode}", [("x0", nx), ("p_aug", self.np + 2)], [("xf", (nx, 1)), ("stm", (nx, nx))],
             evaluate))
 
@@ -299,112 +294,3 @@ def _kept(cache: OrderedDict, x0: np.ndarray, p_aug: np.ndarray, compute) -> np.
         if len(cache) > CACHE_SIZE:
             cache.popitem(last=False)
     return cache[key]
-
-
-def _vector(value: ca.DM) -> np.ndarray:
-    """A dense Callback input as a flat array (its nonzeros: 5× faster than ``np.asarray`` of a DM)."""
-    return np.array(value.nonzeros())
-
-
-class _Step(ca.Callback):
-    """The Callback of one mode's node-interval map (see :class:`CompiledFlowMaps`)."""
-
-    def __init__(self, flows: CompiledFlowMaps, mode: str):
-        ca.Callback.__init__(self)
-        self.flows, self.mode = flows, mode
-        self._jacobian = None
-        self.construct(f"compiled_step_{mode}", {"enable_fd": False})
-
-    def get_n_in(self):
-        return 2
-
-    def get_n_out(self):
-        return 2
-
-    def get_name_in(self, i):
-        return ("x0", "p")[i]
-
-    def get_name_out(self, i):
-        return ("xf", "qf")[i]
-
-    def get_sparsity_in(self, i):
-        return ca.Sparsity.dense(self.flows.nx if i == 0 else self.flows.np + 2, 1)
-
-    def get_sparsity_out(self, i):
-        return ca.Sparsity.dense(self.flows.nx if i == 0 else self.flows.nq, 1)
-
-    def eval(self, args):
-        y = self.flows.values(self.mode, _vector(args[0]), _vector(args[1]))
-        return [y[:self.flows.nx], y[self.flows.nx:]]
-
-    def has_jacobian(self):
-        return True
-
-    def get_jacobian(self, name, inames, onames, opts):
-        self._jacobian = _StepJacobian(self.flows, self.mode, name, opts)
-        return self._jacobian
-
-
-class _StepJacobian(ca.Callback):
-    """∂(xf, qf)/∂(x0, p) of one mode's node-interval map, in CasADi's Jacobian layout."""
-
-    def __init__(self, flows: CompiledFlowMaps, mode: str, name: str, opts: dict):
-        ca.Callback.__init__(self)
-        self.flows, self.mode = flows, mode
-        self.construct(name, opts)
-
-    def get_n_in(self):
-        return 4  # x0, p, and the nominal outputs xf, qf (unused)
-
-    def get_n_out(self):
-        return 4  # d xf/d x0, d xf/d p, d qf/d x0, d qf/d p
-
-    def get_sparsity_in(self, i):
-        return [ca.Sparsity.dense(self.flows.nx, 1), ca.Sparsity.dense(self.flows.np + 2, 1),
-                ca.Sparsity(self.flows.nx, 1), ca.Sparsity(self.flows.nq, 1)][i]
-
-    def get_sparsity_out(self, i):
-        rows = self.flows.nx if i < 2 else self.flows.nq
-        if i % 2 == 0:
-            return ca.Sparsity.dense(rows, self.flows.nx)
-        columns = list(self.flows.sensitive) + [self.flows.np, self.flows.np + 1]
-        return ca.Sparsity.triplet(rows, self.flows.np + 2, [r for _ in columns for r in range(rows)],
-                                   [c for c in columns for _ in range(rows)])
-
-    def eval(self, args):
-        nx, flows = self.flows.nx, self.flows
-        jac = flows.jacobian(self.mode, _vector(args[0]), _vector(args[1]))
-        columns = [nx + k for k in flows.sensitive] + [nx + flows.np, nx + flows.np + 1]
-        return [jac[:nx, :nx], ca.DM(self.sparsity_out(1), jac[:nx, columns].ravel(order="F")),
-                jac[nx:, :nx], ca.DM(self.sparsity_out(3), jac[nx:, columns].ravel(order="F"))]
-
-
-class _Numeric(ca.Callback):
-    """A numeric CasADi Function without derivatives: named dense inputs and outputs, evaluated by ``evaluate``."""
-
-    def __init__(self, name: str, inputs: list[tuple[str, int]], outputs: list[tuple[str, tuple[int, int]]],
-                 evaluate):
-        ca.Callback.__init__(self)
-        self.inputs, self.outputs, self.evaluate = inputs, outputs, evaluate
-        self.construct(name, {"enable_fd": False})
-
-    def get_n_in(self):
-        return len(self.inputs)
-
-    def get_n_out(self):
-        return len(self.outputs)
-
-    def get_name_in(self, i):
-        return self.inputs[i][0]
-
-    def get_name_out(self, i):
-        return self.outputs[i][0]
-
-    def get_sparsity_in(self, i):
-        return ca.Sparsity.dense(self.inputs[i][1], 1)
-
-    def get_sparsity_out(self, i):
-        return ca.Sparsity.dense(*self.outputs[i][1])
-
-    def eval(self, args):
-        return self.evaluate(*(_vector(a) for a in args))

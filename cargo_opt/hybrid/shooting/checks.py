@@ -1,0 +1,75 @@
+"""Consistency of a solved orbit with the hybrid system: guards that must not fire, the firing guard, outcomes.
+
+A solution of c(z) = 0 is a periodic orbit of the mode sequence; these
+checks make it one of the hybrid system (see :mod:`cargo_opt.hybrid.shooting`).
+Each returns its violations as messages naming segment, guard and size.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from cargo_opt.hybrid.shooting.problem import ShootingProblem
+
+
+def check_guards(problem: ShootingProblem, pieces, starts: np.ndarray, p: np.ndarray) -> list[str]:
+    """Violations of the guard logic along every segment (see the module docs).
+
+    With the oriented guard w = −direction·g (> 0 on the armed side; a
+    two-sided guard is oriented by its sign of largest magnitude on the
+    segment), a guard is armed once w ≥ −tol (the simulator's rule: w > 0 on
+    the segment, or at zero at entry), and an armed guard below −tol is a
+    missed event; tol = guard_tolerance·max(1, max |g| on the segment). The
+    firing guard is exempt at the segment's last sample, where w = 0, and
+    must arrive there with dw/dt < 0 (no grazing).
+    """
+    system, seq, opts = problem.system, problem.sequence, problem.options
+    found = []
+    for j, (mode, (t, x)) in enumerate(zip(seq.modes, pieces)):
+        firing = seq.transitions[j].guard_index if j < len(seq.transitions) else None
+        for index, guard in enumerate(system.modes[mode].guards):
+            values = np.asarray(guard.function.map(len(t))(t[None, :], x.T, p)).ravel()
+            orientation = -guard.direction if guard.direction else np.sign(values[np.argmax(np.abs(values))])
+            w = orientation * values
+            tol = opts.guard_tolerance * max(1.0, float(np.max(np.abs(values))))
+            checked = w[1:-1] if index == firing else w[1:]
+            armed = np.logical_or.accumulate(np.concatenate([[w[0] >= -tol], checked >= -tol]))[1:]
+            missed = armed & (checked < -tol)
+            if missed.any():
+                k = int(np.argmax(missed))
+                found.append(f"segment {j} ({mode}): guard {guard.kind!r} crosses to {checked[k]:.3e} at "
+                             f"t = {t[1 + k]:.9g} s, before the segment ends")
+            if index == firing:
+                rate = orientation * float(system.guard_rate(mode, index)(starts[j + 1], x[-1], p))
+                if not rate < 0:
+                    found.append(f"segment {j} ({mode}): guard {guard.kind!r} reaches zero with rate "
+                                 f"{rate:+.3e} (grazing or the wrong direction)")
+    return found
+
+
+def check_outcomes(problem: ShootingProblem, ends: np.ndarray, starts: np.ndarray, p: np.ndarray) -> list[str]:
+    """The taken outcome is admissible and no earlier outcome of its guard is (the simulator's choice)."""
+    system, seq, tol = problem.system, problem.sequence, problem.options.admissibility_tolerance
+    found = []
+    for j, transition in enumerate(seq.transitions):
+        guard = system.modes[seq.modes[j]].guards[transition.guard_index]
+        taken = seq.outcome_index(system, j)
+        for index, outcome in enumerate(guard.outcomes[:taken + 1]):
+            if outcome.admissible is None:
+                ok, worst = True, math.inf
+            else:
+                values = np.asarray(outcome.admissible(starts[j + 1], ends[j], p)).ravel()
+                worst = float(values.min())
+                ok = worst >= -tol * max(1.0, float(np.max(np.abs(values))))
+            label = outcome.label or outcome.target
+            if index == taken and not ok:
+                found.append(f"transition {j} ({transition.kind}): outcome {label!r} is not admissible "
+                             f"(min {worst:.3e})")
+            elif index < taken and ok:
+                found.append(f"transition {j} ({transition.kind}): outcome {label!r} precedes "
+                             f"{transition.outcome!r} and is admissible, so the system takes it instead")
+    return found

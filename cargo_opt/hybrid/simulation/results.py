@@ -1,0 +1,111 @@
+"""What a simulation returns: the event log, the smooth segments, the output grid and the run's status."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+#: Status of a run that reached ``t_final``; anything else is a failure.
+COMPLETED = "completed"
+
+
+class SimulationError(RuntimeError):
+    """A simulation stopped before ``t_final`` (see ``SimulationResult.status``)."""
+
+
+class ZenoError(SimulationError):
+    """Events accumulated in time (chattering, Zeno behaviour)."""
+
+
+@dataclass(frozen=True)
+class Event:
+    """One discrete transition, exactly as applied by the simulator.
+
+    ``time`` [s] is the located crossing (within ``event_time_tol``);
+    ``kind`` is the guard's kind and ``guard_index`` its position in
+    ``mode_before``'s guards; ``outcome`` is the outcome's label (its target
+    mode when unlabelled); ``x_before`` and ``x_after`` are the states on
+    either side of the reset.
+    """
+
+    time: float
+    kind: str
+    guard_index: int
+    mode_before: str
+    mode_after: str
+    outcome: str
+    x_before: np.ndarray
+    x_after: np.ndarray
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One smooth piece of the trajectory in one mode, between two events (times in s).
+
+    ``quadratures`` are the integrals of the system's quadratures over the
+    segment, in the order of ``HybridSystem.quadrature_names``.
+    """
+
+    mode: str
+    t_start: float
+    t_end: float
+    x_start: np.ndarray
+    x_end: np.ndarray
+    quadratures: np.ndarray
+
+
+@dataclass
+class SimulationResult:
+    """Everything one run produced.
+
+    ``t`` [s], ``x`` (len(t) × nx), ``mode`` and ``q`` (len(t) × nq, the
+    quadratures accumulated since t0) form the output grid: t0 + k·output_step
+    and t_final when ``output_step`` is given; otherwise every window grid
+    point plus both sides of every event (an event time then appears twice:
+    the state before, in the old mode, then the state after, in the new one).
+    ``events`` and ``segments`` are the exact event log, with
+    ``len(segments) == len(events) + 1``; ``t_final``, ``x_final`` and
+    ``mode_final`` are where the run ended; ``quadratures`` the totals.
+    ``status`` is ``"completed"``, ``"zeno"``, ``"max_events"``,
+    ``"integrator_failure"`` or ``"no_admissible_outcome"``, and ``message``
+    says what happened, when and in which mode. ``stats`` counts events and
+    integrator calls and gives the wall time [s]; for CVODES also windows,
+    location steps (integrations to trial times) and window retries after an
+    integrator failure; for DOP853 steps, rejected steps (switch splits
+    included), right-hand-side, guard and switching-function evaluations and
+    switch splits.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    mode: list[str]
+    q: np.ndarray
+    events: list[Event]
+    segments: list[Segment]
+    t_final: float
+    x_final: np.ndarray
+    mode_final: str
+    quadrature_names: tuple[str, ...]
+    quadratures: dict[str, float]
+    status: str
+    message: str
+    stats: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        """True when the run reached ``t_final``."""
+        return self.status == COMPLETED
+
+    def event_times(self, kind: str | None = None) -> np.ndarray:
+        """Times [s] of all events, or of the events of one guard kind."""
+        return np.array([e.time for e in self.events if kind is None or e.kind == kind])
+
+    def raise_for_status(self) -> SimulationResult:
+        """Return self if the run completed; raise ZenoError or SimulationError with the message otherwise."""
+        if self.status == "zeno":
+            raise ZenoError(self.message)
+        if not self.ok:
+            raise SimulationError(self.message)
+        return self
+
