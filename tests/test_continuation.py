@@ -23,7 +23,7 @@ from scipy.optimize import brentq
 from cargo_opt.hybrid.continuation import ContinuationOptions, continue_orbit, describe_sequence_change
 from cargo_opt.hybrid.shooting import ShootingOptions, solve_periodic_orbit
 from cargo_opt.models.bouncing_ball import bouncing_ball, period_one_orbits
-from tests.test_shooting import A, E, F, G, T, table_guess, table_orbits
+from conftest import A, E, F, G, T, table_guess, table_orbits
 
 A_MIN = G * T * (1 - E) / (2 * (1 + E)) / (2 * math.pi * F)  # least table amplitude with period-one orbits
 

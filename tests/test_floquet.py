@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_shooting import (
+from conftest import (
     CARGO_PERIOD,
     A,
     E,

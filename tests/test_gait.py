@@ -23,7 +23,7 @@ from cargo_opt.analysis.metrics import step_metrics, trajectory
 from cargo_opt.hybrid import simulate
 from cargo_opt.hybrid.shooting import ShootingProblem, ShootingOptions, solve_periodic_orbit
 from cargo_opt.models.bouncing_ball import bouncing_ball, period_one_orbits
-from tests.test_shooting import A, E, F, G, T, table_guess, table_orbits
+from conftest import A, E, F, G, T, table_guess, table_orbits
 
 
 @pytest.fixture(scope="module")
