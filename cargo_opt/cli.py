@@ -1,4 +1,4 @@
-"""The ``cargo-opt`` command line: ``info``, ``simulate``, ``orbit``, ``min-tcot``, ``solve``, ``validate``, ``list``, ``kinds``,
+"""The ``cargo-opt`` command line: ``info``, ``simulate``, ``orbit``, ``min-tcot``, ``co-design``, ``solve``, ``validate``, ``list``, ``kinds``,
 ``schema``.
 
 Exit codes (:mod:`cargo_opt.exit_codes`): 0 success; 2 bad input (a
@@ -145,6 +145,29 @@ def run_min_tcot(args: argparse.Namespace) -> int:
     print(dumps(record) if args.json else text)
     if not optimum.verified:
         print(f"cargo-opt: min-tcot: {optimum.status}: {optimum.message}", file=sys.stderr)
+        return ExitCode.SOLVE_FAILED
+    return ExitCode.OK
+
+
+def _payload_list(text: str) -> tuple[float, ...]:
+    """argparse type for ``--payloads``: comma-separated payload masses [kg], each in the accepted range."""
+    return tuple(_payload(item) for item in text.split(","))
+
+
+def run_co_design(args: argparse.Namespace) -> int:
+    """The co-designed spring and foot over the payloads; exit 3 unless solved and every gait verified."""
+    from cargo_opt.optimisation.co_design import MAX_SPECTRAL_RADIUS, CoDesignOptions, co_design
+    from cargo_opt.optimisation.options import MinTcotOptions
+    from cargo_opt.report.co_design import summary_text
+
+    parameters = load_parameters(args.parameters) if args.parameters else CargoParameters()
+    margin = MAX_SPECTRAL_RADIUS if args.max_spectral_radius is None else args.max_spectral_radius
+    options = CoDesignOptions(payloads=args.payloads, objective=args.objective,
+                              nlp=MinTcotOptions(max_spectral_radius=margin))
+    record = co_design(parameters, options).as_dict()
+    print(dumps(record) if args.json else summary_text(record))
+    if not record["verified"]:
+        print(f"cargo-opt: co-design: {record['status']}: {record['message']}", file=sys.stderr)
         return ExitCode.SOLVE_FAILED
     return ExitCode.OK
 
@@ -346,6 +369,26 @@ def build_parser() -> argparse.ArgumentParser:
                           help="print one JSON object (tcot, amplitude, frequency, verified, ipopt, ...; "
                                "sensitivities, amplitude_sensitivities, frequency_sensitivities)")
     min_tcot.set_defaults(handler=run_min_tcot)
+
+    co = commands.add_parser(
+        "co-design", formatter_class=_FORMATTER, help="the spring and foot cheapest over several payloads, one NLP",
+        description="Minimise the mean (or worst) TCOT_min over the payloads in one NLP whose unknowns are the "
+                    "spring stiffness and foot radius (0.5-2x Table I, 0.25-0.7 m) and one periodic gait per "
+                    "payload, under every constraint of min-tcot and a stability margin; then verify every gait "
+                    "by simulation at the co-designed robot. Exit code 0 only when solved and every gait is "
+                    "verified; 3 otherwise.",
+        epilog="examples:\n  cargo-opt co-design --payloads 0,50,100,150\n"
+               "  cargo-opt co-design --payloads 100,150 --objective max --json")
+    co.add_argument("--payloads", type=_payload_list, default=(0.0, 50.0, 100.0, 150.0), metavar="KG,KG,...",
+                    help="payload masses [kg] (default 0,50,100,150)")
+    co.add_argument("--objective", choices=("mean", "max"), default="mean",
+                    help="minimise the mean (default) or the worst TCOT_min over the payloads")
+    co.add_argument("--max-spectral-radius", type=_number("-", positive=True), metavar="RHO",
+                    help="stability margin of every gait (default 0.95)")
+    co.add_argument("--parameters", metavar="FILE.yaml", help="YAML mapping of parameter overrides")
+    co.add_argument("--json", action="store_true",
+                    help="print one JSON object (design, objective, baseline_objective, improvement, payloads)")
+    co.set_defaults(handler=run_co_design)
 
     solve_cmd = commands.add_parser(
         "solve", formatter_class=_FORMATTER, help="solve a problem file and write its results",

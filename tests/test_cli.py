@@ -416,7 +416,8 @@ def test_every_shipped_problem_runs_in_its_quick_form(problem, capsys, tmp_path)
                 "min_tcot": ["table.csv"],
                 "payload_sweep": ["sweep.jsonl", "table.csv", "min_tcot_payload.png", "min_tcot_payload.svg"],
                 "continuation": ["branch.csv", "branch.npz", "bifurcation.png", "branch_moduli.png",
-                                 "branch_multipliers.png"]}
+                                 "branch_multipliers.png"],
+                "co_design": ["table.csv", "co_design_tcot.png", "co_design_tcot.svg"]}
     for name in expected[result["kind"]]:
         assert (tmp_path / problem.stem / name).exists(), name
     report = (tmp_path / problem.stem / "report.md").read_text()

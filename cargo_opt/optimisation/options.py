@@ -12,7 +12,8 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass, fields
 
-from cargo_opt.hybrid.shooting import INTEGRATORS, ShootingOptions
+from cargo_opt.hybrid.node_flows import INTEGRATORS
+from cargo_opt.hybrid.shooting import ShootingOptions
 from cargo_opt.models.cargo.model import CargoModel
 
 

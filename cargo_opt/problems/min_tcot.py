@@ -62,13 +62,13 @@ ACTUATION = Record({
 })
 
 
-def _actuation(data: dict) -> dict:
+def actuation_of(data: dict) -> dict:
     spec = data["actuation"]
     return {"profile": "sine"} if spec["profile"] == "sine" else {"profile": "fourier",
                                                                    "harmonics": spec["harmonics"]}
 
 
-def _options(data: dict) -> MinTcotOptions:
+def options_of(data: dict) -> MinTcotOptions:
     return MinTcotOptions(**data["optimisation"])
 
 
@@ -100,8 +100,8 @@ def solve_one(problem: Problem, directory: Path) -> Solved:
     """The optimum at one payload: result.json, table.csv, report.md."""
     data = problem.data
     started = time.perf_counter()
-    model = cargo_model(problem.parameters.as_dict(), _actuation(data))
-    optimum = optimise_payload(model, data["payload"], _options(data), Protocol(**data["protocol"]))
+    model = cargo_model(problem.parameters.as_dict(), actuation_of(data))
+    optimum = optimise_payload(model, data["payload"], options_of(data), Protocol(**data["protocol"]))
     record = optimum.as_dict()
     computed = time.perf_counter()
     files = [write_table_csv([record], directory / "table.csv")]
@@ -123,8 +123,8 @@ def solve_sweep(problem: Problem, directory: Path, resume: bool = False) -> Solv
     refuse_earlier_log(log, resume, "payloads")
     started = time.perf_counter()
     payloads = data["payloads"] or list(DEFAULT_PAYLOADS)
-    sweep = payload_sweep(problem.parameters, payloads, _options(data), Protocol(**data["protocol"]), log,
-                          _actuation(data))
+    sweep = payload_sweep(problem.parameters, payloads, options_of(data), Protocol(**data["protocol"]), log,
+                          actuation_of(data))
     computed = time.perf_counter()
     records = sweep.records
     formats = data["outputs"]["formats"]
@@ -146,7 +146,7 @@ def solve_sweep(problem: Problem, directory: Path, resume: bool = False) -> Solv
     return Solved(summary=summary_text(records) + f"\n  {conclusion}", files=tuple(files), checks=tuple(checks))
 
 
-_COMMON = {
+COMMON = {
     "optimisation": Key(OPTIMISATION, "the NLP's settings", default=None),
     "actuation": Key(ACTUATION, "the hip torque profile whose parameters are optimised", default=None),
     "protocol": Key(PROTOCOL, "the paper's protocol of the verifying run (Section III-D)", default=None),
@@ -155,14 +155,14 @@ _COMMON = {
 KIND = register(ProblemKind(
     name="min_tcot",
     summary="the minimum-TCOT gait at one payload as a nonlinear program (IPOPT), verified by simulation",
-    keys={"payload": Key(PAYLOAD_MASS, "payload mass m_pl [kg]"), **_COMMON},
+    keys={"payload": Key(PAYLOAD_MASS, "payload mass m_pl [kg]"), **COMMON},
     solve=solve_one,
 ))
 
 SWEEP_KIND = register(ProblemKind(
     name="payload_sweep",
     summary="minimum-TCOT gaits against payload (Fig. 9 by optimisation), warm-started and resumable",
-    keys={"payloads": Key(PAYLOADS, "payload masses [kg] (default 0-200 in 25 kg steps)", default=None), **_COMMON},
+    keys={"payloads": Key(PAYLOADS, "payload masses [kg] (default 0-200 in 25 kg steps)", default=None), **COMMON},
     solve=solve_sweep,
     resumable=True,
 ))

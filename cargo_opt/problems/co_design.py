@@ -1,0 +1,103 @@
+"""Problem kind ``co_design``: the spring and foot that make the robot cheapest over a set of payloads, in one NLP.
+
+Keys (besides ``description``, ``model``, ``outputs``, ``quick``):
+``payloads`` (a list or a ``{start, stop, step}`` range, default 0, 50,
+100, 150 kg); ``objective`` (``mean`` or ``max`` TCOT_min over the
+payloads); ``design`` (per design parameter its ``low`` and ``high`` bound;
+default 0.5-2× the model's spring stiffness and 0.25-0.7 m foot radius);
+``optimisation`` (the per-payload NLP's settings as for ``min_tcot``, with
+the stability margin ``max_spectral_radius`` on by default); ``actuation``
+and ``protocol`` as for ``min_tcot``. Writes ``result.json`` (the keys of
+:meth:`~cargo_opt.optimisation.co_design.CoDesignResult.as_dict`, checks,
+provenance), ``table.csv``, the figure ``co_design_tcot.<format>`` and
+``report.md``. See :mod:`cargo_opt.optimisation.co_design`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+
+from cargo_opt.analysis.protocol import Protocol
+from cargo_opt.optimisation.co_design import (FOOT_RADIUS_BOUNDS, MAX_SPECTRAL_RADIUS, PAYLOADS as DEFAULT_PAYLOADS,
+                                              STIFFNESS_FACTORS, CoDesignOptions, Objective, co_design)
+from cargo_opt.problems.common import PAYLOADS, parameter_number
+from cargo_opt.problems.loader import Problem
+from cargo_opt.problems.min_tcot import COMMON as MIN_TCOT_KEYS, OPTIMISATION, actuation_of, options_of
+from cargo_opt.problems.provenance import provenance, provenance_lines
+from cargo_opt.problems.registry import ProblemKind, Solved, register
+from cargo_opt.problems.schema import Key, Record, Text
+from cargo_opt.report.co_design import markdown, plot_tcot, summary_text, write_table_csv
+from cargo_opt.report.jsonfile import write_json
+from cargo_opt.report.markdown import Check, embedded_figures, write_report
+
+
+def _bounds(name: str, default: str) -> Key:
+    spec = parameter_number(name)
+    return Key(Record({"low": Key(spec, "least value", default=None), "high": Key(spec, "largest value", default=None)}),
+               f"bounds of the {name.replace('_', ' ')} (default {default})", default=None)
+
+
+DESIGN = Record({
+    "spring_stiffness": _bounds("spring_stiffness", f"{STIFFNESS_FACTORS[0]:g}-{STIFFNESS_FACTORS[1]:g}x the model's"),
+    "foot_radius": _bounds("foot_radius", f"{FOOT_RADIUS_BOUNDS[0]:g}-{FOOT_RADIUS_BOUNDS[1]:g} m"),
+})
+
+CO_DESIGN_OPTIMISATION = dataclasses.replace(OPTIMISATION, keys={
+    **OPTIMISATION.keys,
+    "max_spectral_radius": dataclasses.replace(OPTIMISATION.keys["max_spectral_radius"],
+                                               default=MAX_SPECTRAL_RADIUS)})
+
+
+def _checks(record: dict) -> list[Check]:
+    """The joint NLP solved, its objective no higher than the baseline's, and every gait verified."""
+    optimal = record["status"] == "optimal"
+    checks = [Check("co-design NLP solved (IPOPT optimal, every gait re-solved as a consistent orbit)", optimal,
+                    record["message"])]
+    if optimal:
+        checks.append(Check("co-designed objective no higher than at the paper's design",
+                            record["objective"] <= record["baseline_objective"],
+                            f"{record['objective']:.6g} against {record['baseline_objective']:.6g}"))
+        for row in record["payloads"]:
+            reasons = "; ".join((row["verification"] or {}).get("reasons") or [])
+            checks.append(Check(f"{row['payload']:g} kg: the co-designed gait is verified by simulation",
+                                row["verified"], reasons or "settles onto the orbit, TCOT agrees"))
+    return checks
+
+
+def solve(problem: Problem, directory: Path) -> Solved:
+    """The co-design: result.json, table.csv, the TCOT figure, report.md."""
+    data = problem.data
+    started = time.perf_counter()
+    bounds = {name: (spec["low"], spec["high"]) for name, spec in data["design"].items()
+              if spec["low"] is not None and spec["high"] is not None}
+    options = CoDesignOptions(payloads=tuple(data["payloads"] or DEFAULT_PAYLOADS), objective=data["objective"],
+                              bounds=bounds or None, nlp=options_of(data))
+    result = co_design(problem.parameters, options, Protocol(**data["protocol"]), actuation_of(data))
+    record = result.as_dict()
+    computed = time.perf_counter()
+    figures = plot_tcot(record, directory, data["outputs"]["formats"]) if record["payloads"] else ()
+    files = [write_table_csv(record, directory / "table.csv"), *figures]
+    prov = provenance(problem, {"co_design": computed - started, "files": time.perf_counter() - computed})
+    checks = _checks(record)
+    files.append(write_json(directory / "result.json", {"kind": problem.kind.name, **record,
+                                                        "checks": [c.as_dict() for c in checks], "provenance": prov}))
+    files.append(write_report(directory, f"Co-design ({problem.file.name})", problem.description,
+                              [markdown(record), record["message"]], embedded_figures(figures), checks,
+                              provenance_lines(prov)))
+    return Solved(summary=summary_text(record), files=tuple(files), checks=tuple(checks))
+
+
+KIND = register(ProblemKind(
+    name="co_design",
+    summary="the spring stiffness and foot radius minimising the mean (or worst) TCOT_min over payloads, one NLP",
+    keys={"payloads": Key(PAYLOADS, "payload masses [kg] (default 0, 50, 100, 150)", default=None),
+          "objective": Key(Text(tuple(o.value for o in Objective)), "minimise the mean or the worst TCOT_min",
+                           default=Objective.MEAN.value),
+          "design": Key(DESIGN, "bounds of the co-designed parameters", default=None),
+          **MIN_TCOT_KEYS,
+          "optimisation": Key(CO_DESIGN_OPTIMISATION, "the per-payload NLP's settings (stability margin on)",
+                              default=None)},
+    solve=solve,
+))

@@ -1,0 +1,95 @@
+"""Outputs of a co-design: the per-payload table (co-designed against the paper's design), text, CSV, figure.
+
+Every row carries its simulator verdict, as the minimum-TCOT tables do: a
+gait the simulator did not confirm reads ``NOT VERIFIED``.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from cargo_opt.report.figures import new_figure, save_figure
+from cargo_opt.report.tables import markdown_table, text_table, write_csv
+
+#: Per-payload columns: (key in the payload record, header, format); "baseline." reads the baseline's.
+COLUMNS = (
+    ("payload", "payload [kg]", "{:g}"),
+    ("tcot", "TCOT_min", "{:.4f}"),
+    ("baseline.tcot", "TCOT_min (paper's design)", "{:.4f}"),
+    ("speed", "speed [m/s]", "{:.4f}"),
+    ("amplitude", "A [N m]", "{:.2f}"),
+    ("frequency", "f [Hz]", "{:.4f}"),
+    ("spectral_radius", "rho", "{:.3f}"),
+    ("baseline.spectral_radius", "rho (paper's design)", "{:.3f}"),
+)
+
+
+def _value(row: dict, key: str):
+    if key.startswith("baseline."):
+        return (row.get("baseline") or {}).get(key.split(".", 1)[1])
+    return row.get(key)
+
+
+def _cell(row: dict, key: str, fmt: str) -> str:
+    value = _value(row, key)
+    if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
+        return "-"
+    return fmt.format(value)
+
+
+def table_rows(record: dict) -> tuple[list[str], list[list[str]]]:
+    headers = [header for _, header, _ in COLUMNS] + ["simulator"]
+    rows = [[_cell(r, key, fmt) for key, _, fmt in COLUMNS] + ["verified" if r["verified"] else "NOT VERIFIED"]
+            for r in record["payloads"]]
+    return headers, rows
+
+
+def headline(record: dict) -> str:
+    """One line: the design, the objective against the baseline, the improvement."""
+    if record["improvement"] is None:
+        return f"co-design {record['status']}: {record['message']}"
+    design = ", ".join(f"{name} = {value:.6g}" for name, value in record["design"].items())
+    return (f"co-designed {design}: {record['objective_kind']} TCOT_min {record['objective']:.5f} against "
+            f"{record['baseline_objective']:.5f} at the paper's design ({record['improvement'] * 100:+.2f} %)")
+
+
+def summary_text(record: dict, indent: str = "  ") -> str:
+    lines = [indent + headline(record)]
+    if record["payloads"]:
+        headers, rows = table_rows(record)
+        lines.append(text_table(headers, rows, indent))
+    lines.append(indent + record["message"])
+    return "\n".join(lines)
+
+
+def markdown(record: dict) -> str:
+    headers, rows = table_rows(record)
+    return headline(record) + "\n\n" + (markdown_table(headers, rows) if rows else "")
+
+
+def write_table_csv(record: dict, path: Path) -> Path:
+    """One row per payload at full precision (SI units)."""
+    keys = [key for key, _, _ in COLUMNS] + ["verified", "hop_height"]
+    return write_csv(path, keys, [["" if _value(r, k) is None else _value(r, k) for k in keys]
+                                  for r in record["payloads"]])
+
+
+def plot_tcot(record: dict, directory: Path, formats: Sequence[str], stem: str = "co_design_tcot") -> tuple[Path, ...]:
+    """TCOT_min per payload at the paper's design and at the co-designed one (open bars: not verified)."""
+    figure, ax = new_figure(6.0, 3.8)
+    rows = record["payloads"]
+    x = np.arange(len(rows))
+    ax.bar(x - 0.2, [r["baseline"]["tcot"] for r in rows], 0.4, label="paper's design")
+    for k, r in enumerate(rows):
+        ax.bar(x[k] + 0.2, r["tcot"], 0.4, color="C1", fill=r["verified"], edgecolor="C1",
+               label="co-designed" if k == 0 else None)
+    ax.set_xticks(x, [f"{r['payload']:g}" for r in rows])
+    ax.set_xlabel("payload [kg]")
+    ax.set_ylabel("TCOT_min [-]")
+    ax.legend(fontsize=8)
+    ax.set_title(headline(record), fontsize=7)
+    return save_figure(figure, directory / stem, formats)

@@ -1,0 +1,86 @@
+"""Co-design: several gaits with a shared design in one NLP, its exact derivatives, its answer verified by simulation."""
+
+import dataclasses
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from cargo_opt.analysis.model_cache import cargo_model
+from cargo_opt.analysis.protocol import Protocol
+from cargo_opt.models.cargo import CargoParameters
+from cargo_opt.optimisation.co_design import CoDesignOptions, CoDesignProblem, _baselines, co_design, default_bounds
+from cargo_opt.optimisation.min_tcot import MinTcotOptions, orbit_guess
+from cargo_opt.optimisation.nlp_layout import ConstraintKind, VariableKind
+
+FREE = MinTcotOptions(max_spectral_radius=None)
+PAYLOADS = (100.0, 150.0)
+PAPER = CargoParameters()
+DESIGN = {name: float(getattr(PAPER, name)) for name in default_bounds(PAPER)}
+
+
+@pytest.fixture(scope="module")
+def model():
+    return cargo_model(PAPER.as_dict())
+
+
+@pytest.fixture(scope="module")
+def baselines(model):
+    found = _baselines(model, PAYLOADS, FREE, Protocol())
+    assert all(b.success for b in found), [b.message for b in found]
+    return found
+
+
+def _problem(model, baselines, bounds, objective="mean"):
+    return CoDesignProblem(model, [(orbit_guess(b.gait.orbit), b.p) for b in baselines], DESIGN, bounds, objective,
+                           FREE)
+
+
+def test_with_the_design_held_the_joint_nlp_gives_each_payloads_own_optimum(model, baselines):
+    """Gaits coupled only through a fixed design are independent: the mean of the separate minima, each one's."""
+    problem = _problem(model, baselines, {name: (value, value) for name, value in DESIGN.items()})
+    raw = problem.solve()
+    assert raw["return_status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    assert problem.tcots_at(raw["w"]) == pytest.approx([b.tcot for b in baselines], rel=1e-6)
+    assert raw["f"] == pytest.approx(np.mean([b.tcot for b in baselines]), rel=1e-6)
+    for gait, b in zip(problem.gaits, baselines):
+        assert gait.actuation_at(raw["w"]) == pytest.approx(b.actuation, rel=1e-5)
+    assert len(problem.layout.find(ConstraintKind.HOP_HEIGHT)) == len(PAYLOADS)
+
+
+def test_the_joint_jacobian_in_the_design_and_every_gait_matches_finite_differences(model, baselines):
+    problem = _problem(model, baselines, default_bounds(PAPER), objective="max")
+    layout = problem.layout
+    assert layout.find(VariableKind.EPIGRAPH) and len(layout.find(ConstraintKind.EPIGRAPH)) == len(PAYLOADS)
+    jacobian = ca.Function("j", [layout.w], [ca.jacobian(problem.g, layout.w)])
+    w = layout.w0
+    exact = np.asarray(jacobian(w))
+    design = layout.one(VariableKind.DESIGN).slice
+    for column in range(design.start, design.stop):  # the shared columns: every gait's rows depend on them
+        step = 1e-6
+        shifted = [w.copy(), w.copy()]
+        shifted[0][column] += step
+        shifted[1][column] -= step
+        central = (problem.g_at(shifted[0]) - problem.g_at(shifted[1])) / (2 * step)
+        assert np.max(np.abs(central - exact[:, column])) <= 1e-5 * max(1.0, np.max(np.abs(central)))
+        for gait in problem.gaits:
+            rows = layout.one(ConstraintKind.SHOOTING, gait=gait.gait).slice
+            assert np.any(exact[rows, column] != 0)
+
+
+@pytest.mark.heavy
+def test_the_co_design_is_no_worse_than_the_paper_and_every_gait_is_verified():
+    """Two payloads, the stability margin, the default design bounds: solved, improved or equal, verified."""
+    options = CoDesignOptions(payloads=PAYLOADS, nlp=MinTcotOptions(max_spectral_radius=0.95))
+    result = co_design(PAPER, options)
+    record = result.as_dict()
+    assert record["status"] == "optimal", record["message"]
+    assert record["objective"] <= record["baseline_objective"]
+    assert record["improvement"] == pytest.approx(1 - record["objective"] / record["baseline_objective"])
+    for row in record["payloads"]:
+        assert row["spectral_radius"] <= 0.95 + 1e-6  # the re-solved orbit's Floquet multipliers
+        assert row["verified"], row["verification"]["reasons"]
+    assert record["objective"] == pytest.approx(np.mean([row["tcot"] for row in record["payloads"]]), rel=1e-9)
+    low, high = record["design_bounds"]["foot_radius"]
+    assert low <= record["design"]["foot_radius"] <= high
+    assert dataclasses.asdict(options.nlp)["max_spectral_radius"] == record["max_spectral_radius"]
