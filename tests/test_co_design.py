@@ -17,6 +17,8 @@ FREE = MinTcotOptions(max_spectral_radius=None)
 PAYLOADS = (100.0, 150.0)
 PAPER = CargoParameters()
 DESIGN = {name: float(getattr(PAPER, name)) for name in default_bounds(PAPER)}
+#: Every test here starts from solved optima (a start search and NLPs: longer than the heavy threshold).
+pytestmark = pytest.mark.heavy
 
 
 @pytest.fixture(scope="module")
@@ -68,7 +70,6 @@ def test_the_joint_jacobian_in_the_design_and_every_gait_matches_finite_differen
             assert np.any(exact[rows, column] != 0)
 
 
-@pytest.mark.heavy
 def test_the_co_design_is_no_worse_than_the_paper_and_every_gait_is_verified():
     """Two payloads, the stability margin, the default design bounds: solved, improved or equal, verified."""
     options = CoDesignOptions(payloads=PAYLOADS, nlp=MinTcotOptions(max_spectral_radius=0.95))

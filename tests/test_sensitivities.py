@@ -21,6 +21,8 @@ OPTIONS = MinTcotOptions(nodes_per_segment=2)
 PARAMETERS = ("spring_stiffness", "foot_radius", "hip_damping")
 #: Relative step of the re-solved differences.
 STEP = 1e-3
+#: Every test here starts from solved optima (a start search and NLPs: longer than the heavy threshold).
+pytestmark = pytest.mark.heavy
 
 
 @pytest.fixture(scope="module")
