@@ -117,3 +117,23 @@ def state_at(simulation, t: float) -> np.ndarray:
     index = int(np.argmin(np.abs(simulation.t - t)))
     assert abs(simulation.t[index] - t) < 1e-12
     return simulation.x[index]
+
+
+# --- the heavy marker: a test whose call and setup take longer than this is marked heavy
+
+HEAVY_SECONDS = 5.0
+_unmarked_durations: dict[str, float] = {}
+
+
+def pytest_runtest_logreport(report):
+    if report.when in ("setup", "call") and "heavy" not in report.keywords:
+        _unmarked_durations[report.nodeid] = _unmarked_durations.get(report.nodeid, 0.0) + report.duration
+
+
+def pytest_terminal_summary(terminalreporter):
+    """Name the unmarked tests that took longer than the threshold (a load-dependent hint, not a failure)."""
+    slow = sorted(((t, n) for n, t in _unmarked_durations.items() if t > HEAVY_SECONDS), reverse=True)
+    if slow:
+        terminalreporter.write_sep("-", f"unmarked tests over the heavy threshold of {HEAVY_SECONDS:g} s")
+        for seconds, nodeid in slow:
+            terminalreporter.write_line(f"{seconds:6.1f} s  {nodeid}")

@@ -144,6 +144,7 @@ def test_the_written_orbit_closes_and_its_columns_obey_their_closed_forms(cargo,
         assert arrays["mode"][index + 1] == result["sequence"]["modes"][k + 1]
 
 
+@pytest.mark.heavy
 def test_a_fourier_torque_reaches_the_orbit_and_its_files(capsys, tmp_path, orbit_out):
     """With a second harmonic the written hip torque is the Fourier series, and the gait changes."""
     problem = tmp_path / "fourier.yaml"

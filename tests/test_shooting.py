@@ -222,7 +222,6 @@ def test_long_simulation_from_standstill_converges_to_the_shooting_orbit(cargo, 
     assert np.abs(more.x_final - orbit.x_section)[1:].max() <= 1e-6
 
 
-@pytest.mark.heavy
 def test_cargo_gait_from_an_unsettled_guess_with_either_solver(cargo, protocol):
     run_result, p = protocol
     sim = run_result.simulation
