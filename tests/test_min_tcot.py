@@ -15,7 +15,7 @@ from cargo_opt.analysis.protocol import Protocol
 from cargo_opt.cli import main
 from cargo_opt.exit_codes import ExitCode
 from cargo_opt.models.cargo import CargoParameters
-from cargo_opt.optimisation.min_tcot import MinTcotOptions, MinTcotProblem, minimise_tcot, orbit_guess
+from cargo_opt.optimisation.min_tcot import MinTcotOptions, MinTcotProblem, minimise_tcot
 from cargo_opt.optimisation.optimum import optimise_payload, starting_gait
 from cargo_opt.optimisation.payload_sweep import payload_sweep
 
@@ -36,7 +36,7 @@ def start(model):
 
 @pytest.fixture(scope="module")
 def optimum(model, start):
-    return minimise_tcot(model, orbit_guess(start.orbit), start.p, OPTIONS)
+    return minimise_tcot(model, start.orbit.as_guess(), start.p, OPTIONS)
 
 
 def test_the_solution_is_feasible_and_first_order_optimal_by_ipopts_measures(optimum, start):
@@ -72,7 +72,7 @@ def test_raising_the_hop_bound_cannot_lower_tcot_and_the_multiplier_predicts_it(
     slope = optimum.multipliers["dtcot_dmin_hop_height"]
     assert slope > 0
     raised = dataclasses.replace(OPTIONS, min_hop_height=OPTIONS.min_hop_height + 2e-4)
-    higher = minimise_tcot(model, orbit_guess(optimum.gait.orbit), optimum.p, raised, warm=optimum)
+    higher = minimise_tcot(model, optimum.gait.orbit.as_guess(), optimum.p, raised, warm=optimum)
     assert higher.status == "optimal", higher.message
     assert higher.tcot >= optimum.tcot
     # first-order prediction from the multiplier, to within the curvature over 0.2 mm
@@ -80,7 +80,7 @@ def test_raising_the_hop_bound_cannot_lower_tcot_and_the_multiplier_predicts_it(
 
 
 def test_the_nlp_jacobian_matches_finite_differences(model, start):
-    problem = MinTcotProblem(model, orbit_guess(start.orbit), start.p, OPTIONS)
+    problem = MinTcotProblem(model, start.orbit.as_guess(), start.p, OPTIONS)
     import casadi as ca
 
     jacobian = ca.Function("j", [problem.w], [ca.jacobian(problem.g, problem.w)])
@@ -95,7 +95,7 @@ def test_the_nlp_jacobian_matches_finite_differences(model, start):
 
 def test_the_stability_margin_gradient_equals_differences_of_re_solved_orbits(model, optimum):
     """dρ̃/da by tangent differences of the exact Jacobian, against ρ of orbits re-solved at a ± δ."""
-    problem = MinTcotProblem(model, orbit_guess(optimum.gait.orbit), optimum.p,
+    problem = MinTcotProblem(model, optimum.gait.orbit.as_guess(), optimum.p,
                              dataclasses.replace(OPTIONS, max_spectral_radius=0.9))
     margin, w = problem.stability, problem.w0.copy()
     rho, gradient = margin.evaluate(w)
@@ -117,14 +117,14 @@ def test_a_stability_margin_is_met_and_costs_tcot(model, optimum):
     """ρ ≤ 0.83 at 100 kg (the free optimum has 0.854): the margin is active, held by the Floquet multipliers."""
     margin = 0.83
     assert optimum.spectral_radius > margin
-    result = minimise_tcot(model, orbit_guess(optimum.gait.orbit), optimum.p,
+    result = minimise_tcot(model, optimum.gait.orbit.as_guess(), optimum.p,
                            dataclasses.replace(OPTIONS, max_spectral_radius=margin))
     assert result.status == "optimal", result.message
     assert result.spectral_radius <= margin + 1e-6  # from the re-solved orbit's saltation monodromy
     assert any(a["name"].startswith("stability margin") for a in result.active)
     assert result.tcot >= optimum.tcot
     # an inactive margin returns the free optimum
-    loose = minimise_tcot(model, orbit_guess(optimum.gait.orbit), optimum.p,
+    loose = minimise_tcot(model, optimum.gait.orbit.as_guess(), optimum.p,
                           dataclasses.replace(OPTIONS, max_spectral_radius=0.95))
     assert loose.tcot == pytest.approx(optimum.tcot, rel=1e-6) and "within the stability margin" in loose.message
 

@@ -30,6 +30,8 @@ import numpy as np
 
 #: Names of the three inputs every function of a hybrid system takes.
 SIGNATURE = ("t", "x", "p")
+#: Admissibility entries down to −OUTCOME_TOLERANCE count as non-negative (rounding at the event).
+OUTCOME_TOLERANCE = 1e-10
 
 
 def make_function(name: str, t: ca.SX, x: ca.SX, p: ca.SX, expr: ca.SX, out: str) -> ca.Function:
@@ -169,21 +171,43 @@ class HybridSystem:
             self._guard_rates[key] = make_function(f"{mode}_{m.guards[index].kind}_rate", t, x, p, rate, "rate")
         return self._guard_rates[key]
 
-    def select_outcome(self, guard: Guard, t: float, x: np.ndarray, p: np.ndarray, tol: float = 1e-10) -> Outcome:
-        """The first outcome of ``guard`` whose admissibility holds at (t, x, p).
+    def select_outcome(self, guard: Guard, t: float, x: np.ndarray, p: np.ndarray,
+                       tol: float = OUTCOME_TOLERANCE) -> Outcome:
+        """The outcome of ``guard`` taken at (t, x, p): the first admissible one (:func:`first_admissible`).
 
         Raises ``RuntimeError`` when none is admissible (an inconsistent
         contact problem), naming the guard and the violations.
         """
-        worst = []
-        for outcome in guard.outcomes:
-            if outcome.admissible is None:
-                return outcome
-            values = np.asarray(outcome.admissible(t, x, p)).ravel()
-            if np.all(values >= -tol):
-                return outcome
-            worst.append(f"{outcome.label or outcome.target}: min {values.min():.3e}")
-        raise RuntimeError(f"guard {guard.kind!r}: no admissible outcome at t={t:.9g} ({'; '.join(worst)})")
+        values = [None if o.admissible is None else np.asarray(o.admissible(t, x, p)).ravel() for o in guard.outcomes]
+        chosen = first_admissible(values, tol)
+        if chosen is None:
+            raise RuntimeError(f"guard {guard.kind!r}: no admissible outcome at t={t:.9g} "
+                               f"({outcome_violations(guard, values)})")
+        return guard.outcomes[chosen]
+
+
+def first_admissible(admissibility, tol: float = OUTCOME_TOLERANCE) -> int | None:
+    """The outcome rule: the index of the first outcome whose admissibility entries are all ≥ −tol, or None.
+
+    ``admissibility`` holds each outcome's values in order (None for an
+    outcome without an admissibility function, which always holds). Every
+    outcome choice follows this rule: the simulators' (the compiled driver's
+    ``rk_first_admissible`` is tested against it), the shooting solver's
+    consistency checks (with a tolerance relative to the values) and
+    :meth:`HybridSystem.select_outcome`.
+    """
+    return next((index for index, values in enumerate(admissibility) if is_admissible(values, tol)), None)
+
+
+def is_admissible(values: np.ndarray | None, tol: float = OUTCOME_TOLERANCE) -> bool:
+    """Whether one outcome holds: all its admissibility entries ≥ −tol (None, no admissibility: it always does)."""
+    return values is None or bool(np.all(values >= -tol))
+
+
+def outcome_violations(guard: Guard, admissibility) -> str:
+    """The smallest admissibility entry of each of ``guard``'s outcomes that has them, for messages."""
+    return "; ".join(f"{o.label or o.target}: min {values.min():.3e}"
+                     for o, values in zip(guard.outcomes, admissibility) if values is not None)
 
 
 def saltation_function(system: HybridSystem, mode_before: str, guard_index: int, outcome: Outcome) -> ca.Function:

@@ -103,7 +103,7 @@ import numpy as np
 
 from cargo_opt.analysis.gait import Gait, gait_of, solve_gait
 from cargo_opt.analysis.metrics import weight
-from cargo_opt.hybrid.shooting import OrbitGuess, ShootingOptions, ShootingProblem, ShootingResult, orbit_at
+from cargo_opt.hybrid.shooting import OrbitGuess, ShootingOptions, ShootingProblem, orbit_at
 from cargo_opt.models.cargo.model import CargoModel
 from cargo_opt.models.cargo.statics import eq17_frequency
 from cargo_opt.optimisation.stability_margin import StabilityMargin
@@ -619,11 +619,6 @@ def _run_ipopt(nlp: dict, options: dict, start: dict, lbx, ubx, lbg, ubg) -> dic
             "jacobian": solver.get_function("nlp_jac_g"), "gradient": solver.get_function("nlp_grad_f")}
 
 
-def orbit_guess(orbit: ShootingResult) -> OrbitGuess:
-    """A converged orbit as the guess of a new shooting problem (its sequence, section, segment starts)."""
-    return OrbitGuess(orbit.sequence, orbit.t_section, orbit.nodes[:, 0, :], orbit.durations)
-
-
 def _status(return_status: str) -> str:
     if return_status in SOLVED_STATUSES:
         return OPTIMAL
@@ -655,7 +650,7 @@ def minimise_tcot(model: CargoModel, guess: OrbitGuess, p0: np.ndarray, options:
             if free.success:
                 free.message += f"; within the stability margin {options.max_spectral_radius:g} unconstrained"
             return free
-        guess, p0 = orbit_guess(free.gait.orbit), free.p
+        guess, p0 = free.gait.orbit.as_guess(), free.p
     started = time.perf_counter()
     problem = MinTcotProblem(model, guess, p0, options)
     built = time.perf_counter()

@@ -41,7 +41,7 @@ from cargo_opt.analysis.gait import Gait, gait_guess, solve_gait
 from cargo_opt.analysis.protocol import Protocol, RunResult, run
 from cargo_opt.models.cargo.model import CargoModel
 from cargo_opt.models.cargo.statics import eq17_frequency
-from cargo_opt.optimisation.min_tcot import MinTcotOptions, MinTcotResult, minimise_tcot, orbit_guess
+from cargo_opt.optimisation.min_tcot import MinTcotOptions, MinTcotResult, minimise_tcot
 from cargo_opt.optimisation.verification import Verification, verify_optimum
 
 #: Start search: first amplitude [N m], step [N m], last amplitude [N m] (the paper's grid ends at 55).
@@ -202,7 +202,7 @@ def optimise_payload(model: CargoModel, payload_mass: float, options: MinTcotOpt
                               start=start, max_spectral_radius=options.max_spectral_radius,
                               wall_time=time.perf_counter() - started, timings={"start": found - started})
     start.update(amplitude=tries[-1]["amplitude"], frequency=tries[-1]["frequency"], tcot=gait.metrics["tcot"])
-    guess, p = orbit_guess(gait.orbit), gait.p
+    guess, p = gait.orbit.as_guess(), gait.p
     bound = options.min_hop_height
     refinements, result = [], None
     timings = {"start": found - started, "nlp": 0.0, "verification": 0.0}
@@ -222,7 +222,7 @@ def optimise_payload(model: CargoModel, payload_mass: float, options: MinTcotOpt
                 step["reason"] = "the NLP from the previous payload's optimum failed; retrying from the cold start"
                 start.update(amplitude=tries[-1]["amplitude"], frequency=tries[-1]["frequency"],
                              tcot=gait.metrics["tcot"])
-                guess, p = orbit_guess(gait.orbit), gait.p
+                guess, p = gait.orbit.as_guess(), gait.p
                 solve_started = time.perf_counter()
                 result = minimise_tcot(model, guess, p, dataclasses.replace(options, min_hop_height=bound))
                 timings["nlp"] += time.perf_counter() - solve_started

@@ -46,10 +46,10 @@ one call, returning to Python only at the end (or every
   ``MAX_ATTEMPTS`` times without being accepted ends the run
   ("integrator_failure", no progress), as do a step below 10 ulps of t
   and more than max_num_steps steps per window.
-* **Jumps.** The first admissible outcome (admissibility ≥ −1e-10, as
-  :meth:`HybridSystem.select_outcome`), its reset, the new mode's entry by
-  the rules of ``_Run._begin`` (guards that fire at once cascade), the Zeno
-  and max_events limits, and one event-log row per event; the messages are
+* **Jumps.** The first admissible outcome
+  (:func:`cargo_opt.hybrid.system.first_admissible`), its reset, the new
+  mode's entry by the entry rule (:func:`cargo_opt.hybrid.simulation.rules.entry_rule`;
+  guards that fire at once cascade), the Zeno and max_events limits, and one event-log row per event; the messages are
   built in Python from the log
   (:func:`cargo_opt.hybrid.simulation.compiled_loop.run_compiled`).
 * **Outputs.** Each output lattice point is written (state from the dense
@@ -69,10 +69,10 @@ both are checked against the same closed forms in the tests, and against
 each other on Cargo (tests/test_compiled_integrator.py).
 """
 
-from cargo_opt.hybrid.compiled.interface import (FAILURES, LOG_FULL, MAX_ATTEMPTS, MAX_EVENTS, NO_OUTCOME,
-                                                 OUTCOME_TOL, REACHED, ZENO)
+from cargo_opt.hybrid.compiled.interface import (FAILURES, LOG_FULL, MAX_ATTEMPTS, MAX_EVENTS, NO_OUTCOME, REACHED,
+                                                 ZENO)
 from cargo_opt.hybrid.compiled.library import CompiledModes, switching_functions, system_identity
 from cargo_opt.hybrid.compiled.session import Session
 
-__all__ = ["FAILURES", "LOG_FULL", "MAX_ATTEMPTS", "MAX_EVENTS", "NO_OUTCOME", "OUTCOME_TOL", "REACHED", "ZENO",
+__all__ = ["FAILURES", "LOG_FULL", "MAX_ATTEMPTS", "MAX_EVENTS", "NO_OUTCOME", "REACHED", "ZENO",
            "CompiledModes", "Session", "switching_functions", "system_identity"]

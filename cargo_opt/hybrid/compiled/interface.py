@@ -40,8 +40,6 @@ FAILURES = {STATUS["STEP_TOO_SMALL"]: "step size too small",
             STATUS["TOO_MANY_STEPS"]: "more than max_num_steps steps",
             STATUS["NOT_FINITE"]: "right-hand side not finite",
             STATUS["NO_PROGRESS"]: f"no progress (a step tried {MAX_ATTEMPTS} times: rejections, switch splits)"}
-#: Admissibility entries down to this are accepted (HybridSystem.select_outcome's tolerance).
-OUTCOME_TOL = 1e-10
 
 DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 INT_P = ctypes.POINTER(ctypes.c_int)

@@ -71,8 +71,7 @@ def system_identity(system: HybridSystem, *modules) -> str:
     reset and admissibility Functions (which hold the model's constants)
     with the guards' directions and the outcomes' targets. As
     ``CompiledModes(identity=...)`` it lets a cached library load without
-    generating its code (about 1 s per process for the simulator's, 2 s for
-    the variational flows').
+    generating its code (seconds per process for a large system).
     """
     digest = hashlib.sha256()
     for module in (sys.modules[__name__], interface, *modules):

@@ -643,11 +643,47 @@ static int segment(rk_call *c) {
   return status;
 }
 
+/* The entry rule for the ng guards of a mode entered with guard values g and rates r: orientation,
+ * two-sidedness, arming, grazing and detection offset of each; returns the guard that fires at once, or
+ * -1.  tau [s] is the look-ahead (10 event_tol), eps the guard zero tolerance.  Stated in Python by
+ * cargo_opt.hybrid.simulation.rules.entry_rule; a test holds the two equal. */
+int rk_entry_rule(int ng, const int *dir, const double *g, const double *r, double tau, double eps, double *orient,
+                  int *two_sided, int *armed, int *grazing, double *offset) {
+  int fire = -1;
+  for (int i = 0; i < ng; i++) {
+    int both = dir[i] == 0, significant = fabs(r[i]) * tau > eps;
+    int at_zero = fabs(g[i]) <= eps + fabs(r[i]) * tau;
+    double o = both ? (((at_zero ? r[i] : g[i]) < 0) ? -1.0 : 1.0) : -(double)dir[i];
+    double w = o * g[i], rate = o * r[i];
+    int fires = !both && significant && rate < 0 && w + rate * tau < -eps;
+    orient[i] = o;
+    two_sided[i] = both;
+    armed[i] = !fires && (w > 0 || at_zero);
+    grazing[i] = armed[i] && at_zero && !significant;
+    offset[i] = grazing[i] ? (both ? INFINITY : eps) : 0;
+    if (fires && fire < 0) fire = i;
+  }
+  return fire;
+}
+
+/* The outcome rule: the first of n_out outcomes whose admissibility entries (sizes[o] of them, in turn
+ * in adm; none: always admissible) are all >= -tol, or -1.  Stated in Python by
+ * cargo_opt.hybrid.system.first_admissible; a test holds the two equal. */
+int rk_first_admissible(int n_out, const int *sizes, const double *adm, double tol) {
+  for (int o = 0, start = 0; o < n_out; o++) {
+    int ok = 1;
+    for (int j = 0; j < sizes[o]; j++) if (!(adm[start + j] >= -tol)) ok = 0;
+    if (ok) return o;
+    start += sizes[o];
+  }
+  return -1;
+}
+
 /* Enter c->mode at (t, c->y): output the start if it is one, set the guards' orientation, arming and
- * grazing (the rules of simulate._Run._begin); returns the guard that fires at once, or -1. */
+ * grazing by the entry rule; returns the guard that fires at once, or -1. */
 static int enter(rk_work *k, double t) {
   rk_call *c = k->c;
-  int m = c->mode, ng = NG[m], fire = -1;
+  int m = c->mode, ng = NG[m];
   double *y = c->y;
   for (int j = 0; j < NQ; j++) y[NX + j] = 0;
   if (c->record_events) write_output(c, t, y);
@@ -665,21 +701,8 @@ static int enter(rk_work *k, double t) {
   guards(k, t, y, g);
   k->arg[0] = &t; k->arg[1] = y; k->arg[2] = c->p; k->res[0] = r;
   RATES[m](k->arg, k->res, k->iw, k->w, 0);
-  double tau = 10 * c->event_tol, eps = c->eps;
-  for (int i = 0; i < ng; i++) {
-    int two_sided = DIR[m][i] == 0, significant = fabs(r[i]) * tau > eps;
-    int at_zero = fabs(g[i]) <= eps + fabs(r[i]) * tau;
-    double o = two_sided ? (((at_zero ? r[i] : g[i]) < 0) ? -1.0 : 1.0) : -(double)DIR[m][i];
-    double w = o * g[i], rate = o * r[i];
-    int fires = !two_sided && significant && rate < 0 && w + rate * tau < -eps;
-    c->orient[i] = o;
-    c->two_sided[i] = two_sided;
-    c->armed[i] = !fires && (w > 0 || at_zero);
-    c->grazing[i] = c->armed[i] && at_zero && !significant;
-    c->offset[i] = c->grazing[i] ? (two_sided ? INFINITY : eps) : 0;
-    if (fires && fire < 0) fire = i;
-  }
-  return fire;
+  return rk_entry_rule(ng, DIR[m], g, r, 10 * c->event_tol, c->eps, c->orient, c->two_sided, c->armed, c->grazing,
+                       c->offset);
 }
 
 /* Apply guard g's event at the current point: the first admissible outcome's reset, the event log,
@@ -691,13 +714,7 @@ static int apply(rk_work *k, int g) {
   double adm[MAXA + 1], resets[NX * MAXO + 1], t = c->t;
   k->arg[0] = &t; k->arg[1] = c->y; k->arg[2] = c->p; k->res[0] = adm; k->res[1] = resets;
   OUTCOMES[slot](k->arg, k->res, k->iw, k->w, 0);
-  int chosen = -1;
-  for (int o = 0, start = 0; o < N_OUT[m][g] && chosen < 0; o++) {
-    int n = ADM[m][g][o], ok = 1;
-    for (int j = 0; j < n; j++) if (!(adm[start + j] >= -c->outcome_tol)) ok = 0;
-    if (n > 0) start += n;
-    if (ok) chosen = o;
-  }
+  int chosen = rk_first_admissible(N_OUT[m][g], ADM[m][g], adm, c->outcome_tol);
   if (chosen < 0) { c->guard = g; return NO_OUTCOME; }
   long e = c->n_log++;
   c->ev_t[e] = t; c->ev_guard[e] = g; c->ev_before[e] = m; c->ev_outcome[e] = chosen;

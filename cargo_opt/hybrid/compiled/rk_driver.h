@@ -1,8 +1,9 @@
 /* The interface between the compiled integrator's driver (rk_driver.c) and Python
- * (cargo_opt/hybrid/compiled/session.py): the run's status codes and the call structure that carries
- * a run's settings, buffers, state and counters.  Python reads the status codes from this file and
- * mirrors rk_call in ctypes; the library exports rk_call's size and field offsets (rk_call_layout),
- * which Python compares with its mirror when it loads a library. */
+ * (cargo_opt/hybrid/compiled/interface.py): the run's status codes, the call structure rk_call that
+ * carries a run's settings, buffers, state and counters, and the event rules, exported for tests.
+ * Python reads the status codes from this file and mirrors rk_call in ctypes; the library exports
+ * rk_call's size and field offsets (rk_call_fields, rk_call_size), which Python compares with its
+ * mirror whenever it loads a library. */
 #ifndef RK_DRIVER_H
 #define RK_DRIVER_H
 
@@ -57,5 +58,11 @@ extern const size_t rk_call_field_count, rk_call_size;
 
 /* Run from the current state to t_final, a stop (status < 0) or a full event log (LOG_FULL). */
 int rk_run(rk_call *c);
+
+/* The event rules the driver applies, exported so that tests can hold them equal to their Python
+ * statement (cargo_opt.hybrid.simulation.rules.entry_rule, cargo_opt.hybrid.system.first_admissible). */
+int rk_entry_rule(int ng, const int *dir, const double *g, const double *r, double tau, double eps, double *orient,
+                  int *two_sided, int *armed, int *grazing, double *offset);
+int rk_first_admissible(int n_out, const int *sizes, const double *adm, double tol);
 
 #endif

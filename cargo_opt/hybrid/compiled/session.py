@@ -6,8 +6,9 @@ import ctypes
 
 import numpy as np
 
-from cargo_opt.hybrid.compiled.interface import INT_P, LOG_FULL, OUTCOME_TOL, RkCall, pointer
+from cargo_opt.hybrid.compiled.interface import INT_P, LOG_FULL, RkCall, pointer
 from cargo_opt.hybrid.compiled.library import CompiledModes
+from cargo_opt.hybrid.system import OUTCOME_TOLERANCE
 
 
 class Session:
@@ -50,7 +51,7 @@ class Session:
         c.out_t, c.out_x, c.out_q, c.out_mode = (pointer(self.t), pointer(self.x), pointer(self.q),
                                                  pointer(self.mode, INT_P))
         c.n_lattice, c.capacity, c.log_capacity = self.lattice.size, capacity, log
-        c.rtol, c.atol, c.event_tol, c.hmax, c.eps, c.outcome_tol = rtol, atol, event_tol, hmax, eps, OUTCOME_TOL
+        c.rtol, c.atol, c.event_tol, c.hmax, c.eps, c.outcome_tol = rtol, atol, event_tol, hmax, eps, OUTCOME_TOLERANCE
         c.t_final, c.max_steps, c.record_events = self.lattice[-1], max_steps, int(record_events)
         c.max_events, c.zeno_events, c.zeno_window = max_events, max(1, zeno_events), zeno_window
         self.rows: list[tuple[np.ndarray, ...]] = []  # (t, x, q, mode index) chunks of output rows

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import casadi as ca
 
+from cargo_opt.hybrid.time_scaled import cvodes_options, time_scaled_flow
 from cargo_opt.hybrid.system import HybridSystem
 
 
@@ -30,30 +31,24 @@ class CvodesFlows:
         self.flows = {name: mode.flow for name, mode in system.modes.items()}
         self.quadratures = {name: mode.quadratures for name, mode in system.modes.items()}
         self.nq = len(system.quadrature_names)
-        self.opts = {"abstol": atol, "reltol": rtol, "max_num_steps": max_num_steps,
-                     "linear_multistep_method": method,
-                     "nonlinear_solver_iteration": "newton" if method == "bdf" else "functional",
-                     "disable_internal_warnings": True, "show_eval_warnings": False}
-        if self.nq:  # the integrands have kinks (|I|, positive parts): unchecked, they are off by 1e-5
-            self.opts["quad_err_con"] = True
+        self.max_num_steps, self.rtol, self.atol, self.method = max_num_steps, rtol, atol, method
         self._cache: dict[tuple, ca.Function] = {}
 
-    def _dae(self, mode: str) -> dict:
-        x, p = ca.SX.sym("x", self.nx), ca.SX.sym("p", self.np)
-        tau, h, sigma = ca.SX.sym("tau"), ca.SX.sym("h"), ca.SX.sym("sigma")
-        t = tau + h * sigma
-        dae = {"t": sigma, "x": x, "p": ca.vertcat(p, tau, h), "ode": h * self.flows[mode](t, x, p)}
-        if self.nq:
-            rates = self.quadratures[mode]
-            dae["quad"] = h * rates(t, x, p) if rates is not None else ca.SX.zeros(self.nq)
-        return dae
+    def _integrator(self, name: str, mode: str, grid: list[float]) -> ca.Function:
+        """CVODES over the node interval, σ ∈ [0, 1], with outputs at the ``grid`` points of σ."""
+        rates = self.quadratures[mode] if self.nq else None
+        sigma, x, p_aug, parts = time_scaled_flow(self.flows[mode], rates, self.nx, self.np)
+        dae = {"t": sigma, "x": x, "p": p_aug, **parts}
+        if self.nq and "quad" not in dae:  # a mode without quadratures: their rates are zero
+            dae["quad"] = ca.SX.zeros(self.nq)
+        opts = cvodes_options(self.rtol, self.atol, self.method, self.max_num_steps, self.nq > 0)
+        return ca.integrator(name, "cvodes", dae, 0.0, grid, opts)
 
     def sampler(self, mode: str, n: int = 1) -> ca.Function:
         key = ("sample", mode, n)
         if key not in self._cache:
             grid = [k / n for k in range(1, n + 1)]
-            self._cache[key] = ca.integrator(f"{self.name}_{mode}_{n}", "cvodes", self._dae(mode), 0.0, grid,
-                                             self.opts)
+            self._cache[key] = self._integrator(f"{self.name}_{mode}_{n}", mode, grid)
         return self._cache[key]
 
     def step(self, mode: str) -> ca.Function:

@@ -12,6 +12,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from cargo_opt.hybrid.system import is_admissible
+
 if TYPE_CHECKING:
     from cargo_opt.hybrid.shooting.problem import ShootingProblem
 
@@ -52,19 +54,19 @@ def check_guards(problem: ShootingProblem, pieces, starts: np.ndarray, p: np.nda
 
 
 def check_outcomes(problem: ShootingProblem, ends: np.ndarray, starts: np.ndarray, p: np.ndarray) -> list[str]:
-    """The taken outcome is admissible and no earlier outcome of its guard is (the simulator's choice)."""
+    """The taken outcome is admissible and no earlier outcome of its guard is (the outcome rule,
+    :func:`~cargo_opt.hybrid.system.first_admissible`, with a tolerance relative to the values)."""
     system, seq, tol = problem.system, problem.sequence, problem.options.admissibility_tolerance
     found = []
     for j, transition in enumerate(seq.transitions):
         guard = system.modes[seq.modes[j]].guards[transition.guard_index]
         taken = seq.outcome_index(system, j)
         for index, outcome in enumerate(guard.outcomes[:taken + 1]):
-            if outcome.admissible is None:
-                ok, worst = True, math.inf
-            else:
+            values, worst, scale = None, math.inf, 1.0
+            if outcome.admissible is not None:
                 values = np.asarray(outcome.admissible(starts[j + 1], ends[j], p)).ravel()
-                worst = float(values.min())
-                ok = worst >= -tol * max(1.0, float(np.max(np.abs(values))))
+                worst, scale = float(values.min()), max(1.0, float(np.max(np.abs(values))))
+            ok = is_admissible(values, tol * scale)
             label = outcome.label or outcome.target
             if index == taken and not ok:
                 found.append(f"transition {j} ({transition.kind}): outcome {label!r} is not admissible "

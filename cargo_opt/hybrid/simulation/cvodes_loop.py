@@ -41,8 +41,9 @@ follows the same rules in C.
 * **Jump.** The first admissible outcome is taken, by the rule of
   :meth:`HybridSystem.select_outcome`, from one evaluation of all outcomes'
   admissibility vectors and resets (``CvodesFunctions.outcomes``); its reset
-  gives the new state, and the new mode is entered (see :meth:`CvodesRun._begin`
-  for which guards fire at once on entry).
+  gives the new state, and the new mode is entered (see
+  :func:`~cargo_opt.hybrid.simulation.rules.entry_rule` for which guards
+  fire at once on entry).
 * **Termination.** ``t_final`` reached, or ``max_events``, or Zeno
   (``zeno_events`` events within ``zeno_window`` seconds), or an integrator
   failure that shorter windows do not cure, or no admissible outcome: the run
@@ -61,7 +62,7 @@ import numpy as np
 
 from cargo_opt.hybrid.simulation.hermite import dip_suspects, hermite_dip, hermite_root
 from cargo_opt.hybrid.simulation.results import COMPLETED, Event, Segment, SimulationResult
-from cargo_opt.hybrid.simulation.rules import RunSettings, Stop, choose_outcome, zeno_message
+from cargo_opt.hybrid.simulation.rules import RunSettings, Stop, choose_outcome, entry_rule, is_zeno, zeno_message
 
 if TYPE_CHECKING:
     from cargo_opt.hybrid.simulation.simulator import Simulator
@@ -84,11 +85,8 @@ class Point:
 class CvodesRun:
     """State and logs of one simulation run (see the module docstring for the algorithm).
 
-    Guards are handled through their *oriented* values w = orientation·g,
-    chosen per segment so that every guard fires when w goes from > 0 to ≤ 0:
-    orientation +1 for falling guards, −1 for rising ones, and for two-sided
-    guards the sign they start the segment with. A guard is *armed* once w has
-    been > 0 on the segment (or was at zero at entry); only armed guards fire.
+    Guards are handled through their oriented values w = orientation·g, armed
+    and grazing as :mod:`~cargo_opt.hybrid.simulation.rules` states.
     """
 
     #: Failing windows are retried 8× shorter down to this many event tolerances.
@@ -227,24 +225,7 @@ class CvodesRun:
         return self.orientation[:, None] * values if values.ndim == 2 else self.orientation * values
 
     def _begin(self, mode: str, t: float, x: np.ndarray) -> int | None:
-        """Open a segment in ``mode`` at (t, x); return the guard that fires at once, if any.
-
-        With τ = 10·event_time_tol [s] and ε = guard_zero_tol, a guard's rate
-        ẇ is *significant* when |ẇ|·τ > ε, and the guard is *at zero* when
-        |w| ≤ ε + |ẇ|·τ. A one-sided guard fires at entry when its rate is
-        significant and negative and it is, or within τ will be, more than ε
-        past zero: it has crossed, or is about to. One at zero that does not
-        fire is armed: moving away (as the slip guard v_T = 0 just after slip
-        onset), it fires when it crosses back. One at zero with an
-        insignificant rate starts *grazing* (the gap at liftoff, where the
-        normal velocity is zero as well): rounding and the integration error
-        can put it a little below zero while the flow lifts it away, so until
-        it has exceeded +ε its crossing is detected only once it is below −ε
-        (and then located at zero, as any other). One clearly on the wrong
-        side has to come back first. A two-sided guard never fires at entry;
-        grazing, it takes the sign it has on leaving [−ε, ε] as orientation.
-        The first firing guard, in declaration order, wins.
-        """
+        """Open a segment in ``mode`` at (t, x); return the guard that fires at once, if any (the entry rule)."""
         self.mode = mode
         g, r = (v.ravel() for v in self.functions.evaluator("guards", mode, 1, rates=True)(t, x, self.p))
         self.point = Point(t, x, np.zeros(self.nq), g, r)
@@ -254,21 +235,14 @@ class CvodesRun:
         self.length = min(window, max(window / 16, expected))
         if self.grid.records_start(t):
             self._record([t], x[:, None], np.zeros((self.nq, 1)), [True])
-        tau, eps = 10 * self.settings.event_time_tol, self.settings.guard_zero_tol
-        significant = np.abs(r) * tau > eps
-        at_zero = np.abs(g) <= eps + np.abs(r) * tau
-        two_sided, directions = self.functions.directions(mode)
-        entry_sign = np.where(np.where(at_zero, r, g) < 0, -1.0, 1.0)
-        self.orientation = np.where(two_sided, entry_sign, -directions)
-        w, rate = self.orientation * g, self.orientation * r
-        fire = ~two_sided & significant & (rate < 0) & (w + rate * tau < -eps)
-        self.armed = ~fire & ((w > 0) | at_zero)
-        self.two_sided = two_sided
-        self.grazing = self.armed & at_zero & ~significant
-        self.grazing_offset = np.where(self.grazing, np.where(two_sided, np.inf, eps), 0.0)
+        entry = entry_rule(g, r, self.functions.directions(mode)[1], 10 * self.settings.event_time_tol,
+                           self.settings.guard_zero_tol)
+        self.orientation, self.two_sided = entry.orientation, entry.two_sided
+        self.armed, self.grazing = entry.armed, entry.grazing
+        self.grazing_offset = entry.offset
         self.offset = self.grazing_offset  # added to w for detection (not location)
         self.grazing_exit = np.full(g.size, np.iinfo(np.int64).max)  # see _detection_w
-        return int(np.argmax(fire)) if fire.any() else None
+        return entry.fire
 
     def _cascade(self, index: int | None, point: Point | None = None):
         """Apply guard ``index``'s event at ``point`` (default: the current point), then any it triggers."""
@@ -296,7 +270,7 @@ class CvodesRun:
         """Stop on Zeno (zeno_events events within zeno_window seconds) or after max_events."""
         recent = self.recent_events
         recent.append(t)
-        if len(recent) == recent.maxlen and recent[-1] - recent[0] <= self.settings.zeno_window:
+        if is_zeno(list(recent), self.settings.zeno_events, self.settings.zeno_window):
             raise Stop("zeno", zeno_message(list(recent), self.events[-1]))
         if len(self.events) >= self.settings.max_events:
             raise Stop("max_events", f"max_events = {self.settings.max_events} reached at t = {t:.12g} s")

@@ -13,6 +13,7 @@ import numpy as np
 
 from cargo_opt.hybrid import jit as _jit
 from cargo_opt.hybrid.buffers import Evaluator
+from cargo_opt.hybrid.time_scaled import cvodes_options, time_scaled_flow
 from cargo_opt.hybrid.system import HybridSystem, Mode
 
 
@@ -193,18 +194,10 @@ class CvodesFunctions:
 
     def _build_integrator(self, mode: Mode, n: int) -> ca.Function:
         system = self.system
-        t, x, p = system.symbols()
-        sigma, t_s, h = ca.SX.sym("sigma"), ca.SX.sym("t_s"), ca.SX.sym("h")
-        scaled_time = t_s + h * sigma
-        pz = ca.vertcat(p, t_s, h)
-        opts = {"abstol": self.atol, "reltol": self.rtol, "max_num_steps": self.max_num_steps,
-                "min_step_size": 1e-14, "linear_multistep_method": self.method,
-                "nonlinear_solver_iteration": "functional" if self.method == "adams" else "newton",
-                "disable_internal_warnings": True, "show_eval_warnings": False}
-        parts = {"ode": h * mode.flow(scaled_time, x, p)}
-        if mode.quadratures is not None and system.quadrature_names:
-            parts["quad"] = h * mode.quadratures(scaled_time, x, p)
-            opts["quad_err_con"] = True  # without it CVODES quadratures can be off by percents
+        rates = mode.quadratures if system.quadrature_names else None
+        sigma, x, pz, parts = time_scaled_flow(mode.flow, rates, system.nx, system.np)
+        opts = cvodes_options(self.rtol, self.atol, self.method, self.max_num_steps, "quad" in parts,
+                              min_step_size=1e-14)  # a flow that blows up fails fast instead of stalling
         # one Function per output: CVODES evaluates the state and the quadrature rates separately
         functions = {key: ca.Function(f"{system.name}_{mode.name}_{key}", [sigma, x, pz], [ca.densify(expr)],
                                       ["t", "x", "p"], [key], {"cse": True}) for key, expr in parts.items()}

@@ -102,7 +102,7 @@ class Simulator:
         ``"max_events"`` after ``max_events`` events and ``"zeno"`` when
         ``zeno_events`` consecutive events fall within ``zeno_window`` [s].
         ``guard_zero_tol`` (in guard units) is how close to zero a guard must
-        be at mode entry to count as *at* zero (see :meth:`CvodesRun._begin`).
+        be at mode entry to count as *at* zero (see :func:`~cargo_opt.hybrid.simulation.rules.entry_rule`).
         """
         system = self.system
         if mode not in system.modes:
