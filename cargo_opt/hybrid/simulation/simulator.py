@@ -6,13 +6,13 @@ import numpy as np
 
 from cargo_opt.hybrid import jit as _jit
 from cargo_opt.hybrid.compiled import CompiledModes, system_identity
+from cargo_opt.hybrid.per_system import PerSystemCache
 from cargo_opt.hybrid.simulation.compiled_loop import run_compiled
 from cargo_opt.hybrid.simulation.cvodes_loop import CvodesRun
 from cargo_opt.hybrid.simulation.functions import CvodesFunctions
 from cargo_opt.hybrid.simulation.grids import FixedGrid, FreeGrid
 from cargo_opt.hybrid.simulation.results import SimulationResult
 from cargo_opt.hybrid.simulation.rules import RunSettings
-from cargo_opt.hybrid.per_system import PerSystemCache
 from cargo_opt.hybrid.system import HybridSystem
 
 
