@@ -10,7 +10,7 @@ from cargo_opt.analysis.model_cache import cargo_model
 from cargo_opt.analysis.protocol import Protocol
 from cargo_opt.models.cargo import CargoParameters
 from cargo_opt.optimisation.co_design import CoDesignOptions, CoDesignProblem, _baselines, co_design, default_bounds
-from cargo_opt.optimisation.min_tcot import MinTcotOptions, orbit_guess
+from cargo_opt.optimisation.min_tcot import MinTcotOptions
 from cargo_opt.optimisation.nlp_layout import ConstraintKind, VariableKind
 
 FREE = MinTcotOptions(max_spectral_radius=None)
@@ -34,7 +34,7 @@ def baselines(model):
 
 
 def _problem(model, baselines, bounds, objective="mean"):
-    return CoDesignProblem(model, [(orbit_guess(b.gait.orbit), b.p) for b in baselines], DESIGN, bounds, objective,
+    return CoDesignProblem(model, [(b.gait.orbit.as_guess(), b.p) for b in baselines], DESIGN, bounds, objective,
                            FREE)
 
 

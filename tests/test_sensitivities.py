@@ -14,7 +14,7 @@ import pytest
 from cargo_opt.analysis.model_cache import cargo_model
 from cargo_opt.analysis.protocol import Protocol
 from cargo_opt.cli import main
-from cargo_opt.optimisation.min_tcot import MinTcotOptions, minimise_tcot, orbit_guess
+from cargo_opt.optimisation.min_tcot import MinTcotOptions, minimise_tcot
 from cargo_opt.optimisation.optimum import starting_gait
 
 OPTIONS = MinTcotOptions(nodes_per_segment=2)
@@ -34,14 +34,14 @@ def model():
 def optimum(model):
     start, tries = starting_gait(model, 100.0, Protocol(), OPTIONS)
     assert start is not None, tries
-    free = minimise_tcot(model, orbit_guess(start.orbit), start.p, OPTIONS)
+    free = minimise_tcot(model, start.orbit.as_guess(), start.p, OPTIONS)
     assert free.success, free.message
     return free
 
 
 @pytest.fixture(scope="module")
 def sensed(model, optimum):
-    result = minimise_tcot(model, orbit_guess(optimum.gait.orbit), optimum.p,
+    result = minimise_tcot(model, optimum.gait.orbit.as_guess(), optimum.p,
                            dataclasses.replace(OPTIONS, sensitivities=PARAMETERS))
     assert result.success, result.message
     return result
@@ -68,7 +68,7 @@ def test_sensitivities_agree_with_central_differences_of_re_solved_optima(model,
         for sign in (1.0, -1.0):
             p = optimum.p.copy()
             p[i] += sign * delta
-            again = minimise_tcot(model, orbit_guess(optimum.gait.orbit), p, OPTIONS, warm=optimum)
+            again = minimise_tcot(model, optimum.gait.orbit.as_guess(), p, OPTIONS, warm=optimum)
             assert again.success, again.message
             assert [a["name"] for a in again.active] == [a["name"] for a in optimum.active]  # same active set
             sides.append(np.array([again.tcot, *again.actuation.values()]))

@@ -55,7 +55,7 @@ from cargo_opt.analysis.protocol import Protocol
 from cargo_opt.hybrid.shooting import OrbitGuess
 from cargo_opt.models.cargo import CargoParameters
 from cargo_opt.optimisation.gait_nlp import GaitBlocks
-from cargo_opt.optimisation.min_tcot import BOUNDARY_KINDS, MinTcotOptions, checked_gait, minimise_tcot, orbit_guess
+from cargo_opt.optimisation.min_tcot import BOUNDARY_KINDS, MinTcotOptions, checked_gait, minimise_tcot
 from cargo_opt.optimisation.nlp_layout import ConstraintKind, NlpLayout, VariableKind
 from cargo_opt.optimisation.nlp_solve import IPOPT_KEYS, OPTIMAL, ipopt_options, solve_layout, status_of, \
     unscaled_measures
@@ -234,7 +234,7 @@ def _baselines(model, payloads, options: MinTcotOptions, protocol: Protocol) -> 
         if start is None:
             found.append(f"{payload:g} kg: no protocol run to start from ({tries[-1]['message'] if tries else ''})")
             continue
-        found.append(minimise_tcot(model, orbit_guess(start.orbit), start.p, options))
+        found.append(minimise_tcot(model, start.orbit.as_guess(), start.p, options))
     return found
 
 
@@ -282,7 +282,7 @@ def co_design(parameters: CargoParameters, options: CoDesignOptions | None = Non
     reduce = np.mean if Objective(options.objective) is Objective.MEAN else np.max
     result.baseline_objective = float(reduce([b.tcot for b in baselines]))
     design = {n: float(getattr(parameters, n)) for n in bounds}
-    starts = [(orbit_guess(b.gait.orbit), b.p) for b in baselines]
+    starts = [(b.gait.orbit.as_guess(), b.p) for b in baselines]
     stages = [_stage(model, starts, design, bounds, options.objective, nlp, baselines)]
     problem, raw, gaits = stages[-1]
     solved = time.perf_counter()

@@ -104,7 +104,7 @@ import casadi as ca
 import numpy as np
 
 from cargo_opt.analysis.gait import Gait, gait_of, solve_gait
-from cargo_opt.hybrid.shooting import OrbitGuess, ShootingResult, orbit_at
+from cargo_opt.hybrid.shooting import OrbitGuess, orbit_at
 from cargo_opt.models.cargo.model import CargoModel
 from cargo_opt.optimisation.gait_nlp import GaitBlocks
 from cargo_opt.optimisation.nlp_layout import ConstraintKind, NlpLayout, VariableKind
@@ -113,7 +113,7 @@ from cargo_opt.optimisation.nlp_solve import (IPOPT_KEYS, OPTIMAL, ipopt_options
 from cargo_opt.optimisation.options import Hessian, MinTcotOptions
 from cargo_opt.optimisation.sensitivities import optimum_sensitivities
 
-__all__ = ["MinTcotOptions", "MinTcotProblem", "MinTcotResult", "minimise_tcot", "orbit_guess", "Hessian",
+__all__ = ["MinTcotOptions", "MinTcotProblem", "MinTcotResult", "minimise_tcot", "Hessian",
            "OPTIMAL", "BOUNDARY_KINDS"]
 
 #: Least relative violation σ* above which phase 1 declares the design constraints infeasible.
@@ -309,11 +309,6 @@ def _infeasible(model: CargoModel, problem: MinTcotProblem, phase1: dict, option
     return result
 
 
-def orbit_guess(orbit: ShootingResult) -> OrbitGuess:
-    """A converged orbit as the guess of a new shooting problem (its sequence, section, segment starts)."""
-    return OrbitGuess(orbit.sequence, orbit.t_section, orbit.nodes[:, 0, :], orbit.durations)
-
-
 def checked_gait(model: CargoModel, gait: GaitBlocks, w: np.ndarray, p: np.ndarray, raw: dict,
                  options: MinTcotOptions) -> tuple[Gait, str]:
     """The NLP point's orbit of ``gait`` at p as a consistent gait: checked there, else re-solved by Newton from it.
@@ -355,7 +350,7 @@ def minimise_tcot(model: CargoModel, guess: OrbitGuess, p0: np.ndarray, options:
             if free.success:
                 free.message += f"; within the stability margin {options.max_spectral_radius:g} unconstrained"
             return free
-        guess, p0 = orbit_guess(free.gait.orbit), free.p
+        guess, p0 = free.gait.orbit.as_guess(), free.p
     started = time.perf_counter()
     problem = MinTcotProblem(model, guess, p0, options)
     built = time.perf_counter()
