@@ -1,5 +1,5 @@
-"""The ``cargo-opt`` command line: ``info``, ``simulate``, ``orbit``, ``min-tcot``, ``solve``, ``validate``, ``list``, ``kinds``,
-``schema``.
+"""The ``cargo-opt`` command line: ``info``, ``simulate``, ``orbit``, ``min-tcot``, ``solve``, ``report``, ``validate``,
+``list``, ``kinds``, ``schema``.
 
 Exit codes (:mod:`cargo_opt.exit_codes`): 0 success; 2 bad input (a
 problem file, a parameter, an option), reported as one line on stderr
@@ -184,6 +184,24 @@ def run_solve(args: argparse.Namespace) -> int:
     return ExitCode.OK
 
 
+def run_report(args: argparse.Namespace) -> int:
+    """Write a result folder's report.html and report.md anew (or FILE.html and FILE.md with --out)."""
+    from cargo_opt.report.page.folder import write_reports
+    from cargo_opt.report.page.html import PageTooLarge
+
+    if not Path(args.directory).is_dir():
+        raise ProblemError(f"{args.directory}: no such folder")
+    try:
+        markdown, html = write_reports(Path(args.directory), Path(args.out) if args.out else None)
+    except PageTooLarge as err:
+        print(f"cargo-opt: report: {err}; report.md is written", file=sys.stderr)
+        return ExitCode.SOLVE_FAILED
+    except OSError as err:
+        raise ProblemError(f"cannot write the report: {err.strerror or err}: {err.filename}") from None
+    print(f"wrote {_shown(html)} and {_shown(markdown)}")
+    return ExitCode.OK
+
+
 def run_validate(args: argparse.Namespace) -> int:
     status = ExitCode.OK
     for file in args.files:
@@ -334,7 +352,7 @@ def build_parser() -> argparse.ArgumentParser:
     solve_cmd = commands.add_parser(
         "solve", formatter_class=_FORMATTER, help="solve a problem file and write its results",
         description="Validate and solve a YAML problem file, print a short summary and write the results "
-                    "(tables, figures, result.json with provenance, report.md) into one folder. A sweep "
+                    "(tables, figures, result.json with provenance, report.md and report.html) into one folder. A sweep "
                     "(running_map) logs every finished run in the folder as it goes; if it is stopped "
                     "(Ctrl-C, a kill), --resume continues it, computing only the missing runs. Without "
                     "--resume an existing log is never overwritten: the solve stops and says so. Exit code 3: the "
@@ -342,7 +360,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "report.md lists the checks); 2: the file is invalid; 130: Ctrl-C.",
         epilog="examples:\n  cargo-opt solve problems/natural_frequency.yaml\n"
                "  -> results/natural_frequency/{table.csv, result.json, natural_frequency.png, "
-               "natural_frequency.svg, report.md}\n"
+               "natural_frequency.svg, report.md, report.html}\n"
                "  cargo-opt solve problems/fig5_7_running_map_100kg.yaml --workers 2\n"
                "  cargo-opt solve problems/fig5_7_running_map_100kg.yaml --resume\n"
                "  cargo-opt solve problems/fig5_7_running_map_100kg.yaml --executor dask --address tcp://host:8786\n"
@@ -363,6 +381,19 @@ def build_parser() -> argparse.ArgumentParser:
                            help="sweeps: dask scheduler address, e.g. tcp://10.0.0.5:8786 (implies --executor dask; "
                                 "without it dask starts a LocalCluster)")
     solve_cmd.set_defaults(handler=run_solve)
+
+    report_cmd = commands.add_parser(
+        "report", formatter_class=_FORMATTER, help="write a result folder's report as one self-contained HTML page",
+        description="Build the page of a result folder written by `cargo-opt solve` (from its result.json and "
+                    "figures): a pass/fail line per check, the figures, the tables, provenance and the raw data, as "
+                    "report.html (one file: figures, style and result.json inside, no network; opens offline and "
+                    "can be mailed) and its Markdown twin report.md. `solve` writes both already; this rebuilds them.",
+        epilog="examples:\n  cargo-opt report results/payload_sweep\n"
+               "  cargo-opt report results/payload_sweep --out sweep.html   # also writes sweep.md")
+    report_cmd.add_argument("directory", metavar="DIR", help="a result folder (with result.json)")
+    report_cmd.add_argument("--out", metavar="FILE.html",
+                            help="write the page here (and its Markdown twin as FILE.md) instead of into DIR")
+    report_cmd.set_defaults(handler=run_report)
 
     validate = commands.add_parser(
         "validate", formatter_class=_FORMATTER, help="check problem files without solving them",

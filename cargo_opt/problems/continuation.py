@@ -50,17 +50,16 @@ from cargo_opt.models.cargo.model import DESIGN_PARAMETERS, CargoModel
 from cargo_opt.problems.common import AMPLITUDE, FREQUENCY, parameter_number
 from cargo_opt.problems.loader import Problem
 from cargo_opt.problems.orbit import GAIT_KEYS, find_problem_gait, gait_title, orbit_checks, shooting_options
-from cargo_opt.problems.provenance import provenance, provenance_lines
+from cargo_opt.problems.provenance import provenance
 from cargo_opt.problems.registry import ProblemKind, Solved, register
 from cargo_opt.problems.schema import Cursor, Key, Number, Record, Spec, Text
 from cargo_opt.problems.source import read_document
 from cargo_opt.report.arrays import write_npz
 from cargo_opt.report.bifurcation import plot_bifurcation, plot_branch_moduli, plot_branch_plane
-from cargo_opt.report.branch_summary import (BranchRun, branch_arrays, branch_markdown, branch_text,
-                                             direction_record, write_branch_csv)
+from cargo_opt.report.branch_summary import BranchRun, branch_arrays, branch_text, direction_record, write_branch_csv
 from cargo_opt.report.jsonfile import write_json
-from cargo_opt.report.markdown import Check, embedded_figures, write_report
-from cargo_opt.report.orbit_summary import gait_markdown, gait_record, gait_text
+from cargo_opt.report.markdown import Check
+from cargo_opt.report.orbit_summary import gait_record, gait_text
 
 #: The parameters a gait can be continued in, each with its accepted values (unit and range).
 PARAMETER_SPECS = {**{name: {"amplitude": AMPLITUDE, "frequency": FREQUENCY}[name]
@@ -255,10 +254,6 @@ def solve(problem: Problem, directory: Path) -> Solved:
         "start_gait": gait_record(gait, model.parameter_names),
         "directions": [direction_record(run, unit) for run in runs],
         "checks": [c.as_dict() for c in checks], "provenance": record}))
-    body = ["## The starting gait", *gait_markdown(gait, model.parameters.as_dict())[:3],
-            *(branch_markdown(runs, unit) if runs else [])]
-    files.append(write_report(directory, f"Continuation in {data['parameter']} ({problem.file.name})",
-                              problem.description, body, embedded_figures(files), checks, provenance_lines(record)))
     summary = gait_text(gait, data["amplitude"], data["frequency"]).splitlines()[0]
     if runs:
         summary += "\n" + branch_text(runs, unit)

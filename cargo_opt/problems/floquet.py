@@ -39,15 +39,14 @@ from cargo_opt.hybrid.floquet import (FiniteDifferenceMap, SectionMultipliers, m
 from cargo_opt.models.cargo.model import CargoModel
 from cargo_opt.problems.loader import Problem
 from cargo_opt.problems.orbit import GAIT_KEYS, find_problem_gait, gait_title, orbit_checks, write_orbit_files
-from cargo_opt.problems.provenance import provenance, provenance_lines
+from cargo_opt.problems.provenance import provenance
 from cargo_opt.problems.registry import ProblemKind, Solved, register
 from cargo_opt.problems.schema import Cursor, Key, ListOf, Number, Record, Spec, shape
 from cargo_opt.report.arrays import write_npz
 from cargo_opt.report.jsonfile import write_json
-from cargo_opt.report.markdown import Check, embedded_figures, write_report
+from cargo_opt.report.markdown import Check
 from cargo_opt.report.orbit_figures import MultiplierSet, plot_convergence, plot_multipliers
-from cargo_opt.report.orbit_summary import complex_record, gait_markdown, gait_record, gait_text, multiplier_kinds
-from cargo_opt.report.tables import markdown_table
+from cargo_opt.report.orbit_summary import complex_record, gait_record, gait_text, multiplier_kinds
 
 
 class Flag(Spec):
@@ -197,20 +196,6 @@ def floquet_arrays(gait: Gait, fd: FiniteDifferenceMap | None, moved: list[Secti
     return arrays
 
 
-def _check_rows(records: dict[str, Any]) -> list[str]:
-    """Report paragraphs on the checks' settings and what was not run."""
-    lines = []
-    if "sections" in records and records["sections"]["results"]:
-        rows = [[f"{r['offset']:g}", f"{r['t_section']:.6g}", r["status"], f"{r['distance']:.2e}"]
-                for r in records["sections"]["results"]]
-        lines.append("Multipliers with the section moved:\n\n"
-                     + markdown_table(["offset [periods]", "t_section [s]", "status",
-                                       "largest change of a multiplier"], rows))
-    for name, why in records.get("skipped", {}).items():
-        lines.append(f"The {name.replace('_', ' ')} check was not run: {why}.")
-    return lines
-
-
 def solve(problem: Problem, directory: Path) -> Solved:
     """Find the gait, run the enabled checks and write every output into ``directory``."""
     model, gait, elapsed = find_problem_gait(problem)
@@ -256,9 +241,6 @@ def solve(problem: Problem, directory: Path) -> Solved:
     files.append(write_json(directory / "result.json", {
         "kind": problem.kind.name, **gait_record(gait, model.parameter_names), "floquet": floquet_record,
         "checks": [c.as_dict() for c in checks], "provenance": record}))
-    body = gait_markdown(gait, model.parameters.as_dict()) + _check_rows(records)
-    files.append(write_report(directory, f"Floquet analysis ({problem.file.name})", problem.description, body,
-                              embedded_figures(files), checks, provenance_lines(record)))
     summary = gait_text(gait, data["amplitude"], data["frequency"]) + "\n" + "\n".join(
         f"  {'pass' if c.passed else 'FAIL'}: {c.name} ({c.detail})" for c in checks)
     return Solved(summary=summary, files=tuple(files),

@@ -127,5 +127,25 @@ def solve(problem: Problem, out: str | Path | None = None, resume: bool = False)
     except OSError as err:
         raise ProblemError(f"cannot create the output folder {directory}: {err.strerror or err}") from None
     if problem.kind.resumable:
-        return directory, problem.kind.solve(problem, directory, resume=resume)
-    return directory, problem.kind.solve(problem, directory)
+        solved = problem.kind.solve(problem, directory, resume=resume)
+    else:
+        solved = problem.kind.solve(problem, directory)
+    return directory, _with_reports(directory, solved)
+
+
+def _with_reports(directory: Path, solved: Solved) -> Solved:
+    """``solved`` with the folder's report.md and report.html written (kinds that write a result.json).
+
+    A page over the size cap is a failed solve: report.md is still written.
+    """
+    from cargo_opt.report.page.folder import RESULT, write_reports
+    from cargo_opt.report.page.html import PageTooLarge
+
+    if not (directory / RESULT).is_file():
+        return solved
+    try:
+        reports = write_reports(directory)
+    except PageTooLarge as err:
+        return dataclasses.replace(solved, files=(*solved.files, directory / "report.md"),
+                                   failure=solved.failure or f"report.html not written: {err}")
+    return dataclasses.replace(solved, files=(*solved.files, *reports))

@@ -30,12 +30,12 @@ from cargo_opt.optimisation.optimum import optimise_payload
 from cargo_opt.optimisation.payload_sweep import PAYLOADS as DEFAULT_PAYLOADS, payload_sweep
 from cargo_opt.problems.common import PAYLOAD_MASS, PAYLOADS, PROTOCOL, refuse_earlier_log
 from cargo_opt.problems.loader import Problem
-from cargo_opt.problems.provenance import provenance, provenance_lines
+from cargo_opt.problems.provenance import provenance
 from cargo_opt.problems.registry import ProblemKind, Solved, register
 from cargo_opt.problems.schema import Key, Number, Record, Text
 from cargo_opt.report.jsonfile import write_json
-from cargo_opt.report.markdown import Check, embedded_figures, write_report
-from cargo_opt.report.min_tcot import markdown, plot_payload_sweep, summary_text, write_table_csv
+from cargo_opt.report.markdown import Check
+from cargo_opt.report.min_tcot import plot_payload_sweep, summary_text, write_table_csv
 
 LOG_NAME = "sweep.jsonl"
 _DEFAULTS = MinTcotOptions()
@@ -97,7 +97,7 @@ def _checks(records: list[dict], verification_is_a_check: bool) -> list[Check]:
 
 
 def solve_one(problem: Problem, directory: Path) -> Solved:
-    """The optimum at one payload: result.json, table.csv, report.md."""
+    """The optimum at one payload: result.json and table.csv (the solve adds the reports)."""
     data = problem.data
     started = time.perf_counter()
     model = cargo_model(problem.parameters.as_dict(), _actuation(data))
@@ -110,14 +110,12 @@ def solve_one(problem: Problem, directory: Path) -> Solved:
     files.append(write_json(directory / "result.json", {"kind": problem.kind.name, "optimum": record,
                                                         "checks": [c.as_dict() for c in checks],
                                                         "provenance": prov}))
-    files.append(write_report(directory, f"Minimum-TCOT gait ({problem.file.name})", problem.description,
-                              [markdown([record]), record["message"]], (), checks, provenance_lines(prov)))
     return Solved(summary=summary_text([record]) + f"\n  {record['message']}", files=tuple(files),
                   checks=tuple(checks))
 
 
 def solve_sweep(problem: Problem, directory: Path, resume: bool = False) -> Solved:
-    """The optimum at every payload (resumable): log, table, figure, result.json, report.md."""
+    """The optimum at every payload (resumable): log, table, figure, result.json (the solve adds the reports)."""
     data = problem.data
     log = directory / LOG_NAME
     refuse_earlier_log(log, resume, "payloads")
@@ -139,10 +137,6 @@ def solve_sweep(problem: Problem, directory: Path, resume: bool = False) -> Solv
         "checks": [c.as_dict() for c in checks], "provenance": prov}))
     conclusion = ("largest payload with a verified, stable minimum-TCOT gait: "
                   + (f"{largest:g} kg" if largest is not None else "none"))
-    body = [f"Minimum-TCOT gaits by optimisation at {len(payloads)} payloads ({sweep.computed} solved, "
-            f"{sweep.reused} reused from the log).", markdown(records), conclusion]
-    files.append(write_report(directory, f"Minimum-TCOT gaits against payload ({problem.file.name})",
-                              problem.description, body, embedded_figures(figures), checks, provenance_lines(prov)))
     return Solved(summary=summary_text(records) + f"\n  {conclusion}", files=tuple(files), checks=tuple(checks))
 
 

@@ -14,12 +14,12 @@ from pathlib import Path
 from cargo_opt.analysis.natural_frequency import COLUMNS, payload_sweep
 from cargo_opt.problems.common import PAYLOADS
 from cargo_opt.problems.loader import Problem
-from cargo_opt.problems.provenance import provenance, provenance_lines
+from cargo_opt.problems.provenance import provenance
 from cargo_opt.problems.registry import ProblemKind, Solved, register
 from cargo_opt.problems.schema import Key
 from cargo_opt.report.jsonfile import write_json
-from cargo_opt.report.markdown import Check, embedded_figures, write_report
-from cargo_opt.report.natural_frequency import plot_natural_frequency, report_body, summary_table, write_table_csv
+from cargo_opt.report.markdown import Check
+from cargo_opt.report.natural_frequency import plot_natural_frequency, summary_table, write_table_csv
 
 #: The passive swing is a small-amplitude oscillation: it should run at the linearised hip frequency.
 SWING_AGREEMENT = 0.02
@@ -46,9 +46,6 @@ def solve(problem: Problem, directory: Path) -> Solved:
         "checks": [c.as_dict() for c in checks],
         "provenance": record,
     }))
-    files.append(write_report(directory, f"Natural frequency against payload ({problem.file.name})",
-                              problem.description, report_body(analyses), embedded_figures(figures), checks,
-                              provenance_lines(record)))
     return Solved(summary=summary_table(analyses), files=tuple(files), checks=tuple(checks))
 
 

@@ -42,14 +42,14 @@ from cargo_opt.hybrid.shooting import SOLVERS, ShootingOptions
 from cargo_opt.models.cargo.model import CargoModel
 from cargo_opt.problems.common import AMPLITUDE, FREQUENCY, PAYLOAD_MASS, PROTOCOL
 from cargo_opt.problems.loader import Problem
-from cargo_opt.problems.provenance import provenance, provenance_lines
+from cargo_opt.problems.provenance import provenance
 from cargo_opt.problems.registry import ProblemKind, Solved, register
 from cargo_opt.problems.schema import Cursor, Key, Number, Record, Spec, Text, shape
 from cargo_opt.report.jsonfile import write_json
-from cargo_opt.report.markdown import Check, embedded_figures, write_report
+from cargo_opt.report.markdown import Check
 from cargo_opt.report.orbit_figures import MultiplierSet, plot_multipliers, plot_orbit
 from cargo_opt.report.orbit_series import orbit_series, write_orbit_csv, write_orbit_npz
-from cargo_opt.report.orbit_summary import gait_markdown, gait_record, gait_text
+from cargo_opt.report.orbit_summary import gait_record, gait_text
 
 _DEFAULTS = ShootingOptions()
 _POSITIVE = Number(low=0.0, low_open=True)
@@ -173,7 +173,7 @@ def write_orbit_files(model: CargoModel, gait: Gait, directory: Path, formats, t
 
 
 def solve(problem: Problem, directory: Path) -> Solved:
-    """Find the gait and write its orbit, multipliers, checks and report into ``directory``."""
+    """Find the gait and write its orbit, multipliers and checks into ``directory`` (the solve adds the reports)."""
     model, gait, elapsed = find_problem_gait(problem)
     written = time.perf_counter()
     title, formats = gait_title(problem, gait), problem.data["outputs"]["formats"]
@@ -186,9 +186,6 @@ def solve(problem: Problem, directory: Path) -> Solved:
     files.append(write_json(directory / "result.json", {
         "kind": problem.kind.name, **gait_record(gait, model.parameter_names),
         "checks": [c.as_dict() for c in checks], "provenance": record}))
-    files.append(write_report(directory, f"Periodic orbit ({problem.file.name})", problem.description,
-                              gait_markdown(gait, model.parameters.as_dict()), embedded_figures(files), checks,
-                              provenance_lines(record)))
     return Solved(summary=gait_text(gait, problem.data["amplitude"], problem.data["frequency"]), files=tuple(files),
                   checks=tuple(checks),
                   failure="" if gait.success else f"no periodic orbit: {gait.status}: {gait.message}")

@@ -47,16 +47,3 @@ def provenance(problem: Problem, timings: dict[str, float]) -> dict[str, Any]:
         "timings_s": timings,
     }
 
-
-def provenance_lines(record: dict[str, Any]) -> list[str]:
-    """A few human-readable lines of a :func:`provenance` record, for reports."""
-    v = record["versions"]
-    overrides = record["problem"]["data"]["model"]["parameters"]
-    changed = ", ".join(f"{k} = {value}" for k, value in overrides.items()) or "none (Table I defaults)"
-    total = sum(record["timings_s"].values())
-    form = ", quick form" if record["problem"]["quick_form"] else ""
-    return [f"problem file: `{record['problem']['file']}` (kind `{record['problem']['kind']}`{form})",
-            f"parameter overrides: {changed}",
-            f"cargo_opt {v['cargo_opt']} ({v['source_revision'] or 'no git revision'}), casadi {v['casadi']}, "
-            f"numpy {v['numpy']}, Python {v['python']}",
-            f"created {record['created']}, computed in {total:.2f} s"]

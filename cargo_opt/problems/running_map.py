@@ -28,14 +28,14 @@ from cargo_opt.analysis.running_map import (CENTRES, PAPER_AMPLITUDES, PAPER_FRE
 from cargo_opt.problems.common import (AMPLITUDE, EXECUTION, FREQUENCY, MAX_RANGE_LENGTH, PAYLOAD_MASS, PROTOCOL,
                                        executor_of, number_range, refuse_earlier_log)
 from cargo_opt.problems.loader import Problem
-from cargo_opt.problems.provenance import provenance, provenance_lines
+from cargo_opt.problems.provenance import provenance
 from cargo_opt.problems.registry import ProblemKind, Solved, register
 from cargo_opt.problems.schema import Cursor, Key, ListOf, Number, OneOf, Record, Spec, Text
 from cargo_opt.report.jsonfile import write_json
 from cargo_opt.report.maps import plot_running_map
 from cargo_opt.report.run_summary import units_of
-from cargo_opt.report.markdown import Check, embedded_figures, write_report
-from cargo_opt.report.running_map import report_body, summary_text, write_map_csv, write_map_npz
+from cargo_opt.report.markdown import Check
+from cargo_opt.report.running_map import summary_text, write_map_csv, write_map_npz
 
 #: The resumable log in the output folder.
 LOG_NAME = "map.jsonl"
@@ -138,8 +138,6 @@ def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
         "checks": [c.as_dict() for c in checks],
         "provenance": record,
     }))
-    files.append(write_report(directory, f"Running map ({problem.file.name})", problem.description,
-                              report_body(result), embedded_figures(figures), checks, provenance_lines(record)))
     return Solved(summary=summary_text(result), files=tuple(files), checks=tuple(checks))
 
 

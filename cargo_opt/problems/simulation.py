@@ -20,12 +20,12 @@ from cargo_opt.analysis.model_cache import cargo_model
 from cargo_opt.analysis.protocol import Protocol, run
 from cargo_opt.problems.common import AMPLITUDE, FREQUENCY, PAYLOAD_MASS, PROTOCOL
 from cargo_opt.problems.loader import Problem
-from cargo_opt.problems.provenance import provenance, provenance_lines
+from cargo_opt.problems.provenance import provenance
 from cargo_opt.problems.registry import ProblemKind, Solved, register
 from cargo_opt.problems.schema import Key, Number, Record
 from cargo_opt.report.animation import animate_run
 from cargo_opt.report.jsonfile import write_json
-from cargo_opt.report.markdown import Check, embedded_figures, write_report
+from cargo_opt.report.markdown import Check
 from cargo_opt.report.run_figures import plot_run
 from cargo_opt.report.run_summary import run_text, units_of, write_cycles_csv, write_steps_csv
 
@@ -63,13 +63,6 @@ def solve(problem: Problem, directory: Path) -> Solved:
         "checks": [c.as_dict() for c in checks],
         "provenance": record,
     }))
-    body = [f"The paper's running protocol at {data['payload']:g} kg, A = {data['amplitude']:g} N m, "
-            f"f = {data['frequency']:g} Hz: {result.classification.replace('_', ' ')} ({result.reason}).",
-            "```\n" + run_text(result, protocol) + "\n```",
-            "Per-step metrics: [steps.csv](steps.csv); per-cycle metrics: [cycles.csv](cycles.csv)."
-            + (" Animation: [run.gif](run.gif)." if animation["cycles"] > 0 else "")]
-    files.append(write_report(directory, f"Simulation ({problem.file.name})", problem.description, body,
-                              embedded_figures(files), checks, provenance_lines(record)))
     return Solved(summary="  " + run_text(result, protocol), files=tuple(files), checks=tuple(checks))
 
 

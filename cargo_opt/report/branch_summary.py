@@ -20,7 +20,8 @@ import numpy as np
 
 from cargo_opt.hybrid.continuation import Branch, BranchEvent, BranchPoint, describe_sequence_change
 from cargo_opt.report.orbit_summary import METRIC_UNITS, multiplier_kinds, multiplier_records
-from cargo_opt.report.tables import markdown_table, text_table, write_csv
+from cargo_opt.report.page.model import Table, number, pointer, text
+from cargo_opt.report.tables import text_table, write_csv
 
 #: How a multiplier leaves (or enters) the unit circle, in the words of the events table.
 CROSSING_WORDS = {"+1": "through +1 (a saddle-node)", "-1": "through −1 (a period doubling)",
@@ -181,72 +182,70 @@ def branch_arrays(runs: Sequence[BranchRun]) -> dict[str, np.ndarray]:
 
 @dataclass(frozen=True)
 class Piece:
-    """Consecutive points of one direction with one mode sequence and one stability verdict."""
+    """Consecutive points of one direction with one mode sequence and one stability verdict (indices into
+    the direction's points)."""
 
-    first: float
-    last: float
+    first: int
+    last: int
     sequence: str
     stable: bool
-    points: int
 
 
-def pieces(run: BranchRun) -> list[Piece]:
-    """The direction's points grouped into maximal runs of equal mode sequence and stability."""
-    groups: list[list[BranchPoint]] = []
-    for point in run.points:
-        key = (sequence_label(point), point.stability.stable)
-        if groups and (sequence_label(groups[-1][-1]), groups[-1][-1].stability.stable) == key:
-            groups[-1].append(point)
+def pieces(direction: dict[str, Any]) -> list[Piece]:
+    """The points of a :func:`direction_record` grouped into maximal runs of equal mode sequence and stability."""
+    found: list[Piece] = []
+    for i, point in enumerate(direction["points"]):
+        sequence, stable = " → ".join(point["sequence"]["modes"]), bool(point["stable"])
+        if found and (found[-1].sequence, found[-1].stable) == (sequence, stable):
+            found[-1] = Piece(found[-1].first, i, sequence, stable)
         else:
-            groups.append([point])
-    return [Piece(g[0].parameter, g[-1].parameter, sequence_label(g[0]), bool(g[0].stability.stable), len(g))
-            for g in groups]
+            found.append(Piece(i, i, sequence, stable))
+    return found
 
 
-def _direction_line(run: BranchRun, unit: str) -> str:
-    branch = run.branch
-    reached = branch.points[-1].parameter
-    how = "reached it" if branch.status == REACHED else f"ended early ({branch.status}) at {quantity(reached, unit)}"
-    return (f"towards {quantity(run.target, unit)}: {len(branch.points)} points, {how}: {branch.message}")
+def direction_line(direction: dict[str, Any], unit: str) -> str:
+    """``towards 95 kg: 12 points, reached it: ...`` of a :func:`direction_record`."""
+    points = direction["points"]
+    how = ("reached it" if direction["status"] == REACHED else
+           f"ended early ({direction['status']}) at {quantity(points[-1]['parameter'], unit)}")
+    return f"towards {quantity(direction['to'], unit)}: {len(points)} points, {how}: {direction['message']}"
 
 
-def event_rows(runs: Sequence[BranchRun], unit: str) -> list[list[str]]:
-    """Rows of the events table: direction, where, kind, what happens, the continuation's detail."""
-    return [[quantity(run.target, unit), f"{event.parameter:.6g}", event.kind.replace("_", " "),
-             event_summary(run.branch, event, anchor, unit), event.detail]
-            for run in runs for event, anchor in zip(run.branch.events, event_anchors(run.branch))]
+def _with_unit(header: str, unit: str) -> str:
+    return f"{header} [{unit}]" if unit else header
 
 
-def piece_rows(runs: Sequence[BranchRun], unit: str) -> list[list[str]]:
-    return [[quantity(run.target, unit), f"{piece.first:.6g} → {piece.last:.6g}", str(piece.points),
-             "stable" if piece.stable else "unstable", piece.sequence]
-            for run in runs for piece in pieces(run)]
+def event_table(result: dict[str, Any]) -> Table:
+    """What happens where, from a continuation's result.json: direction, place, kind, the phrase, the detail."""
+    unit, rows = result["unit"], []
+    for d, direction in enumerate(result["directions"]):
+        for e, event in enumerate(direction["events"]):
+            rows.append([number(result, pointer("directions", d, "to"), "{:.6g}"),
+                         number(result, pointer("directions", d, "events", e, "parameter"), "{:.6g}"),
+                         text(event["kind"].replace("_", " ")), text(event["what"]), text(event["detail"])])
+    return Table([_with_unit("towards", unit), _with_unit("at", unit), "event", "what happens", "detail"], rows)
 
 
-EVENT_HEADERS = ["towards", "at", "event", "what happens", "detail"]
-PIECE_HEADERS = ["towards", "range", "points", "stability", "mode sequence"]
-
-
-def branch_markdown(runs: Sequence[BranchRun], unit: str) -> list[str]:
-    """Report paragraphs: each direction's outcome (information, not a check), the events, the pieces."""
-    parameter = runs[0].branch.parameter
-    parts = ["Directions (a branch that ends before its target is a result, not a failure):\n\n"
-             + "\n".join(f"- {_direction_line(run, unit)}" for run in runs)]
-    rows = event_rows(runs, unit)
-    parts.append("## What happens along the branch\n\n" + (
-        markdown_table(EVENT_HEADERS, rows) if rows else
-        "Nothing: no stability change, fold, mode-sequence change or end between the points."))
-    parts.append(f"## Pieces of the branch ({parameter} [{unit}])\n\n" + markdown_table(PIECE_HEADERS,
-                                                                                      piece_rows(runs, unit)))
-    return parts
+def piece_table(result: dict[str, Any]) -> Table:
+    """The pieces of every direction of a continuation's result.json: where each starts and ends, its verdict."""
+    unit, rows = result["unit"], []
+    for d, direction in enumerate(result["directions"]):
+        for piece in pieces(direction):
+            rows.append([number(result, pointer("directions", d, "to"), "{:.6g}"),
+                         number(result, pointer("directions", d, "points", piece.first, "parameter"), "{:.6g}"),
+                         number(result, pointer("directions", d, "points", piece.last, "parameter"), "{:.6g}"),
+                         text("stable" if piece.stable else "unstable"), text(piece.sequence)])
+    return Table([_with_unit("towards", unit), _with_unit("from", unit), _with_unit("to", unit), "stability",
+                  "mode sequence"], rows)
 
 
 def branch_text(runs: Sequence[BranchRun], unit: str, indent: str = "  ") -> str:
     """The directions, the events (what happens where) and the pieces, for the terminal."""
-    lines = [f"{indent}{_direction_line(run, unit)}" for run in runs]
-    rows = [row[:4] for row in event_rows(runs, unit)]
-    if rows:
-        lines.append(text_table(EVENT_HEADERS[:4], rows, indent))
-    lines.append(text_table(PIECE_HEADERS, piece_rows(runs, unit), indent))
+    result = {"unit": unit, "directions": [direction_record(run, unit) for run in runs]}
+    lines = [f"{indent}{direction_line(d, unit)}" for d in result["directions"]]
+    events = event_table(result)
+    if events.rows:
+        lines.append(text_table(events.headers[:4], [row[:4] for row in events.plain_rows()], indent))
+    spans = piece_table(result)
+    lines.append(text_table(spans.headers, spans.plain_rows(), indent))
     return "\n".join(lines)
-

@@ -9,6 +9,7 @@ problem reproduces the files byte for byte.
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 from typing import Iterable
 
@@ -36,3 +37,11 @@ def save_figure(figure: Figure, stem: Path, formats: Iterable[str], dpi: int = 1
             figure.savefig(path, format=fmt, dpi=dpi, metadata=_NO_DATE.get(fmt))
             paths.append(path)
     return tuple(paths)
+
+
+def figure_svg(figure: Figure) -> str:
+    """``figure`` as SVG text (for figures a page draws itself), reproducible like :func:`save_figure`'s."""
+    stream = io.StringIO()
+    with matplotlib.rc_context({"svg.hashsalt": "cargo_opt"}):
+        figure.savefig(stream, format="svg", metadata=_NO_DATE["svg"])
+    return stream.getvalue()

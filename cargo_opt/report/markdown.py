@@ -1,18 +1,22 @@
-"""The ``report.md`` every solve writes: what was solved, whether its checks passed, tables, figures, provenance.
+"""The checks of a result, and ``report.md``: the Markdown twin of a result's page.
 
-One writer for every problem kind, so that all reports read alike: the
-title and the problem's description, then a verdict line on the solve's own
-checks (a check is a pass/fail statement the kind makes about its result:
-a sweep without failed points, an orbit whose residual met its bound, an
-optimum the simulator confirmed), then the kind's body (paragraphs and
-Markdown tables), the figures, and the provenance.
+A check is a pass/fail statement a kind makes about its result (a sweep
+without failed points, an orbit whose residual met its bound, an optimum
+the simulator confirmed). Every report, Markdown or HTML, reads alike: the
+title and the problem's description, a verdict line on the checks and a
+line per check, the figures, then the kind's sections (paragraphs, lists,
+tables), the provenance and the problem file. The page itself is built by
+:mod:`cargo_opt.report.page` from the result folder; this module writes it
+as Markdown.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Sequence
+from typing import Mapping, Sequence
+
+from cargo_opt.report.page.model import Block, Code, Items, Page, Table
+from cargo_opt.report.tables import markdown_table
 
 
 @dataclass(frozen=True)
@@ -26,6 +30,10 @@ class Check:
     def as_dict(self) -> dict:
         return {"name": self.name, "passed": bool(self.passed), "detail": self.detail}
 
+    def line(self) -> str:
+        """``pass: NAME (DETAIL)`` or ``FAIL: ...``."""
+        return f"{'pass' if self.passed else 'FAIL'}: {self.name}" + (f" ({self.detail})" if self.detail else "")
+
 
 def verdict(checks: Sequence[Check]) -> str:
     """One line: every check passed, which failed, or that none apply."""
@@ -37,21 +45,31 @@ def verdict(checks: Sequence[Check]) -> str:
     return f"**{len(failed)} of {len(checks)} checks FAILED:** {', '.join(failed)}."
 
 
-def embedded_figures(files: Sequence[Path]) -> list[str]:
-    """File names to embed in the report: the PNG figures, or the SVG ones when no PNG was written."""
-    return [f.name for f in files if f.suffix == ".png"] or [f.name for f in files if f.suffix == ".svg"]
+def block_markdown(block: Block) -> str:
+    """One block of a section as Markdown."""
+    if isinstance(block, Table):
+        table = markdown_table(list(block.headers), block.plain_rows())
+        return f"{block.caption}\n\n{table}" if block.caption else table
+    if isinstance(block, Items):
+        return "\n".join(f"- {line}" for line in block.lines)
+    if isinstance(block, Code):
+        return f"```{block.language}\n{block.text.rstrip()}\n```"
+    return block
 
 
-def write_report(directory: Path, title: str, description: str | None, body: Sequence[str],
-                 figures: Sequence[str] = (), checks: Sequence[Check] = (),
-                 provenance_lines: Sequence[str] = ()) -> Path:
-    """Write ``directory/report.md`` and return its path (empty body parts are left out)."""
-    marks = "\n".join(f"- {'pass' if c.passed else 'FAIL'}: {c.name}" + (f" ({c.detail})" if c.detail else "")
-                      for c in checks)
-    parts = [f"# {title}", description or "", verdict(checks), marks, *body,
-             *(f"![{name}]({name})" for name in figures)]
-    if provenance_lines:
-        parts.append("## Provenance\n\n" + "\n".join(f"- {line}" for line in provenance_lines))
-    path = Path(directory) / "report.md"
-    path.write_text("\n\n".join(part for part in parts if part) + "\n", encoding="utf-8")
-    return path
+def page_markdown(page: Page, figure_files: Mapping[str, str]) -> str:
+    """The page as Markdown; ``figure_files`` maps a figure's stem to the file it links (figures without one
+    are left out)."""
+    parts = [f"# {page.title}", page.description, verdict(page.checks),
+             "\n".join(f"- {check.line()}" for check in page.checks)]
+    parts += [f"![{figure_files[f.stem]}]({figure_files[f.stem]})" for f in page.figures if f.stem in figure_files]
+    for section in page.sections:
+        if section.title:
+            parts.append(f"## {section.title}")
+        parts += [block_markdown(block) for block in section.blocks]
+    if page.provenance:
+        parts.append("## Provenance\n\n" + "\n".join(f"- {line}" for line in page.provenance))
+    if page.inputs:
+        parts.append("The problem as solved:\n\n" + block_markdown(Code(page.inputs, "yaml")))
+    return "\n\n".join(part for part in parts if part) + "\n"
+

@@ -8,12 +8,12 @@ never read as if it held.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Sequence
 
 from cargo_opt.report.figures import new_figure, save_figure
-from cargo_opt.report.tables import markdown_table, text_table, write_csv
+from cargo_opt.report.page.model import Table, number, pointer, resolve, text
+from cargo_opt.report.tables import text_table, write_csv
 
 #: Table columns: (record key, header, unit, format).
 COLUMNS = (
@@ -33,13 +33,6 @@ CSV_EXTRA = ("status", "verified", "stable", "within_margin", "mean_abs_current"
              "max_hip_deflection", "duty_factor", "min_hop_height", "tcot_gap", "at_sequence_boundary")
 
 
-def _cell(record: dict, key: str, fmt: str) -> str:
-    value = record.get(key)
-    if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
-        return "-"
-    return fmt.format(value * 1e3 if key == "hop_height" else value)
-
-
 def _verdict(record: dict) -> str:
     if record.get("verified"):
         return "verified" + ("" if record.get("within_margin") else " (outside the stability margin)")
@@ -55,21 +48,21 @@ def _active(record: dict) -> str:
     return ", ".join(dict.fromkeys(names)) or "-"
 
 
-def table_rows(records: Sequence[dict]) -> tuple[list[str], list[list[str]]]:
-    """Headers (with units) and formatted rows, with the verdict and the active constraints."""
+def optimum_table(data: dict, at: Sequence[str]) -> Table:
+    """One row per optimum at the JSON Pointers ``at`` of ``data`` (result.json): the columns, the verdict
+    and the active constraints."""
     headers = [f"{header} [{unit}]" if unit != "-" else header for _, header, unit, _ in COLUMNS]
-    rows = [[_cell(r, key, fmt) for key, _, _, fmt in COLUMNS] + [_verdict(r), _active(r)] for r in records]
-    return headers + ["simulator", "active constraints"], rows
+    rows = []
+    for base in at:
+        record = resolve(data, base)
+        rows.append([number(data, f"{base}/{key}", fmt, 1e3 if key == "hop_height" else 1.0)
+                     for key, _, _, fmt in COLUMNS] + [text(_verdict(record)), text(_active(record))])
+    return Table(headers + ["simulator", "active constraints"], rows)
 
 
 def summary_text(records: Sequence[dict], indent: str = "  ") -> str:
-    headers, rows = table_rows(records)
-    return text_table(headers, rows, indent)
-
-
-def markdown(records: Sequence[dict]) -> str:
-    headers, rows = table_rows(records)
-    return markdown_table(headers, rows)
+    table = optimum_table({"rows": list(records)}, [pointer("rows", i) for i in range(len(records))])
+    return text_table(table.headers, table.plain_rows(), indent)
 
 
 def write_table_csv(records: Sequence[dict], path: Path) -> Path:

@@ -1,4 +1,4 @@
-"""Outputs of the natural-frequency study: the table (text, CSV, Markdown) and a Fig. 8-style plot."""
+"""Outputs of the natural-frequency study: the table (text, CSV, report cells) and a Fig. 8-style plot."""
 
 from __future__ import annotations
 
@@ -8,15 +8,15 @@ from typing import Iterable, Sequence
 
 from cargo_opt.analysis.natural_frequency import COLUMNS, StandingAnalysis
 from cargo_opt.report.figures import new_figure, save_figure
-from cargo_opt.report.tables import markdown_table, text_table, write_csv
+from cargo_opt.report.tables import text_table, write_csv
 
 #: Printed precision per unit: frequencies to 1 mHz, angles to 0.1 mrad.
 _DIGITS = {"Hz": 3, "rad": 4}
 
 
-def cell(value: float, unit: str) -> str:
-    """One table cell; NaN (a mode with negative stiffness) reads 'unstable'."""
-    if math.isnan(value):
+def cell(value: float | None, unit: str) -> str:
+    """One table cell; NaN (a mode with negative stiffness; null in result.json) reads 'unstable'."""
+    if value is None or math.isnan(value):
         return "unstable"
     digits = _DIGITS.get(unit)
     return f"{value:g}" if digits is None else f"{value:.{digits}f}"
@@ -33,10 +33,6 @@ def _cells(analyses: Sequence[StandingAnalysis]) -> list[list[str]]:
 def summary_table(analyses: Sequence[StandingAnalysis], indent: str = "  ") -> str:
     """The table as aligned text, for the terminal."""
     return text_table(_headers(), _cells(analyses), indent=indent)
-
-
-def table_markdown(analyses: Sequence[StandingAnalysis]) -> str:
-    return markdown_table(_headers(), _cells(analyses))
 
 
 def write_table_csv(analyses: Sequence[StandingAnalysis], path: Path) -> Path:
@@ -65,13 +61,3 @@ def plot_natural_frequency(analyses: Sequence[StandingAnalysis], stem: Path, for
     axes.legend()
     return save_figure(figure, stem, formats)
 
-
-def report_body(analyses: Sequence[StandingAnalysis]) -> list[str]:
-    """The report's body: what was computed, the table and its columns."""
-    columns = "\n".join(f"- **{c.label}** [{c.unit}]: {c.description}" for c in COLUMNS)
-    return ["Natural frequency of the standing robot for each payload: Eq. 17 of the paper, with the "
-            "inertia taken about the hip (the printed Eq. 3 would move it to the combined COM and give "
-            "8.8 Hz at 100 kg), and the full model linearised about its static equilibrium in rolling "
-            "contact (which includes the motor inertia), and the simulated passive swing the paper "
-            "uses.",
-            table_markdown(analyses), columns]

@@ -15,7 +15,7 @@ import numpy as np
 
 from cargo_opt.analysis.gait import Gait
 from cargo_opt.hybrid.floquet import FloquetResult
-from cargo_opt.report.tables import markdown_table, text_table
+from cargo_opt.report.tables import text_table
 
 #: Unit of each entry of ``Gait.metrics`` ("" for ratios).
 METRIC_UNITS = {
@@ -108,12 +108,12 @@ def cli_record(gait: Gait, parameter_names: tuple[str, ...]) -> dict[str, Any]:
     return {**record, "tcot": gait.metrics.get("tcot"), "speed": gait.metrics.get("speed")}
 
 
-def limit_lines(gait: Gait, limits: dict[str, float]) -> list[str]:
-    """One line per Table II limit: the gait's value, the limit, within or exceeded."""
+def limit_lines(metrics: dict[str, float], limits: dict[str, float]) -> list[str]:
+    """One line per Table II limit: the gait's value (of its ``metrics``), the limit, within or exceeded."""
     lines = []
     for metric, limit_name in LIMITS.items():
-        if metric in gait.metrics:
-            value, limit = gait.metrics[metric], limits[limit_name]
+        if metric in metrics:
+            value, limit = metrics[metric], limits[limit_name]
             word = "within" if value <= limit else "EXCEEDS"
             lines.append(f"{metric} = {value:.4g} {METRIC_UNITS[metric]} {word} the limit {limit:g} "
                          f"({limit_name}, Table II)")
@@ -135,12 +135,12 @@ def _metric_rows(gait: Gait) -> list[list[str]]:
 
 def gait_heading(gait: Gait, amplitude: float, frequency: float) -> str:
     """``100 kg, A = 30 N m, f = 2.6 Hz: converged: residual ...``: the status and the message."""
-    return f"{gait.payload_mass:g} kg, A = {amplitude:g} N m, f = {frequency:g} Hz: {_status(gait)}"
+    return f"{gait.payload_mass:g} kg, A = {amplitude:g} N m, f = {frequency:g} Hz: {status_text(gait.status, gait.message)}"
 
 
-def _status(gait: Gait) -> str:
+def status_text(status: str, message: str) -> str:
     """The status, then the message (once: a converged orbit's message starts with its status)."""
-    return gait.message if gait.message.startswith(gait.status) else f"{gait.status}: {gait.message}"
+    return message if message.startswith(status) else f"{status}: {message}"
 
 
 def gait_text(gait: Gait, amplitude: float, frequency: float, indent: str = "  ") -> str:
@@ -156,17 +156,3 @@ def gait_text(gait: Gait, amplitude: float, frequency: float, indent: str = "  "
         lines.append(text_table(_METRIC_HEADERS, _metric_rows(gait), indent))
     return "\n".join(lines)
 
-
-def gait_markdown(gait: Gait, limits: dict[str, float]) -> list[str]:
-    """Report paragraphs: status, sequence, verdict (information, not a check), multipliers, metrics, limits."""
-    parts = [f"Status: {_status(gait)}."]
-    if gait.orbit is not None:
-        parts.append(f"Mode sequence over one period of {gait.orbit.period:.6g} s from the section at "
-                     f"t = {gait.orbit.t_section:.6g} s: `{gait.orbit.sequence.describe()}`.")
-    if gait.stability is not None:
-        parts.append(f"Stability (information, not a check): {gait.stability.verdict}.")
-        parts.append(markdown_table(MULTIPLIER_HEADERS, _multiplier_rows(gait.stability)))
-    if gait.metrics:
-        parts.append("Exact per-period metrics of the orbit:\n\n" + markdown_table(_METRIC_HEADERS, _metric_rows(gait)))
-        parts.append("\n".join(f"- {line}" for line in limit_lines(gait, limits)))
-    return parts

@@ -1,4 +1,4 @@
-"""Outputs of a running map: ``map.csv``, ``map.npz``, the printed summary and ``report.md``.
+"""Outputs of a running map: ``map.csv``, ``map.npz``, the printed summary and the report's numbers.
 
 The CSV and NPZ hold no timings, so a resumed map writes the same files as
 an uninterrupted one (the wall time of each point stays in ``map.jsonl``).
@@ -10,10 +10,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Sequence
 
-from cargo_opt.analysis.protocol import CLASSES
 from cargo_opt.analysis.running_map import RunningMap
 from cargo_opt.report.arrays import write_npz
-from cargo_opt.report.tables import markdown_table, text_table, write_csv
+from cargo_opt.report.page.model import Table, number, pointer, text
+from cargo_opt.report.tables import text_table, write_csv
 
 
 def write_map_csv(running_map: RunningMap, path: Path) -> Path:
@@ -40,10 +40,9 @@ def _grid_text(values: Sequence[float], unit: str) -> str:
     return f"{values[0]:.4g}-{values[-1]:.4g} {unit}" if len(values) > 1 else f"{values[0]:.4g} {unit}"
 
 
-def summary_lines(running_map: RunningMap) -> list[str]:
-    """The paper's numbers of the map, one statement a line."""
-    summary = running_map.summary()
-    natural = running_map.natural_frequency
+def summary_lines(summary: dict[str, Any]) -> list[str]:
+    """The paper's numbers of a map's :meth:`RunningMap.summary`, one statement a line."""
+    natural = summary["natural_frequency"]
     f_nat = (f"f_nat: Eq. 17 {natural['eq17']:.3f} Hz, with motor inertia {natural['eq17_with_motor']:.3f} Hz, "
              f"linearised full model {natural['linearised']:.3f} Hz")
     lines = [f"least TCOT {_at(summary['tcot_min'])}",
@@ -59,9 +58,10 @@ def summary_lines(running_map: RunningMap) -> list[str]:
     return lines
 
 
-def _class_rows(running_map: RunningMap) -> list[list[str]]:
-    counts = running_map.summary()["classes"]
-    return [[name, str(counts[name])] for name in CLASSES]
+def class_table(result: dict[str, Any]) -> Table:
+    """Runs per motion pattern, from a running map's result.json (or any record with its ``summary``)."""
+    return Table(["motion pattern", "runs"], [[text(name), number(result, pointer("summary", "classes", name), "{:d}")]
+                                              for name in result["summary"]["classes"]])
 
 
 def summary_text(running_map: RunningMap, indent: str = "  ") -> str:
@@ -71,14 +71,7 @@ def summary_text(running_map: RunningMap, indent: str = "  ") -> str:
             f"({_grid_text(grid.amplitudes, 'N m')}) x {len(grid.frequencies)} frequencies "
             f"({_grid_text(grid.frequencies, 'Hz')}), {running_map.protocol.cycles} torque cycles each; "
             f"{sweep.computed} runs computed, {sweep.reused} reused from the log")
-    table = text_table(["motion pattern", "runs"], _class_rows(running_map), indent)
-    return "\n".join([head, table, *(indent + line for line in summary_lines(running_map))])
+    classes = class_table({"summary": running_map.summary()})
+    table = text_table(classes.headers, classes.plain_rows(), indent)
+    return "\n".join([head, table, *(indent + line for line in summary_lines(running_map.summary()))])
 
-
-def report_body(running_map: RunningMap) -> list[str]:
-    """The report's body: the protocol, the classes and the paper's numbers."""
-    return [f"The paper's running protocol ({running_map.protocol.cycles} torque cycles from rest, the last "
-            f"{running_map.protocol.analysed} analysed) at every hip torque amplitude and frequency of the grid, "
-            f"payload {running_map.payload_mass:g} kg.",
-            markdown_table(["motion pattern", "runs"], _class_rows(running_map)),
-            "\n".join(f"- {line}" for line in summary_lines(running_map))]

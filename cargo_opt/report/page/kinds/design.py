@@ -1,0 +1,209 @@
+"""Pages of the design kinds ``design_study`` and ``co_design``, written ahead of the kinds themselves.
+
+These builders read the result.json that the kinds are described to write;
+until the kinds exist, the tests feed them synthetic folders. Every key they
+read is listed here, so that adapting them to the real files is a matter
+of this module alone. The builders draw their figures from result.json
+(there are no figure files to expect yet).
+
+``design_study`` (a grid over spring_stiffness × foot_radius × payloads)::
+
+    grid:          {spring_stiffness: [k...], foot_radius: [r...], payloads: [m...]}
+    paper_design:  {spring_stiffness, foot_radius}
+    co_design:     {spring_stiffness, foot_radius} or null (marked on the maps when given)
+    designs:       one per (k, r), stiffness-major: {spring_stiffness, foot_radius,
+                   capacity (the largest payload with a verified gait, or null),
+                   mean_tcot, mean_speed (over the payloads it carries, or null),
+                   payloads: [{payload, tcot (TCOT_min or null), speed, verified}]}
+    pareto:        {capacity: [design indices], speed: [design indices]}
+                   (mean TCOT against capacity, and against mean speed, both non-dominated)
+
+``co_design`` (one design optimised over the payloads)::
+
+    design:              {spring_stiffness, foot_radius, ...}: the co-designed parameters
+    objective, baseline_objective, improvement: the mean TCOT of the co-design, of the paper's
+                         design, and the relative improvement
+    payloads:            [{payload, tcot, amplitude, frequency, spectral_radius, verified}]
+    baseline_payloads:   the same rows for the paper's design (optional: drawn beside the co-design)
+    sensitivities:       {name: d objective / d name} (optional)
+
+Both carry ``checks`` and ``provenance`` like every result.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import numpy as np
+
+from cargo_opt.report.figures import figure_svg, new_figure
+from cargo_opt.report.page.model import Block, Content, Figure, Section, Table, number, pointer, text
+from cargo_opt.report.page.registry import page_builder
+
+#: Display names and units of the design parameters.
+DESIGN_AXES = {"spring_stiffness": ("spring stiffness", "N m/rad"), "foot_radius": ("foot radius", "m")}
+#: How the two marked designs are drawn: (key of result.json, label, marker).
+MARKED = (("paper_design", "paper's design", "*"), ("co_design", "co-designed", "D"))
+
+
+def _axis(name: str) -> str:
+    label, unit = DESIGN_AXES[name]
+    return f"{label} [{unit}]"
+
+
+def _maps(result: dict, values: Sequence[np.ndarray], titles: Sequence[str], label: str) -> str:
+    """One colour map per entry of ``values`` (stiffness × radius) with the marked designs; SVG text."""
+    grid = result["grid"]
+    stiffness, radius = np.asarray(grid["spring_stiffness"], float), np.asarray(grid["foot_radius"], float)
+    columns = min(len(values), 2)
+    rows = -(-len(values) // columns)
+    figure, axes = new_figure(4.2 * columns, 3.4 * rows)
+    figure.delaxes(axes)
+    panels = np.atleast_1d(figure.subplots(rows, columns, squeeze=False).ravel())
+    for ax, value, title in zip(panels, values, titles):
+        mesh = ax.pcolormesh(radius, stiffness, np.ma.masked_invalid(value), shading="nearest", cmap="viridis")
+        figure.colorbar(mesh, ax=ax, label=label)
+        for key, name, marker in MARKED:
+            design = result.get(key)
+            if design:
+                ax.plot(design["foot_radius"], design["spring_stiffness"], marker, color="red" if marker == "*"
+                        else "white", markeredgecolor="black", markersize=11, label=name)
+        ax.set_title(title, fontsize=10)
+        ax.set_xlabel(_axis("foot_radius"))
+        ax.set_ylabel(_axis("spring_stiffness"))
+    for ax in panels[len(values):]:
+        ax.set_visible(False)
+    panels[0].legend(fontsize=8, loc="best")
+    return figure_svg(figure)
+
+
+def _grid_values(result: dict, value) -> np.ndarray:
+    """``value(design)`` over the grid (stiffness × radius), NaN where it is None."""
+    grid = result["grid"]
+    shape = (len(grid["spring_stiffness"]), len(grid["foot_radius"]))
+    numbers = [value(d) for d in result["designs"]]
+    return np.array([np.nan if v is None else v for v in numbers], float).reshape(shape)
+
+
+def _pareto_figure(result: dict) -> str:
+    """Mean TCOT against capacity and against mean speed over every design, the fronts joined; SVG text."""
+    designs = result["designs"]
+    figure, axes = new_figure(8.4, 3.6)
+    figure.delaxes(axes)
+    panels = figure.subplots(1, 2)
+    for ax, (key, label) in zip(panels, (("capacity", "payload capacity [kg]"), ("mean_speed", "mean speed [m/s]"))):
+        ax.grid(True, alpha=0.3)
+        shown = [d for d in designs if d[key] is not None and d["mean_tcot"] is not None]
+        ax.plot([d[key] for d in shown], [d["mean_tcot"] for d in shown], "o", color="0.7", label="designs")
+        front = sorted((designs[i] for i in result["pareto"]["capacity" if key == "capacity" else "speed"]),
+                       key=lambda d: d[key])
+        ax.plot([d[key] for d in front], [d["mean_tcot"] for d in front], "o-", color="tab:blue", label="Pareto front")
+        for marked, name, marker in MARKED:
+            design = _find(result, result.get(marked))
+            if design is not None and design[key] is not None:
+                ax.plot(design[key], design["mean_tcot"], marker, color="red", markeredgecolor="black",
+                        markersize=11, label=name)
+        ax.set_xlabel(label)
+        ax.set_ylabel("mean TCOT_min [-]")
+    panels[0].legend(fontsize=8)
+    return figure_svg(figure)
+
+
+def _find(result: dict, design: dict | None) -> dict | None:
+    """The grid design with the parameters of ``design`` (None when not on the grid)."""
+    if not design:
+        return None
+    return next((d for d in result["designs"] if all(d[name] == design[name] for name in DESIGN_AXES)), None)
+
+
+def _design_rows(result: dict, indices: Sequence[int]) -> list[list]:
+    return [[number(result, pointer("designs", i, "spring_stiffness"), "{:g}"),
+             number(result, pointer("designs", i, "foot_radius"), "{:g}"),
+             number(result, pointer("designs", i, "capacity"), "{:g}", missing="none"),
+             number(result, pointer("designs", i, "mean_tcot"), "{:.4f}"),
+             number(result, pointer("designs", i, "mean_speed"), "{:.4f}")] for i in indices]
+
+
+_DESIGN_HEADERS = [_axis("spring_stiffness"), _axis("foot_radius"), "capacity [kg]", "mean TCOT_min",
+                   "mean speed [m/s]"]
+
+
+@page_builder("design_study")
+def design_study(result: dict) -> Content:
+    """TCOT_min maps per payload, the capacity map, the Pareto fronts; the fronts and the marked designs as tables."""
+    payloads = result["grid"]["payloads"]
+    maps = [_grid_values(result, lambda d, j=j: d["payloads"][j]["tcot"]) for j in range(len(payloads))]
+    figures = [
+        Figure("design_tcot_maps", "TCOT_min over the design grid per payload (star: the paper's design, diamond: "
+                                   "the co-designed one)",
+               _maps(result, maps, [f"payload {m:g} kg" for m in payloads], "TCOT_min [-]")),
+        Figure("design_capacity", "Payload capacity over the design grid: the largest payload with a verified gait",
+               _maps(result, [_grid_values(result, lambda d: d["capacity"])], ["payload capacity"], "capacity [kg]")),
+        Figure("design_pareto", "Mean TCOT_min against payload capacity and against mean speed; the Pareto fronts",
+               _pareto_figure(result))]
+    marked = [(name, result["designs"].index(design)) for key, name, _ in MARKED
+              if (design := _find(result, result.get(key))) is not None]
+    blocks: list[Block] = [
+        f"{len(result['designs'])} designs ({len(result['grid']['spring_stiffness'])} spring stiffnesses × "
+        f"{len(result['grid']['foot_radius'])} foot radii), each at {len(payloads)} payloads.",
+        Table(["design", *_DESIGN_HEADERS], [[text(name), *row] for (name, _), row in
+                                              zip(marked, _design_rows(result, [i for _, i in marked]))],
+              "The marked designs"),
+        Table(_DESIGN_HEADERS, _design_rows(result, result["pareto"]["capacity"]),
+              "Pareto front: mean TCOT_min against payload capacity"),
+        Table(_DESIGN_HEADERS, _design_rows(result, result["pareto"]["speed"]),
+              "Pareto front: mean TCOT_min against mean speed")]
+    return Content("Design study", figures, [Section("Trade-offs over the designs", blocks)])
+
+
+_PAYLOAD_COLUMNS = (("tcot", "TCOT_min", "{:.4f}"), ("amplitude", "A [N m]", "{:.2f}"),
+                    ("frequency", "f [Hz]", "{:.4f}"), ("spectral_radius", "rho", "{:.3f}"))
+
+
+def _payload_figure(result: dict) -> str:
+    """TCOT_min, A, f and the spectral radius against payload, co-design and (when given) the paper's design."""
+    figure, axes = new_figure(7.5, 6.0)
+    figure.delaxes(axes)
+    panels = figure.subplots(2, 2, sharex=True).ravel()
+    series = [("co-designed", result["payloads"], "o-")]
+    if result.get("baseline_payloads"):
+        series.append(("paper's design", result["baseline_payloads"], "s--"))
+    for ax, (key, label, _) in zip(panels, _PAYLOAD_COLUMNS):
+        ax.grid(True, alpha=0.3)
+        for name, rows, style in series:
+            shown = [r for r in rows if r[key] is not None]
+            ax.plot([r["payload"] for r in shown], [r[key] for r in shown], style, label=name)
+        ax.set_ylabel(label)
+    for ax in panels[2:]:
+        ax.set_xlabel("payload [kg]")
+    panels[0].legend(fontsize=8)
+    return figure_svg(figure)
+
+
+def _payload_table(result: dict, key: str, caption: str) -> Table:
+    rows = [[number(result, pointer(key, i, "payload"), "{:g}"),
+             *(number(result, pointer(key, i, name), fmt) for name, _, fmt in _PAYLOAD_COLUMNS),
+             text("verified" if row["verified"] else "NOT VERIFIED")] for i, row in enumerate(result[key])]
+    return Table(["payload [kg]", *(label for _, label, _ in _PAYLOAD_COLUMNS), "simulator"], rows, caption)
+
+
+@page_builder("co_design")
+def co_design(result: dict) -> Content:
+    """The per-payload comparison figure; the design, the objective against the baseline, the rows, sensitivities."""
+    design: dict[str, Any] = result["design"]
+    blocks: list[Block] = [
+        Table(["parameter", "value"], [[text(name), number(result, pointer("design", name), "{:.6g}")]
+                                       for name in design], "The co-designed parameters"),
+        Table(["", "mean TCOT_min"], [[text("co-designed"), number(result, "/objective", "{:.4f}")],
+                                      [text("paper's design"), number(result, "/baseline_objective", "{:.4f}")],
+                                      [text("improvement [%]"), number(result, "/improvement", "{:.2f}", scale=100.0)]],
+              "The objective"),
+        _payload_table(result, "payloads", "The co-designed robot at each payload")]
+    if result.get("baseline_payloads"):
+        blocks.append(_payload_table(result, "baseline_payloads", "The paper's design at each payload"))
+    if result.get("sensitivities"):
+        blocks.append(Table(["parameter", "d objective / d parameter"], [
+            [text(name), number(result, pointer("sensitivities", name), "{:.4g}")] for name in result["sensitivities"]],
+            "Sensitivities of the objective at the co-design"))
+    return Content("Co-design", [Figure("co_design_payloads", "TCOT_min, A, f and spectral radius against payload",
+                                        _payload_figure(result))], [Section("The co-designed robot", blocks)])

@@ -1,0 +1,30 @@
+"""Pages of the minimum-TCOT kinds: ``min_tcot`` (one payload) and ``payload_sweep`` (Fig. 9 by optimisation)."""
+
+from __future__ import annotations
+
+from cargo_opt.report.min_tcot import optimum_table
+from cargo_opt.report.page.model import Content, Figure, Section, pointer
+from cargo_opt.report.page.registry import page_builder
+
+
+@page_builder("min_tcot")
+def min_tcot(result: dict) -> Content:
+    """The optimum's row and IPOPT's and the simulator's message."""
+    return Content("Minimum-TCOT gait", (), [
+        Section("The optimum", [optimum_table(result, ["/optimum"]), result["optimum"]["message"]])])
+
+
+@page_builder("payload_sweep")
+def payload_sweep(result: dict) -> Content:
+    """The Fig. 9-style figure, then one row per payload and the largest payload with a verified gait."""
+    rows = result["rows"]
+    largest = result["largest_payload_with_verified_stable_gait"]
+    conclusion = ("Largest payload with a verified, stable minimum-TCOT gait: "
+                  + (f"**{largest:g} kg**." if largest is not None else "**none**."))
+    return Content("Minimum-TCOT gaits against payload", [
+        Figure("min_tcot_payload", "TCOT_min, COT_mech, speed, A and f against payload (open markers: not verified "
+                                   "by simulation)")], [
+        Section("The optimum at each payload", [
+            f"Minimum-TCOT gaits by optimisation at {len(rows)} payloads ({result['computed']} solved, "
+            f"{result['reused']} reused from the log).", conclusion,
+            optimum_table(result, [pointer("rows", i) for i in range(len(rows))])])])
