@@ -1,4 +1,9 @@
-"""Shared fixtures: one Cargo model per test session (building it takes ~0.3 s)."""
+"""Shared fixtures: one Cargo model per test session (building it takes ~0.3 s), the quick forms of the
+shipped problems solved once per session."""
+
+import contextlib
+import io
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -27,3 +32,120 @@ def integrate_flow(flow: ca.Function, x0, p, duration: float, samples: int = 201
                            0.0, grid[1:], {"abstol": tol, "reltol": tol, "max_num_steps": 200000})
     states = np.asarray(solver(x0=x0, p=p)["xf"]).T
     return grid, np.vstack([np.asarray(x0, float), states])
+
+
+SHIPPED_PROBLEMS = sorted((Path(__file__).resolve().parents[1] / "problems").glob("*.yaml"))
+
+
+@pytest.fixture(scope="session")
+def quick_solve(tmp_path_factory):
+    """``solve(problem_file)``: the file's quick form solved once per test session by ``cargo-opt solve --quick``.
+
+    Returns (exit code, stdout, output folder); later calls for the same file
+    reuse the folder, so the CLI test and the report tests solve each shipped
+    problem once between them.
+    """
+    from cargo_opt.cli import main
+
+    solved = {}
+
+    def solve(problem: Path):
+        if problem not in solved:
+            folder = tmp_path_factory.mktemp("quick") / problem.stem
+            out = io.StringIO()
+            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()):
+                code = main(["solve", str(problem), "--quick", "--out", str(folder)])
+            solved[problem] = (code, out.getvalue(), folder)
+        return solved[problem]
+
+    return solve
+
+
+# --------------------------------------------------------------------------- synthetic result folders
+# The design_study and co_design kinds are being written elsewhere; their page builders
+# (cargo_opt/report/page/kinds/design.py) are tested on folders shaped like the result.json
+# described there. Adapt these two functions together with that module.
+
+
+def synthetic_provenance(kind: str) -> dict:
+    """A provenance record with every key the pages read (as problems/provenance.py writes it)."""
+    from cargo_opt.models.cargo import CargoParameters
+    from cargo_opt.problems.provenance import versions
+
+    text = f"kind: {kind}\ndescription: a synthetic {kind} result for the report tests\n"
+    return {"problem": {"file": f"problems/{kind}.yaml", "kind": kind, "quick_form": False, "text": text,
+                        "data": {"kind": kind, "description": f"a synthetic {kind} result for the report tests",
+                                 "model": {"parameters": {}}}},
+            "parameters": CargoParameters().as_dict(), "versions": versions(), "platform": "test",
+            "created": "2026-01-01T00:00:00+00:00", "timings_s": {"study": 1.0}}
+
+
+def _non_dominated(points: list[tuple[int, float, float]]) -> list[int]:
+    """Indices of (index, cost, benefit) points no other point beats in both (lower cost, higher benefit)."""
+    return [i for i, cost, benefit in points
+            if not any(c <= cost and b >= benefit and (c, b) != (cost, benefit) for _, c, b in points)]
+
+
+def design_study_result(stiffnesses: int = 7, radii: int = 7, payloads=(0.0, 50.0, 100.0, 150.0)) -> dict:
+    """A design study over a stiffness × radius grid whose TCOT_min is a smooth bowl, with unverified corners."""
+    k = np.linspace(1500.0, 3000.0, stiffnesses)
+    r = np.linspace(0.3, 0.5, radii)
+    designs = []
+    for ki in k:
+        for ri in r:
+            rows = []
+            for m in payloads:
+                bowl = 0.15 + 0.2 * ((ki - 2300.0) / 1500.0) ** 2 + 0.5 * (ri - 0.42) ** 2 + 1e-4 * m
+                verified = bool(bowl < 0.2 or m < 60.0)
+                rows.append({"payload": m, "tcot": bowl if verified else None,
+                             "speed": 0.2 - 1e-4 * m + 0.1 * (ri - 0.3) if verified else None, "verified": verified})
+            carried = [row for row in rows if row["verified"]]
+            designs.append({"spring_stiffness": float(ki), "foot_radius": float(ri),
+                            "capacity": max(row["payload"] for row in carried) if carried else None,
+                            "mean_tcot": float(np.mean([row["tcot"] for row in carried])) if carried else None,
+                            "mean_speed": float(np.mean([row["speed"] for row in carried])) if carried else None,
+                            "payloads": rows})
+    shown = [(i, d["mean_tcot"], d) for i, d in enumerate(designs) if d["mean_tcot"] is not None]
+    return {"kind": "design_study",
+            "grid": {"spring_stiffness": k.tolist(), "foot_radius": r.tolist(), "payloads": list(payloads)},
+            "paper_design": {"spring_stiffness": float(k[stiffnesses // 2]), "foot_radius": float(r[-2])},
+            "co_design": {"spring_stiffness": float(k[stiffnesses // 2 + 1]), "foot_radius": float(r[-3])},
+            "designs": designs,
+            "pareto": {"capacity": _non_dominated([(i, c, d["capacity"]) for i, c, d in shown]),
+                       "speed": _non_dominated([(i, c, d["mean_speed"]) for i, c, d in shown])},
+            "checks": [{"name": "every design was computed", "passed": True, "detail": f"{len(designs)} designs"}],
+            "provenance": synthetic_provenance("design_study")}
+
+
+def co_design_result() -> dict:
+    """A co-design whose robot is cheaper than the paper's at every payload, with one unverified payload."""
+    payloads = [0.0, 50.0, 100.0, 150.0]
+
+    def rows(offset: float) -> list[dict]:
+        return [{"payload": m, "tcot": 0.14 + offset + 2e-4 * m, "amplitude": 15.0 + 0.05 * m,
+                 "frequency": 3.2 - 0.005 * m, "spectral_radius": 0.7 + 0.001 * m, "verified": m < 150.0}
+                for m in payloads]
+
+    co, base = rows(0.0), rows(0.02)
+    objective, baseline = float(np.mean([r["tcot"] for r in co])), float(np.mean([r["tcot"] for r in base]))
+    return {"kind": "co_design", "design": {"spring_stiffness": 2450.0, "foot_radius": 0.46},
+            "objective": objective, "baseline_objective": baseline, "improvement": 1 - objective / baseline,
+            "payloads": co, "baseline_payloads": base,
+            "sensitivities": {"spring_stiffness": 1.2e-5, "foot_radius": -0.08},
+            "checks": [{"name": f"{r['payload']:g} kg: verified by the protocol from standstill",
+                        "passed": r["verified"], "detail": ""} for r in co],
+            "provenance": synthetic_provenance("co_design")}
+
+
+@pytest.fixture
+def synthetic_folder(tmp_path):
+    """``make(result)``: a result folder holding only ``result`` as result.json."""
+    import json
+
+    def make(result: dict) -> Path:
+        folder = tmp_path / result["kind"]
+        folder.mkdir()
+        (folder / "result.json").write_text(json.dumps(result, indent=2), encoding="utf-8")
+        return folder
+
+    return make

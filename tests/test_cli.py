@@ -137,7 +137,7 @@ def test_solve_writes_to_results_stem_by_default_and_honours_outputs(capsys, tmp
     code, out, _ = run(capsys, "solve", str(problem))
     assert code == 0
     written = sorted(p.name for p in (tmp_path / "results" / "light").iterdir())
-    assert written == ["natural_frequency.pdf", "report.md", "result.json", "table.csv"]
+    assert written == ["natural_frequency.pdf", "report.html", "report.md", "result.json", "table.csv"]
     assert "wrote results/light/" in out
     problem.write_text("kind: natural_frequency\npayloads: [0]\noutputs: {directory: elsewhere}\n")
     assert run(capsys, "solve", str(problem))[0] == 0
@@ -403,11 +403,11 @@ def test_simulate_rejects_bad_options_in_one_message(argv, message, capsys):
 # --- the quick form, resume and executor options ----------------------------------
 
 @pytest.mark.parametrize("problem", sorted((REPO / "problems").glob("*.yaml")), ids=lambda p: p.stem)
-def test_every_shipped_problem_runs_in_its_quick_form(problem, capsys, tmp_path):
-    code, out, _ = run(capsys, "solve", str(problem), "--quick", "--out", str(tmp_path / problem.stem))
+def test_every_shipped_problem_runs_in_its_quick_form(problem, quick_solve):
+    code, out, folder = quick_solve(problem)
     assert code == 0
     assert "(quick form)" in out.splitlines()[0]
-    result = json.loads((tmp_path / problem.stem / "result.json").read_text())
+    result = json.loads((folder / "result.json").read_text())
     assert result["provenance"]["problem"]["quick_form"] is True
     expected = {"natural_frequency": ["table.csv"], "simulation": ["steps.csv", "cycles.csv"],
                 "running_map": ["map.jsonl", "map.csv", "map.npz", "patterns.png", "tcot.png", "speed.png"],
@@ -417,9 +417,9 @@ def test_every_shipped_problem_runs_in_its_quick_form(problem, capsys, tmp_path)
                 "payload_sweep": ["sweep.jsonl", "table.csv", "min_tcot_payload.png", "min_tcot_payload.svg"],
                 "continuation": ["branch.csv", "branch.npz", "bifurcation.png", "branch_moduli.png",
                                  "branch_multipliers.png"]}
-    for name in expected[result["kind"]]:
-        assert (tmp_path / problem.stem / name).exists(), name
-    report = (tmp_path / problem.stem / "report.md").read_text()
+    for name in expected[result["kind"]] + ["report.md", "report.html"]:
+        assert (folder / name).exists(), name
+    report = (folder / "report.md").read_text()
     assert all(f"{'pass' if c['passed'] else 'FAIL'}: {c['name']}" in report for c in result["checks"])
 
 

@@ -35,7 +35,9 @@ from cargo_opt.cli import main
 from cargo_opt.exit_codes import ExitCode
 from cargo_opt.hybrid.continuation import Branch, BranchEvent, ContinuationOptions, continue_orbit
 from cargo_opt.report.bifurcation import plot_bifurcation, plot_branch_moduli
-from cargo_opt.report.branch_summary import BranchRun, branch_markdown, event_anchors
+from cargo_opt.report.branch_summary import (BranchRun, direction_line, direction_record, event_anchors, event_table,
+                                             piece_table)
+from cargo_opt.report.tables import markdown_table
 
 REPO = Path(__file__).resolve().parents[1]
 PROBLEM = REPO / "problems" / "continuation_payload_100kg.yaml"
@@ -165,14 +167,16 @@ def test_every_kind_of_event_is_told_in_words_at_its_place(short_branch, tmp_pat
               BranchEvent("end", last.parameter, (last.parameter, last.parameter + 0.5), "detail 4")]
     run = BranchRun(110.0, Branch("payload_mass", points, events, "branch_ends", "it ends"), metrics)
     assert event_anchors(run.branch) == [1, 1, len(points) - 1, len(points) - 1]
-    text = "\n".join(branch_markdown([run], "kg"))
-    assert (f"| 110 kg | {middle:.6g} | stability loss | the gait loses stability at payload_mass = {middle:.6g} kg: "
+    result = {"unit": "kg", "directions": [direction_record(run, "kg")]}
+    text = "\n".join([direction_line(result["directions"][0], "kg"),
+                      *(markdown_table(t.headers, t.plain_rows()) for t in (event_table(result), piece_table(result)))])
+    assert (f"| 110 | {middle:.6g} | stability loss | the gait loses stability at payload_mass = {middle:.6g} kg: "
             "a multiplier crosses the unit circle as a complex pair (a Neimark–Sacker bifurcation) | detail 1 |") in text
     assert f"| fold | the branch folds at payload_mass = {b.parameter:.6g} kg: the gait of this mode sequence" in text
     assert f"| sequence change | the mode sequence changes at payload_mass = {last.parameter:.6g} kg |" in text
     assert f"| end | the branch ends at payload_mass = {last.parameter:.6g} kg | detail 4 |" in text
     assert f"towards 110 kg: {len(points)} points, ended early (branch_ends) at {last.parameter:.6g} kg" in text
-    assert f"| 110 kg | 100 → {last.parameter:.6g} | {len(points)} | stable | roll → slip_forward → flight" in text
+    assert f"| 110 | 100 | {last.parameter:.6g} | stable | roll → slip_forward → flight" in text
     files = plot_bifurcation([run], "kg", tmp_path / "bifurcation", ["png"], "test")
     files += plot_branch_moduli([run], "kg", tmp_path / "moduli", ["png"], "test")
     assert all(f.stat().st_size > 0 for f in files)
@@ -196,7 +200,7 @@ def test_the_flight_phase_vanishing_is_located_and_reported(tmp_path):
     assert before["parameter"] == change[0]["parameter"] and before["hop_height"] < 1e-6  # the touchdown grazes
     assert "flight" not in after["sequence"]["modes"] and after["hop_height"] == 0.0
     table = (tmp_path / "out" / "report.md").read_text().split("## What happens along the branch")[1]
-    assert f"| 117.6 kg | {change[0]['parameter']:.6g} | sequence change | a slip_forward phase vanishes, a flight " \
+    assert f"| 117.6 | {change[0]['parameter']:.6g} | sequence change | a slip_forward phase vanishes, a flight " \
            f"phase vanishes at payload_mass = {change[0]['parameter']:.6g} kg |" in table
 
 

@@ -249,7 +249,7 @@ def test_no_running_gait_is_a_clear_status_and_exit_code_1(capsys, tmp_path):
     assert result["status"] == "not_running" and result["residual"] is None and result["multipliers"] == []
     assert result["checks"] == [{"name": "the protocol run settles into running (it supplies the guess)",
                                  "passed": False, "detail": result["message"]}]
-    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["report.md", "result.json"]
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["report.html", "report.md", "result.json"]
     assert "wrote " in out
 
 

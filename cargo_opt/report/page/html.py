@@ -168,11 +168,13 @@ def page_html(page: Page, images: Sequence[Image]) -> str:
     return "\n".join(parts) + "\n"
 
 
-def fit_html(page: Page, candidates: Sequence[Sequence[Image]], cap: int = MAX_PAGE_BYTES) -> str:
-    """The page with each figure's preferred encoding, or its smallest one when that exceeds ``cap`` bytes.
+def fit_html(page: Page, candidates: Sequence[Sequence[Image]], cap: int | None = None) -> str:
+    """The page with each figure's preferred encoding, or its smallest one when that exceeds ``cap`` bytes
+    (default :data:`MAX_PAGE_BYTES`).
 
     ``candidates`` holds, per figure, its encodings in order of preference.
     """
+    cap = MAX_PAGE_BYTES if cap is None else cap
     text = page_html(page, [options[0] for options in candidates])
     if len(text.encode("utf-8")) > cap:
         text = page_html(page, [min(options, key=lambda image: len(image.data)) for options in candidates])

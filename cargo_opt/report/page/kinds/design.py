@@ -42,8 +42,8 @@ from cargo_opt.report.page.registry import page_builder
 
 #: Display names and units of the design parameters.
 DESIGN_AXES = {"spring_stiffness": ("spring stiffness", "N m/rad"), "foot_radius": ("foot radius", "m")}
-#: How the two marked designs are drawn: (key of result.json, label, marker).
-MARKED = (("paper_design", "paper's design", "*"), ("co_design", "co-designed", "D"))
+#: How the two marked designs are drawn: (key of result.json, label, marker, colour).
+MARKED = (("paper_design", "paper's design", "*", "red"), ("co_design", "co-designed", "D", "white"))
 
 
 def _axis(name: str) -> str:
@@ -63,11 +63,12 @@ def _maps(result: dict, values: Sequence[np.ndarray], titles: Sequence[str], lab
     for ax, value, title in zip(panels, values, titles):
         mesh = ax.pcolormesh(radius, stiffness, np.ma.masked_invalid(value), shading="nearest", cmap="viridis")
         figure.colorbar(mesh, ax=ax, label=label)
-        for key, name, marker in MARKED:
+        ax.grid(False)
+        for key, name, marker, colour in MARKED:
             design = result.get(key)
             if design:
-                ax.plot(design["foot_radius"], design["spring_stiffness"], marker, color="red" if marker == "*"
-                        else "white", markeredgecolor="black", markersize=11, label=name)
+                ax.plot(design["foot_radius"], design["spring_stiffness"], marker, color=colour,
+                        markeredgecolor="black", markersize=11, label=name)
         ax.set_title(title, fontsize=10)
         ax.set_xlabel(_axis("foot_radius"))
         ax.set_ylabel(_axis("spring_stiffness"))
@@ -98,10 +99,10 @@ def _pareto_figure(result: dict) -> str:
         front = sorted((designs[i] for i in result["pareto"]["capacity" if key == "capacity" else "speed"]),
                        key=lambda d: d[key])
         ax.plot([d[key] for d in front], [d["mean_tcot"] for d in front], "o-", color="tab:blue", label="Pareto front")
-        for marked, name, marker in MARKED:
+        for marked, name, marker, colour in MARKED:
             design = _find(result, result.get(marked))
             if design is not None and design[key] is not None:
-                ax.plot(design[key], design["mean_tcot"], marker, color="red", markeredgecolor="black",
+                ax.plot(design[key], design["mean_tcot"], marker, color=colour, markeredgecolor="black",
                         markersize=11, label=name)
         ax.set_xlabel(label)
         ax.set_ylabel("mean TCOT_min [-]")
@@ -141,7 +142,7 @@ def design_study(result: dict) -> Content:
                _maps(result, [_grid_values(result, lambda d: d["capacity"])], ["payload capacity"], "capacity [kg]")),
         Figure("design_pareto", "Mean TCOT_min against payload capacity and against mean speed; the Pareto fronts",
                _pareto_figure(result))]
-    marked = [(name, result["designs"].index(design)) for key, name, _ in MARKED
+    marked = [(name, result["designs"].index(design)) for key, name, _, _ in MARKED
               if (design := _find(result, result.get(key))) is not None]
     blocks: list[Block] = [
         f"{len(result['designs'])} designs ({len(result['grid']['spring_stiffness'])} spring stiffnesses × "
