@@ -15,7 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
-from cargo_opt.report.page.model import Block, Code, Items, Page, Table
+from cargo_opt.report.page.model import Block, Items, Page, Table
 from cargo_opt.report.tables import markdown_table
 
 
@@ -52,8 +52,6 @@ def block_markdown(block: Block) -> str:
         return f"{block.caption}\n\n{table}" if block.caption else table
     if isinstance(block, Items):
         return "\n".join(f"- {line}" for line in block.lines)
-    if isinstance(block, Code):
-        return f"```{block.language}\n{block.text.rstrip()}\n```"
     return block
 
 
@@ -70,6 +68,6 @@ def page_markdown(page: Page, figure_files: Mapping[str, str]) -> str:
     if page.provenance:
         parts.append("## Provenance\n\n" + "\n".join(f"- {line}" for line in page.provenance))
     if page.inputs:
-        parts.append("The problem as solved:\n\n" + block_markdown(Code(page.inputs, "yaml")))
+        parts.append(f"The problem as solved:\n\n```yaml\n{page.inputs.rstrip()}\n```")
     return "\n\n".join(part for part in parts if part) + "\n"
 

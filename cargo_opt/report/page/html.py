@@ -29,7 +29,7 @@ from typing import Sequence
 
 import cargo_opt
 from cargo_opt.report.markdown import Check, verdict
-from cargo_opt.report.page.model import Block, Code, Figure, Items, Page, Table
+from cargo_opt.report.page.model import Block, Figure, Items, Page, Table
 
 #: The most a report.html may weigh: 5 MB, small enough to mail.
 MAX_PAGE_BYTES = 5_000_000
@@ -86,7 +86,7 @@ def inline(text: str) -> str:
         part = html.escape(part, quote=False)
         part = re.sub(r"\*\*(.+?)\*\*", r"<strong>\1</strong>", part)
         part = re.sub(r"\[([^\]]+)\]\(([^)\s]+)\)",
-                      lambda m: f'<a href="{html.escape(m.group(2))}">{m.group(1)}</a>', part)
+                      lambda m: f'<a href="{m.group(2).replace(chr(34), "&quot;")}">{m.group(1)}</a>', part)
         out.append(part)
     return "".join(out)
 
@@ -113,8 +113,6 @@ def _block(block: Block) -> str:
         return _table(block)
     if isinstance(block, Items):
         return "<ul>" + "".join(f"<li>{inline(line)}</li>" for line in block.lines) + "</ul>"
-    if isinstance(block, Code):
-        return f"<pre><code>{html.escape(block.text.rstrip())}</code></pre>"
     return "".join(f"<p>{inline(paragraph)}</p>" for paragraph in block.split("\n\n"))
 
 

@@ -91,15 +91,7 @@ class Items:
     lines: Sequence[str]
 
 
-@dataclass(frozen=True)
-class Code:
-    """Preformatted text (a problem file, a terminal table)."""
-
-    text: str
-    language: str = ""
-
-
-Block = Union[str, Items, Table, Code]
+Block = Union[str, Items, Table]
 
 
 @dataclass(frozen=True)

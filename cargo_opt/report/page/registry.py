@@ -40,10 +40,3 @@ def builder_of(kind: str) -> Builder | None:
     from cargo_opt.report.page import kinds  # noqa: F401  (registers the built-in builders)
 
     return _BUILDERS.get(kind)
-
-
-def builder_kinds() -> tuple[str, ...]:
-    """The kinds with a builder."""
-    from cargo_opt.report.page import kinds  # noqa: F401  (registers the built-in builders)
-
-    return tuple(_BUILDERS)

@@ -59,7 +59,7 @@ def _maps(result: dict, values: Sequence[np.ndarray], titles: Sequence[str], lab
     rows = -(-len(values) // columns)
     figure, axes = new_figure(4.2 * columns, 3.4 * rows)
     figure.delaxes(axes)
-    panels = np.atleast_1d(figure.subplots(rows, columns, squeeze=False).ravel())
+    panels = figure.subplots(rows, columns, squeeze=False).ravel()
     for ax, value, title in zip(panels, values, titles):
         mesh = ax.pcolormesh(radius, stiffness, np.ma.masked_invalid(value), shading="nearest", cmap="viridis")
         figure.colorbar(mesh, ax=ax, label=label)
