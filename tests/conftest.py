@@ -122,15 +122,15 @@ def co_design_result() -> dict:
     payloads = [0.0, 50.0, 100.0, 150.0]
 
     def rows(offset: float) -> list[dict]:
-        return [{"payload": m, "tcot": 0.14 + offset + 2e-4 * m, "amplitude": 15.0 + 0.05 * m,
-                 "frequency": 3.2 - 0.005 * m, "spectral_radius": 0.7 + 0.001 * m, "verified": m < 150.0}
-                for m in payloads]
+        return [{"payload": m, "tcot": 0.14 + offset + 2e-4 * m, "speed": 0.2 - offset - 1e-4 * m,
+                 "amplitude": 15.0 + 0.05 * m, "frequency": 3.2 - 0.005 * m, "spectral_radius": 0.7 + 0.001 * m,
+                 "verified": m < 150.0} for m in payloads]
 
     co, base = rows(0.0), rows(0.02)
     objective, baseline = float(np.mean([r["tcot"] for r in co])), float(np.mean([r["tcot"] for r in base]))
     return {"kind": "co_design", "design": {"spring_stiffness": 2450.0, "foot_radius": 0.46},
             "objective": objective, "baseline_objective": baseline, "improvement": 1 - objective / baseline,
-            "payloads": co, "baseline_payloads": base,
+            "payloads": co, "baseline_payloads": base, "best_grid_payloads": rows(0.01),
             "sensitivities": {"spring_stiffness": 1.2e-5, "foot_radius": -0.08},
             "checks": [{"name": f"{r['payload']:g} kg: verified by the protocol from standstill",
                         "passed": r["verified"], "detail": ""} for r in co],

@@ -74,7 +74,9 @@ def test_the_co_design_page_lists_each_payload_with_its_verification(synthetic_f
     result = co_design_result()
     markdown, _ = write_reports(synthetic_folder(result))
     text = markdown.read_text(encoding="utf-8")
-    assert text.count("| NOT VERIFIED |") == sum(not r["verified"] for r in result["payloads"] + result["baseline_payloads"])
+    compared = ("payloads", "baseline_payloads", "best_grid_payloads")
+    assert text.count("| NOT VERIFIED |") == sum(not r["verified"] for key in compared for r in result[key])
+    assert "speed [m/s]" in text  # shown because every row carries it
     assert f"| improvement [%] | {100 * result['improvement']:.2f} |" in text
     assert f"**1 of {len(result['checks'])} checks FAILED:**" in text
 
@@ -149,3 +151,11 @@ def test_a_solve_whose_page_exceeds_the_cap_fails_after_writing_report_md(monkey
     assert main(["solve", str(problem), "--out", str(tmp_path / "out")]) == ExitCode.SOLVE_FAILED
     assert "report.html not written: the page would take" in capsys.readouterr().err
     assert (tmp_path / "out" / "report.md").exists() and not (tmp_path / "out" / "report.html").exists()
+
+
+def test_a_result_its_builder_cannot_read_is_one_clear_error(synthetic_folder, capsys):
+    result = co_design_result()
+    del result["design"]
+    folder = synthetic_folder(result)
+    assert main(["report", str(folder)]) == ExitCode.INVALID_INPUT
+    assert "not the result.json the co_design page reads (KeyError: 'design')" in capsys.readouterr().err

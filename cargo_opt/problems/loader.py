@@ -136,7 +136,8 @@ def solve(problem: Problem, out: str | Path | None = None, resume: bool = False)
 def _with_reports(directory: Path, solved: Solved) -> Solved:
     """``solved`` with the folder's report.md and report.html written (kinds that write a result.json).
 
-    A page over the size cap is a failed solve: report.md is still written.
+    A page over the size cap is a failed solve (report.md is still written), and so is a result.json its
+    page builder cannot read.
     """
     from cargo_opt.report.page.folder import RESULT, write_reports
     from cargo_opt.report.page.html import PageTooLarge
@@ -148,4 +149,6 @@ def _with_reports(directory: Path, solved: Solved) -> Solved:
     except PageTooLarge as err:
         return dataclasses.replace(solved, files=(*solved.files, directory / "report.md"),
                                    failure=solved.failure or f"report.html not written: {err}")
+    except ProblemError as err:
+        return dataclasses.replace(solved, failure=solved.failure or f"no report written: {err}")
     return dataclasses.replace(solved, files=(*solved.files, *reports))

@@ -61,11 +61,16 @@ def provenance_lines(record: dict) -> list[str]:
 
 
 def build_page(folder: Path) -> Page:
-    """The page of a result folder: the kind's content plus checks, provenance and data."""
+    """The page of a result folder: the kind's content plus checks, provenance and data (a ProblemError when
+    the builder finds keys missing or of another type)."""
     folder = Path(folder)
     data = read_result(folder)
     builder = builder_of(data["kind"])
-    content = builder(data) if builder is not None else _generic(data, folder)
+    try:
+        content = builder(data) if builder is not None else _generic(data, folder)
+    except (KeyError, IndexError, TypeError) as err:
+        raise ProblemError(f"{folder / RESULT}: not the result.json the {data['kind']} page reads "
+                           f"({type(err).__name__}: {err}); was it written by another version?") from None
     record = data.get("provenance") or {}
     problem = record.get("problem", {})
     name = Path(problem["file"]).name if "file" in problem else folder.name

@@ -53,7 +53,7 @@ li.pass .mark { color: #1a7f37; } li.fail .mark { color: #c62828; } .detail { co
 figure { margin: 1.2rem 0; text-align: center; } figure img { max-width: 100%; height: auto; }
 figcaption { color: #555; font-size: .9rem; }
 table { border-collapse: collapse; margin: .8rem 0; font-size: .9rem; display: block; overflow-x: auto; }
-caption { text-align: left; font-weight: bold; padding: .3rem 0; }
+p.caption { font-weight: bold; margin: 1rem 0 -.4rem; }
 th, td { border: 1px solid #ddd; padding: .25rem .5rem; vertical-align: top; }
 th { background: #f5f5f7; text-align: left; } td.num { text-align: right; font-variant-numeric: tabular-nums;
      white-space: nowrap; }
@@ -104,8 +104,8 @@ def _table(table: Table) -> str:
                     attributes += f' data-scale="{cell.scale!r}"'
             cells.append(f"<td{attributes}>{html.escape(cell.text)}</td>")
         rows.append("<tr>" + "".join(cells) + "</tr>")
-    caption = f"<caption>{inline(table.caption)}</caption>" if table.caption else ""
-    return f"<table>{caption}<thead><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody></table>"
+    caption = f'<p class="caption">{inline(table.caption)}</p>' if table.caption else ""
+    return f"{caption}<table><thead><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody></table>"
 
 
 def _block(block: Block) -> str:

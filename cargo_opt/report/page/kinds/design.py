@@ -23,8 +23,10 @@ of this module alone. The builders draw their figures from result.json
     design:              {spring_stiffness, foot_radius, ...}: the co-designed parameters
     objective, baseline_objective, improvement: the mean TCOT of the co-design, of the paper's
                          design, and the relative improvement
-    payloads:            [{payload, tcot, amplitude, frequency, spectral_radius, verified}]
-    baseline_payloads:   the same rows for the paper's design (optional: drawn beside the co-design)
+    payloads:            [{payload, tcot, amplitude, frequency, spectral_radius, verified}], and speed
+                         when every row has it
+    baseline_payloads, best_grid_payloads: the same rows for the paper's design and the best design of
+                         a design study's grid (optional: drawn and tabled beside the co-design)
     sensitivities:       {name: d objective / d name} (optional)
 
 Both carry ``checks`` and ``provenance`` like every result.
@@ -157,40 +159,50 @@ def design_study(result: dict) -> Content:
     return Content("Design study", figures, [Section("Trade-offs over the designs", blocks)])
 
 
-_PAYLOAD_COLUMNS = (("tcot", "TCOT_min", "{:.4f}"), ("amplitude", "A [N m]", "{:.2f}"),
+_PAYLOAD_COLUMNS = (("tcot", "TCOT_min", "{:.4f}"), ("speed", "speed [m/s]", "{:.4f}"), ("amplitude", "A [N m]", "{:.2f}"),
                     ("frequency", "f [Hz]", "{:.4f}"), ("spectral_radius", "rho", "{:.3f}"))
+#: The designs a co-design compares, side by side: (key of result.json, name, line style); the first is required.
+_COMPARED = (("payloads", "co-designed", "o-"), ("baseline_payloads", "paper's design", "s--"),
+             ("best_grid_payloads", "best grid design", "^:"))
+
+
+def _columns(result: dict) -> list[tuple[str, str, str]]:
+    """The per-payload quantities the co-design's rows carry (speed is optional)."""
+    return [column for column in _PAYLOAD_COLUMNS if all(column[0] in row for row in result["payloads"])]
 
 
 def _payload_figure(result: dict) -> str:
-    """TCOT_min, A, f and the spectral radius against payload, co-design and (when given) the paper's design."""
-    figure, axes = new_figure(7.5, 6.0)
+    """Each per-payload quantity against payload, one panel each, every compared design in each panel."""
+    columns = _columns(result)
+    figure, axes = new_figure(7.5, 2.6 * -(-len(columns) // 2))
     figure.delaxes(axes)
-    panels = figure.subplots(2, 2, sharex=True).ravel()
-    series = [("co-designed", result["payloads"], "o-")]
-    if result.get("baseline_payloads"):
-        series.append(("paper's design", result["baseline_payloads"], "s--"))
-    for ax, (key, label, _) in zip(panels, _PAYLOAD_COLUMNS):
+    panels = figure.subplots(-(-len(columns) // 2), 2, squeeze=False).ravel()
+    for ax, (key, label, _) in zip(panels, columns):
         ax.grid(True, alpha=0.3)
-        for name, rows, style in series:
-            shown = [r for r in rows if r[key] is not None]
-            ax.plot([r["payload"] for r in shown], [r[key] for r in shown], style, label=name)
+        for series, name, style in _COMPARED:
+            shown = [r for r in result.get(series) or () if r.get(key) is not None]
+            if shown:
+                ax.plot([r["payload"] for r in shown], [r[key] for r in shown], style, label=name)
         ax.set_ylabel(label)
-    for ax in panels[2:]:
         ax.set_xlabel("payload [kg]")
+    for ax in panels[len(columns):]:
+        ax.set_visible(False)
     panels[0].legend(fontsize=8)
     return figure_svg(figure)
 
 
 def _payload_table(result: dict, key: str, caption: str) -> Table:
+    columns = _columns(result)
     rows = [[number(result, pointer(key, i, "payload"), "{:g}"),
-             *(number(result, pointer(key, i, name), fmt) for name, _, fmt in _PAYLOAD_COLUMNS),
+             *(number(result, pointer(key, i, name), fmt) for name, _, fmt in columns),
              text("verified" if row["verified"] else "NOT VERIFIED")] for i, row in enumerate(result[key])]
-    return Table(["payload [kg]", *(label for _, label, _ in _PAYLOAD_COLUMNS), "simulator"], rows, caption)
+    return Table(["payload [kg]", *(label for _, label, _ in columns), "simulator"], rows, caption)
 
 
 @page_builder("co_design")
 def co_design(result: dict) -> Content:
-    """The per-payload comparison figure; the design, the objective against the baseline, the rows, sensitivities."""
+    """The per-payload comparison figure; the design, the objective against the baseline, a table per compared
+    design (each payload's verification in its last column), the sensitivities."""
     design: dict[str, Any] = result["design"]
     blocks: list[Block] = [
         Table(["parameter", "value"], [[text(name), number(result, pointer("design", name), "{:.6g}")]
@@ -198,13 +210,13 @@ def co_design(result: dict) -> Content:
         Table(["", "mean TCOT_min"], [[text("co-designed"), number(result, "/objective", "{:.4f}")],
                                       [text("paper's design"), number(result, "/baseline_objective", "{:.4f}")],
                                       [text("improvement [%]"), number(result, "/improvement", "{:.2f}", scale=100.0)]],
-              "The objective"),
-        _payload_table(result, "payloads", "The co-designed robot at each payload")]
-    if result.get("baseline_payloads"):
-        blocks.append(_payload_table(result, "baseline_payloads", "The paper's design at each payload"))
+              "The objective")]
+    blocks += [_payload_table(result, key, f"The {name} robot at each payload" if key == "payloads" else
+                              f"The {name} at each payload") for key, name, _ in _COMPARED if result.get(key)]
     if result.get("sensitivities"):
         blocks.append(Table(["parameter", "d objective / d parameter"], [
             [text(name), number(result, pointer("sensitivities", name), "{:.4g}")] for name in result["sensitivities"]],
             "Sensitivities of the objective at the co-design"))
-    return Content("Co-design", [Figure("co_design_payloads", "TCOT_min, A, f and spectral radius against payload",
+    return Content("Co-design", [Figure("co_design_payloads", "TCOT_min, speed, A, f and spectral radius against "
+                                                              "payload, the compared designs side by side",
                                         _payload_figure(result))], [Section("The co-designed robot", blocks)])
