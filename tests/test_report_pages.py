@@ -147,7 +147,9 @@ def test_report_rebuilds_a_folder_and_writes_elsewhere_with_out(quick_solve, tmp
 def test_a_solve_whose_page_exceeds_the_cap_fails_after_writing_report_md(monkeypatch, tmp_path, capsys):
     problem = tmp_path / "light.yaml"
     problem.write_text("kind: natural_frequency\npayloads: [0]\n")
-    monkeypatch.setattr(page_html, "MAX_PAGE_BYTES", 1000)
+    assert main(["solve", str(problem), "--out", str(tmp_path / "out")]) == ExitCode.OK
+    assert (tmp_path / "out" / "report.html").exists()
+    monkeypatch.setattr(page_html, "MAX_PAGE_BYTES", 1000)  # solved again into the same folder, over a smaller cap
     assert main(["solve", str(problem), "--out", str(tmp_path / "out")]) == ExitCode.SOLVE_FAILED
     assert "report.html not written: the page would take" in capsys.readouterr().err
     assert (tmp_path / "out" / "report.md").exists() and not (tmp_path / "out" / "report.html").exists()

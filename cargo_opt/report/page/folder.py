@@ -15,7 +15,7 @@ from pathlib import Path
 
 from cargo_opt.problems.errors import ProblemError
 from cargo_opt.report.markdown import Check, page_markdown
-from cargo_opt.report.page.html import Image, fit_html
+from cargo_opt.report.page.html import Image, PageTooLarge, fit_html
 from cargo_opt.report.page.model import Content, Figure, Page
 from cargo_opt.report.page.registry import builder_of
 
@@ -114,7 +114,8 @@ def write_reports(folder: Path, html: Path | None = None) -> tuple[Path, Path]:
     Figures a builder drew are saved first as ``stem.svg`` in the folder, so
     that both twins show them. Raises
     :class:`~cargo_opt.report.page.html.PageTooLarge` (after writing
-    report.md) when the page cannot be kept under the cap.
+    report.md, and removing the HTML page of an earlier run) when the page
+    cannot be kept under the cap.
     """
     folder = Path(folder)
     page = build_page(folder)
@@ -126,7 +127,12 @@ def write_reports(folder: Path, html: Path | None = None) -> tuple[Path, Path]:
     relative = "" if markdown.parent.resolve() == folder.resolve() else f"{_relative(folder, markdown.parent)}/"
     names = {stem: relative + name for stem, name in _markdown_names(folder, page).items()}
     markdown.write_text(page_markdown(page, names), encoding="utf-8")
-    html.write_text(fit_html(page, _images(folder, page)), encoding="utf-8")
+    try:
+        text = fit_html(page, _images(folder, page))
+    except PageTooLarge:
+        html.unlink(missing_ok=True)  # an earlier run's page would no longer be this result's
+        raise
+    html.write_text(text, encoding="utf-8")
     return markdown, html
 
 
