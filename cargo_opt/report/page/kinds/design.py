@@ -127,13 +127,25 @@ def _design_rows(result: dict, indices: Sequence[int]) -> list[list]:
              number(result, pointer("designs", i, "mean_speed"), "{:.4f}")] for i in indices]
 
 
+def _tcot_grid_table(result: dict, j: int) -> Table:
+    """TCOT_min of every design at payload ``j``: a row per stiffness, a column per foot radius."""
+    grid = result["grid"]
+    radii = len(grid["foot_radius"])
+    rows = [[number(result, pointer("grid", "spring_stiffness", i), "{:g}"),
+             *(number(result, pointer("designs", i * radii + c, "payloads", j, "tcot"), "{:.4f}")
+               for c in range(radii))] for i in range(len(grid["spring_stiffness"]))]
+    return Table([f"{_axis('spring_stiffness')} \\ foot radius [m]", *(f"{r:g}" for r in grid["foot_radius"])],
+                 rows, f"TCOT_min at {grid['payloads'][j]:g} kg (-: no verified gait)")
+
+
 _DESIGN_HEADERS = [_axis("spring_stiffness"), _axis("foot_radius"), "capacity [kg]", "mean TCOT_min",
                    "mean speed [m/s]"]
 
 
 @page_builder("design_study")
 def design_study(result: dict) -> Content:
-    """TCOT_min maps per payload, the capacity map, the Pareto fronts; the fronts and the marked designs as tables."""
+    """TCOT_min maps per payload, the capacity map, the Pareto fronts; the marked designs, the fronts and the
+    TCOT_min grids as tables."""
     payloads = result["grid"]["payloads"]
     maps = [_grid_values(result, lambda d, j=j: d["payloads"][j]["tcot"]) for j in range(len(payloads))]
     figures = [
@@ -155,7 +167,8 @@ def design_study(result: dict) -> Content:
         Table(_DESIGN_HEADERS, _design_rows(result, result["pareto"]["capacity"]),
               "Pareto front: mean TCOT_min against payload capacity"),
         Table(_DESIGN_HEADERS, _design_rows(result, result["pareto"]["speed"]),
-              "Pareto front: mean TCOT_min against mean speed")]
+              "Pareto front: mean TCOT_min against mean speed"),
+        *(_tcot_grid_table(result, j) for j in range(len(payloads)))]
     return Content("Design study", figures, [Section("Trade-offs over the designs", blocks)])
 
 
