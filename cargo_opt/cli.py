@@ -198,7 +198,7 @@ def run_report(args: argparse.Namespace) -> int:
         return ExitCode.SOLVE_FAILED
     except OSError as err:
         raise ProblemError(f"cannot write the report: {err.strerror or err}: {err.filename}") from None
-    print(f"wrote {_shown(html)} and {_shown(markdown)}")
+    print(f"wrote {_shown(html)} ({html.stat().st_size / 1000:.0f} kB) and {_shown(markdown)}")
     return ExitCode.OK
 
 
