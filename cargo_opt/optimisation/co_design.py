@@ -41,7 +41,6 @@ Proof
 
 from __future__ import annotations
 
-import dataclasses
 import enum
 import math
 import time
@@ -107,15 +106,19 @@ class CoDesignOptions:
 
 @dataclass
 class CoDesignGait:
-    """One payload's gait at the co-designed design, its proof, and its baseline at the paper's design."""
+    """One payload's optimal gait at a design (the co-designed one, or the paper's) and its proof by simulation."""
 
     payload: float
     tcot: float
     actuation: dict
     p: np.ndarray
     gait: object
-    baseline: object
     verification: object = None
+
+    @classmethod
+    def of(cls, optimum) -> "CoDesignGait":
+        """The gait of a one-payload optimum (a :class:`~cargo_opt.optimisation.min_tcot.MinTcotResult`)."""
+        return cls(optimum.payload_mass, optimum.tcot, optimum.actuation, optimum.p, optimum.gait)
 
     @property
     def spectral_radius(self) -> float:
@@ -133,10 +136,7 @@ class CoDesignGait:
                 "speed": metrics.get("speed"), "hop_height": metrics.get("hop_height"),
                 "sequence": self.gait.orbit.sequence.describe() if self.gait.orbit is not None else None,
                 "orbit": self.gait.message,
-                "verification": self.verification.as_dict() if self.verification is not None else None,
-                "baseline": {"tcot": self.baseline.tcot, "amplitude": self.baseline.actuation.get("amplitude"),
-                             "frequency": self.baseline.actuation.get("frequency"),
-                             "spectral_radius": self.baseline.spectral_radius, "status": self.baseline.status}}
+                "verification": self.verification.as_dict() if self.verification is not None else None}
 
 
 @dataclass
@@ -151,6 +151,7 @@ class CoDesignResult:
     objective: float = math.nan
     baseline_objective: float = math.nan
     gaits: list = field(default_factory=list)
+    baseline_gaits: list = field(default_factory=list)
     active: list = field(default_factory=list)
     ipopt: dict = field(default_factory=dict)
     max_spectral_radius: float | None = None
@@ -170,7 +171,8 @@ class CoDesignResult:
                 "baseline_objective": self.baseline_objective,
                 "improvement": self.improvement if self.status == OPTIMAL else None,
                 "verified": self.verified, "max_spectral_radius": self.max_spectral_radius,
-                "payloads": [g.as_dict() for g in self.gaits], "active_constraints": self.active,
+                "payloads": [g.as_dict() for g in self.gaits],
+                "baseline_payloads": [g.as_dict() for g in self.baseline_gaits], "active_constraints": self.active,
                 "ipopt": self.ipopt, "timings": self.timings}
 
 
@@ -238,26 +240,25 @@ def _baselines(model, payloads, options: MinTcotOptions, protocol: Protocol) -> 
     return found
 
 
-def _gaits(model, problem: CoDesignProblem, raw: dict, baselines: list, options: MinTcotOptions):
+def _gaits(model, problem: CoDesignProblem, raw: dict, options: MinTcotOptions):
     """Every payload's gait at the NLP's point, re-solved as a consistent orbit (None if one is not)."""
     w = raw["w"]
     design = problem.design_at(w)
+    payload = model.parameter_names.index("payload_mass")
     found = []
-    for blocks, baseline, tcot in zip(problem.gaits, baselines, problem.tcots_at(w)):
+    for blocks, tcot in zip(problem.gaits, problem.tcots_at(w)):
         p = blocks.parameters_at(w, design)
         gait, _ = checked_gait(model, blocks, w, p, raw, options)
         if not gait.success:
             return None
-        found.append(CoDesignGait(baseline.payload_mass, float(tcot), blocks.actuation_at(w), p, gait, baseline))
+        found.append(CoDesignGait(float(p[payload]), float(tcot), blocks.actuation_at(w), p, gait))
     return found
 
 
-def _stage(model, starts, design, bounds, objective, options, baselines):
-    """One joint solve from ``starts`` at ``design``: the problem, IPOPT's answer, the gaits (None unless optimal)."""
-    problem = CoDesignProblem(model, starts, design, bounds, objective, options)
-    raw = problem.solve()
-    gaits = _gaits(model, problem, raw, baselines, options) if status_of(raw["return_status"]) == OPTIMAL else None
-    return problem, raw, gaits
+def _verify(model, gaits: list, protocol: Protocol) -> None:
+    """Each gait's proof by simulation with ``model`` (at the gaits' design)."""
+    for g in gaits:
+        g.verification = verify_optimum(model, g.payload, g.actuation, g.p, g.gait.orbit, g.tcot, protocol)
 
 
 def co_design(parameters: CargoParameters, options: CoDesignOptions | None = None,
@@ -283,20 +284,19 @@ def co_design(parameters: CargoParameters, options: CoDesignOptions | None = Non
     result.baseline_objective = float(reduce([b.tcot for b in baselines]))
     design = {n: float(getattr(parameters, n)) for n in bounds}
     starts = [(b.gait.orbit.as_guess(), b.p) for b in baselines]
-    stages = [_stage(model, starts, design, bounds, options.objective, nlp, baselines)]
-    problem, raw, gaits = stages[-1]
+    problem = CoDesignProblem(model, starts, design, bounds, options.objective, nlp)
+    raw = problem.solve()
+    gaits = _gaits(model, problem, raw, nlp) if status_of(raw["return_status"]) == OPTIMAL else None
     solved = time.perf_counter()
     result.timings["nlp"] = solved - started - result.timings["baseline"]
     w = raw["w"]
     result.ipopt = {key: raw[key] for key in IPOPT_KEYS}
     result.ipopt.update(unscaled_measures(problem.layout, raw))
-    result.ipopt.update(stages=len(stages), iterations_per_stage=[s[1]["iterations"] for s in stages],
-                        unknowns=problem.layout.nw, constraints=problem.layout.ng)
+    result.ipopt.update(unknowns=problem.layout.nw, constraints=problem.layout.ng)
     result.status = status_of(raw["return_status"])
     result.design, result.objective = problem.design_at(w), float(raw["f"])
     result.active = problem.layout.active(w, problem.g_at(w), raw["lam_g"], raw["lam_x"])
-    result.message = (f"IPOPT: {raw['return_status']} after {sum(s[1]['iterations'] for s in stages)} iterations "
-                      f"in {len(stages)} stage(s)")
+    result.message = f"IPOPT: {raw['return_status']} after {raw['iterations']} iterations"
     if result.status == OPTIMAL and gaits is None:
         result.status = "inconsistent_orbit"
         result.message += "; a gait at the co-designed point does not re-solve as a consistent orbit"
@@ -305,9 +305,9 @@ def co_design(parameters: CargoParameters, options: CoDesignOptions | None = Non
     result.gaits = gaits
     if any(a["kind"] in BOUNDARY_KINDS for a in result.active):
         result.message += "; an optimum lies on a boundary of its mode sequence"
-    designed = cargo_model({**parameters.as_dict(), **result.design}, actuation)
-    for g in gaits:
-        g.verification = verify_optimum(designed, g.payload, g.actuation, g.p, g.gait.orbit, g.tcot, protocol)
+    _verify(cargo_model({**parameters.as_dict(), **result.design}, actuation), gaits, protocol)
+    result.baseline_gaits = [CoDesignGait.of(b) for b in baselines]
+    _verify(model, result.baseline_gaits, protocol)
     result.timings["verification"] = time.perf_counter() - solved
     unverified = [f"{g.payload:g} kg ({'; '.join(g.verification.reasons)})" for g in gaits if not g.verified]
     result.message += ("; every gait verified by the protocol from standstill" if not unverified

@@ -9,8 +9,9 @@ default 0.5-2× the model's spring stiffness and 0.25-0.7 m foot radius);
 the stability margin ``max_spectral_radius`` on by default); ``actuation``
 and ``protocol`` as for ``min_tcot``. Writes ``result.json`` (the keys of
 :meth:`~cargo_opt.optimisation.co_design.CoDesignResult.as_dict`, checks,
-provenance), ``table.csv``, the figure ``co_design_tcot.<format>`` and
-``report.md``. See :mod:`cargo_opt.optimisation.co_design`.
+provenance), ``table.csv`` and the figure ``co_design_tcot.<format>``; the
+solve adds ``report.md``/``report.html``
+(:mod:`cargo_opt.report.page.kinds.design`). See :mod:`cargo_opt.optimisation.co_design`.
 """
 
 from __future__ import annotations
@@ -25,12 +26,12 @@ from cargo_opt.optimisation.co_design import (FOOT_RADIUS_BOUNDS, MAX_SPECTRAL_R
 from cargo_opt.problems.common import PAYLOADS, parameter_number
 from cargo_opt.problems.loader import Problem
 from cargo_opt.problems.min_tcot import COMMON as MIN_TCOT_KEYS, OPTIMISATION, actuation_of, options_of
-from cargo_opt.problems.provenance import provenance, provenance_lines
+from cargo_opt.problems.provenance import provenance
 from cargo_opt.problems.registry import ProblemKind, Solved, register
 from cargo_opt.problems.schema import Key, Record, Text
-from cargo_opt.report.co_design import markdown, plot_tcot, summary_text, write_table_csv
+from cargo_opt.report.co_design import plot_tcot, summary_text, write_table_csv
 from cargo_opt.report.jsonfile import write_json
-from cargo_opt.report.markdown import Check, embedded_figures, write_report
+from cargo_opt.report.markdown import Check
 
 
 def _bounds(name: str, default: str) -> Key:
@@ -67,7 +68,7 @@ def _checks(record: dict) -> list[Check]:
 
 
 def solve(problem: Problem, directory: Path) -> Solved:
-    """The co-design: result.json, table.csv, the TCOT figure, report.md."""
+    """The co-design: result.json, table.csv and the TCOT figure (the solve adds the reports)."""
     data = problem.data
     started = time.perf_counter()
     bounds = {name: (spec["low"], spec["high"]) for name, spec in data["design"].items()
@@ -83,9 +84,6 @@ def solve(problem: Problem, directory: Path) -> Solved:
     checks = _checks(record)
     files.append(write_json(directory / "result.json", {"kind": problem.kind.name, **record,
                                                         "checks": [c.as_dict() for c in checks], "provenance": prov}))
-    files.append(write_report(directory, f"Co-design ({problem.file.name})", problem.description,
-                              [markdown(record), record["message"]], embedded_figures(figures), checks,
-                              provenance_lines(prov)))
     return Solved(summary=summary_text(record), files=tuple(files), checks=tuple(checks))
 
 

@@ -13,9 +13,10 @@ from typing import Sequence
 import numpy as np
 
 from cargo_opt.report.figures import new_figure, save_figure
-from cargo_opt.report.tables import markdown_table, text_table, write_csv
+from cargo_opt.report.tables import text_table, write_csv
 
-#: Per-payload columns: (key in the payload record, header, format); "baseline." reads the baseline's.
+#: Per-payload columns: (key in the payload row, header, format); "baseline." reads the same payload's row at
+#: the paper's design.
 COLUMNS = (
     ("payload", "payload [kg]", "{:g}"),
     ("tcot", "TCOT_min", "{:.4f}"),
@@ -28,14 +29,19 @@ COLUMNS = (
 )
 
 
-def _value(row: dict, key: str):
+def _value(row: dict, baseline: dict, key: str):
     if key.startswith("baseline."):
-        return (row.get("baseline") or {}).get(key.split(".", 1)[1])
+        return baseline.get(key.split(".", 1)[1])
     return row.get(key)
 
 
-def _cell(row: dict, key: str, fmt: str) -> str:
-    value = _value(row, key)
+def _pairs(record: dict) -> list[tuple[dict, dict]]:
+    """Each payload's co-designed row with its row at the paper's design."""
+    return list(zip(record["payloads"], record["baseline_payloads"]))
+
+
+def _cell(row: dict, baseline: dict, key: str, fmt: str) -> str:
+    value = _value(row, baseline, key)
     if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
         return "-"
     return fmt.format(value)
@@ -43,8 +49,8 @@ def _cell(row: dict, key: str, fmt: str) -> str:
 
 def table_rows(record: dict) -> tuple[list[str], list[list[str]]]:
     headers = [header for _, header, _ in COLUMNS] + ["simulator"]
-    rows = [[_cell(r, key, fmt) for key, _, fmt in COLUMNS] + ["verified" if r["verified"] else "NOT VERIFIED"]
-            for r in record["payloads"]]
+    rows = [[_cell(r, b, key, fmt) for key, _, fmt in COLUMNS] + ["verified" if r["verified"] else "NOT VERIFIED"]
+            for r, b in _pairs(record)]
     return headers, rows
 
 
@@ -66,16 +72,11 @@ def summary_text(record: dict, indent: str = "  ") -> str:
     return "\n".join(lines)
 
 
-def markdown(record: dict) -> str:
-    headers, rows = table_rows(record)
-    return headline(record) + "\n\n" + (markdown_table(headers, rows) if rows else "")
-
-
 def write_table_csv(record: dict, path: Path) -> Path:
     """One row per payload at full precision (SI units)."""
     keys = [key for key, _, _ in COLUMNS] + ["verified", "hop_height"]
-    return write_csv(path, keys, [["" if _value(r, k) is None else _value(r, k) for k in keys]
-                                  for r in record["payloads"]])
+    return write_csv(path, keys, [["" if _value(r, b, k) is None else _value(r, b, k) for k in keys]
+                                  for r, b in _pairs(record)])
 
 
 def plot_tcot(record: dict, directory: Path, formats: Sequence[str], stem: str = "co_design_tcot") -> tuple[Path, ...]:
@@ -83,7 +84,7 @@ def plot_tcot(record: dict, directory: Path, formats: Sequence[str], stem: str =
     figure, ax = new_figure(6.0, 3.8)
     rows = record["payloads"]
     x = np.arange(len(rows))
-    ax.bar(x - 0.2, [r["baseline"]["tcot"] for r in rows], 0.4, label="paper's design")
+    ax.bar(x - 0.2, [b["tcot"] for b in record["baseline_payloads"]], 0.4, label="paper's design")
     for k, r in enumerate(rows):
         ax.bar(x[k] + 0.2, r["tcot"], 0.4, color="C1", fill=r["verified"], edgecolor="C1",
                label="co-designed" if k == 0 else None)
