@@ -310,6 +310,6 @@ def co_design(parameters: CargoParameters, options: CoDesignOptions | None = Non
     _verify(model, result.baseline_gaits, protocol)
     result.timings["verification"] = time.perf_counter() - solved
     unverified = [f"{g.payload:g} kg ({'; '.join(g.verification.reasons)})" for g in gaits if not g.verified]
-    result.message += ("; every gait verified by the protocol from standstill" if not unverified
+    result.message += ("; every gait verified by simulation from standstill" if not unverified
                        else "; NOT verified: " + ", ".join(unverified))
     return result
