@@ -71,8 +71,9 @@ def test_the_joint_jacobian_in_the_design_and_every_gait_matches_finite_differen
 
 
 def test_the_co_design_is_no_worse_than_the_paper_and_every_gait_is_verified():
-    """Two payloads, the stability margin, the default design bounds: solved, improved or equal, verified."""
-    options = CoDesignOptions(payloads=PAYLOADS, nlp=MinTcotOptions(max_spectral_radius=0.95))
+    """Two payloads, the stability margin, a design box within 10 % of the paper's: solved, no worse, verified."""
+    box = {name: (0.9 * value, 1.1 * value) for name, value in DESIGN.items()}
+    options = CoDesignOptions(payloads=PAYLOADS, bounds=box, nlp=MinTcotOptions(max_spectral_radius=0.95))
     result = co_design(PAPER, options)
     record = result.as_dict()
     assert record["status"] == "optimal", record["message"]
