@@ -59,10 +59,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
 import scipy.linalg
 import scipy.optimize
 
+from cargo_opt.hybrid.node_flows import second_order_flows_for
 from cargo_opt.hybrid.shooting import ModeSequence, OrbitGuess, ShootingOptions, ShootingProblem, \
     ShootingResult, solve_periodic_orbit
 from cargo_opt.hybrid.simulation import simulate
@@ -190,6 +192,77 @@ def monodromy_from_jacobian(problem: ShootingProblem, jacobian: np.ndarray) -> n
     periodic = rows["periodicity"]
     return (jacobian[np.ix_(periodic, section)] + np.eye(lay.nx)
             + jacobian[np.ix_(periodic, others)] @ du)
+
+
+class MonodromyDerivative:
+    """The saltation monodromy M(z, p) of a forced shooting problem and its derivatives along directions of (z, p).
+
+    M = Φ_{S−1} Ξ_{S−2} ⋯ Ξ_0 Φ_0 as :func:`monodromy_matrix`, every factor
+    evaluated at the unknowns z (node states, durations) and parameters p:
+    Φ_j the product of segment j's node-interval state-transition matrices
+    from its nodes' states and times, Ξ_j the saltation matrix at the end of
+    the segment's last node interval and the event time the durations give.
+    Along a direction (δz, δp) the product rule gives δM, with δΦ from the
+    second-order variational equations of each node interval
+    (:class:`~cargo_opt.hybrid.node_flows.SecondOrderFlows`, along the
+    interval's own direction (δx0, δp, δτ, δh)) and δΞ from CasADi's forward
+    derivative of the symbolic saltation matrix. On a solved orbit M equals
+    :func:`monodromy_from_jacobian` of the shooting Jacobian up to the
+    integrator's error; off it, M is this product (no orbit is re-solved).
+    """
+
+    def __init__(self, problem: ShootingProblem):
+        if problem.sequence.autonomous:
+            raise ValueError("MonodromyDerivative handles forced orbits (a stroboscopic section) only")
+        self.problem = problem
+        system, seq = problem.system, problem.sequence
+        opts = problem.options
+        self.flows = second_order_flows_for(system, rtol=opts.rtol, atol=opts.atol,
+                                            max_num_steps=opts.max_num_steps)
+        p = ca.MX.sym("p", system.np)
+        section = problem.section_time(p)
+        self.section = ca.Function("section_time", [p], [section, ca.jacobian(section, p)])
+        self.saltations = []
+        for j, transition in enumerate(seq.transitions):
+            xi = saltation_function(system, seq.modes[j], transition.guard_index, problem.outcomes[j])
+            t, x = ca.MX.sym("t"), ca.MX.sym("x", system.nx)
+            dt, dx, dp = ca.MX.sym("dt"), ca.MX.sym("dx", system.nx), ca.MX.sym("dp", system.np)
+            value = xi(t, x, p)
+            self.saltations.append(ca.Function(f"saltation_derivative_{j}", [t, x, p, dt, dx, dp], [
+                value, ca.jtimes(value, ca.vertcat(t, x, p), ca.vertcat(dt, dx, dp))]))
+
+    def __call__(self, z: np.ndarray, p: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """M (nx × nx) and δM along each column (δz, δp) of ``directions`` ((nz + np) × K), as a K × nx × nx array."""
+        problem = self.problem
+        lay, seq, nx = problem.layout, problem.sequence, problem.system.nx
+        directions = np.asarray(directions, float).reshape(lay.size + p.size, -1)
+        count = directions.shape[1]
+        d_z, d_p = directions[:lay.size], directions[lay.size:]
+        section, d_section = (np.asarray(v) for v in self.section(p))
+        d_section = (d_section @ d_p).ravel()
+        durations, d_durations = z[lay.durations], d_z[lay.durations]
+        m, d_m = np.eye(nx), np.zeros((count, nx, nx))
+        start, d_start = float(section.item()), d_section
+        for j, mode in enumerate(seq.modes):
+            h, d_h = durations[j] / lay.nodes, d_durations[j] / lay.nodes
+            for i in range(lay.nodes):
+                p_aug = np.concatenate([p, [start + i * h, h]])
+                interval = np.vstack([d_z[lay.node(j, i)], d_p, d_start + i * d_h, d_h])
+                runs = [self.flows.directional(mode, z[lay.node(j, i)], p_aug, interval[:, k])
+                        for k in range(max(count, 1))]
+                x_end, stm = runs[0][:2]
+                d_end = np.column_stack([run[2] for run in runs])
+                d_m = np.array([run[3] @ m + stm @ d_m[k] for k, run in enumerate(runs[:count])]).reshape(d_m.shape)
+                m = stm @ m
+            start, d_start = start + durations[j], d_start + d_durations[j]
+            if j < len(seq.transitions):
+                derivatives = [self.saltations[j](start, x_end, p, d_start[k], d_end[:, k], d_p[:, k])
+                               for k in range(max(count, 1))]
+                xi = np.asarray(derivatives[0][0])
+                d_m = np.array([np.asarray(d_xi) @ m + xi @ d_m[k]
+                                for k, (_, d_xi) in enumerate(derivatives[:count])]).reshape(d_m.shape)
+                m = xi @ m
+        return m, d_m
 
 
 def floquet(orbit: ShootingResult, zero_tolerance: float = 1e-8, monodromy: np.ndarray | None = None

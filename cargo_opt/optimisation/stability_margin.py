@@ -1,9 +1,9 @@
-"""The stability-margin constraint ρ(M) ≤ ρ_max of the minimum-TCOT NLP.
+"""The stability-margin constraint ρ(M) ≤ ρ_max of the minimum-TCOT NLP, with its exact gradient.
 
 The spectral radius of the monodromy M is a function of the orbit *and* its
 first derivatives, so as an NLP row over all unknowns w = (z, a, …) its
-gradient would need second derivatives of every node flow. The row here is
-instead the reduced function
+gradient would need second derivatives of every node flow in every
+direction of z. The row here is instead the reduced function
 
     ρ̃(a) = ρ(M(z*(a), a)),
 
@@ -12,27 +12,37 @@ with z*(a) the periodic orbit of the NLP's mode sequence at the actuation a
 On the NLP's feasible set, where c = 0 makes z = z*(a) (locally unique),
 ρ̃(a) equals ρ(M(z, a)), so the NLP with this row has the same feasible set
 and the same optima as with the full one; its gradient is zero in every
-unknown but a.
+unknown but a, and it needs second derivatives only along one direction
+per free parameter.
 
-Value: M from the shooting Jacobian at z*(a)
-(:func:`cargo_opt.hybrid.floquet.monodromy_from_jacobian`, the saltation
-monodromy without extra integration), ρ = max |eig M_r|, M_r without the
-translation rows and columns (the Poincaré map's Jacobian, as
-:func:`cargo_opt.hybrid.floquet.floquet` reduces it: the forward position's
-multiplier is 1 by symmetry).
+Value: M is the saltation monodromy of the orbit
+(:class:`cargo_opt.hybrid.floquet.MonodromyDerivative`: the node intervals'
+state-transition matrices and the events' saltation matrices, as
+:func:`cargo_opt.hybrid.floquet.floquet` builds it), ρ = max |eig M_r|, M_r
+without the translation rows and columns (the Poincaré map's Jacobian: the
+forward position's multiplier is 1 by symmetry).
 
-Gradient: dρ̃/da_k is the derivative of ρ along the orbit manifold's tangent
-t_k = (dz*/da_k, e_k), dz*/da_k = −c_z⁻¹ c_{a_k} (exact, from the same
-Jacobian); the second derivatives of the flow that dM/dt_k needs come from a
-central difference of the exact Jacobian along t_k (two Jacobian evaluations
-per free parameter, no orbit re-solve), so the gradient is second-order
-accurate in the step, not exact. ρ is smooth where its eigenvalue (or
-complex pair) is simple; where two multipliers of equal modulus cross it
+Gradient: dρ̃/da_k is the derivative of ρ along the orbit manifold's
+tangent t_k = (dz*/da_k, e_k), dz*/da_k = −c_z⁻¹ c_{a_k} (from the exact
+shooting Jacobian). Along t_k, δM_k comes from the second-order variational
+equations of every node interval and CasADi's derivative of the saltation
+matrices (:class:`~cargo_opt.hybrid.floquet.MonodromyDerivative`), and with
+μ the dominant multiplier, v and w its right and left eigenvectors,
+
+    dρ̃/da_k = Re( conj(μ)/|μ| · wᴴ δM_k v / (wᴴ v) ),
+
+exact to the integrator's tolerance (for a complex pair, either member
+gives the same). ρ is smooth where its eigenvalue (or complex pair) is
+simple; where two multipliers of distinct phase and equal modulus cross it
 kinks, as any spectral radius does.
 
-A Newton failure (an actuation with no nearby orbit, e.g. a line-search
-trial point far off) returns NaN, which IPOPT treats as an evaluation error
-and answers with a shorter step.
+Newton stops at max |c| ≤ ``NEWTON_TOLERANCE``, or, where the shooting
+Jacobian is so ill-conditioned (a nearly grazing event) that the
+integrator's noise keeps it above, at its best iterate within the shooting
+problem's ``max_residual`` (the residual the orbit check accepts). A Newton
+failure (an actuation with no nearby orbit, e.g. a line-search trial point
+far off) returns NaN, which IPOPT treats as an evaluation error and answers
+with a shorter step.
 """
 
 from __future__ import annotations
@@ -41,15 +51,14 @@ import math
 
 import casadi as ca
 import numpy as np
+import scipy.linalg
 
-from cargo_opt.hybrid.floquet import monodromy_from_jacobian
+from cargo_opt.hybrid.floquet import MonodromyDerivative
 from cargo_opt.hybrid.shooting import ShootingProblem
 
 #: Newton on c(z, p(a)) = 0: target max |c| and iteration limit.
 NEWTON_TOLERANCE = 1e-11
 NEWTON_ITERATIONS = 12
-#: Relative step of the central differences along the manifold's tangents.
-TANGENT_STEP = 1e-5
 
 
 class StabilityMargin:
@@ -64,6 +73,8 @@ class StabilityMargin:
         z, p = ca.MX.sym("z", shooting.layout.size), ca.MX.sym("p", shooting.system.np)
         c = shooting.residual(z, p)
         self.jacobians = ca.Function("shooting_jacobians", [z, p], [c, ca.jacobian(c, z), ca.jacobian(c, p)])
+        self.monodromy = MonodromyDerivative(shooting)
+        self.keep = [i for i in range(shooting.system.nx) if i not in shooting.translation]
         self.last_orbit = None
         self.cache: dict[bytes, tuple[float, np.ndarray]] = {}
         self.function = _Radius(self)
@@ -81,26 +92,41 @@ class StabilityMargin:
         """z*(a) by Newton from z (then from the last orbit found), with ∂c/∂z and ∂c/∂p there; None if neither converges."""
         p = self.parameters(a)
         starts = [z] + ([self.last_orbit] if self.last_orbit is not None else [])
+        accept = self.shooting.options.max_residual
         for start in starts:
-            z_k = np.array(start, dtype=float)
+            z_k, best = np.array(start, dtype=float), None
             try:
                 for _ in range(NEWTON_ITERATIONS):
                     c, jz, jp = self._jacobians(z_k, p)
-                    if not np.all(np.isfinite(c)):
+                    size = float(np.max(np.abs(c)))
+                    if not math.isfinite(size):
                         break
-                    if np.max(np.abs(c)) <= NEWTON_TOLERANCE:
-                        self.last_orbit = z_k
-                        return z_k, jz, jp
+                    if best is None or size < best[0]:
+                        best = (size, z_k, jz, jp)
+                    elif size > 0.5 * best[0] and best[0] <= accept:
+                        break  # stalled at the noise floor of an ill-conditioned Jacobian
+                    if size <= NEWTON_TOLERANCE:
+                        break
                     z_k = z_k - np.linalg.solve(jz, c)
             except (RuntimeError, ValueError, np.linalg.LinAlgError):
-                continue
+                pass
+            if best is not None and best[0] <= accept:
+                self.last_orbit = best[1]
+                return best[1:]
         return None
 
-    def radius(self, jz: np.ndarray) -> float:
+    def radius(self, m: np.ndarray) -> float:
         """ρ of the Poincaré map: M without the translation rows and columns (their multiplier is 1 by symmetry)."""
-        keep = [i for i in range(self.shooting.system.nx) if i not in self.shooting.translation]
-        m = monodromy_from_jacobian(self.shooting, jz)[np.ix_(keep, keep)]
-        return float(np.max(np.abs(np.linalg.eigvals(m))))
+        return float(np.max(np.abs(np.linalg.eigvals(m[np.ix_(self.keep, self.keep)]))))
+
+    def radius_and_gradient(self, m: np.ndarray, d_m: np.ndarray) -> tuple[float, np.ndarray]:
+        """ρ of M_r and its derivatives along the K directions of d_m (K × nx × nx): Re(conj(μ)/|μ| · wᴴ δM v / wᴴ v)."""
+        keep = np.ix_(self.keep, self.keep)
+        values, left, right = scipy.linalg.eig(m[keep], left=True, right=True)
+        k = int(np.argmax(np.abs(values)))
+        mu, w, v = values[k], left[:, k], right[:, k]
+        d_mu = np.array([w.conj() @ d[keep] @ v for d in d_m]) / (w.conj() @ v)
+        return float(abs(mu)), np.real(np.conj(mu) / abs(mu) * d_mu)
 
     def evaluate(self, w: np.ndarray) -> tuple[float, np.ndarray]:
         """(ρ̃, dρ̃/da) at w (NaN where the orbit does not re-solve); cached per a."""
@@ -113,18 +139,10 @@ class StabilityMargin:
             result = (math.nan, np.full(a.size, math.nan))
         else:
             z, jz, jp = found
-            gradient = np.zeros(a.size)
-            for k, index in enumerate(self.free_index):
-                step = TANGENT_STEP * max(1.0, abs(a[k]))
-                dz = -np.linalg.solve(jz, jp[:, index])
-                e = np.zeros(a.size)
-                e[k] = 1.0
-                sides = []
-                for sign in (1.0, -1.0):
-                    _, jz_side, _ = self._jacobians(z + sign * step * dz, self.parameters(a + sign * step * e))
-                    sides.append(self.radius(jz_side))
-                gradient[k] = (sides[0] - sides[1]) / (2 * step)
-            result = (self.radius(jz), gradient)
+            tangents = np.zeros((z.size + self.p0.size, a.size))
+            tangents[:z.size] = -np.linalg.solve(jz, jp[:, self.free_index])
+            tangents[z.size + np.asarray(self.free_index), np.arange(a.size)] = 1.0
+            result = self.radius_and_gradient(*self.monodromy(z, self.parameters(a), tangents))
         if len(self.cache) > 64:
             self.cache.clear()
         self.cache[key] = result

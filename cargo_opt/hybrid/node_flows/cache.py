@@ -6,6 +6,7 @@ from cargo_opt.hybrid import jit as _jit
 from cargo_opt.hybrid.node_flows.compiled import CompiledFlows
 from cargo_opt.hybrid.node_flows.cvodes import CvodesFlows
 from cargo_opt.hybrid.node_flows.protocol import NodeFlows
+from cargo_opt.hybrid.node_flows.second_order import SecondOrderFlows
 from cargo_opt.hybrid.per_system import PerSystemCache
 from cargo_opt.hybrid.system import HybridSystem
 
@@ -45,3 +46,10 @@ def flows_for(system: HybridSystem, *, integrator: str, rtol: float, atol: float
         return CvodesFlows(system, rtol, atol, method, max_num_steps)
 
     return _FLOWS.get(system, key, build)
+
+
+def second_order_flows_for(system: HybridSystem, *, rtol: float, atol: float,
+                           max_num_steps: int = 20000) -> SecondOrderFlows:
+    """The cached :class:`SecondOrderFlows` of ``system`` with these tolerances (kept and dropped as ``flows_for``)."""
+    return _FLOWS.get(system, ("second order", rtol, atol, max_num_steps),
+                      lambda: SecondOrderFlows(system, rtol, atol, max_num_steps))
