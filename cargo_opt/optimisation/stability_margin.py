@@ -89,9 +89,16 @@ class StabilityMargin:
         return np.asarray(c).ravel(), np.asarray(jz), np.asarray(jp)
 
     def orbit(self, z: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-        """z*(a) by Newton from z (then from the last orbit found), with ∂c/∂z and ∂c/∂p there; None if neither converges."""
+        """z*(a) by Newton, with ∂c/∂z and ∂c/∂p there; None if no start converges.
+
+        Starts: the last orbit found moved along its tangents to a (the
+        first-order predictor of a continuation step), then z.
+        """
         p = self.parameters(a)
-        starts = [z] + ([self.last_orbit] if self.last_orbit is not None else [])
+        starts = [z]
+        if self.last_orbit is not None:
+            a_last, z_last, tangents = self.last_orbit
+            starts.insert(0, z_last + tangents @ (a - a_last))
         accept = self.shooting.options.max_residual
         for start in starts:
             z_k, best = np.array(start, dtype=float), None
@@ -111,7 +118,6 @@ class StabilityMargin:
             except (RuntimeError, ValueError, np.linalg.LinAlgError):
                 pass
             if best is not None and best[0] <= accept:
-                self.last_orbit = best[1]
                 return best[1:]
         return None
 
@@ -141,6 +147,7 @@ class StabilityMargin:
             z, jz, jp = found
             tangents = np.zeros((z.size + self.p0.size, a.size))
             tangents[:z.size] = -np.linalg.solve(jz, jp[:, self.free_index])
+            self.last_orbit = (a.copy(), z, tangents[:z.size])
             tangents[z.size + np.asarray(self.free_index), np.arange(a.size)] = 1.0
             result = self.radius_and_gradient(*self.monodromy(z, self.parameters(a), tangents))
         if len(self.cache) > 64:

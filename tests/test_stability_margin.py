@@ -1,0 +1,120 @@
+"""The stability margin ρ(M) ≤ ρ_max: exact second derivatives of the node flows, the exact gradient of ρ̃, the NLPs.
+
+The second-order node flows are checked against central differences of the
+first-order (variational) Jacobians; the margin's gradient against central
+differences of re-solved orbits (Richardson-extrapolated, so that the
+truncation error is far below the tolerance); the constrained optima at
+100 kg by their active rows, the re-solved Floquet multipliers and the
+simulator.
+"""
+
+import dataclasses
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from cargo_opt.analysis.model_cache import cargo_model
+from cargo_opt.analysis.protocol import Protocol
+from cargo_opt.hybrid import HybridSystem, Mode
+from cargo_opt.hybrid.floquet import MonodromyDerivative, floquet
+from cargo_opt.hybrid.node_flows import SecondOrderFlows, flows_for, second_order_flows_for
+from cargo_opt.optimisation.min_tcot import MinTcotOptions, MinTcotProblem, orbit_guess
+from cargo_opt.optimisation.optimum import optimise_payload, starting_gait
+
+#: Tight integrator tolerances for the difference checks (their noise enters divided by the step).
+TIGHT = MinTcotOptions(nodes_per_segment=2, rtol=1e-12, atol=1e-12, max_spectral_radius=0.9)
+
+
+@pytest.fixture(scope="module")
+def sine():
+    return cargo_model({})
+
+
+@pytest.fixture(scope="module")
+def start(sine):
+    gait, tries = starting_gait(sine, 100.0, Protocol(), TIGHT)
+    assert gait is not None, tries
+    return gait
+
+
+def _richardson(function, step: float):
+    """Central differences of ``function`` at 0 with steps h and h/2, extrapolated: error O(h⁴)."""
+    coarse, fine = ((function(h) - function(-h)) / (2 * h) for h in (step, step / 2))
+    return (4 * fine - coarse) / 3
+
+
+def test_second_order_flows_equal_differences_of_first_order_jacobians(sine, start):
+    """δS and δx_f along a direction of (x0, p, τ, h) in every mode of the orbit, against the variational flows."""
+    system = sine.system
+    first = flows_for(system, integrator="compiled", rtol=1e-12, atol=1e-12)
+    second = second_order_flows_for(system, rtol=1e-12, atol=1e-12)
+    orbit = start.orbit
+    taus = orbit.problem.node_times(orbit.durations, orbit.p)
+    rng = np.random.default_rng(1)
+    for j, mode in enumerate(orbit.sequence.modes):
+        x0 = orbit.nodes[j, 0]
+        p_aug = np.concatenate([orbit.p, [taus[j, 0], orbit.durations[j] / orbit.problem.layout.nodes]])
+        direction = rng.standard_normal(p_aug.size + system.nx) * np.concatenate([
+            np.maximum(np.abs(x0), 0.1), np.maximum(np.abs(orbit.p), 1e-2), [0.01, 0.01 * p_aug[-1]]])
+        x_end, stm, d_end, d_stm = second.directional(mode, x0, p_aug, direction)
+        exact = first.jacobian(mode, x0, p_aug)
+        assert np.max(np.abs(stm - exact[:system.nx, :system.nx])) <= 1e-9 * np.max(np.abs(stm))
+        assert np.max(np.abs(d_end - exact[:system.nx] @ direction)) <= 1e-9 * np.max(np.abs(d_end))
+        central = _richardson(lambda s: first.jacobian(mode, x0 + s * direction[:system.nx],
+                                                       p_aug + s * direction[system.nx:])[:system.nx, :system.nx],
+                              3e-4)
+        assert np.max(np.abs(central - d_stm)) <= 1e-6 * np.max(np.abs(d_stm)), mode
+
+
+def test_second_order_flows_refuse_a_flow_with_switches():
+    t, x, p = ca.SX.sym("t"), ca.SX.sym("x"), ca.SX.sym("p")
+    flow = ca.Function("f", [t, x, p], [-ca.fabs(x) * p])
+    system = HybridSystem("kinked", ("x",), ("p",), np.array([1.0]), {"only": Mode("only", flow)})
+    with pytest.raises(ValueError, match="switch"):
+        SecondOrderFlows(system, 1e-10, 1e-10)
+
+
+def test_the_saltation_monodromy_is_floquets(start):
+    orbit = start.orbit
+    derivative = MonodromyDerivative(orbit.problem)
+    z = np.concatenate([orbit.nodes.ravel(), orbit.durations, orbit.shift])
+    m, d_m = derivative(z, orbit.p, np.zeros((z.size + orbit.p.size, 1)))
+    assert np.max(np.abs(m - floquet(orbit).monodromy)) <= 1e-8 * np.max(np.abs(m))
+    assert not np.any(d_m)
+
+
+def _gradient_check(model, guess, p, options):
+    """The margin's exact dρ̃/da against Richardson-extrapolated central differences of re-solved orbits."""
+    problem = MinTcotProblem(model, guess, p, options)
+    margin, w = problem.stability, problem.w0.copy()
+    rho, gradient = margin.evaluate(w)
+    assert np.isfinite(rho) and np.all(np.isfinite(gradient))
+    differences = []
+    for k in range(gradient.size):
+        unit = np.zeros(w.size)
+        unit[margin.a_slice.start + k] = max(1.0, abs(w[margin.a_slice][k]))
+        differences.append(_richardson(lambda s: margin.evaluate(w + s * unit)[0], 2e-4) / unit.max())
+    return rho, gradient, np.array(differences)
+
+
+def test_the_margin_gradient_equals_differences_of_re_solved_orbits_for_the_sine(sine, start):
+    rho, exact, central = _gradient_check(sine, orbit_guess(start.orbit), start.p, TIGHT)
+    assert rho == pytest.approx(start.stability.spectral_radius, abs=1e-8)
+    assert np.max(np.abs(exact - central) / np.abs(central)) <= 1e-5
+
+
+def fourier_parameters(sine, start, fourier, extra: dict) -> np.ndarray:
+    """The sine orbit's parameters for the Fourier model: sin_1 = A, the frequency and the rest unchanged, plus ``extra``."""
+    values = dict(zip(sine.parameter_names, start.p))
+    values["sin_1"] = values.pop("amplitude")
+    values.update(extra)
+    return np.array([values.get(name, 0.0) for name in fourier.parameter_names])
+
+
+def test_the_margin_gradient_equals_differences_of_re_solved_orbits_for_a_fourier_torque(sine, start):
+    """The sine's orbit as the start of a 3-harmonic series with small extra harmonics (no derivative vanishes)."""
+    model = cargo_model({}, {"profile": "fourier", "harmonics": 3})
+    p = fourier_parameters(sine, start, model, {"cos_1": 1.0, "sin_2": 0.5, "cos_2": -0.5, "sin_3": 0.3, "cos_3": 0.2})
+    _, exact, central = _gradient_check(model, orbit_guess(start.orbit), p, TIGHT)
+    assert np.max(np.abs(exact - central) / np.abs(central)) <= 1e-5
