@@ -205,8 +205,11 @@ class MonodromyDerivative:
     Along a direction (δz, δp) the product rule gives δM, with δΦ from the
     second-order variational equations of each node interval
     (:class:`~cargo_opt.hybrid.node_flows.SecondOrderFlows`, along the
-    interval's own direction (δx0, δp, δτ, δh)) and δΞ from CasADi's forward
-    derivative of the symbolic saltation matrix. On a solved orbit M equals
+    interval's own direction (δx0, δp, δτ, δh)) and δΞ from CasADi's
+    Jacobian of the symbolic saltation matrix. An interval's δS is linear in
+    its direction, so where the directions outnumber the interval's inputs
+    they move (e.g. every unknown's unit vector), it is integrated along
+    those inputs' unit vectors and combined. On a solved orbit M equals
     :func:`monodromy_from_jacobian` of the shooting Jacobian up to the
     integrator's error; off it, M is this product (no orbit is re-solved).
     """
@@ -222,45 +225,49 @@ class MonodromyDerivative:
         p = ca.MX.sym("p", system.np)
         section = problem.section_time(p)
         self.section = ca.Function("section_time", [p], [section, ca.jacobian(section, p)])
+        t, x = ca.MX.sym("t"), ca.MX.sym("x", system.nx)
         self.saltations = []
         for j, transition in enumerate(seq.transitions):
-            xi = saltation_function(system, seq.modes[j], transition.guard_index, problem.outcomes[j])
-            t, x = ca.MX.sym("t"), ca.MX.sym("x", system.nx)
-            dt, dx, dp = ca.MX.sym("dt"), ca.MX.sym("dx", system.nx), ca.MX.sym("dp", system.np)
-            value = xi(t, x, p)
-            self.saltations.append(ca.Function(f"saltation_derivative_{j}", [t, x, p, dt, dx, dp], [
-                value, ca.jtimes(value, ca.vertcat(t, x, p), ca.vertcat(dt, dx, dp))]))
+            value = saltation_function(system, seq.modes[j], transition.guard_index, problem.outcomes[j])(t, x, p)
+            self.saltations.append(ca.Function(f"saltation_derivative_{j}", [t, x, p], [
+                value, ca.jacobian(ca.vec(value), ca.vertcat(t, x, p))]))
+
+    def _interval(self, mode: str, x0: np.ndarray, p_aug: np.ndarray, directions: np.ndarray):
+        """(x_f, S, δx_f (nx × K), δS (K × nx × nx)) of one node interval along its K directions (columns)."""
+        nx = self.problem.system.nx
+        moved = np.flatnonzero(np.any(directions != 0, axis=1))
+        if moved.size < directions.shape[1]:  # integrate along the moved inputs' unit vectors, then combine
+            basis, weights = np.eye(directions.shape[0])[:, moved], directions[moved]
+        else:
+            basis, weights = directions, np.eye(directions.shape[1])
+        runs = [self.flows.directional(mode, x0, p_aug, basis[:, b]) for b in range(basis.shape[1])] or \
+            [self.flows.directional(mode, x0, p_aug, np.zeros(directions.shape[0]))]
+        d_end = np.column_stack([run[2] for run in runs])[:, :basis.shape[1]] @ weights
+        d_stm = np.einsum("bij,bk->kij", np.array([run[3] for run in runs])[:basis.shape[1]], weights)
+        return runs[0][0], runs[0][1], d_end.reshape(nx, -1), d_stm.reshape(-1, nx, nx)
 
     def __call__(self, z: np.ndarray, p: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """M (nx × nx) and δM along each column (δz, δp) of ``directions`` ((nz + np) × K), as a K × nx × nx array."""
         problem = self.problem
         lay, seq, nx = problem.layout, problem.sequence, problem.system.nx
         directions = np.asarray(directions, float).reshape(lay.size + p.size, -1)
-        count = directions.shape[1]
         d_z, d_p = directions[:lay.size], directions[lay.size:]
         section, d_section = (np.asarray(v) for v in self.section(p))
-        d_section = (d_section @ d_p).ravel()
         durations, d_durations = z[lay.durations], d_z[lay.durations]
-        m, d_m = np.eye(nx), np.zeros((count, nx, nx))
-        start, d_start = float(section.item()), d_section
+        m, d_m = np.eye(nx), np.zeros((directions.shape[1], nx, nx))
+        start, d_start = float(section.item()), (d_section @ d_p).ravel()
         for j, mode in enumerate(seq.modes):
             h, d_h = durations[j] / lay.nodes, d_durations[j] / lay.nodes
             for i in range(lay.nodes):
-                p_aug = np.concatenate([p, [start + i * h, h]])
-                interval = np.vstack([d_z[lay.node(j, i)], d_p, d_start + i * d_h, d_h])
-                runs = [self.flows.directional(mode, z[lay.node(j, i)], p_aug, interval[:, k])
-                        for k in range(max(count, 1))]
-                x_end, stm = runs[0][:2]
-                d_end = np.column_stack([run[2] for run in runs])
-                d_m = np.array([run[3] @ m + stm @ d_m[k] for k, run in enumerate(runs[:count])]).reshape(d_m.shape)
+                x_end, stm, d_end, d_stm = self._interval(mode, z[lay.node(j, i)], np.concatenate(
+                    [p, [start + i * h, h]]), np.vstack([d_z[lay.node(j, i)], d_p, d_start + i * d_h, d_h]))
+                d_m = d_stm @ m + stm @ d_m
                 m = stm @ m
             start, d_start = start + durations[j], d_start + d_durations[j]
             if j < len(seq.transitions):
-                derivatives = [self.saltations[j](start, x_end, p, d_start[k], d_end[:, k], d_p[:, k])
-                               for k in range(max(count, 1))]
-                xi = np.asarray(derivatives[0][0])
-                d_m = np.array([np.asarray(d_xi) @ m + xi @ d_m[k]
-                                for k, (_, d_xi) in enumerate(derivatives[:count])]).reshape(d_m.shape)
+                xi, d_xi = (np.asarray(v) for v in self.saltations[j](start, x_end, p))
+                d_xi = (d_xi @ np.vstack([d_start, d_end, d_p])).T.reshape(-1, nx, nx).transpose(0, 2, 1)
+                d_m = d_xi @ m + xi @ d_m
                 m = xi @ m
         return m, d_m
 
