@@ -93,25 +93,6 @@ def test_the_nlp_jacobian_matches_finite_differences(model, start):
     assert np.max(np.abs(central - exact @ direction)) <= 1e-6 * max(1.0, np.max(np.abs(central)))
 
 
-def test_the_stability_margin_gradient_equals_differences_of_re_solved_orbits(model, optimum):
-    """dρ̃/da by tangent differences of the exact Jacobian, against ρ of orbits re-solved at a ± δ."""
-    problem = MinTcotProblem(model, orbit_guess(optimum.gait.orbit), optimum.p,
-                             dataclasses.replace(OPTIONS, max_spectral_radius=0.9))
-    margin, w = problem.stability, problem.w0.copy()
-    rho, gradient = margin.evaluate(w)
-    # the value is the Floquet spectral radius of the re-solved orbit (saltation matrices, not the Jacobian)
-    assert rho == pytest.approx(optimum.spectral_radius, abs=1e-8)
-    assert np.all(gradient != 0)
-    for k in range(gradient.size):
-        delta = 1e-4 * max(1.0, abs(w[problem.nz + k]))
-        sides = []
-        for sign in (1, -1):
-            shifted = w.copy()
-            shifted[problem.nz + k] += sign * delta
-            sides.append(margin.evaluate(shifted)[0])
-        assert gradient[k] == pytest.approx((sides[0] - sides[1]) / (2 * delta), rel=1e-3)
-
-
 @pytest.mark.heavy
 def test_a_stability_margin_is_met_and_costs_tcot(model, optimum):
     """ρ ≤ 0.83 at 100 kg (the free optimum has 0.854): the margin is active, held by the Floquet multipliers."""

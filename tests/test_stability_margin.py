@@ -19,6 +19,7 @@ from cargo_opt.analysis.protocol import Protocol
 from cargo_opt.hybrid import HybridSystem, Mode
 from cargo_opt.hybrid.floquet import MonodromyDerivative, floquet
 from cargo_opt.hybrid.node_flows import SecondOrderFlows, flows_for, second_order_flows_for
+from cargo_opt.hybrid.shooting import solve_periodic_orbit
 from cargo_opt.optimisation.min_tcot import MinTcotOptions, MinTcotProblem, orbit_guess
 from cargo_opt.optimisation.optimum import optimise_payload, starting_gait
 
@@ -85,23 +86,51 @@ def test_the_saltation_monodromy_is_floquets(start):
 
 
 def _gradient_check(model, guess, p, options):
-    """The margin's exact dρ̃/da against Richardson-extrapolated central differences of re-solved orbits."""
+    """The margin at an exact orbit: (ρ, its exact dρ̃/da along the orbit manifold, differences of re-solved orbits).
+
+    The exact gradient over (z, a) is projected on the manifold's tangents
+    (dz*/da = −c_z⁻¹ c_a); the differences are of the Floquet spectral radius
+    (saltation matrices of the first-order flows) of orbits re-solved by the
+    shooting solver at a ± h, Richardson-extrapolated.
+    """
     problem = MinTcotProblem(model, guess, p, options)
-    margin, w = problem.stability, problem.w0.copy()
+    margin, shooting = problem.stability, problem.shooting
+    solve = lambda q: solve_periodic_orbit(model.system, q, guess, options=shooting.options)  # noqa: E731
+    orbit = solve(p)
+    assert orbit.success, orbit.message
+    w = problem.w0.copy()
+    w[:problem.nz] = orbit.z
     rho, gradient = margin.evaluate(w)
     assert np.isfinite(rho) and np.all(np.isfinite(gradient))
+    z, q = ca.MX.sym("z", problem.nz), ca.MX.sym("p", p.size)
+    c = shooting.residual(z, q)
+    jz, jp = (np.asarray(j) for j in ca.Function("j", [z, q], [ca.jacobian(c, z), ca.jacobian(c, q)])(orbit.z, p))
+    exact = gradient[:problem.nz] @ -np.linalg.solve(jz, jp[:, problem.free_index]) + gradient[problem.nz:]
     differences = []
-    for k in range(gradient.size):
-        unit = np.zeros(w.size)
-        unit[margin.a_slice.start + k] = max(1.0, abs(w[margin.a_slice][k]))
-        differences.append(_richardson(lambda s: margin.evaluate(w + s * unit)[0], 2e-4) / unit.max())
-    return rho, gradient, np.array(differences)
+    for k, index in enumerate(problem.free_index):
+        unit = np.zeros(p.size)
+        unit[index] = max(1.0, abs(p[index]))
+        differences.append(_richardson(lambda s: floquet(solve(p + s * unit)).spectral_radius, 2e-4) / unit[index])
+    return rho, floquet(orbit).spectral_radius, exact, np.array(differences), (problem, w, gradient)
 
 
 def test_the_margin_gradient_equals_differences_of_re_solved_orbits_for_the_sine(sine, start):
-    rho, exact, central = _gradient_check(sine, orbit_guess(start.orbit), start.p, TIGHT)
-    assert rho == pytest.approx(start.stability.spectral_radius, abs=1e-8)
+    rho, floquet_rho, exact, central, _ = _gradient_check(sine, orbit_guess(start.orbit), start.p, TIGHT)
+    assert rho == pytest.approx(floquet_rho, abs=1e-9)
     assert np.max(np.abs(exact - central) / np.abs(central)) <= 1e-5
+
+
+def test_the_margin_gradient_off_the_orbit_equals_differences(sine, start):
+    """Away from c = 0 the row is still ρ(M(z, a)) and its gradient over every unknown is exact."""
+    problem = MinTcotProblem(sine, orbit_guess(start.orbit), start.p, TIGHT)
+    margin = problem.stability
+    rng = np.random.default_rng(2)
+    w = problem.w0 + 1e-3 * rng.standard_normal(problem.w0.size) * np.maximum(np.abs(problem.w0), 1e-2)
+    direction = np.zeros(w.size)
+    direction[margin.columns] = rng.standard_normal(len(margin.columns)) * np.maximum(np.abs(w[margin.columns]), 1e-2)
+    rho, gradient = margin.evaluate(w)
+    central = _richardson(lambda s: margin.evaluate(w + s * direction, gradient=False)[0], 1e-4)
+    assert gradient @ direction[margin.columns] == pytest.approx(central, rel=1e-6)
 
 
 def fourier_parameters(sine, start, fourier, extra: dict) -> np.ndarray:
@@ -112,9 +141,15 @@ def fourier_parameters(sine, start, fourier, extra: dict) -> np.ndarray:
     return np.array([values.get(name, 0.0) for name in fourier.parameter_names])
 
 
+@pytest.mark.heavy
 def test_the_margin_gradient_equals_differences_of_re_solved_orbits_for_a_fourier_torque(sine, start):
-    """The sine's orbit as the start of a 3-harmonic series with small extra harmonics (no derivative vanishes)."""
+    """The sine's orbit as the start of a 3-harmonic series with small extra harmonics (no derivative vanishes).
+
+    The differences' noise is absolute (the derivatives in the higher
+    harmonics are a thousandth of the frequency's), hence the tolerance
+    relative to the largest component.
+    """
     model = cargo_model({}, {"profile": "fourier", "harmonics": 3})
     p = fourier_parameters(sine, start, model, {"cos_1": 1.0, "sin_2": 0.5, "cos_2": -0.5, "sin_3": 0.3, "cos_3": 0.2})
-    _, exact, central = _gradient_check(model, orbit_guess(start.orbit), p, TIGHT)
-    assert np.max(np.abs(exact - central) / np.abs(central)) <= 1e-5
+    _, _, exact, central, _ = _gradient_check(model, orbit_guess(start.orbit), p, TIGHT)
+    assert np.max(np.abs(exact - central)) <= 1e-6 * np.max(np.abs(central))
