@@ -8,8 +8,6 @@ truncation error is far below the tolerance); the constrained optima at
 simulator.
 """
 
-import dataclasses
-
 import casadi as ca
 import numpy as np
 import pytest
@@ -153,3 +151,26 @@ def test_the_margin_gradient_equals_differences_of_re_solved_orbits_for_a_fourie
     p = fourier_parameters(sine, start, model, {"cos_1": 1.0, "sin_2": 0.5, "cos_2": -0.5, "sin_3": 0.3, "cos_3": 0.2})
     _, _, exact, central, _ = _gradient_check(model, orbit_guess(start.orbit), p, TIGHT)
     assert np.max(np.abs(exact - central)) <= 1e-6 * np.max(np.abs(central))
+
+
+@pytest.mark.heavy
+def test_the_sine_under_a_margin_of_0_83_at_100_kg_is_active_converged_and_verified(sine):
+    """The free optimum's ρ is about 0.854: ρ ≤ 0.83 binds, IPOPT converges, the simulator proves the gait."""
+    optimum = optimise_payload(sine, 100.0, MinTcotOptions(max_spectral_radius=0.83), Protocol())
+    result = optimum.result
+    assert optimum.status == "verified", optimum.message
+    assert result.ipopt["return_status"] == "Solve_Succeeded"
+    assert any(a["name"].startswith("stability margin") for a in result.active)
+    assert result.spectral_radius == pytest.approx(0.83, abs=1e-6)  # the re-solved orbit's Floquet multipliers
+    assert result.tcot <= 0.1528
+
+
+@pytest.mark.heavy
+def test_a_fourier_torque_under_a_margin_of_0_9_at_100_kg_solves_and_is_verified():
+    """The free 3-harmonic optimum is unstable (ρ about 1.32); under ρ ≤ 0.9 the NLP converges and the gait runs."""
+    model = cargo_model({}, {"profile": "fourier", "harmonics": 3})
+    optimum = optimise_payload(model, 100.0, MinTcotOptions(max_spectral_radius=0.9), Protocol())
+    result = optimum.result
+    assert optimum.status == "verified", optimum.message
+    assert result.ipopt["return_status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    assert result.spectral_radius <= 0.9 + 1e-6

@@ -67,12 +67,11 @@ Derivatives
     2.3 s, the same optimum to 3e-9 (``hessian="exact"`` stays available).
 
 Stability
-    With ``max_spectral_radius`` ρ_max, the row ρ̃(a) ≤ ρ_max: the spectral
-    radius of the monodromy of the orbit at the actuation a, a reduced
-    function of a that equals ρ(M) on the feasible set
-    (:mod:`cargo_opt.optimisation.stability_margin`: its value from the
-    shooting Jacobian, its gradient along the orbit manifold's tangents by
-    central differences of the exact Jacobian). Either way the re-solved
+    With ``max_spectral_radius`` ρ_max, the row ρ(M(z, a)) ≤ ρ_max: the
+    spectral radius of the saltation monodromy built on the NLP's unknowns,
+    the orbit's Floquet monodromy on the feasible set
+    (:mod:`cargo_opt.optimisation.stability_margin`: its exact gradient in
+    every unknown from second-order variational equations). Either way the re-solved
     optimum's Floquet multipliers (``hybrid.floquet``, from the saltation
     matrices) are computed, and ``stable`` / ``within_margin`` say whether
     ρ < 1 and ρ ≤ ρ_max.
@@ -643,10 +642,11 @@ def minimise_tcot(model: CargoModel, guess: OrbitGuess, p0: np.ndarray, options:
 
     With a stability margin (unless ``warm`` was solved with it), the NLP is
     first solved without it (from ``warm`` if given); an optimum within the
-    margin is the answer (the row would be inactive), one outside it starts
-    the NLP with the margin, on the orbit manifold already (the margin's row
-    is far costlier per evaluation, and from a settled run's guess IPOPT took
-    300 iterations without converging).
+    margin is the answer (the row would be inactive); for one outside it the
+    NLP with the margin starts from ``guess`` again, not from that optimum
+    (a free optimum can sit where an event grazes, e.g. the Fourier torque's
+    touchdown at zero approach speed, where the saltation matrix and hence ρ
+    are not differentiable and IPOPT did not converge from it).
     """
     options = options or MinTcotOptions()
     if options.max_spectral_radius is not None and not (warm is not None and warm.ipopt.get("margin_row")):
@@ -655,7 +655,6 @@ def minimise_tcot(model: CargoModel, guess: OrbitGuess, p0: np.ndarray, options:
             if free.success:
                 free.message += f"; within the stability margin {options.max_spectral_radius:g} unconstrained"
             return free
-        guess, p0 = orbit_guess(free.gait.orbit), free.p
     started = time.perf_counter()
     problem = MinTcotProblem(model, guess, p0, options)
     built = time.perf_counter()
