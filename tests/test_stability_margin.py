@@ -139,7 +139,6 @@ def fourier_parameters(sine, start, fourier, extra: dict) -> np.ndarray:
     return np.array([values.get(name, 0.0) for name in fourier.parameter_names])
 
 
-@pytest.mark.heavy
 def test_the_margin_gradient_equals_differences_of_re_solved_orbits_for_a_fourier_torque(sine, start):
     """The sine's orbit as the start of a 3-harmonic series with small extra harmonics (no derivative vanishes).
 
@@ -153,7 +152,6 @@ def test_the_margin_gradient_equals_differences_of_re_solved_orbits_for_a_fourie
     assert np.max(np.abs(exact - central)) <= 1e-6 * np.max(np.abs(central))
 
 
-@pytest.mark.heavy
 def test_the_sine_under_a_margin_of_0_83_at_100_kg_is_active_converged_and_verified(sine):
     """The free optimum's ρ is about 0.854: ρ ≤ 0.83 binds, IPOPT converges, the simulator proves the gait."""
     optimum = optimise_payload(sine, 100.0, MinTcotOptions(max_spectral_radius=0.83), Protocol())
