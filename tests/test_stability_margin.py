@@ -66,6 +66,19 @@ def test_second_order_flows_equal_differences_of_first_order_jacobians(sine, sta
         assert np.max(np.abs(central - d_stm)) <= 1e-6 * np.max(np.abs(d_stm)), mode
 
 
+def test_second_order_flows_by_cvodes_where_compilation_is_off(sine, start, monkeypatch):
+    """The fallback integrates the same second-order system: the same δS to its tolerance."""
+    compiled = second_order_flows_for(sine.system, rtol=1e-10, atol=1e-10)
+    monkeypatch.setenv("CARGO_OPT_JIT", "0")
+    fallback = SecondOrderFlows(sine.system, 1e-10, 1e-10)
+    orbit = start.orbit
+    p_aug = np.concatenate([orbit.p, [orbit.t_section, orbit.durations[0]]])
+    direction = np.linspace(-1.0, 1.0, sine.system.nx + p_aug.size)
+    for ours, theirs in zip(compiled.directional(orbit.sequence.modes[0], orbit.nodes[0, 0], p_aug, direction),
+                            fallback.directional(orbit.sequence.modes[0], orbit.nodes[0, 0], p_aug, direction)):
+        assert np.max(np.abs(ours - theirs)) <= 1e-7 * max(1.0, np.max(np.abs(ours)))
+
+
 def test_second_order_flows_refuse_a_flow_with_switches():
     t, x, p = ca.SX.sym("t"), ca.SX.sym("x"), ca.SX.sym("p")
     flow = ca.Function("f", [t, x, p], [-ca.fabs(x) * p])

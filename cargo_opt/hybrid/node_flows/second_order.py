@@ -75,7 +75,8 @@ class SecondOrderFlows:
         if self._integrate is None:
             self._cvodes = {}
             self._integrate = self._by_cvodes
-            self.opts = {"abstol": atol, "reltol": rtol, "max_num_steps": max_steps, "disable_internal_warnings": True}
+            self.opts = {"abstol": atol, "reltol": rtol, "max_num_steps": max_steps, "disable_internal_warnings": True,
+                         "linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional"}
 
     def _first_order(self, mode: str, t, y, p):
         """F(t, Y, p) = (f, f_x S): the first-order variational rates, S column-major after x."""
