@@ -144,6 +144,7 @@ def test_the_written_orbit_closes_and_its_columns_obey_their_closed_forms(cargo,
         assert arrays["mode"][index + 1] == result["sequence"]["modes"][k + 1]
 
 
+@pytest.mark.heavy
 def test_a_fourier_torque_reaches_the_orbit_and_its_files(capsys, tmp_path, orbit_out):
     """With a second harmonic the written hip torque is the Fourier series, and the gait changes."""
     problem = tmp_path / "fourier.yaml"
@@ -249,7 +250,7 @@ def test_no_running_gait_is_a_clear_status_and_exit_code_1(capsys, tmp_path):
     assert result["status"] == "not_running" and result["residual"] is None and result["multipliers"] == []
     assert result["checks"] == [{"name": "the protocol run settles into running (it supplies the guess)",
                                  "passed": False, "detail": result["message"]}]
-    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["report.md", "result.json"]
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["report.html", "report.md", "result.json"]
     assert "wrote " in out
 
 

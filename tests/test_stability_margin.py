@@ -18,7 +18,7 @@ from cargo_opt.hybrid import HybridSystem, Mode
 from cargo_opt.hybrid.floquet import MonodromyDerivative, floquet
 from cargo_opt.hybrid.node_flows import SecondOrderFlows, flows_for, second_order_flows_for
 from cargo_opt.hybrid.shooting import solve_periodic_orbit
-from cargo_opt.optimisation.min_tcot import MinTcotOptions, MinTcotProblem, orbit_guess
+from cargo_opt.optimisation.min_tcot import MinTcotOptions, MinTcotProblem
 from cargo_opt.optimisation.optimum import optimise_payload, starting_gait
 
 #: Tight integrator tolerances for the difference checks (their noise enters divided by the step).
@@ -126,14 +126,14 @@ def _gradient_check(model, guess, p, options):
 
 
 def test_the_margin_gradient_equals_differences_of_re_solved_orbits_for_the_sine(sine, start):
-    rho, floquet_rho, exact, central, _ = _gradient_check(sine, orbit_guess(start.orbit), start.p, TIGHT)
+    rho, floquet_rho, exact, central, _ = _gradient_check(sine, start.orbit.as_guess(), start.p, TIGHT)
     assert rho == pytest.approx(floquet_rho, abs=1e-9)
     assert np.max(np.abs(exact - central) / np.abs(central)) <= 1e-5
 
 
 def test_the_margin_gradient_off_the_orbit_equals_differences(sine, start):
     """Away from c = 0 the row is still ρ(M(z, a)) and its gradient over every unknown is exact."""
-    problem = MinTcotProblem(sine, orbit_guess(start.orbit), start.p, TIGHT)
+    problem = MinTcotProblem(sine, start.orbit.as_guess(), start.p, TIGHT)
     margin = problem.stability
     rng = np.random.default_rng(2)
     w = problem.w0 + 1e-3 * rng.standard_normal(problem.w0.size) * np.maximum(np.abs(problem.w0), 1e-2)
@@ -152,6 +152,7 @@ def fourier_parameters(sine, start, fourier, extra: dict) -> np.ndarray:
     return np.array([values.get(name, 0.0) for name in fourier.parameter_names])
 
 
+@pytest.mark.heavy
 def test_the_margin_gradient_equals_differences_of_re_solved_orbits_for_a_fourier_torque(sine, start):
     """The sine's orbit as the start of a 3-harmonic series with small extra harmonics (no derivative vanishes).
 
@@ -161,10 +162,11 @@ def test_the_margin_gradient_equals_differences_of_re_solved_orbits_for_a_fourie
     """
     model = cargo_model({}, {"profile": "fourier", "harmonics": 3})
     p = fourier_parameters(sine, start, model, {"cos_1": 1.0, "sin_2": 0.5, "cos_2": -0.5, "sin_3": 0.3, "cos_3": 0.2})
-    _, _, exact, central, _ = _gradient_check(model, orbit_guess(start.orbit), p, TIGHT)
+    _, _, exact, central, _ = _gradient_check(model, start.orbit.as_guess(), p, TIGHT)
     assert np.max(np.abs(exact - central)) <= 1e-6 * np.max(np.abs(central))
 
 
+@pytest.mark.heavy
 def test_the_sine_under_a_margin_of_0_83_at_100_kg_is_active_converged_and_verified(sine):
     """The free optimum's ρ is about 0.854: ρ ≤ 0.83 binds, IPOPT converges, the simulator proves the gait."""
     optimum = optimise_payload(sine, 100.0, MinTcotOptions(max_spectral_radius=0.83), Protocol())

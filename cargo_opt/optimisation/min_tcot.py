@@ -102,7 +102,7 @@ import numpy as np
 
 from cargo_opt.analysis.gait import Gait, gait_of, solve_gait
 from cargo_opt.analysis.metrics import weight
-from cargo_opt.hybrid.shooting import OrbitGuess, ShootingOptions, ShootingProblem, ShootingResult, orbit_at
+from cargo_opt.hybrid.shooting import OrbitGuess, ShootingOptions, ShootingProblem, orbit_at
 from cargo_opt.models.cargo.model import CargoModel
 from cargo_opt.models.cargo.statics import eq17_frequency
 from cargo_opt.optimisation.stability_margin import StabilityMargin
@@ -616,11 +616,6 @@ def _run_ipopt(nlp: dict, options: dict, start: dict, lbx, ubx, lbg, ubg) -> dic
             "dual_infeasibility": float(iterations["inf_du"][-1]) if iterations.get("inf_du") else math.nan,
             "solve_time": time.perf_counter() - started, "options": options,
             "jacobian": solver.get_function("nlp_jac_g"), "gradient": solver.get_function("nlp_grad_f")}
-
-
-def orbit_guess(orbit: ShootingResult) -> OrbitGuess:
-    """A converged orbit as the guess of a new shooting problem (its sequence, section, segment starts)."""
-    return OrbitGuess(orbit.sequence, orbit.t_section, orbit.nodes[:, 0, :], orbit.durations)
 
 
 def _status(return_status: str) -> str:

@@ -21,7 +21,7 @@ with zero rate — is integrated by the compiled DOP853 driver as another
 guard-less system (error control on every entry), one direction per run,
 so one library serves any number of directions and any parameters; where
 compilation is off or fails it is integrated by CVODES instead (the
-time-scaled system, as :mod:`~cargo_opt.hybrid.node_flows.cvodes`).
+time-scaled system of :mod:`~cargo_opt.hybrid.time_scaled`).
 
 Only the mechanical state is carried: the quadratures do not feed back into
 f, so S and δS do not involve them, and neither does any switch of the
@@ -43,6 +43,7 @@ from cargo_opt.hybrid import jit as _jit
 from cargo_opt.hybrid.compiled import switching_functions, system_identity
 from cargo_opt.hybrid.node_flows.compiled import _guardless, _Integrator
 from cargo_opt.hybrid.system import HybridSystem
+from cargo_opt.hybrid.time_scaled import cvodes_options, time_scaled_flow
 
 
 class SecondOrderFlows:
@@ -75,8 +76,7 @@ class SecondOrderFlows:
         if self._integrate is None:
             self._cvodes = {}
             self._integrate = self._by_cvodes
-            self.opts = {"abstol": atol, "reltol": rtol, "max_num_steps": max_steps, "disable_internal_warnings": True,
-                         "linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional"}
+            self.opts = cvodes_options(rtol, atol, "adams", max_steps, quadratures=False)
 
     def _first_order(self, mode: str, t, y, p):
         """F(t, Y, p) = (f, f_x S): the first-order variational rates, S column-major after x."""
@@ -94,13 +94,13 @@ class SecondOrderFlows:
                           ca.SX.zeros(self.np))
 
     def _by_cvodes(self, mode: str, y0: np.ndarray, p: np.ndarray, tau: float, h: float) -> np.ndarray:
-        """The same integration by CVODES (time-scaled to σ ∈ [0, 1]), where the compiled driver is unavailable."""
+        """The same integration by CVODES (time-scaled, Adams), where the compiled driver is unavailable."""
         if mode not in self._cvodes:
-            y, p_aug, sigma = ca.SX.sym("y", self.states), ca.SX.sym("p", self.np + 2), ca.SX.sym("sigma")
-            start, length = p_aug[self.np], p_aug[self.np + 1]
-            ode = length * self._rates(mode, start + length * sigma, y, p_aug[:self.np])
+            t, y, q = ca.SX.sym("t"), ca.SX.sym("y", self.states), ca.SX.sym("p", self.np)
+            rates = ca.Function(f"second_order_{mode}", [t, y, q], [self._rates(mode, t, y, q)])
+            sigma, state, p_aug, parts = time_scaled_flow(rates, None, self.states, self.np)
             self._cvodes[mode] = ca.integrator(f"second_order_{mode}", "cvodes",
-                                               {"t": sigma, "x": y, "p": p_aug, "ode": ode}, 0.0, 1.0, self.opts)
+                                               {"t": sigma, "x": state, "p": p_aug, **parts}, 0.0, 1.0, self.opts)
         return np.asarray(self._cvodes[mode](x0=y0, p=np.concatenate([p, [tau, h]]))["xf"]).ravel()
 
     def directional(self, mode: str, x0: np.ndarray, p_aug: np.ndarray, direction: np.ndarray
