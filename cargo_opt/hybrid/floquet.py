@@ -223,7 +223,7 @@ class MonodromyDerivative:
         self.flows = second_order_flows_for(system, rtol=opts.rtol, atol=opts.atol,
                                             max_num_steps=opts.max_num_steps)
         p = ca.MX.sym("p", system.np)
-        section = problem.section_time(p)
+        section = ca.MX(problem.section_time(p))  # a constant where the system names no forcing frequency
         self.section = ca.Function("section_time", [p], [section, ca.jacobian(section, p)])
         t, x = ca.MX.sym("t"), ca.MX.sym("x", system.nx)
         self.saltations = []
