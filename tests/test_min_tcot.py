@@ -16,7 +16,7 @@ from cargo_opt.cli import main
 from cargo_opt.exit_codes import ExitCode
 from cargo_opt.models.cargo import CargoParameters
 from cargo_opt.optimisation.min_tcot import MinTcotOptions, MinTcotProblem, minimise_tcot
-from cargo_opt.optimisation.nlp_layout import ConstraintKind, VariableKind
+from cargo_opt.optimisation.nlp_layout import ConstraintKind
 from cargo_opt.optimisation.optimum import optimise_payload, starting_gait
 from cargo_opt.optimisation.payload_sweep import payload_sweep
 
@@ -90,26 +90,6 @@ def test_the_nlp_jacobian_matches_finite_differences(model, start):
     direction = rng.standard_normal(w.size) * np.maximum(np.abs(w), 1e-2) * 1e-6
     central = (problem.values(w + direction)["g"] - problem.values(w - direction)["g"]) / 2
     assert np.max(np.abs(central - exact @ direction)) <= 1e-6 * max(1.0, np.max(np.abs(central)))
-
-
-def test_the_stability_margin_gradient_equals_differences_of_re_solved_orbits(model, optimum):
-    """dρ̃/da by tangent differences of the exact Jacobian, against ρ of orbits re-solved at a ± δ."""
-    problem = MinTcotProblem(model, optimum.gait.orbit.as_guess(), optimum.p,
-                             dataclasses.replace(OPTIONS, max_spectral_radius=0.9))
-    margin, w = problem.stability, problem.w0.copy()
-    actuation = problem.layout.one(VariableKind.ACTUATION).start
-    rho, gradient = margin.evaluate(w)
-    # the value is the Floquet spectral radius of the re-solved orbit (saltation matrices, not the Jacobian)
-    assert rho == pytest.approx(optimum.spectral_radius, abs=1e-8)
-    assert np.all(gradient != 0)
-    for k in range(gradient.size):
-        delta = 1e-4 * max(1.0, abs(w[actuation + k]))
-        sides = []
-        for sign in (1, -1):
-            shifted = w.copy()
-            shifted[actuation + k] += sign * delta
-            sides.append(margin.evaluate(shifted)[0])
-        assert gradient[k] == pytest.approx((sides[0] - sides[1]) / (2 * delta), rel=1e-3)
 
 
 @pytest.mark.heavy

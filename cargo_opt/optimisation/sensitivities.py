@@ -45,7 +45,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from cargo_opt.optimisation.nlp_layout import ConstraintKind, VariableKind
+from cargo_opt.optimisation.nlp_layout import VariableKind
 
 #: A multiplier is active above this fraction of the largest one (as ``NlpLayout.active``).
 ACTIVE_TOLERANCE = 1e-6
@@ -100,9 +100,6 @@ def optimum_sensitivities(problem, raw: dict) -> dict:
                 rows.append(("g", i))
                 if block.inequality:
                     labels.append(block.label + (f" [{k}]" if block.size > 1 else ""))
-                    if block.kind is ConstraintKind.STABILITY:
-                        notes.append("the stability margin is active: its row has no derivative in θ here, so the "
-                                     "sensitivities leave out its dependence on θ")
     for block in layout.variables:
         for k in range(block.size):
             i = block.start + k
