@@ -19,12 +19,11 @@ Constraints
     every per-payload constraint of the minimum-TCOT NLP (orbit, mode
     sequence, Table II limits, hop height, speed) and the stability margin
     ρ_k ≤ ρ_max of :mod:`cargo_opt.optimisation.stability_margin`, its
-    reduced function of (a_k, θ). Unlike
+    row over (z_k, a_k, θ). Unlike
     :func:`~cargo_opt.optimisation.min_tcot.minimise_tcot`, the margin rows
     are in the NLP from its start: the baseline optima start it and satisfy
-    them, whereas the co-design optimum without them can lie where the
-    margin's orbit re-solve does not converge (a NaN row at IPOPT's first
-    point ends the solve).
+    them, whereas the co-design optimum without them lies far outside the
+    margin (unstable gaits at a different design), a poor start.
 
 Start and baseline
     the paper's design (the model's parameters): at every payload the
