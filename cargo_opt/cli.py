@@ -24,7 +24,7 @@ from cargo_opt import __version__
 from cargo_opt.analysis.model_cache import cargo_model
 from cargo_opt.analysis.natural_frequency import AnalysisError, analyse_payload
 from cargo_opt.analysis.gait import find_gait
-from cargo_opt.analysis.protocol import Protocol, run
+from cargo_opt.analysis.protocol import METHODS, Protocol, run
 from cargo_opt.analysis.sweep import EXECUTORS, SweepError, SweepInterrupted
 from cargo_opt.exit_codes import ExitCode, exit_codes_text
 from cargo_opt.hybrid.shooting import SOLVERS, ShootingOptions
@@ -101,7 +101,8 @@ def run_simulate(args: argparse.Namespace) -> int:
     analysed = args.analysed or max(1, args.cycles // 2)
     if analysed > args.cycles:
         raise ProblemError(f"--analysed {analysed} exceeds --cycles {args.cycles}")
-    protocol = Protocol(cycles=args.cycles, analysed=analysed)
+    protocol = Protocol(cycles=args.cycles, analysed=analysed, method=args.method, step=args.step,
+                        min_step=min(Protocol.min_step, args.step))
     result = run(cargo_model(parameters.as_dict()), args.payload, args.amplitude, args.frequency, protocol)
     print(dumps(result.as_dict()) if args.json else run_text(result, protocol))
     return ExitCode.OK
@@ -284,6 +285,11 @@ def build_parser() -> argparse.ArgumentParser:
                           help=f"torque cycles from rest (default {Protocol.cycles}, the paper's)")
     simulate.add_argument("--analysed", type=_positive_int, metavar="N",
                           help="last cycles analysed (default: half of --cycles, the paper's 25 of 50)")
+    simulate.add_argument("--method", choices=METHODS, default=Protocol.method,
+                          help="the simulator: event-driven (default) or the paper's time stepping (Section III-A)")
+    simulate.add_argument("--step", type=_number("s", positive=True), default=Protocol.step, metavar="SECONDS",
+                          help=f"time stepping: the nominal step (default {Protocol.step:g} s, the paper's; bisected "
+                               f"down to {Protocol.min_step:g} s or this step, whichever is smaller)")
     simulate.add_argument("--parameters", metavar="FILE.yaml", help="YAML mapping of parameter overrides")
     simulate.add_argument("--json", action="store_true",
                           help="print one JSON object (classification, reason, tcot, speed, ...) instead of a table")

@@ -32,6 +32,11 @@ from cargo_opt.analysis.metrics import CycleMetrics, StepMetrics, cycle_metrics,
 from cargo_opt.hybrid.simulate import SimulationResult, Simulator, simulator_for
 from cargo_opt.models.cargo.model import CargoModel
 from cargo_opt.models.cargo.statics import equilibrium
+from cargo_opt.time_stepping import DEFAULT_MIN_STEP, DEFAULT_STEP
+from cargo_opt.time_stepping import simulator_for as time_stepping_simulator
+
+#: Simulation methods: the event-driven simulator (cargo_opt.hybrid) or the paper's time stepping.
+METHODS = ("event_driven", "time_stepping")
 
 CLASSES = ("successful_running", "in_place_swinging", "sliding", "unsteady_running", "limits_exceeded", "failed")
 
@@ -50,10 +55,24 @@ class Protocol:
     samples_per_cycle: int = 200  # output grid points per torque cycle
     rtol: float = 1e-8
     atol: float = 1e-10
+    #: The simulator: event-driven (rtol/atol apply) or time stepping (step/min_step apply).
+    method: str = "event_driven"
+    step: float = DEFAULT_STEP  # time stepping: nominal step [s]
+    min_step: float = DEFAULT_MIN_STEP  # time stepping: bisection floor [s]
 
     def __post_init__(self):
         if not 0 < self.analysed <= self.cycles:
             raise ValueError("need 0 < analysed <= cycles")
+        if self.method not in METHODS:
+            raise ValueError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
+        if not 0 < self.min_step <= self.step:
+            raise ValueError("need 0 < min_step <= step")
+
+    def simulator(self, model: CargoModel):
+        """The cached simulator of ``model`` with this protocol's method and settings."""
+        if self.method == "time_stepping":
+            return time_stepping_simulator(model.contact, step=self.step, min_step=self.min_step)
+        return simulator_for(model.system, rtol=self.rtol, atol=self.atol)
 
 
 @dataclass
@@ -172,7 +191,7 @@ def run(model: CargoModel, payload_mass: float, amplitude: float, frequency: flo
         values["amplitude"] = amplitude
     p = model.parameter_vector(**values)
     start = equilibrium(model, p)
-    sim = simulator or simulator_for(model.system, rtol=protocol.rtol, atol=protocol.atol)
+    sim = simulator or protocol.simulator(model)
     duration = protocol.cycles / frequency
     result = sim.run(start.state, "roll", duration, p, output_step=1.0 / (frequency * protocol.samples_per_cycle))
     keep = result if keep_simulation else None

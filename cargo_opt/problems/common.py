@@ -18,7 +18,7 @@ import difflib
 import math
 from typing import Any
 
-from cargo_opt.analysis.protocol import Protocol
+from cargo_opt.analysis.protocol import METHODS, Protocol
 from cargo_opt.analysis.sweep import EXECUTORS, Executor
 from cargo_opt.models.cargo.parameters import CargoParameters, ParameterError
 from cargo_opt.problems.errors import ProblemError
@@ -166,6 +166,8 @@ _PROTOCOL = Protocol()
 def _protocol(values: dict[str, Any], at: Cursor) -> dict[str, Any]:
     if values["analysed"] > values["cycles"]:
         raise at.child("analysed").error(f"expected at most cycles = {values['cycles']}, got {values['analysed']}")
+    if values["min_step"] > values["step"]:
+        raise at.child("min_step").error(f"expected at most step = {values['step']:g} s, got {values['min_step']:g}")
     return values
 
 
@@ -182,6 +184,12 @@ PROTOCOL = Record({
                              default=_PROTOCOL.samples_per_cycle),
     "rtol": Key(Number(low=0.0, low_open=True), "integrator relative tolerance", default=_PROTOCOL.rtol),
     "atol": Key(Number(low=0.0, low_open=True), "integrator absolute tolerance", default=_PROTOCOL.atol),
+    "method": Key(Text(METHODS), "the simulator: event_driven (rtol, atol apply) or time_stepping, the paper's "
+                  "midpoint rule with the contact LCP (step, min_step apply)", default=_PROTOCOL.method),
+    "step": Key(Number(low=0.0, low_open=True, unit="s"), "time stepping: the nominal step (the paper: 0.5 ms)",
+                default=_PROTOCOL.step),
+    "min_step": Key(Number(low=0.0, low_open=True, unit="s"), "time stepping: a step whose LCP has no solution is "
+                    "bisected down to this (the paper: 0.025 ms)", default=_PROTOCOL.min_step),
 }, convert=_protocol)
 
 

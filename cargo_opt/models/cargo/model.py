@@ -3,7 +3,8 @@
 :class:`CargoModel` builds the symbolic mechanics, wraps every quantity the
 tool needs as a CasADi ``Function`` of (t, x, p), and describes the robot as
 a :class:`~cargo_opt.hybrid.HybridSystem` with modes ``flight``, ``roll``,
-``slip_forward`` and ``slip_backward``.
+``slip_forward`` and ``slip_backward``, and for the time-stepping
+simulator as a :class:`~cargo_opt.time_stepping.ContactSystem` (``contact``).
 
 State x = (x_C, y_C, θ2, θ1, ẋ_C, ẏ_C, θ̇2, θ̇1) [m, m, rad, rad, m/s, m/s,
 rad/s, rad/s]. Parameter vector p = (actuation parameters of the torque
@@ -25,6 +26,7 @@ from cargo_opt.models.cargo.drivetrain import drivetrain
 from cargo_opt.models.cargo.dynamics import SLIP_DIRECTIONS, constrained_dynamics, mechanics, plastic_impact
 from cargo_opt.models.cargo.kinematics import Points, paper_coordinates, points
 from cargo_opt.models.cargo.parameters import CargoParameters
+from cargo_opt.time_stepping.scheme import ContactSystem
 
 #: Parameters kept symbolic in p (in this order, after the actuation parameters).
 DESIGN_PARAMETERS = ("payload_mass", "spring_stiffness", "foot_radius", "hip_damping", "friction_coefficient")
@@ -187,6 +189,12 @@ class CargoModel:
             quadrature_names=QUADRATURE_NAMES,
             forcing_frequency="frequency",
         )
+        # the same mechanics for the time-stepping simulator (the paper's method)
+        self.contact = ContactSystem(
+            system=self.system, mass_matrix=self.mass_matrix, forces=self.bias, contact=self.contact_kinematics,
+            friction=fn("friction", friction, "mu"),
+            modes={"open": "flight", "stick": "roll", "slip_positive": "slip_forward", "slip_negative": "slip_backward"},
+            friction_loss="friction_loss")
 
     def parameter_vector(self, **values: float) -> np.ndarray:
         """p with actuation defaults and this model's design parameters, then ``values`` applied."""
