@@ -26,11 +26,13 @@ there: the impact happens inside the step that follows), named by the guard
 of the event-driven system that leads between the same modes (touchdown,
 liftoff, slip and roll onsets). Flight therefore means at least one open
 step, and a step's foot clearance is seen on the step grid: the paper's
-tests on its own grid. The output grid is every step point, plus the points
-t0 + k·output_step (when given) linearly interpolated between the step
-points around them (state and accumulated quadratures), so that the torque
-cycles' boundaries are samples as the protocol needs. A sample's mode is
-that of the step starting at it (the last sample: of the last step).
+tests on its own grid. The output grid is the points t0 + k·output_step
+and t_final, linearly interpolated between the step points around them
+(state and accumulated quadratures), so that the torque cycles' boundaries
+are samples as the protocol needs, plus every step point that starts an
+open step (the foot clearance on the step grid); without ``output_step``,
+every step point. A sample's mode is that of the step it starts or lies in
+(the last sample: of the last step).
 """
 
 from __future__ import annotations
@@ -249,7 +251,8 @@ class TimeSteppingSimulator:
             kind, index, label = self._events.get((before.mode, after.mode), ("switch", -1, after.mode))
             events.append(Event(float(t[k]), kind, index, before.mode, after.mode, label, x[k].copy(), x[k].copy()))
         sample_mode = np.concatenate([step_mode, step_mode[-1:]])
-        t_out, x_out, q_out, mode_out = _with_output_grid(t, x, q, sample_mode, t0, t[-1], output_step)
+        t_out, x_out, q_out, mode_out = _with_output_grid(t, x, q, sample_mode, t0, t[-1], output_step,
+                                                          sample_mode == 0)
         mode_names = names[mode_out].tolist() if n else [mode]
         if status == REACHED:
             status_name, message = COMPLETED, f"reached t = {t[-1]:.6g} s"
@@ -266,20 +269,25 @@ class TimeSteppingSimulator:
                                 counts)
 
 
-def _with_output_grid(t, x, q, mode, t0, t_end, output_step):
-    """The step points plus t0 + k·output_step ≤ t_end interpolated linearly (module docs), sorted by time."""
+def _with_output_grid(t, x, q, mode, t0, t_end, output_step, keep):
+    """t0 + k·output_step and t_end, interpolated linearly between the step points around them, plus the step
+    points flagged in ``keep``, sorted by time; every step point when ``output_step`` is None."""
     if output_step is None or t.size < 2:
         return t, x, q, mode
     lattice = t0 + output_step * np.arange(math.floor((t_end - t0) / output_step + 1e-9) + 1)
+    if t_end - lattice[-1] > 1e-10:
+        lattice = np.append(lattice, t_end)
     i = np.clip(np.searchsorted(t, lattice, side="right") - 1, 0, t.size - 2)
-    weight = (lattice - t[i]) / (t[i + 1] - t[i])
-    new = (np.abs(lattice - t[i]) > 1e-10) & (np.abs(lattice - t[i + 1]) > 1e-10)
-    i, weight, lattice = i[new], weight[new, None], lattice[new]
-    order = np.argsort(np.concatenate([t, lattice]), kind="stable")
-    return (np.concatenate([t, lattice])[order],
-            np.vstack([x, (1 - weight) * x[i] + weight * x[i + 1]])[order],
-            np.vstack([q, (1 - weight) * q[i] + weight * q[i + 1]])[order],
-            np.concatenate([mode, mode[i]])[order])
+    weight = np.clip((lattice - t[i]) / (t[i + 1] - t[i]), 0, 1)[:, None]
+    at = np.clip(np.searchsorted(t, lattice + 1e-10, side="right") - 1, 0, t.size - 1)  # the step a point is in
+    on_lattice = np.zeros(t.size, dtype=bool)
+    on_lattice[at[np.abs(t[at] - lattice) <= 1e-10]] = True
+    steps = np.flatnonzero(keep & ~on_lattice)
+    order = np.argsort(np.concatenate([lattice, t[steps]]), kind="stable")
+    return (np.concatenate([lattice, t[steps]])[order],
+            np.vstack([(1 - weight) * x[i] + weight * x[i + 1], x[steps]])[order],
+            np.vstack([(1 - weight) * q[i] + weight * q[i + 1], q[steps]])[order],
+            np.concatenate([mode[at], mode[steps]])[order])
 
 
 def simulator_for(contact: ContactSystem, **options) -> TimeSteppingSimulator:
