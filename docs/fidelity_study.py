@@ -13,9 +13,10 @@ Sub-commands (each resumable: the maps are sweeps logged in ``--out``):
 - ``ridge``: the successful area on a fine frequency grid (0.01 Hz) at one
   payload, its width against amplitude, and for every offset of a 0.1 Hz grid
   how many of its columns hit the area per amplitude.
-- ``geometry``: the paper-grid map with each reconstructed geometric quantity
-  moved by its stated uncertainty (and the fixed-point reading of the
-  payload-100 kg posture), its successful count, least TCOT and width.
+- ``geometry``: the map on the paper's grid cut to the columns near f_nat
+  (±0.3 Hz, where the successful area lies) with each reconstructed
+  geometric quantity moved by its stated uncertainty (and the fixed-point
+  reading of the 100 kg posture), its successful count, least TCOT and width.
 - ``figures``: the figures docs/fidelity.md shows, from the JSON written above.
 
 Run from the repository: ``python docs/fidelity_study.py maps`` etc.;
@@ -200,7 +201,10 @@ def geometry(args) -> None:
     out = json.loads(path.read_text()) if path.exists() else {}
     for label, change in cases.items():
         parameters = base.replace(**change) if change else base
-        grid = paper_grid(parameters, payload)
+        # the paper's grid around the perturbed Eq. 17 f_nat, cut to where the successful area lies
+        centre = frequency_centre(parameters, payload, "eq17")
+        grid = MapGrid(tuple(float(a) for a in range(args.amplitudes[0], args.amplitudes[1] + 1)),
+                       centred_frequencies(centre, args.half_width))
         slug = "".join(ch if ch.isalnum() else "_" for ch in label)
         result = _map(parameters, payload, grid, args.method, args.out / f"geometry_{slug}_{payload:g}kg.jsonl",
                       args.workers)
@@ -302,6 +306,8 @@ def main(argv=None) -> None:
     p.add_argument("--payload", type=float, default=100.0)
     p.add_argument("--method", default="event_driven", choices=METHODS)
     p.add_argument("--only", nargs="+", help="only the cases whose label contains one of these")
+    p.add_argument("--amplitudes", type=int, nargs=2, default=(10, 55), metavar=("FROM", "TO"))
+    p.add_argument("--half-width", type=float, default=0.3, help="columns of the paper's grid kept around f_nat [Hz]")
     p.set_defaults(handler=geometry)
     p = commands.add_parser("figures")
     p.add_argument("--payload", type=float, default=100.0)

@@ -47,7 +47,7 @@ import casadi as ca
 import numpy as np
 
 from cargo_opt.hybrid import jit
-from cargo_opt.hybrid.simulate import COMPLETED, Event, Segment, SimulationResult
+from cargo_opt.hybrid.simulation import COMPLETED, Event, Segment, SimulationResult
 from cargo_opt.time_stepping.scheme import CASE_MODES, INACTIVE, NO_SOLUTION, ContactSystem, step_function
 
 #: The paper's default step and bisection floor (Section III-A) [s].

@@ -1,17 +1,16 @@
-"""C source of the compiled integrator's driver (see :mod:`cargo_opt.hybrid.compiled`).
-
-Compiled together with the CasADi-generated code of a system's modes and a
-generated prelude (sizes, per-mode function tables, the DOP853 tableau).
-"""
-
-SOURCE = r"""/* Event-driven simulation of a hybrid system: DOP853 integration of each mode, event detection,
+/* Event-driven simulation of a hybrid system: DOP853 integration of each mode, event detection,
  * location, outcome choice, reset and mode entry, with an event log.
  *
- * Compiled after a generated prelude that defines NX, NQ, MAXG, MAXS, MAXO, MAXA, SZ_ARG, SZ_RES,
- * SZ_IW, SZ_W, MAX_ATTEMPTS (tries of one step before NO_PROGRESS), the per-mode tables RHS[], GUARDS[], RATES[], NG[], SWITCHES[], NS[], JUMPS[], DIR[][MAXG],
- * the per-guard tables OUTCOMES[], N_OUT[][MAXG], ADM[][MAXG][MAXO], TARGET[][MAXG][MAXO], and the
- * tableau RK_C[16], RK_A[16][16], RK_E3[13], RK_E5[13], RK_D[4][16] (Hairer's DOP853 with its
- * 7th-order dense output).  See compiled.py for the algorithm; this file is its C half. */
+ * Compiled with a generated header, rk_modes.h, that defines NX, NQ, MAXG, MAXS, MAXO, MAXA, SZ_ARG,
+ * SZ_RES, SZ_IW, SZ_W, MAX_ATTEMPTS (tries of one step before NO_PROGRESS), the per-mode tables RHS[],
+ * GUARDS[], RATES[], NG[], SWITCHES[], NS[], JUMPS[], DIR[][MAXG], the per-guard tables OUTCOMES[],
+ * N_OUT[][MAXG], ADM[][MAXG][MAXO], TARGET[][MAXG][MAXO], and the tableau RK_C[16], RK_A[16][16],
+ * RK_E3[13], RK_E5[13], RK_D[4][16] (Hairer's DOP853 with its 7th-order dense output); the functions
+ * of the tables are CasADi-generated code in another translation unit.  See
+ * cargo_opt/hybrid/compiled/__init__.py for the algorithm; this file is its C half. */
+#include "rk_modes.h"
+#include "rk_driver.h"
+
 #define NY (NX + NQ)
 #define SAFETY 0.9
 #define MIN_FACTOR 0.2
@@ -19,41 +18,32 @@ SOURCE = r"""/* Event-driven simulation of a hybrid system: DOP853 integration o
 #define CRASH_FACTOR 0.25
 #define CLUSTER 1e-10  /* [s] switches this close to the first are stepped over with it */
 
-enum { REACHED = 0, EVENT = 1, LOG_FULL = 2, STEP_TOO_SMALL = -1, TOO_MANY_STEPS = -2, NOT_FINITE = -3,
-       NO_OUTCOME = -4, ZENO = -5, MAX_EVENTS = -6, NO_PROGRESS = -7 };
+#define RK_FIELD(name) {#name, offsetof(rk_call, name)}
+const rk_field rk_call_fields[] = {
+  RK_FIELD(p), RK_FIELD(lattice), RK_FIELD(output), RK_FIELD(n_lattice), RK_FIELD(out_t), RK_FIELD(out_x),
+  RK_FIELD(out_q), RK_FIELD(out_mode), RK_FIELD(capacity), RK_FIELD(rtol), RK_FIELD(atol),
+  RK_FIELD(event_tol), RK_FIELD(hmax), RK_FIELD(eps), RK_FIELD(outcome_tol), RK_FIELD(t_final),
+  RK_FIELD(max_steps), RK_FIELD(record_events), RK_FIELD(max_events), RK_FIELD(zeno_events),
+  RK_FIELD(zeno_window), RK_FIELD(zeno_ring), RK_FIELD(log_capacity), RK_FIELD(n_log), RK_FIELD(ev_t),
+  RK_FIELD(ev_x_before), RK_FIELD(ev_x_after), RK_FIELD(ev_q), RK_FIELD(ev_guard), RK_FIELD(ev_before),
+  RK_FIELD(ev_after), RK_FIELD(ev_outcome), RK_FIELD(started), RK_FIELD(mode), RK_FIELD(fire), RK_FIELD(t),
+  RK_FIELD(y), RK_FIELD(q_offset), RK_FIELD(orient), RK_FIELD(offset), RK_FIELD(armed), RK_FIELD(grazing),
+  RK_FIELD(two_sided), RK_FIELD(next), RK_FIELD(next_start_output), RK_FIELD(n_out), RK_FIELD(n_events),
+  RK_FIELD(t_end), RK_FIELD(guard), RK_FIELD(steps), RK_FIELD(rejected), RK_FIELD(rhs_evals),
+  RK_FIELD(guard_evals), RK_FIELD(switch_evals), RK_FIELD(splits)
+};
+const size_t rk_call_field_count = sizeof(rk_call_fields) / sizeof(rk_call_fields[0]);
+const size_t rk_call_size = sizeof(rk_call);
 
-typedef struct {
-  /* per run */
-  const double *p;
-  const double *lattice;              /* detection lattice (increasing), its last point t_final */
-  const unsigned char *output;        /* per lattice point: is an output point */
-  long n_lattice;
-  double *out_t, *out_x, *out_q;      /* output rows (capacity rows each, row-major) */
-  int *out_mode;
-  long capacity;
-  double rtol, atol, event_tol, hmax, eps, outcome_tol, t_final;
-  long max_steps;                     /* per hmax of integration */
-  int record_events;                  /* output both sides of every event (else: lattice outputs only) */
-  long max_events, zeno_events;
-  double zeno_window;
-  double *zeno_ring;                  /* zeno_events times */
-  /* event log (log_capacity rows) */
-  long log_capacity, n_log;
-  double *ev_t, *ev_x_before, *ev_x_after, *ev_q;
-  int *ev_guard, *ev_before, *ev_after, *ev_outcome;
-  /* state */
-  int started, mode, fire;            /* fire: a guard that fires at the current point, -1 if none */
-  double t;
-  double *y;                          /* NY: state and segment quadratures at t */
-  double *q_offset;                   /* NQ: quadratures of the completed segments */
-  double *orient, *offset;            /* per guard of the current mode: orientation (+-1), detection offset */
-  int *armed, *grazing, *two_sided;
-  long next, next_start_output, n_out, n_events;
-  /* results of a segment */
-  double t_end;
-  int guard;
-  long steps, rejected, rhs_evals, guard_evals, switch_evals, splits;
-} rk_call;
+/* A switch within the minimum step of t_final is not split off a step (see segment()).  Defined with
+ * -DRK_SPLIT_AT_T_FINAL, it is, as before that rule: the last step is then stretched back over the
+ * switch and finds it again in every retry, so that only the bound MAX_ATTEMPTS ends the step (for the
+ * test of that bound). */
+#ifdef RK_SPLIT_AT_T_FINAL
+#define FAR_FROM_T_FINAL(c, b, min_step) 1
+#else
+#define FAR_FROM_T_FINAL(c, b, min_step) ((c)->t_final - (b) >= (min_step))
+#endif
 
 typedef struct {
   double t0, h;
@@ -493,9 +483,9 @@ static int segment(rk_call *c) {
            * a step ending there is stretched to t_final (past the switch, so it would be found again
            * in every retry); it is the run's end, and the stages' last ~1e-15 s on the new branch are
            * negligible. */
-          double b, a, sg[MAXS + 1];
+          double b = 0, a = 0, sg[MAXS + 1];  /* b, a: set when switch_time finds one */
           if (switch_time(&k, s, s0, !at_switch, &b, &a, sg)
-              && b > t + min_step && a < t1 && a - b <= CLUSTER && c->t_final - b >= min_step) {
+              && b > t + min_step && a < t1 && a - b <= CLUSTER && FAR_FROM_T_FINAL(c, b, min_step)) {
             pending = 1; before = b; past = a;
             memcpy(sign, sg, sizeof(double) * NS[c->mode]);
             h = before - t; c->rejected++; c->splits++;
@@ -576,7 +566,7 @@ static int segment(rk_call *c) {
       }
       rk_point *a = interval == 1 ? before : left, *b = interval == 1 ? left : p;
       rk_step *sb = step_of(&k, b->serial);
-      double ybest[NY], ytry[NY];
+      double ybest[NY] = {0}, ytry[NY];  /* ybest: set by the first candidate located */
       long n_out = a->n_out;
       for (int i = 0; i < k.ng; i++) {
         if (candidate[i] != interval) continue;
@@ -749,4 +739,3 @@ int rk_run(rk_call *c) {
     c->fire = c->guard;
   }
 }
-"""
