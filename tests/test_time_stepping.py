@@ -138,16 +138,17 @@ def test_the_compiled_loop_is_the_python_loop(model):
     """Five torque cycles with touchdowns, slips and liftoffs: the C loop and the Python loop agree."""
     p = model.parameter_vector(payload_mass=100.0, amplitude=40.0, frequency=2.6)
     x0 = equilibrium(model, p).state
-    compiled = TimeSteppingSimulator(model.contact)
-    if compiled.library() is None:
+    if TimeSteppingSimulator(model.contact, step=1e-3).library() is None:
         pytest.skip("no C compiler")
-    results = [TimeSteppingSimulator(model.contact, compiled=flag).run(x0, "roll", 5 / 2.6, p) for flag in (True, False)]
+    results = [TimeSteppingSimulator(model.contact, step=1e-3, compiled=flag).run(x0, "roll", 5 / 2.6, p)
+               for flag in (True, False)]
     fast, slow = results
     assert [e.kind for e in fast.events] == [e.kind for e in slow.events] and fast.events
     np.testing.assert_allclose(fast.x, slow.x, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(fast.q, slow.q, rtol=1e-9, atol=1e-9)
 
 
+@pytest.mark.heavy
 def test_protocol_run_converges_to_the_event_driven_one(model):
     """The paper's lowest-D_c run (100 kg, 18 N m, 2.62 Hz, 50 cycles): TCOT and speed within 0.5 % at h = 0.1 ms,
     closer than at the paper's 0.5 ms."""

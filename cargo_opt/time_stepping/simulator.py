@@ -64,7 +64,7 @@ _double_p = ctypes.POINTER(ctypes.c_double)
 
 
 class _Call(ctypes.Structure):
-    """Mirror of driver.c's ``ts_call`` (field for field)."""
+    """Mirror of driver.c's ``ts_call`` (field for field, checked on load by :func:`_load`)."""
 
     _fields_ = [
         ("p", _double_p), ("nx", ctypes.c_long), ("nq", ctypes.c_long),
@@ -79,7 +79,7 @@ class _Call(ctypes.Structure):
 
 def _library(step: ca.Function):
     """The compiled step map and loop (from the JIT cache, built on first use); raises on failure."""
-    flags = (*jit.NATIVE_FLAGS, "-Wall")
+    flags = (*jit.NATIVE_FLAGS, "-Wall", "-Wextra")
     driver = DRIVER.read_text()
     digest = hashlib.sha256()
     for part in (FORMAT, ca.__version__, jit.host(), jit.compiler(), " ".join(flags), driver, step.serialize()):
@@ -93,9 +93,22 @@ def _library(step: ca.Function):
         (work / "driver.c").write_text(driver)
         return jit.compile_sources([work / "ts_step.c", work / "driver.c"], work / "lib.so", flags)
 
-    library = jit.cached_library(digest.hexdigest()[:40], build, lambda path: ctypes.CDLL(str(path)))
+    library = jit.cached_library(digest.hexdigest()[:40], build, _load)
     library.ts_run.argtypes = [ctypes.POINTER(_Call)]
     library.ts_run.restype = ctypes.c_int
+    return library
+
+
+def _load(path: Path) -> ctypes.CDLL:
+    """The library at ``path``, its ``ts_call`` layout checked against the ctypes mirror (raises on a mismatch)."""
+    library = ctypes.CDLL(str(path))
+    offsets = (ctypes.c_long * len(_Call._fields_))()
+    library.ts_layout.restype = ctypes.c_long
+    size = library.ts_layout(offsets)
+    mirror = [getattr(_Call, name).offset for name, _ in _Call._fields_]
+    if size != ctypes.sizeof(_Call) or list(offsets) != mirror:
+        raise RuntimeError(f"ts_call layout: the library has {size} bytes at offsets {list(offsets)}, the ctypes "
+                           f"mirror {ctypes.sizeof(_Call)} at {mirror}")
     return library
 
 
