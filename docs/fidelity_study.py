@@ -59,7 +59,8 @@ def _map(parameters: CargoParameters, payload: float, grid: MapGrid, method: str
 
 def maps(args) -> None:
     parameters = CargoParameters()
-    out = {}
+    path = args.out / "maps.json"
+    out = json.loads(path.read_text()) if path.exists() else {}
     for payload in args.payloads:
         grid = paper_grid(parameters, payload)
         for method in METHODS:
@@ -73,7 +74,7 @@ def maps(args) -> None:
             print(f"{payload:g} kg {method}: {classes}; least TCOT "
                   + (f"{best['value']:.4f} at {best['amplitude']:g} N m, {best['frequency']:.3f} Hz" if best else "-"),
                   flush=True)
-    _write(args.out / "maps.json", out)
+    _write(path, out)
 
 
 def margins(result, protocol: Protocol) -> dict:
@@ -205,7 +206,7 @@ def geometry(args) -> None:
         centre = frequency_centre(parameters, payload, "eq17")
         grid = MapGrid(tuple(float(a) for a in range(args.amplitudes[0], args.amplitudes[1] + 1)),
                        centred_frequencies(centre, args.half_width))
-        slug = "".join(ch if ch.isalnum() else "_" for ch in label)
+        slug = "".join(ch if ch.isalnum() else {"+": "p", "-": "m"}.get(ch, "_") for ch in label)
         result = _map(parameters, payload, grid, args.method, args.out / f"geometry_{slug}_{payload:g}kg.jsonl",
                       args.workers)
         summary = result.summary()
@@ -240,6 +241,7 @@ def figures(args) -> None:
         ax.pcolormesh(grid.frequencies, grid.amplitudes, image, cmap=ListedColormap(colours), vmin=-0.5,
                       vmax=len(CLASSES) - 0.5, shading="nearest")
         ax.set_title(f"{payload:g} kg, {method.replace('_', ' ')}")
+        ax.set_xlim(grid.frequencies[0] + 0.45, grid.frequencies[-1] - 0.45)
         ax.set_xlabel("f_hip [Hz]")
     axes[0].set_ylabel("A_hip [N m]")
     handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in colours]
