@@ -26,7 +26,6 @@ Run from the repository: ``python docs/fidelity_study.py maps`` etc.;
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 import sys
@@ -259,6 +258,7 @@ def figures(args) -> None:
     ax.plot(list(paper), list(paper.values()), "k*", ms=12, label="paper (its simulation)")
     ax.set_xlabel("payload [kg]")
     ax.set_ylabel("least TCOT of a successful run on the paper's grid")
+    ax.set_yscale("log")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.savefig(DOCS / "fidelity_tcot_payload.png", dpi=110)

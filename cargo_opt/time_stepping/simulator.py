@@ -149,7 +149,8 @@ class TimeSteppingSimulator:
         for name, mode in self.system.modes.items():
             for index, guard in enumerate(mode.guards):
                 for outcome in guard.outcomes:
-                    self._events.setdefault((name, outcome.target), (guard.kind, index, outcome.label or outcome.target))
+                    label = outcome.label or outcome.target
+                    self._events.setdefault((name, outcome.target), (guard.kind, index, label))
 
     def library(self):
         """The compiled loop, or None when compilation is off or failed (then the Python loop runs)."""

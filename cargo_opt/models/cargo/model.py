@@ -193,7 +193,8 @@ class CargoModel:
         self.contact = ContactSystem(
             system=self.system, mass_matrix=self.mass_matrix, forces=self.bias, contact=self.contact_kinematics,
             friction=fn("friction", friction, "mu"),
-            modes={"open": "flight", "stick": "roll", "slip_positive": "slip_forward", "slip_negative": "slip_backward"},
+            modes={"open": "flight", "stick": "roll", "slip_positive": "slip_forward",
+                   "slip_negative": "slip_backward"},
             friction_loss="friction_loss")
 
     def parameter_vector(self, **values: float) -> np.ndarray:
