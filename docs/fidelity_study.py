@@ -168,19 +168,20 @@ def ridge(args) -> None:
 #: ±0.0005 m, ±0.0005 rad) is the stated uncertainty of the points and of the foot angle; the hip angle offset
 #: is calibrated (model.md) to q4*, and ±2 mrad is the gap between its check value q3* and the paper's; the
 #: fixed-point reading (docs/fidelity.md) moves several quantities together.
-def perturbations(base: CargoParameters) -> dict[str, dict]:
+def perturbations(base: CargoParameters, scale: float = 1.0) -> dict[str, dict]:
+    """Each quantity moved by ± ``scale`` times its uncertainty above, by label."""
     out = {}
     for name, index, label in (("lower_body_com", 0, "COM2 x"), ("lower_body_com", 1, "COM2 y"),
                                ("upper_body_com", 0, "COM1 x"), ("upper_body_com", 1, "COM1 y"),
                                ("payload_point", 0, "payload x"), ("payload_point", 1, "payload y")):
         for sign in (-1, 1):
             value = list(getattr(base, name))
-            value[index] += sign * 5e-4
-            out[f"{label} {'+' if sign > 0 else '-'}0.5 mm"] = {name: tuple(value)}
+            value[index] += sign * 5e-4 * scale
+            out[f"{label} {sign * 0.5 * scale:+g} mm"] = {name: tuple(value)}
     for sign in (-1, 1):
-        out[f"foot angle {'+' if sign > 0 else '-'}0.5 mrad"] = {"foot_angle": base.foot_angle + sign * 5e-4}
-        out[f"hip angle offset {'+' if sign > 0 else '-'}2 mrad"] = {"hip_angle_offset": base.hip_angle_offset
-                                                                     + sign * 2e-3}
+        out[f"foot angle {sign * 0.5 * scale:+g} mrad"] = {"foot_angle": base.foot_angle + sign * 5e-4 * scale}
+        out[f"hip angle offset {sign * 2 * scale:+g} mrad"] = {"hip_angle_offset": base.hip_angle_offset
+                                                                + sign * 2e-3 * scale}
     # the fixed-point reading: the e2 points (COM2 and H) 2.18 mm forward of the foot centre, φ_hip0 = 1.6572 rad,
     # which makes the 100 kg equilibrium upright (θ2* = 0) and reproduces the paper's q2*, q3* and q4*
     shift = 2.18e-3
@@ -194,10 +195,10 @@ def perturbations(base: CargoParameters) -> dict[str, dict]:
 def geometry(args) -> None:
     base = CargoParameters()
     payload = args.payload
-    cases = {"reconstruction": {}, **perturbations(base)}
+    cases = {"reconstruction": {}, **perturbations(base, args.scale)}
     if args.only:
         cases = {k: v for k, v in cases.items() if any(o in k for o in args.only)}
-    path = args.out / f"geometry_{payload:g}kg.json"
+    path = args.out / f"geometry_{payload:g}kg{'' if args.scale == 1 else f'_x{args.scale:g}'}.json"
     out = json.loads(path.read_text()) if path.exists() else {}
     for label, change in cases.items():
         parameters = base.replace(**change) if change else base
@@ -308,6 +309,7 @@ def main(argv=None) -> None:
     p.add_argument("--payload", type=float, default=100.0)
     p.add_argument("--method", default="event_driven", choices=METHODS)
     p.add_argument("--only", nargs="+", help="only the cases whose label contains one of these")
+    p.add_argument("--scale", type=float, default=1.0, help="perturbations of this many uncertainties")
     p.add_argument("--amplitudes", type=int, nargs=2, default=(10, 55), metavar=("FROM", "TO"))
     p.add_argument("--half-width", type=float, default=0.3, help="columns of the paper's grid kept around f_nat [Hz]")
     p.set_defaults(handler=geometry)
