@@ -160,3 +160,14 @@ def test_protocol_run_converges_to_the_event_driven_one(model):
         errors.append([abs(stepped.summary[k] / reference.summary[k] - 1) for k in ("tcot", "speed")])
     assert max(errors[-1]) < 5e-3
     assert max(errors[-1]) < max(errors[0])
+
+
+def test_the_protocol_selects_the_simulator(model):
+    """``method`` picks the simulator; its settings are checked."""
+    assert isinstance(Protocol(method="time_stepping", step=1e-4, min_step=1e-5).simulator(model),
+                      TimeSteppingSimulator)
+    assert not isinstance(Protocol().simulator(model), TimeSteppingSimulator)
+    with pytest.raises(ValueError, match="method must be one of"):
+        Protocol(method="midpoint")
+    with pytest.raises(ValueError, match="min_step <= step"):
+        Protocol(method="time_stepping", step=1e-5)
