@@ -1,13 +1,35 @@
-"""The ``cargo-opt`` command line: ``info``, ``simulate``, ``orbit``, ``min-tcot``, ``solve``, ``validate``, ``list``, ``kinds``,
-``schema``.
+"""The ``cargo-opt`` command line: ``info``, ``simulate``, ``orbit``, ``min-tcot``, ``solve``, ``validate``, ``list``,
+``kinds``, ``schema``.
 
 Exit codes (:mod:`cargo_opt.exit_codes`): 0 success; 2 bad input (a
-problem file, a parameter, an option), reported as one line on stderr
-without a traceback; 3 a computation that failed for valid input (no
-standing equilibrium for the given parameters, a sweep log that belongs to
-another problem, a periodic orbit the solver did not find) or a solve whose
-own checks failed, after writing every file; 130 Ctrl-C, and for a sweep the
-command that resumes it. Every command's ``--help`` explains it with an example.
+problem file, a parameter, an option, an output folder that cannot be
+written or that another ``cargo-opt`` is writing, a sweep log of other
+settings), reported as one line on stderr without a traceback, before
+anything is computed; 3 a computation that failed for valid input (no
+standing equilibrium, a simulation that failed, a periodic orbit the solver
+did not find) or a solve whose own checks failed, after writing every file;
+130 Ctrl-C (at any moment, also while the modules load), and for a sweep
+the command that resumes it. Every command's ``--help`` explains it with an
+example. ``docs/cli.md`` documents the codes, the input limits and the
+output-folder lock.
+
+**Start-up: imports are lazy.** ``cargo-opt --help`` and the commands that
+need no model must not pay for CasADi, SciPy or matplotlib, so this module
+imports only the standard library and :mod:`cargo_opt.exit_codes` at the top.
+Everything else is imported where it is used:
+
+- each subcommand is one :class:`Command` in :data:`COMMANDS`: its name, its
+  one-line help, an ``add_<name>(parser)`` function that adds its options
+  (importing what their defaults and choices come from) and sets its
+  ``run_<name>`` handler, which imports what it computes with;
+- :func:`build_parser` calls only the ``add_`` function of the command
+  on the command line (every one when asked for the whole parser), so the
+  top-level ``--help`` imports nothing of the package;
+- :func:`main` tells the package's exceptions apart without importing their
+  modules (:func:`_loaded`): an error can only come from a module that is loaded.
+
+A new subcommand is a ``run_<name>`` and an ``add_<name>`` function and one
+line in :data:`COMMANDS`.
 """
 
 from __future__ import annotations
@@ -16,28 +38,14 @@ import argparse
 import math
 import os
 import shlex
+import signal
 import sys
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 from cargo_opt import __version__
-from cargo_opt.analysis.model_cache import cargo_model
-from cargo_opt.analysis.natural_frequency import AnalysisError, analyse_payload
-from cargo_opt.analysis.gait import find_gait
-from cargo_opt.analysis.protocol import Protocol, run
-from cargo_opt.analysis.sweep import EXECUTORS, SweepError, SweepInterrupted
 from cargo_opt.exit_codes import ExitCode, exit_codes_text
-from cargo_opt.hybrid.shooting import SOLVERS, ShootingOptions
-from cargo_opt.models.cargo import CargoModel, CargoParameters, ParameterError
-from cargo_opt.problems import ProblemError, kinds, load_parameters, load_problem, solve
-from cargo_opt.problems.docs import reference_markdown
-from cargo_opt.problems.json_schema import SHIPPED_SCHEMA, kind_schema, problem_schema, schema_text
-from cargo_opt.problems.registry import kind_names
-from cargo_opt.problems.schema import describe
-from cargo_opt.report.jsonfile import dumps
-from cargo_opt.report.orbit_summary import cli_record, gait_text
-from cargo_opt.report.run_summary import run_text
-from cargo_opt.report.standing import standing_record, standing_text
 
 #: The problem files shipped with the repository (one per paper figure or study).
 SHIPPED_PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
@@ -45,8 +53,12 @@ SHIPPED_PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 _FORMATTER = argparse.RawDescriptionHelpFormatter
 
 
+# --------------------------------------------------------------------------- option types
+
 def _payload(text: str) -> float:
     """argparse type for ``--payload``: a number in the accepted range of ``payload_mass`` [kg]."""
+    from cargo_opt.models.cargo.parameters import CargoParameters, ParameterError
+
     try:
         value = float(text)
         CargoParameters().replace(payload_mass=value)
@@ -81,14 +93,54 @@ def _number(unit: str, positive: bool = False):
     return parse
 
 
+def _address(text: str) -> str:
+    """argparse type for ``--address``: a dask scheduler address (see :func:`~cargo_opt.analysis.sweep.address_problem`)."""
+    from cargo_opt.analysis.sweep import address_problem
+
+    problem = address_problem(text)
+    if problem:
+        raise argparse.ArgumentTypeError(problem)
+    return text
+
+
 def _shown(path: Path) -> str:
     """``path`` relative to the working directory when below it (ready to paste into a command)."""
     relative = os.path.relpath(path)
     return path.as_posix() if relative.startswith("..") else relative
 
 
+def _parameters(args: argparse.Namespace):
+    """The Cargo parameters of ``--parameters FILE`` (Table I without it)."""
+    from cargo_opt.models.cargo.parameters import CargoParameters
+    from cargo_opt.problems.loader import load_parameters
+
+    return load_parameters(args.parameters) if args.parameters else CargoParameters()
+
+
+def _protocol(args: argparse.Namespace, analysed: int):
+    """The protocol of ``--cycles`` with ``analysed`` cycles, refused (exit 2) when the run cannot be computed."""
+    from cargo_opt.analysis.protocol import Protocol
+    from cargo_opt.problems.common import run_size_problem
+    from cargo_opt.problems.errors import ProblemError
+
+    if analysed > args.cycles:
+        raise ProblemError(f"--analysed {analysed} exceeds --cycles {args.cycles}")
+    protocol = Protocol(cycles=args.cycles, analysed=analysed)
+    problem = run_size_problem(protocol.cycles, args.frequency, protocol.samples_per_cycle)
+    if problem:
+        raise ProblemError(f"--cycles {args.cycles} at --frequency {args.frequency:g}: {problem}")
+    return protocol
+
+
+# --------------------------------------------------------------------------- the commands
+
 def run_info(args: argparse.Namespace) -> int:
-    parameters = load_parameters(args.parameters) if args.parameters else CargoParameters()
+    from cargo_opt.analysis.natural_frequency import analyse_payload
+    from cargo_opt.models.cargo import CargoModel
+    from cargo_opt.report.jsonfile import dumps
+    from cargo_opt.report.standing import standing_record, standing_text
+
+    parameters = _parameters(args)
     if args.payload is not None:
         parameters = parameters.replace(payload_mass=args.payload)
     analysis = analyse_payload(CargoModel(parameters), parameters.payload_mass)
@@ -96,20 +148,66 @@ def run_info(args: argparse.Namespace) -> int:
     return ExitCode.OK
 
 
+def add_info(info: argparse.ArgumentParser) -> None:
+    info.description = ("Print every model parameter (value, unit, source), the static equilibrium of the standing "
+                        "robot (with the paper's coordinates q) and its natural frequencies: Eq. 17 with and without "
+                        "the motor inertia, and the full model linearised about the equilibrium.")
+    info.epilog = ("examples:\n  cargo-opt info --payload 100\n  cargo-opt info --payload 50 --json\n"
+                   "  cargo-opt info --payload 0 --parameters my_robot.yaml   # my_robot.yaml: spring_stiffness: 2000")
+    info.add_argument("--payload", type=_payload, metavar="KG",
+                      help="payload mass [kg], >= 0 (default: the parameters' payload_mass, 100 kg in Table I)")
+    info.add_argument("--parameters", metavar="FILE.yaml",
+                      help="YAML mapping of parameter overrides, e.g. 'spring_stiffness: 2000'")
+    info.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
+    info.set_defaults(handler=run_info)
+
+
 def run_simulate(args: argparse.Namespace) -> int:
-    parameters = load_parameters(args.parameters) if args.parameters else CargoParameters()
-    analysed = args.analysed or max(1, args.cycles // 2)
-    if analysed > args.cycles:
-        raise ProblemError(f"--analysed {analysed} exceeds --cycles {args.cycles}")
-    protocol = Protocol(cycles=args.cycles, analysed=analysed)
+    """One protocol run; exit 3 when the simulation itself failed (classification ``failed``)."""
+    from cargo_opt.analysis.model_cache import cargo_model
+    from cargo_opt.analysis.protocol import run
+    from cargo_opt.report.jsonfile import dumps
+    from cargo_opt.report.run_summary import run_text
+
+    parameters = _parameters(args)
+    protocol = _protocol(args, args.analysed or max(1, args.cycles // 2))
     result = run(cargo_model(parameters.as_dict()), args.payload, args.amplitude, args.frequency, protocol)
     print(dumps(result.as_dict()) if args.json else run_text(result, protocol))
+    if result.classification == "failed":
+        print(f"cargo-opt: simulate failed: {result.reason}", file=sys.stderr)
+        return ExitCode.SOLVE_FAILED
     return ExitCode.OK
 
 
+def add_simulate(simulate: argparse.ArgumentParser) -> None:
+    from cargo_opt.analysis.protocol import Protocol
+
+    simulate.description = (
+        "Start at rest in the static equilibrium, apply T = A sin(2 pi f t) for the given number of torque cycles, "
+        "analyse the last ones (Section III-D) and print the classification, its reason and the summary metrics "
+        "(TCOT, speed, cyclic deviation, duty factor, ...). Exit code 3 when the simulation failed.")
+    simulate.epilog = ("examples:\n  cargo-opt simulate --payload 100 --amplitude 18 --frequency 2.62\n"
+                       "  cargo-opt simulate --payload 100 --amplitude 18 --frequency 2.62 --cycles 8 --json")
+    _add_operating_point(simulate)
+    simulate.add_argument("--cycles", type=_positive_int, default=Protocol.cycles, metavar="N",
+                          help=f"torque cycles from rest (default {Protocol.cycles}, the paper's)")
+    simulate.add_argument("--analysed", type=_positive_int, metavar="N",
+                          help="last cycles analysed (default: half of --cycles, the paper's 25 of 50)")
+    simulate.add_argument("--parameters", metavar="FILE.yaml", help="YAML mapping of parameter overrides")
+    simulate.add_argument("--json", action="store_true",
+                          help="print one JSON object (classification, reason, tcot, speed, ...) instead of a table")
+    simulate.set_defaults(handler=run_simulate)
+
+
 def run_orbit(args: argparse.Namespace) -> int:
-    parameters = load_parameters(args.parameters) if args.parameters else CargoParameters()
-    protocol = Protocol(cycles=args.cycles, analysed=max(1, args.cycles // 2))
+    from cargo_opt.analysis.gait import find_gait
+    from cargo_opt.analysis.model_cache import cargo_model
+    from cargo_opt.hybrid.shooting import ShootingOptions
+    from cargo_opt.report.jsonfile import dumps
+    from cargo_opt.report.orbit_summary import cli_record, gait_text
+
+    parameters = _parameters(args)
+    protocol = _protocol(args, max(1, args.cycles // 2))
     model = cargo_model(parameters.as_dict())
     gait = find_gait(model, args.payload, args.amplitude, args.frequency, protocol=protocol,
                      options=ShootingOptions(nodes_per_segment=args.nodes, solver=args.solver))
@@ -121,13 +219,42 @@ def run_orbit(args: argparse.Namespace) -> int:
     return ExitCode.OK
 
 
+def add_orbit(orbit: argparse.ArgumentParser) -> None:
+    from cargo_opt.analysis.protocol import Protocol
+    from cargo_opt.hybrid.shooting import SOLVERS, ShootingOptions
+
+    orbit.description = (
+        "Run the paper's protocol from standstill; from its settled cycles take the gait's mode sequence and a "
+        "guess, solve the periodic orbit by multiple shooting, its Floquet multipliers from saltation matrices, "
+        "and print the status, residual, mode sequence, multipliers, stability verdict and exact per-period "
+        "metrics (TCOT, speed, ...). Exit code 3 when there is no orbit (the protocol run does not settle into "
+        "running, or the solver does not converge).")
+    orbit.epilog = ("examples:\n  cargo-opt orbit --payload 100 --amplitude 30 --frequency 2.6\n"
+                    "  cargo-opt orbit --payload 100 --amplitude 30 --frequency 2.6 --nodes 3 --json\n"
+                    "  cargo-opt solve problems/floquet_100kg.yaml   # the same gait with files, figures and checks")
+    _add_operating_point(orbit)
+    orbit.add_argument("--nodes", type=_positive_int, default=ShootingOptions.nodes_per_segment, metavar="N",
+                       help=f"shooting nodes per segment (default {ShootingOptions.nodes_per_segment})")
+    orbit.add_argument("--solver", choices=SOLVERS, default=ShootingOptions.solver,
+                       help=f"shooting solver (default {ShootingOptions.solver})")
+    orbit.add_argument("--cycles", type=_positive_int, default=Protocol.cycles, metavar="N",
+                       help=f"torque cycles of the protocol run that gives the guess (default {Protocol.cycles})")
+    orbit.add_argument("--parameters", metavar="FILE.yaml", help="YAML mapping of parameter overrides")
+    orbit.add_argument("--json", action="store_true",
+                       help="print one JSON object (status, residual, multipliers, stable, spectral_radius, tcot, "
+                            "speed, period, sequence, ...) instead of tables")
+    orbit.set_defaults(handler=run_orbit)
+
+
 def run_min_tcot(args: argparse.Namespace) -> int:
     """The verified minimum-TCOT gait at one payload; exit 3 unless it is optimal and verified."""
+    from cargo_opt.analysis.model_cache import cargo_model
     from cargo_opt.optimisation.min_tcot import MinTcotOptions
     from cargo_opt.optimisation.optimum import optimise_payload
+    from cargo_opt.report.jsonfile import dumps
     from cargo_opt.report.min_tcot import summary_text
 
-    parameters = load_parameters(args.parameters) if args.parameters else CargoParameters()
+    parameters = _parameters(args)
     options = MinTcotOptions(min_hop_height=args.min_hop_height, max_spectral_radius=args.max_spectral_radius)
     optimum = optimise_payload(cargo_model(parameters.as_dict()), args.payload, options)
     record = optimum.as_dict()
@@ -138,8 +265,31 @@ def run_min_tcot(args: argparse.Namespace) -> int:
     return ExitCode.OK
 
 
+def add_min_tcot(min_tcot: argparse.ArgumentParser) -> None:
+    min_tcot.description = (
+        "Minimise TCOT over the hip torque (A, f) and the periodic orbit (multiple shooting) with IPOPT, subject to "
+        "the hybrid, periodicity and Table II constraints, a minimum hop height and positive speed; then re-solve "
+        "the orbit, compute its Floquet multipliers and run the paper's protocol from standstill at the optimum. "
+        "Exit code 0 only for an optimum the simulator verified; 3 for an infeasible, failed or unverified one "
+        "(with IPOPT's status).")
+    min_tcot.epilog = ("examples:\n  cargo-opt min-tcot --payload 100\n  cargo-opt min-tcot --payload 100 --json\n"
+                       "  cargo-opt min-tcot --payload 100 --parameters limits.yaml   # limits.yaml: "
+                       "max_continuous_current: 0.5")
+    min_tcot.add_argument("--payload", type=_payload, required=True, metavar="KG", help="payload mass [kg], >= 0")
+    min_tcot.add_argument("--min-hop-height", type=_number("m"), default=0.002, metavar="M",
+                          help="least apex foot clearance [m] (default 0.002, the paper's filter)")
+    min_tcot.add_argument("--max-spectral-radius", type=_number("-", positive=True), metavar="RHO",
+                          help="stability margin: constrain the spectral radius of the optimum's monodromy to <= RHO")
+    min_tcot.add_argument("--parameters", metavar="FILE.yaml", help="YAML mapping of parameter overrides")
+    min_tcot.add_argument("--json", action="store_true",
+                          help="print one JSON object (tcot, amplitude, frequency, verified, ipopt, ...)")
+    min_tcot.set_defaults(handler=run_min_tcot)
+
+
 def _with_execution(problem, args: argparse.Namespace):
     """``problem`` with the ``--executor/--workers/--address`` options applied to its ``execution`` section."""
+    from cargo_opt.problems.errors import ProblemError
+
     given = {key: value for key, value in (("executor", args.executor), ("workers", args.workers),
                                            ("address", args.address)) if value is not None}
     if not given:
@@ -163,6 +313,9 @@ def _resume_command(args: argparse.Namespace) -> str:
 
 
 def run_solve(args: argparse.Namespace) -> int:
+    from cargo_opt.analysis.sweep import SweepInterrupted
+    from cargo_opt.problems.loader import load_problem, solve
+
     problem = _with_execution(load_problem(args.file, quick=args.quick), args)
     try:
         directory, solved = solve(problem, args.out, resume=args.resume)
@@ -184,7 +337,47 @@ def run_solve(args: argparse.Namespace) -> int:
     return ExitCode.OK
 
 
+def add_solve(solve_cmd: argparse.ArgumentParser) -> None:
+    from cargo_opt.analysis.sweep import EXECUTORS
+
+    solve_cmd.description = (
+        "Validate and solve a YAML problem file, print a short summary and write the results (tables, figures, "
+        "result.json with provenance, report.md) into one folder. A sweep (running_map) logs every finished run "
+        "in the folder as it goes; if it is stopped (Ctrl-C, a kill), --resume continues it, computing only the "
+        "missing runs. Without --resume an existing log is never overwritten: the solve stops and says so. One "
+        "solve at a time writes a folder: a second one is refused (exit 2) while the first runs. Exit code 3: the "
+        "solver failed or one of the solve's checks did (everything computed is still written, report.md lists the "
+        "checks); 2: the file is invalid or the folder cannot be written; 130: Ctrl-C.")
+    solve_cmd.epilog = (
+        "examples:\n  cargo-opt solve problems/natural_frequency.yaml\n"
+        "  -> results/natural_frequency/{table.csv, result.json, natural_frequency.png, "
+        "natural_frequency.svg, report.md}\n"
+        "  cargo-opt solve problems/fig5_7_running_map_100kg.yaml --workers 2\n"
+        "  cargo-opt solve problems/fig5_7_running_map_100kg.yaml --resume\n"
+        "  cargo-opt solve problems/fig5_7_running_map_100kg.yaml --executor dask --address tcp://host:8786\n"
+        "  cargo-opt solve problems/fig4_phase_plot.yaml --quick   # the file's quick section, in seconds")
+    solve_cmd.add_argument("file", metavar="FILE", help="problem file (YAML)")
+    solve_cmd.add_argument("--out", metavar="DIR",
+                           help="output folder (default: the file's outputs.directory, else results/<file stem>/, "
+                                "results/<file stem>_quick/ with --quick)")
+    solve_cmd.add_argument("--quick", action="store_true",
+                           help="solve the file's quick form (its `quick:` section applied: fewer cycles, a tiny grid)")
+    solve_cmd.add_argument("--resume", action="store_true",
+                           help="continue a sweep from the log in the output folder (map.jsonl)")
+    solve_cmd.add_argument("--executor", choices=EXECUTORS,
+                           help="sweeps: local processes (default) or a dask cluster (overrides execution.executor)")
+    solve_cmd.add_argument("--workers", type=_positive_int, metavar="N",
+                           help="sweeps: worker processes (default: all cores; 1 runs in this process)")
+    solve_cmd.add_argument("--address", type=_address, metavar="URL",
+                           help="sweeps: dask scheduler address, e.g. tcp://10.0.0.5:8786 (implies --executor dask; "
+                                "without it dask starts a LocalCluster)")
+    solve_cmd.set_defaults(handler=run_solve)
+
+
 def run_validate(args: argparse.Namespace) -> int:
+    from cargo_opt.problems.errors import ProblemError
+    from cargo_opt.problems.loader import load_problem
+
     status = ExitCode.OK
     for file in args.files:
         try:
@@ -197,7 +390,20 @@ def run_validate(args: argparse.Namespace) -> int:
     return status
 
 
+def add_validate(validate: argparse.ArgumentParser) -> None:
+    validate.description = ("Check problem files against the schema of their kind, and every other check that "
+                            "needs no computation (e.g. a continuation's targets against its start); each mistake "
+                            "is reported with file, line, key and what was expected. Exit code 2 if any file is "
+                            "invalid.")
+    validate.epilog = "example:\n  cargo-opt validate problems/*.yaml"
+    validate.add_argument("files", nargs="+", metavar="FILE", help="problem files (YAML)")
+    validate.set_defaults(handler=run_validate)
+
+
 def run_list(args: argparse.Namespace) -> int:
+    from cargo_opt.problems.errors import ProblemError
+    from cargo_opt.problems.loader import load_problem
+
     files = sorted(Path(args.directory).glob("*.yaml"))
     if not files:
         raise ProblemError(f"no problem files (*.yaml) in {args.directory}")
@@ -214,14 +420,37 @@ def run_list(args: argparse.Namespace) -> int:
     return status
 
 
+def add_list(list_cmd: argparse.ArgumentParser) -> None:
+    list_cmd.description = "List problem files, one line each with its description."
+    list_cmd.epilog = "examples:\n  cargo-opt list\n  cargo-opt list my_problems/"
+    list_cmd.add_argument("directory", nargs="?", default=str(SHIPPED_PROBLEMS), metavar="DIR",
+                          help="folder of problem files (default: the repository's problems/)")
+    list_cmd.set_defaults(handler=run_list)
+
+
 def run_kinds(args: argparse.Namespace) -> int:
+    from cargo_opt.problems.registry import kinds
+    from cargo_opt.problems.schema import describe
+
     for kind in kinds():
         print(f"{kind.name}: {kind.summary}")
         print("\n".join(describe(kind.schema())))
     return ExitCode.OK
 
 
+def add_kinds(kinds_cmd: argparse.ArgumentParser) -> None:
+    kinds_cmd.description = ("For each problem kind, every key a problem file may have: whether it is required, "
+                             "its default, its meaning and the accepted values.")
+    kinds_cmd.epilog = ("example:\n  cargo-opt kinds\n\nThe full reference, with every Cargo parameter: "
+                        "docs/problems.md (cargo-opt schema --markdown).")
+    kinds_cmd.set_defaults(handler=run_kinds)
+
+
 def run_schema(args: argparse.Namespace) -> int:
+    from cargo_opt.problems.docs import reference_markdown
+    from cargo_opt.problems.errors import ProblemError
+    from cargo_opt.problems.json_schema import kind_schema, problem_schema, schema_text
+
     if args.markdown:
         text = reference_markdown(args.kind)
     else:
@@ -237,6 +466,28 @@ def run_schema(args: argparse.Namespace) -> int:
     return ExitCode.OK
 
 
+def add_schema(schema_cmd: argparse.ArgumentParser) -> None:
+    from cargo_opt.problems.json_schema import SHIPPED_SCHEMA
+    from cargo_opt.problems.registry import kind_names
+
+    schema_cmd.description = (
+        "Print the JSON Schema (draft-07) of problem files, generated from the specs that `validate` applies: every "
+        f"kind, or one with --kind. The package ships it as cargo_opt/problems/{SHIPPED_SCHEMA.name}; editors that "
+        "use the YAML language server validate and complete a problem file whose first line is "
+        "'# yaml-language-server: $schema=PATH' (PATH relative to the file). --markdown prints the reference of "
+        "every key instead (docs/problems.md).")
+    schema_cmd.epilog = (
+        "examples:\n  cargo-opt schema --out cargo-opt.schema.json\n"
+        "  cargo-opt schema --kind running_map\n"
+        "  cargo-opt schema --markdown --out docs/problems.md   # regenerate the reference\n"
+        f"  cargo-opt schema --out cargo_opt/problems/{SHIPPED_SCHEMA.name}   # regenerate the shipped schema")
+    schema_cmd.add_argument("--kind", choices=kind_names(), help="only this kind (default: every kind)")
+    schema_cmd.add_argument("--markdown", action="store_true",
+                            help="the Markdown reference (keys, units, ranges, defaults, meanings) instead of JSON")
+    schema_cmd.add_argument("--out", metavar="FILE", help="write to FILE instead of printing")
+    schema_cmd.set_defaults(handler=run_schema)
+
+
 def _add_operating_point(command: argparse.ArgumentParser) -> None:
     """The required ``--payload``, ``--amplitude`` and ``--frequency`` of one operating point."""
     command.add_argument("--payload", type=_payload, required=True, metavar="KG", help="payload mass [kg], >= 0")
@@ -246,7 +497,37 @@ def _add_operating_point(command: argparse.ArgumentParser) -> None:
                          help="hip torque frequency f [Hz]")
 
 
-def build_parser() -> argparse.ArgumentParser:
+# --------------------------------------------------------------------------- the parser
+
+@dataclass(frozen=True)
+class Command:
+    """One subcommand: its name, its line in ``cargo-opt --help``, and the function that adds its options."""
+
+    name: str
+    help: str
+    add: Callable[[argparse.ArgumentParser], None]
+
+
+#: Every subcommand, in the order ``cargo-opt --help`` lists them.
+COMMANDS = (
+    Command("info", "parameters, static equilibrium and natural frequencies at one payload", add_info),
+    Command("simulate", "one run of the paper's protocol at one payload, A and f", add_simulate),
+    Command("orbit", "one gait as an exact periodic orbit: multipliers, stability, TCOT", add_orbit),
+    Command("min-tcot", "the minimum-TCOT gait at one payload, verified by simulation", add_min_tcot),
+    Command("solve", "solve a problem file and write its results", add_solve),
+    Command("validate", "check problem files without solving them", add_validate),
+    Command("list", "list the shipped problem files with their descriptions", add_list),
+    Command("kinds", "describe the problem kinds and their keys", add_kinds),
+    Command("schema", "print the JSON Schema of problem files (for editors), or their Markdown reference", add_schema),
+)
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The ``cargo-opt`` parser; with ``command``, only that subcommand's options are added (and imported).
+
+    ``command`` None: every subcommand's (the whole parser); a word that names none (``""``): none, the
+    top-level parser that ``cargo-opt --help`` and a mistyped command need.
+    """
     parser = argparse.ArgumentParser(
         prog="cargo-opt", formatter_class=_FORMATTER,
         description="Optimal design and periodic-orbit analysis of the Cargo one-legged hopper.",
@@ -256,172 +537,53 @@ def build_parser() -> argparse.ArgumentParser:
                "  cargo-opt list\n\nRun 'cargo-opt COMMAND --help' for each command's options.\n\n"
                f"exit codes:\n{exit_codes_text()}")
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-
-    info = commands.add_parser(
-        "info", formatter_class=_FORMATTER, help="parameters, static equilibrium and natural frequencies at one payload",
-        description="Print every model parameter (value, unit, source), the static equilibrium of the standing "
-                    "robot (with the paper's coordinates q) and its natural frequencies: Eq. 17 with and without "
-                    "the motor inertia, and the full model linearised about the equilibrium.",
-        epilog="examples:\n  cargo-opt info --payload 100\n  cargo-opt info --payload 50 --json\n"
-               "  cargo-opt info --payload 0 --parameters my_robot.yaml   # my_robot.yaml: spring_stiffness: 2000")
-    info.add_argument("--payload", type=_payload, metavar="KG",
-                      help="payload mass [kg], >= 0 (default: the parameters' payload_mass, 100 kg in Table I)")
-    info.add_argument("--parameters", metavar="FILE.yaml",
-                      help="YAML mapping of parameter overrides, e.g. 'spring_stiffness: 2000'")
-    info.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
-    info.set_defaults(handler=run_info)
-
-    simulate = commands.add_parser(
-        "simulate", formatter_class=_FORMATTER, help="one run of the paper's protocol at one payload, A and f",
-        description="Start at rest in the static equilibrium, apply T = A sin(2 pi f t) for the given number of "
-                    "torque cycles, analyse the last ones (Section III-D) and print the classification, its "
-                    "reason and the summary metrics (TCOT, speed, cyclic deviation, duty factor, ...).",
-        epilog="examples:\n  cargo-opt simulate --payload 100 --amplitude 18 --frequency 2.62\n"
-               "  cargo-opt simulate --payload 100 --amplitude 18 --frequency 2.62 --cycles 8 --json")
-    _add_operating_point(simulate)
-    simulate.add_argument("--cycles", type=_positive_int, default=Protocol.cycles, metavar="N",
-                          help=f"torque cycles from rest (default {Protocol.cycles}, the paper's)")
-    simulate.add_argument("--analysed", type=_positive_int, metavar="N",
-                          help="last cycles analysed (default: half of --cycles, the paper's 25 of 50)")
-    simulate.add_argument("--parameters", metavar="FILE.yaml", help="YAML mapping of parameter overrides")
-    simulate.add_argument("--json", action="store_true",
-                          help="print one JSON object (classification, reason, tcot, speed, ...) instead of a table")
-    simulate.set_defaults(handler=run_simulate)
-
-    orbit = commands.add_parser(
-        "orbit", formatter_class=_FORMATTER, help="one gait as an exact periodic orbit: multipliers, stability, TCOT",
-        description="Run the paper's protocol from standstill; from its settled cycles take the gait's mode "
-                    "sequence and a guess, solve the periodic orbit by multiple shooting, its Floquet multipliers "
-                    "from saltation matrices, and print the status, residual, mode sequence, multipliers, "
-                    "stability verdict and exact per-period metrics (TCOT, speed, ...). Exit code 3 when there is "
-                    "no orbit (the protocol run does not settle into running, or the solver does not converge).",
-        epilog="examples:\n  cargo-opt orbit --payload 100 --amplitude 30 --frequency 2.6\n"
-               "  cargo-opt orbit --payload 100 --amplitude 30 --frequency 2.6 --nodes 3 --json\n"
-               "  cargo-opt solve problems/floquet_100kg.yaml   # the same gait with files, figures and checks")
-    _add_operating_point(orbit)
-    orbit.add_argument("--nodes", type=_positive_int, default=ShootingOptions.nodes_per_segment, metavar="N",
-                       help=f"shooting nodes per segment (default {ShootingOptions.nodes_per_segment})")
-    orbit.add_argument("--solver", choices=SOLVERS, default=ShootingOptions.solver,
-                       help=f"shooting solver (default {ShootingOptions.solver})")
-    orbit.add_argument("--cycles", type=_positive_int, default=Protocol.cycles, metavar="N",
-                       help=f"torque cycles of the protocol run that gives the guess (default {Protocol.cycles})")
-    orbit.add_argument("--parameters", metavar="FILE.yaml", help="YAML mapping of parameter overrides")
-    orbit.add_argument("--json", action="store_true",
-                       help="print one JSON object (status, residual, multipliers, stable, spectral_radius, tcot, "
-                            "speed, period, sequence, ...) instead of tables")
-    orbit.set_defaults(handler=run_orbit)
-
-    min_tcot = commands.add_parser(
-        "min-tcot", formatter_class=_FORMATTER, help="the minimum-TCOT gait at one payload, verified by simulation",
-        description="Minimise TCOT over the hip torque (A, f) and the periodic orbit (multiple shooting) with IPOPT, "
-                    "subject to the hybrid, periodicity and Table II constraints, a minimum hop height and positive "
-                    "speed; then re-solve the orbit, compute its Floquet multipliers and run the paper's protocol "
-                    "from standstill at the optimum. Exit code 0 only for an optimum the simulator verified; 3 for "
-                    "an infeasible, failed or unverified one (with IPOPT's status).",
-        epilog="examples:\n  cargo-opt min-tcot --payload 100\n  cargo-opt min-tcot --payload 100 --json\n"
-               "  cargo-opt min-tcot --payload 100 --parameters limits.yaml   # limits.yaml: max_continuous_current: 0.5")
-    min_tcot.add_argument("--payload", type=_payload, required=True, metavar="KG", help="payload mass [kg], >= 0")
-    min_tcot.add_argument("--min-hop-height", type=_number("m"), default=0.002, metavar="M",
-                          help="least apex foot clearance [m] (default 0.002, the paper's filter)")
-    min_tcot.add_argument("--max-spectral-radius", type=_number("-", positive=True), metavar="RHO",
-                          help="stability margin: constrain the spectral radius of the optimum's monodromy to <= RHO")
-    min_tcot.add_argument("--parameters", metavar="FILE.yaml", help="YAML mapping of parameter overrides")
-    min_tcot.add_argument("--json", action="store_true",
-                          help="print one JSON object (tcot, amplitude, frequency, verified, ipopt, ...)")
-    min_tcot.set_defaults(handler=run_min_tcot)
-
-    solve_cmd = commands.add_parser(
-        "solve", formatter_class=_FORMATTER, help="solve a problem file and write its results",
-        description="Validate and solve a YAML problem file, print a short summary and write the results "
-                    "(tables, figures, result.json with provenance, report.md) into one folder. A sweep "
-                    "(running_map) logs every finished run in the folder as it goes; if it is stopped "
-                    "(Ctrl-C, a kill), --resume continues it, computing only the missing runs. Without "
-                    "--resume an existing log is never overwritten: the solve stops and says so. Exit code 3: the "
-                    "solver failed or one of the solve's checks did (everything computed is still written, "
-                    "report.md lists the checks); 2: the file is invalid; 130: Ctrl-C.",
-        epilog="examples:\n  cargo-opt solve problems/natural_frequency.yaml\n"
-               "  -> results/natural_frequency/{table.csv, result.json, natural_frequency.png, "
-               "natural_frequency.svg, report.md}\n"
-               "  cargo-opt solve problems/fig5_7_running_map_100kg.yaml --workers 2\n"
-               "  cargo-opt solve problems/fig5_7_running_map_100kg.yaml --resume\n"
-               "  cargo-opt solve problems/fig5_7_running_map_100kg.yaml --executor dask --address tcp://host:8786\n"
-               "  cargo-opt solve problems/fig4_phase_plot.yaml --quick   # the file's quick section, in seconds")
-    solve_cmd.add_argument("file", metavar="FILE", help="problem file (YAML)")
-    solve_cmd.add_argument("--out", metavar="DIR",
-                           help="output folder (default: the file's outputs.directory, else results/<file stem>/, "
-                                "results/<file stem>_quick/ with --quick)")
-    solve_cmd.add_argument("--quick", action="store_true",
-                           help="solve the file's quick form (its `quick:` section applied: fewer cycles, a tiny grid)")
-    solve_cmd.add_argument("--resume", action="store_true",
-                           help="continue a sweep from the log in the output folder (map.jsonl)")
-    solve_cmd.add_argument("--executor", choices=EXECUTORS,
-                           help="sweeps: local processes (default) or a dask cluster (overrides execution.executor)")
-    solve_cmd.add_argument("--workers", type=_positive_int, metavar="N",
-                           help="sweeps: worker processes (default: all cores; 1 runs in this process)")
-    solve_cmd.add_argument("--address", metavar="URL",
-                           help="sweeps: dask scheduler address, e.g. tcp://10.0.0.5:8786 (implies --executor dask; "
-                                "without it dask starts a LocalCluster)")
-    solve_cmd.set_defaults(handler=run_solve)
-
-    validate = commands.add_parser(
-        "validate", formatter_class=_FORMATTER, help="check problem files without solving them",
-        description="Check problem files against the schema of their kind; each mistake is reported with "
-                    "file, line, key and what was expected. Exit code 2 if any file is invalid.",
-        epilog="example:\n  cargo-opt validate problems/*.yaml")
-    validate.add_argument("files", nargs="+", metavar="FILE", help="problem files (YAML)")
-    validate.set_defaults(handler=run_validate)
-
-    list_cmd = commands.add_parser(
-        "list", formatter_class=_FORMATTER, help="list the shipped problem files with their descriptions",
-        description="List problem files, one line each with its description.",
-        epilog="examples:\n  cargo-opt list\n  cargo-opt list my_problems/")
-    list_cmd.add_argument("directory", nargs="?", default=str(SHIPPED_PROBLEMS), metavar="DIR",
-                          help="folder of problem files (default: the repository's problems/)")
-    list_cmd.set_defaults(handler=run_list)
-
-    kinds_cmd = commands.add_parser(
-        "kinds", formatter_class=_FORMATTER, help="describe the problem kinds and their keys",
-        description="For each problem kind, every key a problem file may have: whether it is required, "
-                    "its default, its meaning and the accepted values.",
-        epilog="example:\n  cargo-opt kinds\n\nThe full reference, with every Cargo parameter: docs/problems.md "
-               "(cargo-opt schema --markdown).")
-    kinds_cmd.set_defaults(handler=run_kinds)
-
-    schema_cmd = commands.add_parser(
-        "schema", formatter_class=_FORMATTER, help="print the JSON Schema of problem files (for editors), or their "
-                                                   "Markdown reference",
-        description="Print the JSON Schema (draft-07) of problem files, generated from the specs that `validate` "
-                    "applies: every kind, or one with --kind. The package ships it as "
-                    f"cargo_opt/problems/{SHIPPED_SCHEMA.name}; editors that use the YAML language server validate "
-                    "and complete a problem file whose first line is '# yaml-language-server: $schema=PATH' (PATH "
-                    "relative to the file). --markdown prints the reference of every key instead (docs/problems.md).",
-        epilog="examples:\n  cargo-opt schema --out cargo-opt.schema.json\n"
-               "  cargo-opt schema --kind running_map\n"
-               "  cargo-opt schema --markdown --out docs/problems.md   # regenerate the reference\n"
-               f"  cargo-opt schema --out cargo_opt/problems/{SHIPPED_SCHEMA.name}   # regenerate the shipped schema")
-    schema_cmd.add_argument("--kind", choices=kind_names(), help="only this kind (default: every kind)")
-    schema_cmd.add_argument("--markdown", action="store_true",
-                            help="the Markdown reference (keys, units, ranges, defaults, meanings) instead of JSON")
-    schema_cmd.add_argument("--out", metavar="FILE", help="write to FILE instead of printing")
-    schema_cmd.set_defaults(handler=run_schema)
+    subcommands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for spec in COMMANDS:
+        sub = subcommands.add_parser(spec.name, formatter_class=_FORMATTER, help=spec.help)
+        if command is None or command == spec.name:
+            spec.add(sub)
     return parser
 
 
+def _command_of(argv: Sequence[str]) -> str | None:
+    """The subcommand named in ``argv``: its first word that is not an option (the top level has no valued ones)."""
+    return next((word for word in argv if not word.startswith("-")), None)
+
+
+def _loaded(module: str, name: str) -> tuple[type, ...]:
+    """``module.name`` if ``module`` is loaded, else nothing: an exception of a module not imported cannot occur."""
+    found = getattr(sys.modules.get(module), name, None)
+    return (found,) if found is not None else ()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the :class:`~cargo_opt.exit_codes.ExitCode` (argparse exits 2 by itself)."""
-    args = build_parser().parse_args(argv)
+    """Run the command line; returns the :class:`~cargo_opt.exit_codes.ExitCode` (argparse exits 2 by itself).
+
+    ``argv`` None is the process's own command line: then, once interrupted,
+    further Ctrl-Cs are ignored while the process ends (its pool and
+    interpreter clean up), so that none can print a traceback.
+    """
+    words = sys.argv[1:] if argv is None else list(argv)
+    command = _command_of(words)
     try:
+        args = build_parser(command or "").parse_args(words)
         return args.handler(args)
-    except ProblemError as err:
-        print(f"cargo-opt: error: {err}", file=sys.stderr)
-        return ExitCode.INVALID_INPUT
-    except (AnalysisError, SweepError) as err:
-        print(f"cargo-opt: {args.command} failed: {err}", file=sys.stderr)
-        return ExitCode.SOLVE_FAILED
     except KeyboardInterrupt:
-        print(f"cargo-opt: {args.command} interrupted", file=sys.stderr)
+        print(f"cargo-opt: {command or 'start-up'} interrupted", file=sys.stderr)
+        if argv is None:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
         return ExitCode.INTERRUPTED
+    except Exception as err:
+        if isinstance(err, _loaded("cargo_opt.problems.errors", "ProblemError")
+                      + _loaded("cargo_opt.analysis.sweep", "SweepLogError")):
+            print(f"cargo-opt: error: {err}", file=sys.stderr)
+            return ExitCode.INVALID_INPUT
+        failures = (_loaded("cargo_opt.analysis.natural_frequency", "AnalysisError")
+                    + _loaded("cargo_opt.analysis.sweep", "SweepError"))
+        if isinstance(err, failures):
+            print(f"cargo-opt: {command} failed: {err}", file=sys.stderr)
+            return ExitCode.SOLVE_FAILED
+        raise
 
 
 if __name__ == "__main__":

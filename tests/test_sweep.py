@@ -14,7 +14,8 @@ import time
 
 import pytest
 
-from cargo_opt.analysis.sweep import Executor, SweepError, SweepInterrupted, point_key, read_log, run_sweep
+from cargo_opt.analysis.sweep import (Executor, SweepError, SweepInterrupted, SweepLogError, point_key, read_log,
+                                     run_sweep)
 
 POINTS = [{"x": x, "label": f"p{x}"} for x in range(8)]
 CONTEXT = {"scale": 3.0}
@@ -90,15 +91,52 @@ def test_a_torn_last_line_is_dropped_and_its_point_recomputed(tmp_path):
     assert [r["point"] for r in result.records] == POINTS
 
 
-def test_a_log_of_another_sweep_or_a_corrupt_log_is_refused_with_the_reason(tmp_path):
+def test_a_log_of_another_sweep_or_not_a_log_is_refused_as_invalid_input(tmp_path):
     log = tmp_path / "sweep.jsonl"
     run_sweep(square, POINTS[:2], CONTEXT, log, Executor(workers=1))
-    with pytest.raises(SweepError, match=r"another sweep \(context.scale is 3.0 there, 4.0 now\)"):
+    with pytest.raises(SweepLogError, match=r"another sweep \(context.scale is 3.0 there, 4.0 now\)"):
         run_sweep(square, POINTS, {"scale": 4.0}, log, Executor(workers=1))
-    lines = log.read_text().splitlines()
-    log.write_text("\n".join([lines[0], "not json", lines[1]]) + "\n")
-    with pytest.raises(SweepError, match=r"sweep.jsonl:2: not a sweep record"):
+    header = log.read_text().splitlines()[0]
+    log.write_text("[1, 2, 3]\n")
+    with pytest.raises(SweepLogError, match=r"sweep.jsonl:1: not the header of a sweep log"):
         run_sweep(square, POINTS, CONTEXT, log, Executor(workers=1))
+    log.unlink()
+    log.mkdir()
+    with pytest.raises(SweepLogError, match=r"sweep.jsonl is not a file"):
+        run_sweep(square, POINTS, CONTEXT, log, Executor(workers=1))
+    assert header.startswith('{"sweep": ')
+
+
+#: Lines that are not records, each with what the report says about it.
+BAD_LINES = {
+    "not json": "not JSON",
+    "[1, 2, 3]": "JSON list, expected an object",
+    '{"key": "x"}': "no point, status, result, error",
+    "": "not JSON",
+    "\xff": "not UTF-8",
+}
+
+
+def test_bad_lines_of_a_log_are_reported_with_file_and_line_skipped_and_their_points_recomputed(tmp_path, capsys):
+    log = tmp_path / "sweep.jsonl"
+    run_sweep(square, POINTS[:3], CONTEXT, log, Executor(workers=1))
+    header, *records = log.read_bytes().splitlines()
+    wrong = json.loads(records[1])
+    wrong["result"] = "a string"  # valid JSON, the right keys, a result that is not a mapping
+    bad = [line.encode("latin-1") for line in BAD_LINES] + [json.dumps(wrong).encode()]
+    log.write_bytes(b"\n".join([header, records[0], *bad, records[2]]) + b"\n")
+    CALLS.clear()
+    capsys.readouterr()
+    result = run_sweep(square, POINTS[:3], CONTEXT, log, Executor(workers=1))
+    assert CALLS == [1]  # the point whose only record was bad; the good lines are kept
+    assert result.reused == 2 and without_times(result.records)[1]["result"] == {"y": 3.0, "undefined": None}
+    err = capsys.readouterr().err.splitlines()
+    expected = [*BAD_LINES.values(), "status 'ok' with result 'a string'"]
+    assert len(err) == len(expected)
+    for number, (line, reason) in enumerate(zip(err, expected), 3):
+        assert line.startswith(f"{log}:{number}: not a sweep record (") and reason in line, line
+        assert line.endswith("skipped, its point is computed again")
+    assert run_sweep(square, POINTS[:3], CONTEXT, log, Executor(workers=1)).computed == 0
 
 
 def test_points_outside_the_current_list_stay_in_the_log_and_are_ignored(tmp_path):

@@ -22,7 +22,12 @@ at most the points that were running. **Resume**: :func:`run_sweep` reads the
 log, drops a torn last line (a write cut off by a kill), checks that the
 header matches this sweep (same worker, same context: mixing results of
 different settings would be silent corruption), and evaluates only the
-points not yet in it. Records are stored and returned in their JSON form
+points not yet in it. A log that cannot be one (not a file, a first line
+that is not this sweep's header) is refused with :class:`SweepLogError`
+(invalid input: the command line exits 2); a later line that is not a
+complete record (not JSON, JSON of another shape, a ``result`` that is not
+a mapping) is reported on stderr as ``FILE:LINE: ...`` and skipped, so its
+point is computed again and every good line is kept. Records are stored and returned in their JSON form
 (NaN and infinities as null, see :mod:`cargo_opt.report.jsonfile`), for fresh
 and reused points alike, so the assembled result of a resumed sweep equals
 an uninterrupted one's, except for ``wall_time``. Records of points that are
@@ -37,10 +42,16 @@ debugging); ``dask`` sends the points to a ``distributed`` scheduler at
 ``address``, or to a :class:`distributed.LocalCluster` of ``workers``
 processes started for the sweep when no address is given.
 
-**Ctrl-C** stops cleanly: points not started are cancelled, points already
-started in a local pool finish and are logged (about one per worker; a
-second Ctrl-C stops logging them), and :class:`SweepInterrupted` says how
-many points are saved, so the caller can tell the user how to resume.
+**Ctrl-C** stops cleanly at any moment: points not started are cancelled,
+points already started in a local pool finish and are logged (about one per
+worker; a second Ctrl-C stops at once), the worker processes are ended, and
+:class:`SweepInterrupted` says how many points are saved, so the caller can
+tell the user how to resume. Ctrl-C reaches the whole process group; the
+pool's processes ignore it from their first instruction (the forkserver
+preloads :mod:`cargo_opt.analysis.ignore_sigint`, and is started with SIGINT
+blocked), so that only this process decides, and it does so in one place:
+its SIGINT handler only sets a flag that the loop collecting the results
+reads, so no ``KeyboardInterrupt`` can tear the pool's own bookkeeping.
 A progress bar (tqdm) goes to stderr when stderr is a terminal.
 """
 
@@ -51,8 +62,10 @@ import importlib
 import json
 import multiprocessing
 import os
+import re
 import signal
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -71,12 +84,28 @@ class SweepError(RuntimeError):
     """A sweep that cannot go on: a log of another sweep, a corrupt log, a worker pool that died."""
 
 
+class SweepLogError(SweepError):
+    """A log that this sweep cannot use: not a file, of another sweep, or without a header (invalid input)."""
+
+
 class SweepInterrupted(Exception):
     """Ctrl-C stopped the sweep; ``done`` of ``total`` points are saved in ``log``."""
 
     def __init__(self, done: int, total: int, log: Path):
         self.done, self.total, self.log = done, total, log
         super().__init__(f"interrupted: {done} of {total} points done and saved in {log}")
+
+
+#: The form of a dask scheduler address: ``[protocol://]host:port`` (e.g. ``tcp://10.0.0.5:8786``).
+_ADDRESS = re.compile(r"((tcp|tls|ucx|ws|wss)://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):[0-9]{1,5}")
+
+
+def address_problem(address: str) -> str:
+    """Why ``address`` is not a dask scheduler address ("" when it is one)."""
+    if _ADDRESS.fullmatch(address) and 0 < int(address.rsplit(":", 1)[1]) < 65536:
+        return ""
+    return (f"expected a dask scheduler address [protocol://]host:port with a port in 1..65535, e.g. "
+            f"tcp://10.0.0.5:8786, got {address!r}")
 
 
 def point_key(point: Mapping[str, Any]) -> str:
@@ -111,6 +140,8 @@ class Executor:
             raise ValueError(f"workers must be at least 1, got {self.workers}")
         if self.address is not None and self.kind != "dask":
             raise ValueError("an address is only used by the dask executor")
+        if self.address is not None and address_problem(self.address):
+            raise ValueError(address_problem(self.address))
 
     @property
     def worker_count(self) -> int:
@@ -163,41 +194,86 @@ def _header(worker: Worker, context: dict) -> dict:
 def read_log(log: Path, header: dict) -> dict[str, dict]:
     """Records already in ``log`` by key (empty if it does not exist); drops a torn last line.
 
-    Raises :class:`SweepError` if the log belongs to another sweep or a
-    complete line is not a record.
+    Raises :class:`SweepLogError` if ``log`` is not a file or belongs to
+    another sweep (its first line is not ``header``). Later lines that are not
+    records are reported on stderr (``FILE:LINE: ...``, the first
+    :data:`SHOWN_BAD_LINES` of them) and skipped: their points count as not done.
     """
     if not log.exists():
         return {}
-    data = log.read_bytes()
-    complete = data.rfind(b"\n") + 1
-    if complete < len(data):  # a write cut off by a kill: truncate so that appends start on a fresh line
-        with open(log, "r+b") as stream:
-            stream.truncate(complete)
-    lines = data[:complete].decode("utf-8").splitlines()
+    if not log.is_file():
+        raise SweepLogError(f"{log} is not a file, so it is not a sweep log: move it aside or write to another folder")
+    try:
+        data = log.read_bytes()
+        complete = data.rfind(b"\n") + 1
+        if complete < len(data):  # a write cut off by a kill: truncate so that appends start on a fresh line
+            with open(log, "r+b") as stream:
+                stream.truncate(complete)
+    except OSError as err:
+        raise SweepLogError(f"{log}: cannot read and extend the sweep log: {err.strerror or err}") from None
+    lines = data[:complete].split(b"\n")[:-1]
     if not lines:
         return {}
-    try:
-        parsed = [json.loads(line) for line in lines]
-    except json.JSONDecodeError as err:
-        bad = next(i for i, line in enumerate(lines, 1) if not _parses(line))
-        raise SweepError(f"{log}:{bad}: not a sweep record ({err.msg}); the log is corrupt: move it aside to start "
-                         "afresh") from None
-    first, records = parsed[0], parsed[1:]
+    first, problem = _parsed(lines[0])
+    if not problem and not (isinstance(first, dict) and set(first) == {"sweep", "context"}):
+        problem = "expected an object with the keys sweep and context"
+    if problem:
+        raise SweepLogError(f"{log}:1: not the header of a sweep log ({problem}); move it aside to start afresh")
     if first != header:
-        raise SweepError(f"{log} was written by another sweep ({_difference(first, header)}); move it aside or "
-                         "write to another folder")
+        raise SweepLogError(f"{log} was written by another sweep ({_difference(first, header)}); move it aside or "
+                            "write to another folder")
     done: dict[str, dict] = {}
-    for record in records:
-        done.setdefault(record["key"], record)
+    bad = []
+    for number, line in enumerate(lines[1:], 2):
+        record, problem = _parsed(line)
+        problem = problem or _record_problem(record)
+        if problem:
+            bad.append(f"{log}:{number}: not a sweep record ({problem}): skipped, its point is computed again")
+        else:
+            done.setdefault(record["key"], record)
+    for message in bad[:SHOWN_BAD_LINES]:
+        print(message, file=sys.stderr)
+    if len(bad) > SHOWN_BAD_LINES:
+        print(f"{log}: {len(bad) - SHOWN_BAD_LINES} more lines that are not sweep records skipped", file=sys.stderr)
     return done
 
 
-def _parses(line: str) -> bool:
+#: How many bad lines of a log :func:`read_log` reports one by one.
+SHOWN_BAD_LINES = 10
+
+
+def _parsed(line: bytes) -> tuple[Any, str]:
+    """A log line's JSON value, or what is wrong with it."""
     try:
-        json.loads(line)
-    except json.JSONDecodeError:
-        return False
-    return True
+        return json.loads(line.decode("utf-8")), ""
+    except UnicodeDecodeError:
+        return None, "not UTF-8 text"
+    except json.JSONDecodeError as err:
+        return None, f"not JSON: {err.msg}"
+    except RecursionError:
+        return None, "not JSON: nested too deeply"
+
+
+def _record_problem(record: Any) -> str:
+    """What keeps a parsed log line from being a record of :func:`evaluate` ("" if nothing)."""
+    if not isinstance(record, dict):
+        return f"JSON {type(record).__name__}, expected an object"
+    missing = [name for name in ("key", "point", "status", "result", "error") if name not in record]
+    if missing:
+        return f"no {', '.join(missing)}"
+    if not isinstance(record["point"], dict) or record["key"] != point_key(record["point"]):
+        return "its key is not that of its point"
+    if record["status"] == "ok" and isinstance(record["result"], dict):
+        return ""
+    if record["status"] == "failed" and isinstance(record["error"], str):
+        return ""
+    return f"status {short(record['status'])} with result {short(record['result'])}"
+
+
+def short(value: Any, width: int = 40) -> str:
+    """``repr(value)`` cut to ``width`` characters, for messages."""
+    text = repr(value)
+    return text if len(text) <= width else text[:width - 3] + "..."
 
 
 def _difference(found: Any, expected: Any, path: str = "") -> str:
@@ -230,39 +306,104 @@ class _InProcess:
         pass
 
 
-def _ignore_sigint() -> None:
-    """Pool worker initializer: Ctrl-C is the parent's to handle (it reaches the whole process group)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
 class _LocalPool:
-    """A process pool (forkserver where available: no fork of a multi-threaded parent)."""
+    """A process pool (forkserver where available: no fork of a multi-threaded parent) that Ctrl-C cannot tear.
+
+    While results are collected, SIGINT only sets a flag (:meth:`_on_sigint`):
+    the first stops the points not started and lets the started ones finish
+    and be logged, the second stops at once. Either way :meth:`results` ends by
+    raising ``KeyboardInterrupt`` in one known place, and :meth:`close` ends
+    the worker processes that are still running.
+    """
+
+    #: [s] between looks at the Ctrl-C flag while waiting for results.
+    POLL = 0.2
+    #: [s] a worker process is given to end after SIGTERM before it is killed.
+    GRACE = 5.0
 
     def __init__(self, executor: Executor):
-        methods = multiprocessing.get_all_start_methods()
-        context = multiprocessing.get_context("forkserver" if "forkserver" in methods else None)
-        self.pool = concurrent.futures.ProcessPoolExecutor(executor.worker_count, mp_context=context,
-                                                           initializer=_ignore_sigint)
+        self.executor = executor
+        self.pool: concurrent.futures.ProcessPoolExecutor | None = None
         self.pending: set[concurrent.futures.Future] = set()
+        self.interrupts = 0
+
+    def _on_sigint(self, signum, frame) -> None:
+        self.interrupts += 1
+        if self.interrupts == 1:
+            print("interrupted: logging the points already started (about one per worker; Ctrl-C again to stop "
+                  "at once)", file=sys.stderr)
+
+    def _start(self, worker: Worker, context: dict, points: Sequence[dict]) -> None:
+        """Start the pool and submit every point with SIGINT blocked here, so that every process starts without it."""
+        methods = multiprocessing.get_all_start_methods()
+        mp_context = multiprocessing.get_context("forkserver" if "forkserver" in methods else None)
+        if mp_context.get_start_method() == "forkserver":
+            module = worker.__module__
+            mp_context.set_forkserver_preload(["cargo_opt.analysis.ignore_sigint",
+                                               *([module] if module != "__main__" else [])])
+            from multiprocessing import resource_tracker  # it unblocks SIGINT after starting: start it first
+            resource_tracker.ensure_running()
+        masked = threading.current_thread() is threading.main_thread()
+        if masked:
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            self.pool = concurrent.futures.ProcessPoolExecutor(self.executor.worker_count, mp_context=mp_context,
+                                                               initializer=signal.signal,
+                                                               initargs=(signal.SIGINT, signal.SIG_IGN))
+            self.pending = {self.pool.submit(evaluate, worker, context, point) for point in points}
+        finally:
+            if masked:  # a Ctrl-C that came meanwhile is delivered now, to the handler of results()
+                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
     def results(self, worker: Worker, context: dict, points: Sequence[dict]) -> Iterator[dict]:
-        self.pending = {self.pool.submit(evaluate, worker, context, point) for point in points}
-        return self._completed(list(self.pending))
+        handled = threading.current_thread() is threading.main_thread()
+        previous = signal.signal(signal.SIGINT, self._on_sigint) if handled else None
+        try:
+            self._start(worker, context, points)
+            while self.pending and self.interrupts < 2:
+                finished, _ = concurrent.futures.wait(self.pending, timeout=self.POLL,
+                                                      return_when=concurrent.futures.FIRST_COMPLETED)
+                if self.interrupts:
+                    for future in list(self.pending):
+                        if future.cancel():
+                            self.pending.discard(future)
+                for future in finished:
+                    self.pending.discard(future)
+                    if not future.cancelled():
+                        yield self._record(future)
+        finally:
+            if handled:
+                signal.signal(signal.SIGINT, previous)
+        if self.interrupts:
+            raise KeyboardInterrupt
 
-    def _completed(self, futures) -> Iterator[dict]:
-        for future in concurrent.futures.as_completed(futures):
-            self.pending.discard(future)
-            try:
-                yield future.result()
-            except concurrent.futures.process.BrokenProcessPool as err:
-                raise SweepError(f"a worker process died ({err}); the finished points are saved") from None
+    @staticmethod
+    def _record(future: concurrent.futures.Future) -> dict:
+        try:
+            return future.result()
+        except concurrent.futures.process.BrokenProcessPool as err:
+            raise SweepError(f"a worker process died ({err}); the finished points are saved") from None
 
     def stop(self) -> Iterator[dict]:
-        running = [future for future in self.pending if not future.cancel()]
-        return self._completed(running)
+        return iter(())  # results() has logged what there is to log
 
     def close(self) -> None:
-        self.pool.shutdown(wait=True, cancel_futures=True)
+        """Shut the pool down; worker processes still running (interrupted, failed) are terminated and joined."""
+        if self.pool is None:
+            return
+        if not self.pending:
+            self.pool.shutdown(wait=True)
+            return
+        processes = list((self.pool._processes or {}).values())  # noqa: SLF001  (no public handle on them)
+        self.pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            process.terminate()
+        deadline = time.monotonic() + self.GRACE
+        for process in processes:
+            process.join(max(0.0, deadline - time.monotonic()))
+            if process.is_alive():
+                process.kill()
+                process.join()
 
 
 class _Dask:
@@ -372,8 +513,6 @@ def run_sweep(worker: Worker, points: Sequence[Mapping[str, Any]], context: Mapp
                     for raw in session.results(worker, context, todo):
                         record(raw)
                 except KeyboardInterrupt:
-                    bar.write("interrupted: logging the points already started (about one per worker)",
-                              file=sys.stderr)
                     try:
                         for raw in session.stop():
                             record(raw)

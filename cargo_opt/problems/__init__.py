@@ -3,17 +3,27 @@
 Public API: :func:`load_problem` (a validated :class:`Problem`),
 :func:`solve` (run it into its output folder), :func:`load_parameters`,
 :class:`ProblemError`, and the registry (:class:`ProblemKind`,
-:func:`register`, :func:`kinds`) through which each kind plugs in. The
-built-in kinds are imported here so that they are registered.
+:func:`register`, :func:`kinds`) through which each kind plugs in.
+
+The names are imported on first use (PEP 562 ``__getattr__``), so that
+importing :class:`ProblemError` costs nothing: the command line's start-up
+depends on it. The built-in kinds are imported by the registry the first
+time a kind is asked for (:data:`~cargo_opt.problems.registry.KIND_MODULES`).
 """
 
-from cargo_opt.problems.errors import ProblemError
-from cargo_opt.problems.loader import Problem, load_parameters, load_problem, output_directory, solve
-from cargo_opt.problems.registry import ProblemKind, Solved, get_kind, kinds, register
-from cargo_opt.problems import natural_frequency, running_map, simulation  # noqa: F401  (register the kinds)
-from cargo_opt.problems import floquet, orbit  # noqa: F401  (register the kinds)
-from cargo_opt.problems import min_tcot  # noqa: F401  (register min_tcot and payload_sweep)
-from cargo_opt.problems import continuation  # noqa: F401  (register the kind)
+import importlib
 
-__all__ = ["Problem", "ProblemError", "ProblemKind", "Solved", "get_kind", "kinds", "load_parameters",
-           "load_problem", "output_directory", "register", "solve"]
+from cargo_opt.problems.errors import ProblemError
+
+#: Where each public name is defined (a module of this package).
+_PUBLIC = {"Problem": "loader", "load_parameters": "loader", "load_problem": "loader",
+           "output_directory": "loader", "solve": "loader", "ProblemKind": "registry", "Solved": "registry",
+           "get_kind": "registry", "kinds": "registry", "register": "registry"}
+
+__all__ = sorted([*_PUBLIC, "ProblemError"])
+
+
+def __getattr__(name: str):
+    if name not in _PUBLIC:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f"{__name__}.{_PUBLIC[name]}"), name)

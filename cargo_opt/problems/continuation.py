@@ -30,8 +30,8 @@ into a motion of another period) is a result, reported as information; a
 starting gait that cannot be found is a failure (exit 3).
 
 ``to`` is checked against the parameter's accepted range and the starting
-value when the problem is solved (it depends on ``parameter``), before any
-computation, as one message with file, line and key.
+value (it depends on ``parameter``) when the file is loaded, so by
+``cargo-opt validate`` too, as one message with file, line and key.
 """
 
 from __future__ import annotations
@@ -47,13 +47,13 @@ from cargo_opt.analysis.gait import Gait, orbit_metrics
 from cargo_opt.hybrid.continuation import Branch, BranchPoint, ContinuationOptions, continue_orbit
 from cargo_opt.models.cargo.actuation import SineTorque
 from cargo_opt.models.cargo.model import DESIGN_PARAMETERS, CargoModel
+from cargo_opt.models.cargo.parameters import CargoParameters
 from cargo_opt.problems.common import AMPLITUDE, FREQUENCY, parameter_number
 from cargo_opt.problems.loader import Problem
 from cargo_opt.problems.orbit import GAIT_KEYS, find_problem_gait, gait_title, orbit_checks, shooting_options
 from cargo_opt.problems.provenance import provenance, provenance_lines
 from cargo_opt.problems.registry import ProblemKind, Solved, register
 from cargo_opt.problems.schema import Cursor, Key, Number, Record, Spec, Text
-from cargo_opt.problems.source import read_document
 from cargo_opt.report.arrays import write_npz
 from cargo_opt.report.bifurcation import plot_bifurcation, plot_branch_moduli, plot_branch_plane
 from cargo_opt.report.branch_summary import (BranchRun, branch_arrays, branch_markdown, branch_text,
@@ -130,37 +130,31 @@ def model_parameter(problem: Problem) -> str:
 
 def start_value(problem: Problem) -> float:
     """The continued parameter's value at the starting gait (the gait keys, else the model parameters)."""
-    data = problem.data
+    return _start(problem.data)
+
+
+def _start(data: dict[str, Any]) -> float:
+    """:func:`start_value` of validated problem data."""
     gait = {"payload_mass": data["payload"], "amplitude": data["amplitude"], "frequency": data["frequency"]}
     name = data["parameter"]
-    return float(gait[name] if name in gait else problem.parameters.as_dict()[name])
+    if name in gait:
+        return float(gait[name])
+    return float(CargoParameters.from_mapping(data["model"]["parameters"]).as_dict()[name])
 
 
-def _targets_cursor(problem: Problem) -> Cursor:
-    """Where ``to`` is written: in the quick section for a quick form that sets it, else at the top."""
-    document = read_document(problem.file)
-    quick = document.data.get("quick") if isinstance(document.data, dict) else None
-    base = ("quick",) if problem.quick and isinstance(quick, dict) and "to" in quick else ()
-    return Cursor(document, base + ("to",))
-
-
-def checked_targets(problem: Problem) -> list[float]:
-    """``to``, checked against the parameter's range and the starting value (a ProblemError if not)."""
-    targets, start, name = problem.data["to"], start_value(problem), problem.data["parameter"]
+def check_targets(data: dict[str, Any], root: Cursor) -> None:
+    """``to`` against the parameter's range and the starting value (the kind's check: a ProblemError if not)."""
+    targets, start, name = data["to"], _start(data), data["parameter"]
     spec, unit = PARAMETER_SPECS[name], parameter_unit(name)
-    at = _targets_cursor(problem)
-    written = at.document.data
-    for key in at.path:
-        written = written[key]
+    at = root.child("to")
     for i, target in enumerate(targets):
-        here = at.child(i) if isinstance(written, list) else at
+        here = at.child(i) if len(targets) == 2 else at
         spec.check(target, here)
         if target == start:
             raise here.error(f"expected a value other than the starting {name} = {start:g} {unit}".rstrip())
     if len(targets) == 2 and (targets[0] - start) * (targets[1] - start) > 0:
         raise at.error(f"expected one value below and one above the starting {name} = {start:g} {unit}".rstrip()
                        + f" to continue both ways, got {targets[0]:g} and {targets[1]:g}")
-    return targets
 
 
 # --------------------------------------------------------------------------- running the directions
@@ -230,7 +224,7 @@ def continuation_options(data: dict[str, Any]) -> ContinuationOptions:
 
 def solve(problem: Problem, directory: Path) -> Solved:
     """Find the starting gait, continue it towards every target and write the branch into ``directory``."""
-    targets = checked_targets(problem)
+    targets = problem.data["to"]
     data, unit = problem.data, parameter_unit(problem.data["parameter"])
     model, gait, elapsed = find_problem_gait(problem)
     started = time.perf_counter()
@@ -279,4 +273,5 @@ KIND = register(ProblemKind(
         "continuation": Key(CONTINUATION, "steps and limits of the pseudo-arclength continuation", default=None),
     },
     solve=solve,
+    check=check_targets,
 ))

@@ -8,9 +8,17 @@ other value replaced); it is validated whenever the file is, with errors at
 the lines of the quick section, and solved into ``results/<stem>_quick/``
 by default so that it never mixes with the full run's results.
 
+Besides its kind's schema, every file (and its quick form) passes the checks
+that need no computation, so that ``cargo-opt validate`` refuses what
+``solve`` would: the kind's own ``check`` (see
+:class:`~cargo_opt.problems.registry.ProblemKind`), a payload given twice
+(``payload`` and ``model.parameters.payload_mass``), and a protocol run too
+long to compute (:func:`~cargo_opt.problems.common.check_run_size`).
+
 Also loads plain parameter files (a mapping of Cargo parameter overrides,
 as ``cargo-opt info --parameters`` takes) with the same error reporting,
-and runs a problem into its output folder.
+and runs a problem into its output folder, which it holds for the time of
+the solve (:mod:`cargo_opt.problems.folder_lock`).
 """
 
 from __future__ import annotations
@@ -22,8 +30,9 @@ from pathlib import Path
 from typing import Any
 
 from cargo_opt.models.cargo.parameters import CargoParameters
-from cargo_opt.problems.common import ParameterOverrides
+from cargo_opt.problems.common import ParameterOverrides, check_run_size
 from cargo_opt.problems.errors import ProblemError
+from cargo_opt.problems.folder_lock import locked
 from cargo_opt.problems.registry import ProblemKind, Solved, get_kind, kind_names, kinds
 from cargo_opt.problems.schema import Cursor, Text, shape
 from cargo_opt.problems.source import Document, read_document
@@ -71,11 +80,28 @@ def load_problem(path: str | Path, quick: bool = False) -> Problem:
     if "kind" not in document.data:
         raise root.child("kind").error(f"required key missing: the problem kind, one of: {', '.join(kind_names())}")
     kind = get_kind(Text(kind_names()).check(document.data["kind"], root.child("kind")))
-    data = kind.schema().check(document.data, root)
+    data = _validated(kind, document.data, root)
     quick_data = _quick_form(document, kind) if data["quick"] is not None else None
     if quick and quick_data is None:
         raise root.child("quick").error("the file has no quick section, so it has no quick form (--quick)")
     return Problem(file=Path(path), text=document.text, kind=kind, data=quick_data if quick else data, quick=quick)
+
+
+def _validated(kind: ProblemKind, data: Any, root: Cursor) -> dict[str, Any]:
+    """``data`` checked against the kind's schema and every check that needs no computation."""
+    checked = kind.schema().check(data, root)
+    payload = next((key for key in ("payload", "payloads") if key in kind.keys), None)
+    if payload and "payload_mass" in checked["model"]["parameters"]:
+        raise root.child("model").child("parameters").child("payload_mass").error(
+            f"the payload is set by `{payload}:` (line {root.document.line((payload,))}) in a {kind.name} problem; "
+            "remove it here")
+    if "frequency" in kind.keys and "protocol" in kind.keys:
+        protocol = checked["protocol"]
+        check_run_size(protocol["cycles"], checked["frequency"], protocol["samples_per_cycle"],
+                       root.child("protocol").child("cycles"))
+    if kind.check is not None:
+        kind.check(checked, root)
+    return checked
 
 
 def _merged(base: Any, overrides: Any) -> Any:
@@ -93,7 +119,7 @@ def _quick_form(document: Document, kind: ProblemKind) -> dict[str, Any]:
     lines.update({path[1:]: line for path, line in document.lines.items() if path[:1] == ("quick",) and path[1:]})
     merged = Document(file=document.file, text=document.text, data=data, lines=lines)
     try:
-        return kind.schema().check(data, Cursor(merged))
+        return _validated(kind, data, Cursor(merged))
     except ProblemError as err:
         raise ProblemError(f"{err.detail} (in the quick form)", file=err.file, line=err.line, key=err.key) from None
 
@@ -126,6 +152,7 @@ def solve(problem: Problem, out: str | Path | None = None, resume: bool = False)
         directory.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise ProblemError(f"cannot create the output folder {directory}: {err.strerror or err}") from None
-    if problem.kind.resumable:
-        return directory, problem.kind.solve(problem, directory, resume=resume)
-    return directory, problem.kind.solve(problem, directory)
+    with locked(directory):
+        if problem.kind.resumable:
+            return directory, problem.kind.solve(problem, directory, resume=resume)
+        return directory, problem.kind.solve(problem, directory)

@@ -12,8 +12,10 @@ A module defining a kind calls :func:`register` at import time, e.g.::
         solve=solve,  # (Problem, output folder) -> Solved
     ))
 
-and :mod:`cargo_opt.problems` imports the module so that the kind is known
-to the loader, ``cargo-opt validate``, ``solve`` and ``kinds``. A kind that
+and its module is listed in :data:`KIND_MODULES`, which the registry imports
+the first time a kind is asked for, so that the kind is known to the loader,
+``cargo-opt validate``, ``solve`` and ``kinds`` (and nothing is imported
+before: the command line starts without the kinds' modules). A kind that
 logs its finished work as it goes (a sweep) sets ``resumable=True``; its
 ``solve`` then takes ``(problem, folder, resume=...)``, and ``resume=True``
 (``cargo-opt solve --resume``) continues an interrupted run.
@@ -22,16 +24,24 @@ logs its finished work as it goes (a sweep) sets ``resumable=True``; its
 same :class:`~cargo_opt.report.markdown.Check` s its ``report.md`` lists);
 ``cargo-opt solve`` exits with ``ExitCode.SOLVE_FAILED`` when one failed,
 after every file is written.
+
+``check(data, at)`` (optional) is the kind's check of its validated data
+that the schema cannot express and that needs no computation (e.g. a
+continuation's targets against its starting value); it raises
+``at.child(key).error(...)``. The loader runs it on the file and on its quick
+form, so ``cargo-opt validate`` refuses what ``solve`` would refuse before
+computing.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable, Mapping
+import importlib
+from typing import TYPE_CHECKING, Any, Callable, Mapping
 
 from cargo_opt.problems.common import COMMON_KEYS
-from cargo_opt.problems.schema import Key, Record, Text
+from cargo_opt.problems.schema import Cursor, Key, Record, Text
 from cargo_opt.report.markdown import Check
 
 if TYPE_CHECKING:
@@ -68,37 +78,71 @@ class ProblemKind:
     keys: Mapping[str, Key]
     solve: Callable[..., Solved]  # (problem, output folder[, resume]) -> Solved
     resumable: bool = False
+    check: Callable[[dict[str, Any], Cursor], None] | None = None
 
     def schema(self) -> Record:
         """The full record a problem file of this kind must satisfy."""
-        kind = Key(Text(tuple(_KINDS)), "the problem kind")
+        kind = Key(Text(kind_names()), "the problem kind")
         return Record({"kind": kind, **COMMON_KEYS, **self.keys})
 
 
+#: The modules that define the built-in kinds, in the order ``cargo-opt kinds`` lists them.
+KIND_MODULES = (
+    "cargo_opt.problems.natural_frequency",
+    "cargo_opt.problems.running_map",
+    "cargo_opt.problems.simulation",
+    "cargo_opt.problems.orbit",
+    "cargo_opt.problems.floquet",
+    "cargo_opt.problems.min_tcot",  # min_tcot and payload_sweep
+    "cargo_opt.problems.continuation",
+)
+
 _KINDS: dict[str, ProblemKind] = {}
+#: The built-in kinds with the index of their module in KIND_MODULES (kept apart from _KINDS so that a
+#: registry copied or replaced, as tests do, still lists them, in the same order).
+_BUILT_IN: dict[str, tuple[int, ProblemKind]] = {}
+_STATE: dict[str, int | None] = {"importing": None}  # index of the module of KIND_MODULES being imported
+
+
+def _registry() -> dict[str, ProblemKind]:
+    """Every kind, the built-in ones first in the order of KIND_MODULES (imported on the first call)."""
+    if not _BUILT_IN and _STATE["importing"] is None:
+        try:
+            for index, module in enumerate(KIND_MODULES):
+                _STATE["importing"] = index
+                importlib.import_module(module)
+        finally:
+            _STATE["importing"] = None
+    built_in = sorted(_BUILT_IN.values(), key=lambda entry: entry[0])  # stable: a module's kinds as registered
+    return {**{kind.name: kind for _, kind in built_in}, **_KINDS}
 
 
 def register(kind: ProblemKind) -> ProblemKind:
     """Make ``kind`` known by its name; returns it (so a module can keep a handle)."""
-    if kind.name in _KINDS:
+    if kind.name in _registry():
         raise ValueError(f"problem kind {kind.name!r} is already registered")
     clash = set(kind.keys) & (set(COMMON_KEYS) | {"kind"})
     if clash:
         raise ValueError(f"problem kind {kind.name!r} redefines common keys {sorted(clash)}")
-    _KINDS[kind.name] = kind
+    module = kind.solve.__module__
+    index = KIND_MODULES.index(module) if module in KIND_MODULES else _STATE["importing"]
+    if index is None:
+        _KINDS[kind.name] = kind
+    else:
+        _BUILT_IN[kind.name] = (index, kind)
     return kind
 
 
 def kinds() -> tuple[ProblemKind, ...]:
     """Every registered kind, in registration order."""
-    return tuple(_KINDS.values())
+    return tuple(_registry().values())
 
 
 def kind_names() -> tuple[str, ...]:
     """The accepted values of ``kind:``."""
-    return tuple(_KINDS)
+    return tuple(_registry())
 
 
 def get_kind(name: str) -> ProblemKind:
     """The kind registered as ``name`` (KeyError if none)."""
-    return _KINDS[name]
+    return _registry()[name]

@@ -26,7 +26,7 @@ from cargo_opt.analysis.protocol import Protocol
 from cargo_opt.analysis.running_map import (CENTRES, PAPER_AMPLITUDES, PAPER_FREQUENCY_STEP, PAPER_HALF_WIDTH,
                                             MapGrid, centred_frequencies, frequency_centre, running_map)
 from cargo_opt.problems.common import (AMPLITUDE, EXECUTION, FREQUENCY, MAX_RANGE_LENGTH, PAYLOAD_MASS, PROTOCOL,
-                                       executor_of, number_range, refuse_earlier_log)
+                                       check_run_size, executor_of, number_range, refuse_earlier_log)
 from cargo_opt.problems.loader import Problem
 from cargo_opt.problems.provenance import provenance, provenance_lines
 from cargo_opt.problems.registry import ProblemKind, Solved, register
@@ -95,6 +95,15 @@ GRID = OneOf((_PaperGrid(), Record({
 })))
 
 
+def check_grid(data: dict[str, Any], root: Cursor) -> None:
+    """The kind's check: the run at the grid's lowest listed frequency must be computable (its duration)."""
+    frequencies = (data["grid"] or PAPER_GRID)["frequencies"]
+    if isinstance(frequencies, list):
+        protocol = data["protocol"]
+        check_run_size(protocol["cycles"], min(frequencies), protocol["samples_per_cycle"],
+                       root.child("grid").child("frequencies"))
+
+
 def map_grid(problem: Problem) -> tuple[MapGrid, float | None]:
     """The grid of the problem (sorted, without repeats) and the frequency it is centred on [Hz], if any."""
     spec = problem.data["grid"] or PAPER_GRID
@@ -156,4 +165,5 @@ KIND = register(ProblemKind(
     },
     solve=solve,
     resumable=True,
+    check=check_grid,
 ))

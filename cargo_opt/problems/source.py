@@ -5,7 +5,9 @@ it into dicts, lists and scalars (with the safe loader's scalar rules, so
 ``2.5`` is a float and ``yes`` a bool) and records, for every key path, the
 line it was written on. Validation can then report the line of the
 offending key, not just its name. Duplicate keys, which PyYAML would
-silently resolve to the last one, are rejected.
+silently resolve to the last one, are rejected. The merge key ``<<`` works as
+in YAML 1.1 (``<<: *defaults`` brings in the keys of the anchored mapping
+that the mapping does not set itself).
 
 Every way a text can fail to be a problem's data ends in one
 :class:`ProblemError` with a one-line message: a syntax error, a character
@@ -36,6 +38,8 @@ MAX_DEPTH = 50
 MAX_VALUES = 100_000
 
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_-]*")
+#: The tag YAML gives the merge key ``<<``.
+MERGE_TAG = "tag:yaml.org,2002:merge"
 
 
 def format_path(path: KeyPath) -> str:
@@ -159,8 +163,11 @@ class _Builder:
             self.open.discard(id(node))
 
     def mapping(self, node: yaml.MappingNode, path: KeyPath) -> dict[str, Any]:
+        inherited = self.merged(node, path)
         result: dict[str, Any] = {}
         for key_node, value_node in node.value:
+            if key_node.tag == MERGE_TAG:
+                continue
             key = self.scalar(key_node, path) if isinstance(key_node, yaml.ScalarNode) else None
             if not isinstance(key, str):
                 shown = ("a mapping" if isinstance(key_node, yaml.MappingNode) else "a list") if key is None \
@@ -171,7 +178,24 @@ class _Builder:
                                  f"duplicate key (first written on line {self.lines[path + (key,)]})")
             self.lines[path + (key,)] = key_node.start_mark.line + 1
             result[key] = self.build(value_node, path + (key,))
-        return result
+        return {**{key: value for key, value in inherited.items() if key not in result}, **result}
+
+    def merged(self, node: yaml.MappingNode, path: KeyPath) -> dict[str, Any]:
+        """The entries the mapping's merge keys (``<<: *defaults``, ``<<: [*a, *b]``) bring in, the first source
+        winning; the mapping's own keys override them (YAML's merge-key rule). Their lines are the sources'."""
+        inherited: dict[str, Any] = {}
+        for key_node, value_node in node.value:
+            if key_node.tag != MERGE_TAG:
+                continue
+            sources = value_node.value if isinstance(value_node, yaml.SequenceNode) else [value_node]
+            for source in sources:
+                if not isinstance(source, yaml.MappingNode):
+                    raise self.error(key_node, path, "the merge key << takes a mapping or a list of mappings (e.g. "
+                                                     "<<: *defaults), got " + ("a list" if isinstance(
+                                                         source, yaml.SequenceNode) else short_repr(source.value)))
+                for key, value in self.build(source, path).items():
+                    inherited.setdefault(key, value)
+        return inherited
 
     def scalar(self, node: yaml.ScalarNode, path: KeyPath) -> Any:
         """The scalar's value by the safe loader's rules; a tag that cannot construct it is a ProblemError."""
