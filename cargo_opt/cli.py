@@ -556,23 +556,33 @@ def _loaded(module: str, name: str) -> tuple[type, ...]:
     return (found,) if found is not None else ()
 
 
+def _exit_now(code: int) -> None:
+    """End the process with ``code`` now, Ctrl-C ignored meanwhile, its output flushed (see :func:`main`)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for stream in (sys.stdout, sys.stderr):
+        stream.flush()
+    os._exit(code)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the :class:`~cargo_opt.exit_codes.ExitCode` (argparse exits 2 by itself).
 
     ``argv`` None is the process's own command line: then, once interrupted,
-    further Ctrl-Cs are ignored while the process ends (its pool and
-    interpreter clean up), so that none can print a traceback.
+    the process ends at once with code 130 (``os._exit``, after flushing its
+    output): a Ctrl-C that landed in code run through ``PyRun_String`` (some
+    extension modules' imports do) makes CPython end by re-raising SIGINT
+    even though it was handled here, and a further Ctrl-C must not reach the
+    interpreter's own clean-up. The sweep has ended its worker processes by
+    then; the forkserver and the resource tracker end when this process does.
     """
     words = sys.argv[1:] if argv is None else list(argv)
     command = _command_of(words)
     try:
         args = build_parser(command or "").parse_args(words)
-        return args.handler(args)
+        code = args.handler(args)
     except KeyboardInterrupt:
         print(f"cargo-opt: {command or 'start-up'} interrupted", file=sys.stderr)
-        if argv is None:
-            signal.signal(signal.SIGINT, signal.SIG_IGN)
-        return ExitCode.INTERRUPTED
+        code = ExitCode.INTERRUPTED
     except Exception as err:
         if isinstance(err, _loaded("cargo_opt.problems.errors", "ProblemError")
                       + _loaded("cargo_opt.analysis.sweep", "SweepLogError")):
@@ -584,6 +594,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"cargo-opt: {command} failed: {err}", file=sys.stderr)
             return ExitCode.SOLVE_FAILED
         raise
+    if code == ExitCode.INTERRUPTED and argv is None:
+        _exit_now(code)
+    return code
 
 
 if __name__ == "__main__":
