@@ -40,6 +40,7 @@ import os
 import shlex
 import signal
 import sys
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
@@ -110,18 +111,21 @@ def _shown(path: Path) -> str:
 
 
 def _parameters(args: argparse.Namespace):
-    """The Cargo parameters of ``--parameters FILE`` (Table I without it)."""
+    """The Cargo parameters of ``--parameters FILE`` (Table I without it; the problem layer is loaded only for one)."""
     from cargo_opt.models.cargo.parameters import CargoParameters
+
+    if not args.parameters:
+        return CargoParameters()
     from cargo_opt.problems.loader import load_parameters
 
-    return load_parameters(args.parameters) if args.parameters else CargoParameters()
+    return load_parameters(args.parameters)
 
 
 def _protocol(args: argparse.Namespace, analysed: int):
     """The protocol of ``--cycles`` with ``analysed`` cycles, refused (exit 2) when the run cannot be computed."""
     from cargo_opt.analysis.protocol import Protocol
-    from cargo_opt.problems.common import run_size_problem
     from cargo_opt.problems.errors import ProblemError
+    from cargo_opt.problems.limits import run_size_problem
 
     if analysed > args.cycles:
         raise ProblemError(f"--analysed {analysed} exceeds --cycles {args.cycles}")
@@ -330,7 +334,7 @@ def run_solve(args: argparse.Namespace) -> int:
         return ExitCode.SOLVE_FAILED
     failed = solved.failed_checks
     if failed:
-        details = "; ".join(f"{c.name}" + (f" ({c.detail})" if c.detail else "") for c in failed)
+        details = "; ".join(f"{c.name}: NOT MET" + (f" ({c.detail})" if c.detail else "") for c in failed)
         print(f"cargo-opt: solve: {len(failed)} of {len(solved.checks)} checks FAILED: {details}; see "
               f"{_shown(directory)}/report.md", file=sys.stderr)
         return ExitCode.SOLVE_FAILED
@@ -567,6 +571,11 @@ def _exit_now(code: int) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the :class:`~cargo_opt.exit_codes.ExitCode` (argparse exits 2 by itself).
 
+    Python warnings raised meanwhile (e.g. matplotlib's about a degenerate
+    axis of a failed run's figure) are printed after the command's outcome,
+    one line each without the source path: the first line on stderr is
+    the outcome, not a library's aside.
+
     ``argv`` None is the process's own command line: then, once interrupted,
     the process ends at once with code 130 (``os._exit``, after flushing its
     output): a Ctrl-C that landed in code run through ``PyRun_String`` (some
@@ -577,12 +586,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     words = sys.argv[1:] if argv is None else list(argv)
     command = _command_of(words)
+    with warnings.catch_warnings(record=True) as caught:  # the filters stay as they are; only the display moves
+        code = _run(words, command)
+    for message in dict.fromkeys(f"cargo-opt: warning: {w.category.__name__}: {w.message}" for w in caught):
+        print(" ".join(message.split()), file=sys.stderr)
+    if code == ExitCode.INTERRUPTED and argv is None:
+        _exit_now(code)
+    return code
+
+
+def _run(words: list[str], command: str | None) -> int:
+    """Parse ``words`` and run the command; the exit code, its reason printed on stderr (see :func:`main`)."""
     try:
         args = build_parser(command or "").parse_args(words)
-        code = args.handler(args)
+        return args.handler(args)
     except KeyboardInterrupt:
         print(f"cargo-opt: {command or 'start-up'} interrupted", file=sys.stderr)
-        code = ExitCode.INTERRUPTED
+        return ExitCode.INTERRUPTED
     except Exception as err:
         if isinstance(err, _loaded("cargo_opt.problems.errors", "ProblemError")
                       + _loaded("cargo_opt.analysis.sweep", "SweepLogError")):
@@ -594,9 +614,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"cargo-opt: {command} failed: {err}", file=sys.stderr)
             return ExitCode.SOLVE_FAILED
         raise
-    if code == ExitCode.INTERRUPTED and argv is None:
-        _exit_now(code)
-    return code
 
 
 if __name__ == "__main__":

@@ -71,8 +71,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterator, Mapping, Sequence
 
-from tqdm import tqdm
-
 from cargo_opt.report.jsonfile import json_safe
 
 EXECUTORS = ("local", "dask")
@@ -490,6 +488,8 @@ def run_sweep(worker: Worker, points: Sequence[Mapping[str, Any]], context: Mapp
     todo = [p for p, key in zip(points, keys) if key not in done]
     computed = 0
     if todo:
+        from tqdm import tqdm  # here, not at the top: the command line starts without it
+
         log.parent.mkdir(parents=True, exist_ok=True)
         fresh = not log.exists() or log.stat().st_size == 0
         bar = tqdm(total=len(points), initial=reused, desc=description, unit="pt", file=sys.stderr,

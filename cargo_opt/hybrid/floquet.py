@@ -60,8 +60,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
-import scipy.optimize
 
 from cargo_opt.hybrid.shooting import ModeSequence, OrbitGuess, ShootingOptions, ShootingProblem, \
     ShootingResult, solve_periodic_orbit
@@ -246,6 +244,7 @@ def _poincare_jacobian(orbit: ShootingResult, m: np.ndarray,
     Bᵀ·M_r·B with B an orthonormal basis of the hyperplane normal to the
     reduced flow direction.
     """
+    import scipy.linalg  # here, not at the top: SciPy is most of the command line's start-up
     system = orbit.problem.system
     keep = [i for i in range(system.nx) if i not in orbit.translation]
     reduced = m[np.ix_(keep, keep)]
@@ -336,6 +335,7 @@ def poincare_map_finite_differences(orbit: ShootingResult, step: float = 3e-5, r
 
 def multiplier_distance(first: np.ndarray, second: np.ndarray) -> float:
     """Largest |μ − ν| over the pairing of two equally long sets of multipliers that minimises the total distance."""
+    import scipy.optimize  # here, not at the top: SciPy is most of the command line's start-up
     first, second = np.asarray(first).ravel(), np.asarray(second).ravel()
     if first.size != second.size:
         raise ValueError(f"cannot pair {first.size} multipliers with {second.size}")

@@ -21,6 +21,11 @@ compiled again.
   written the same way, so that concurrent processes never see a partial
   file. A per-key lock file (``fcntl.flock``) makes a second process wait for
   the first one's compilation and reuse it rather than compile in parallel.
+* **Bad entries.** An entry whose library does not load as its caller needs
+  it (a missing symbol, a structure layout of another version: a valid
+  library whose checksum matches, but not the one of its key) is rebuilt,
+  once, under the lock, and loaded through a fresh name (the dynamic loader
+  would hand back the bad library it loaded under the old one).
 * **Failure.** No compiler, a compiler error or a library that does not load:
   :func:`compile_function` logs one warning per process and returns the
   Function unchanged (CasADi's SX virtual machine evaluates it), so callers
@@ -74,6 +79,7 @@ FORMAT = "cargo_opt-jit-1"
 stats = {"compiled": 0, "loaded": 0, "failed": 0, "compile_time": 0.0}
 _warned = False
 _loaded: dict[str, ca.Function] = {}  # key -> external, loaded once per process
+_built_here: set[Path] = set()  # cache entries this process built (loaded through fresh names)
 T = TypeVar("T")
 
 
@@ -167,6 +173,7 @@ def cached_library(key: str, build: Callable[[Path], Path], load: Callable[[Path
         loaded = _load(library, load)  # built meanwhile by another process?
         if loaded is None:
             _build(library, build)
+            _built_here.add(library)
             loaded = _load(library, load)
             if loaded is None:
                 raise RuntimeError(f"{library} does not load after compilation")
@@ -229,10 +236,37 @@ def _load(library: Path, load: Callable[[Path], T]) -> T | None:
             return None
     except OSError:
         return None
+    return (_load_built_here if library in _built_here else _attempt)(library, load)
+
+
+def _attempt(path: Path, load: Callable[[Path], T]) -> T | None:
+    """``load(path)``, or None when it raises in any way: a missing symbol or a structure layout of another
+    version (a valid library with a matching checksum, but not the one of its key) means the entry is rebuilt."""
     try:
-        return load(library)
-    except (RuntimeError, OSError):
+        return load(path)
+    except Exception as err:  # noqa: BLE001 - see the docstring
+        log.debug("%s does not load (%s: %s)", path, type(err).__name__, err)
         return None
+
+
+def _load_built_here(library: Path, load: Callable[[Path], T]) -> T | None:
+    """:func:`_attempt` on an entry this process built, through a name of its own.
+
+    The dynamic loader hands out the library it already loaded under a path
+    when asked for that path again, even after the file was replaced: a bad
+    entry this process loaded before rebuilding it would come back. A hard
+    link with a new name opens the new file (and later ones the same, which
+    the loader knows by its inode); it is removed once loaded.
+    """
+    fresh = library.with_name(f"{library.stem}.{os.getpid()}.{time.monotonic_ns()}.so")
+    try:
+        os.link(library, fresh)
+    except OSError:
+        return _load(library, load)
+    try:
+        return _attempt(fresh, load)
+    finally:
+        fresh.unlink()
 
 
 def _build(library: Path, build: Callable[[Path], Path]):

@@ -22,18 +22,12 @@ from cargo_opt.analysis.protocol import Protocol
 from cargo_opt.analysis.sweep import EXECUTORS, Executor, address_problem
 from cargo_opt.models.cargo.parameters import CargoParameters, ParameterError
 from cargo_opt.problems.errors import ProblemError
+from cargo_opt.problems.limits import MAX_SAMPLES, run_size_problem
 from cargo_opt.problems.schema import Cursor, Key, ListOf, Number, OneOf, Record, Spec, Text, as_finite_float, shape
 from cargo_opt.problems.source import format_path
 
 #: Most payloads a range may expand to (guards against a mistyped step).
 MAX_RANGE_LENGTH = 10_000
-
-#: Most output samples one protocol run may have (cycles × samples_per_cycle): the sampled trajectory and its
-#: metrics are held in memory, about 0.2 kB per sample.
-MAX_SAMPLES = 1_000_000
-#: Longest simulated time one protocol run may cover, cycles / frequency [s] (an hour of hopping; a tiny
-#: frequency would otherwise ask for an integration over astronomical times).
-MAX_DURATION = 3600.0
 
 #: Figure formats the report writers accept (matplotlib backends without a display).
 FIGURE_FORMATS = ("png", "svg", "pdf")
@@ -168,18 +162,6 @@ COMMON_KEYS = {
 }
 
 _PROTOCOL = Protocol()
-
-
-def run_size_problem(cycles: int, frequency: float, samples_per_cycle: int) -> str:
-    """Why a protocol run of ``cycles`` torque cycles at ``frequency`` [Hz] cannot be computed ("" if it can)."""
-    samples = cycles * samples_per_cycle
-    if samples > MAX_SAMPLES:
-        return (f"{samples:.3g} output samples ({cycles} cycles of {samples_per_cycle}); at most {MAX_SAMPLES} "
-                "are accepted")
-    duration = cycles / frequency
-    if duration > MAX_DURATION:
-        return f"the run would last {duration:.3g} s of simulated time; at most {MAX_DURATION:g} s are accepted"
-    return ""
 
 
 def check_run_size(cycles: int, frequency: float, samples_per_cycle: int, at: Cursor) -> None:

@@ -17,7 +17,6 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
-from scipy.integrate._ivp import dop853_coefficients as dop853
 
 from cargo_opt.hybrid import jit
 from cargo_opt.hybrid.compiled import interface
@@ -212,6 +211,7 @@ class CompiledModes:
 
     def _prelude(self, functions: list[ca.Function]) -> str:
         """The header rk_modes.h: sizes, the generated functions, the per-mode and per-guard tables, the tableau."""
+        from scipy.integrate._ivp import dop853_coefficients as dop853  # only when a library is built
         names = {f.name() for f in functions}
         modes = list(self.system.modes.values())
         g_max, o_max = max(1, self.max_guards), max((len(g.outcomes) for m in modes for g in m.guards), default=1)

@@ -19,8 +19,6 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-import scipy.linalg
-import scipy.optimize
 
 from cargo_opt.models.cargo.model import CargoModel
 from cargo_opt.models.cargo.parameters import CargoParameters
@@ -125,6 +123,7 @@ def calibrate_hip_angle_offset(parameters: CargoParameters | None = None, payloa
     c·(φ_hip − φ_hip,rest) = −∂V_grav/∂θ1, which fixes φ_hip, and
     φ_hip0 = φ_hip − θ1 + θ2.
     """
+    import scipy.optimize  # here, not at the top: SciPy is most of the command line's start-up
     parameters = parameters or CargoParameters()
     model = CargoModel(parameters)
     p = model.parameter_vector(payload_mass=payload_mass)
@@ -177,6 +176,7 @@ def linearised_frequencies(model: CargoModel, eq: Equilibrium, p: np.ndarray | N
     rows (−R, 0), (0, 0), (1, 0), (0, 1); mass Gᵀ M G, stiffness ∂²V/∂r²,
     damping d·(∂φ/∂r)ᵀ(∂φ/∂r).
     """
+    import scipy.linalg  # here, not at the top: SciPy is most of the command line's start-up
     p = model.parameter_vector() if p is None else np.asarray(p, float)
     radius = p[model.parameter_names.index("foot_radius")]
     damping = p[model.parameter_names.index("hip_damping")]

@@ -1,0 +1,31 @@
+"""What one protocol run may ask for: the bounds that keep a valid-looking input from exhausting memory or time.
+
+A run of ``cycles`` torque cycles at ``frequency`` [Hz] samples
+``cycles × samples_per_cycle`` output points and integrates over
+``cycles / frequency`` seconds of simulated time; numbers that pass every
+range check (``--cycles 1000000000000``, ``--frequency 1e-300``) would
+otherwise end in a MemoryError or an integration that never finishes. The
+command line and the problem files refuse them with exit code 2 before
+anything is computed. A module of its own without imports, so that the
+command line can check its options without loading the problem layer.
+"""
+
+from __future__ import annotations
+
+#: Most output samples one protocol run may have (cycles × samples_per_cycle): the sampled trajectory and its
+#: metrics are held in memory, about 0.2 kB per sample.
+MAX_SAMPLES = 1_000_000
+#: Longest simulated time one protocol run may cover, cycles / frequency [s] (an hour of hopping).
+MAX_DURATION = 3600.0
+
+
+def run_size_problem(cycles: int, frequency: float, samples_per_cycle: int) -> str:
+    """Why a protocol run of ``cycles`` torque cycles at ``frequency`` [Hz] cannot be computed ("" if it can)."""
+    samples = cycles * samples_per_cycle
+    if samples > MAX_SAMPLES:
+        return (f"{samples:.3g} output samples ({cycles} cycles of {samples_per_cycle}); at most {MAX_SAMPLES} "
+                "are accepted")
+    duration = cycles / frequency
+    if duration > MAX_DURATION:
+        return f"the run would last {duration:.3g} s of simulated time; at most {MAX_DURATION:g} s are accepted"
+    return ""

@@ -1,0 +1,45 @@
+"""The JIT cache heals itself: an entry that loads but is not what its key asks for is rebuilt, not worked around.
+
+A library with a matching checksum can still be the wrong one (left by an
+older version of the driver whose cheap cache identity did not change, or
+copied by hand); the caller's load then fails on a missing symbol. Before,
+that failure escaped the cache and every run fell back to CVODES without
+ever rebuilding the entry.
+"""
+
+import ctypes
+import shutil
+
+import pytest
+
+from cargo_opt.hybrid import jit
+
+pytestmark = pytest.mark.skipif(shutil.which(jit.compiler()) is None, reason="needs a C compiler")
+
+
+def library_with(symbol: str):
+    """A cache ``build`` function: a shared library defining ``int <symbol> = 42``."""
+    def build(work):
+        source = work / "lib.c"
+        source.write_text(f"int {symbol} = 42;\n")
+        return jit.compile_sources([source], work / "lib.so", ("-O0",))
+    return build
+
+
+def answer(path):
+    """The caller's load: the library's ``answer`` (ValueError when the symbol is missing, as ctypes says)."""
+    return ctypes.c_int.in_dll(ctypes.CDLL(str(path)), "answer").value
+
+
+def test_a_valid_but_wrong_library_with_a_matching_checksum_is_rebuilt(tmp_path, monkeypatch):
+    monkeypatch.setenv("CARGO_OPT_JIT_CACHE", str(tmp_path))
+    key = "wrong-library-test"
+    jit.cached_library(key, library_with("question"), lambda path: ctypes.CDLL(str(path)))  # the wrong entry
+    wrong = (tmp_path / f"{key}.so").read_bytes()
+    compiled = jit.stats["compiled"]
+    assert jit.cached_library(key, library_with("answer"), answer) == 42  # in this very process
+    assert jit.stats["compiled"] == compiled + 1
+    assert (tmp_path / f"{key}.so").read_bytes() != wrong
+    assert sorted(p.name for p in tmp_path.iterdir()) == [f"{key}.lock", f"{key}.sha256", f"{key}.so"]
+    assert jit.cached_library(key, library_with("never built"), answer) == 42  # and it stays rebuilt
+    assert jit.stats["compiled"] == compiled + 1
