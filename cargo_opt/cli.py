@@ -69,15 +69,18 @@ def _payload(text: str) -> float:
     return value
 
 
-def _positive_int(text: str) -> int:
-    """argparse type for counts (``--workers``, ``--cycles``): an integer of at least 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number of at least 1, got {text!r}")
-    return value
+def _count(maximum: int | None = None):
+    """argparse type for counts (``--cycles``, ``--workers``, ``--nodes``): a whole number from 1 to ``maximum``."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = 0
+        if value < 1 or (maximum is not None and value > maximum):
+            bound = "of at least 1" if maximum is None else f"from 1 to {maximum}"
+            raise argparse.ArgumentTypeError(f"expected a whole number {bound}, got {text!r}")
+        return value
+    return parse
 
 
 def _number(unit: str, positive: bool = False):
@@ -193,9 +196,9 @@ def add_simulate(simulate: argparse.ArgumentParser) -> None:
     simulate.epilog = ("examples:\n  cargo-opt simulate --payload 100 --amplitude 18 --frequency 2.62\n"
                        "  cargo-opt simulate --payload 100 --amplitude 18 --frequency 2.62 --cycles 8 --json")
     _add_operating_point(simulate)
-    simulate.add_argument("--cycles", type=_positive_int, default=Protocol.cycles, metavar="N",
+    simulate.add_argument("--cycles", type=_count(), default=Protocol.cycles, metavar="N",
                           help=f"torque cycles from rest (default {Protocol.cycles}, the paper's)")
-    simulate.add_argument("--analysed", type=_positive_int, metavar="N",
+    simulate.add_argument("--analysed", type=_count(), metavar="N",
                           help="last cycles analysed (default: half of --cycles, the paper's 25 of 50)")
     simulate.add_argument("--parameters", metavar="FILE.yaml", help="YAML mapping of parameter overrides")
     simulate.add_argument("--json", action="store_true",
@@ -226,6 +229,7 @@ def run_orbit(args: argparse.Namespace) -> int:
 def add_orbit(orbit: argparse.ArgumentParser) -> None:
     from cargo_opt.analysis.protocol import Protocol
     from cargo_opt.hybrid.shooting import SOLVERS, ShootingOptions
+    from cargo_opt.problems.limits import MAX_NODES
 
     orbit.description = (
         "Run the paper's protocol from standstill; from its settled cycles take the gait's mode sequence and a "
@@ -237,11 +241,11 @@ def add_orbit(orbit: argparse.ArgumentParser) -> None:
                     "  cargo-opt orbit --payload 100 --amplitude 30 --frequency 2.6 --nodes 3 --json\n"
                     "  cargo-opt solve problems/floquet_100kg.yaml   # the same gait with files, figures and checks")
     _add_operating_point(orbit)
-    orbit.add_argument("--nodes", type=_positive_int, default=ShootingOptions.nodes_per_segment, metavar="N",
+    orbit.add_argument("--nodes", type=_count(MAX_NODES), default=ShootingOptions.nodes_per_segment, metavar="N",
                        help=f"shooting nodes per segment (default {ShootingOptions.nodes_per_segment})")
     orbit.add_argument("--solver", choices=SOLVERS, default=ShootingOptions.solver,
                        help=f"shooting solver (default {ShootingOptions.solver})")
-    orbit.add_argument("--cycles", type=_positive_int, default=Protocol.cycles, metavar="N",
+    orbit.add_argument("--cycles", type=_count(), default=Protocol.cycles, metavar="N",
                        help=f"torque cycles of the protocol run that gives the guess (default {Protocol.cycles})")
     orbit.add_argument("--parameters", metavar="FILE.yaml", help="YAML mapping of parameter overrides")
     orbit.add_argument("--json", action="store_true",
@@ -343,6 +347,7 @@ def run_solve(args: argparse.Namespace) -> int:
 
 def add_solve(solve_cmd: argparse.ArgumentParser) -> None:
     from cargo_opt.analysis.sweep import EXECUTORS
+    from cargo_opt.problems.limits import MAX_WORKERS
 
     solve_cmd.description = (
         "Validate and solve a YAML problem file, print a short summary and write the results (tables, figures, "
@@ -370,7 +375,7 @@ def add_solve(solve_cmd: argparse.ArgumentParser) -> None:
                            help="continue a sweep from the log in the output folder (map.jsonl)")
     solve_cmd.add_argument("--executor", choices=EXECUTORS,
                            help="sweeps: local processes (default) or a dask cluster (overrides execution.executor)")
-    solve_cmd.add_argument("--workers", type=_positive_int, metavar="N",
+    solve_cmd.add_argument("--workers", type=_count(MAX_WORKERS), metavar="N",
                            help="sweeps: worker processes (default: all cores; 1 runs in this process)")
     solve_cmd.add_argument("--address", type=_address, metavar="URL",
                            help="sweeps: dask scheduler address, e.g. tcp://10.0.0.5:8786 (implies --executor dask; "

@@ -7,10 +7,19 @@ Every outcome must be a valid problem or one :class:`ProblemError` (exit code 2)
 line naming the file; never another exception. Each example runs under a time limit (SIGALRM), so a
 hang fails the test instead of stalling it. Where our validator accepts a file, the shipped JSON
 Schema must accept it too (an editor must never flag a valid file).
+
+The flags of ``simulate``, ``orbit`` and ``min-tcot`` are fuzzed the same way
+(random selections of their options with good, odd, huge, tiny and junk
+values, junk words among them), in-process with the computation replaced by
+a stand-in: every example ends in exit 0 (``--help``), one message with exit
+2, or the computation reached with input it can compute (finite, within the
+documented limits). A few real short simulations of odd operating points
+end in a result or a failed run (exit 0 or 3).
 """
 
 import contextlib
 import io
+import json
 import math
 import signal
 import sys
@@ -262,3 +271,136 @@ def test_the_hang_guard_fires():
     with pytest.raises(Hang), time_limit(0.05):
         while True:
             sys.stdout.flush()
+
+
+# --- the command line's flags -------------------------------------------------------------------------------
+
+#: Texts for option values: good numbers, edges, huge and tiny ones, words, shell-ish junk.
+VALUE_TEXTS = ["0", "1", "2", "2.62", "18", "100", "-1", "-0", "1e-300", "1e300", "1e12", "1000000000000",
+               "5e-324", "nan", "inf", "-inf", "", " ", "1,5", "0x10", "1_000", "2.6Hz", "ten", "é", "--", "-",
+               "9" * 400, "1e999", "newton", "ipopt", "euler"]
+plausible = st.floats(0.01, 200).map(lambda x: f"{x:.3g}") | st.integers(1, 20).map(str)
+odd_text = st.one_of(st.sampled_from(VALUE_TEXTS), st.floats().map(repr), st.integers().map(str),
+                     st.text(alphabet=st.characters(blacklist_characters="\x00"), max_size=8))
+values_text = st.one_of(plausible, plausible, odd_text)  # two in three plausible, so that many reach the end
+#: Each command's options (a flag, or an option whose value is drawn), as the CLI defines them.
+FLAGS = {
+    "simulate": ["--payload", "--amplitude", "--frequency", "--cycles", "--analysed", "--parameters", "--json"],
+    "orbit": ["--payload", "--amplitude", "--frequency", "--nodes", "--solver", "--cycles", "--parameters", "--json"],
+    "min-tcot": ["--payload", "--min-hop-height", "--max-spectral-radius", "--parameters", "--json"],
+}
+SWITCHES = {"--json", "--help"}
+#: A valid call of each command, which the random options then change.
+REQUIRED = {"simulate": ["--payload", "100", "--amplitude", "18", "--frequency", "2.6"],
+            "orbit": ["--payload", "100", "--amplitude", "30", "--frequency", "2.6"],
+            "min-tcot": ["--payload", "100"]}
+#: What each command computes with, replaced in these examples: reaching it means the input passed every check.
+COMPUTES = {"simulate": "cargo_opt.analysis.protocol.run", "orbit": "cargo_opt.analysis.gait.find_gait",
+            "min-tcot": "cargo_opt.optimisation.optimum.optimise_payload"}
+CLI_FUZZ = {"simulate": 400, "orbit": 300, "min-tcot": 300}
+
+
+class Reached(BaseException):
+    """The stand-in computation was called: the arguments it got are kept for the checks."""
+
+    def __init__(self, args, kwargs):
+        super().__init__("reached the computation")
+        self.args_, self.kwargs = args, kwargs
+
+
+def stand_in(*args, **kwargs):
+    raise Reached(args, kwargs)
+
+
+@st.composite
+def command_lines(draw, command: str, parameter_files: dict[str, Path]):
+    """``command`` with a random selection of its options (some values odd), junk words among them."""
+    words = [command, *(draw(st.sampled_from([[], REQUIRED[command]])))]  # half of them start from a valid call
+    flags = st.sampled_from(FLAGS[command] * 8 + ["--help", "--bogus"])  # --help and unknown ones now and then
+    for flag in draw(st.lists(flags, max_size=4)):
+        words.append(flag)
+        if flag == "--parameters":
+            words.append(str(parameter_files[draw(st.sampled_from(sorted(parameter_files)))]))
+        elif flag not in SWITCHES and draw(st.integers(0, 9)):  # now and then the value is missing
+            words.append(draw(values_text))
+    if draw(st.integers(0, 9)) == 0:
+        words.insert(draw(st.integers(1, len(words))), draw(values_text))
+    return words
+
+
+def run_cli(words: list[str]):
+    """``main(words)`` under the time limit: (exit code or the Reached stand-in call, stdout, stderr)."""
+    out, err = io.StringIO(), io.StringIO()
+    with time_limit(), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(words)
+        except SystemExit as exit:  # argparse: --help, usage errors
+            code = exit.code
+        except Reached as call:
+            code = call
+    return code, out.getvalue(), err.getvalue()
+
+
+def check_reached(command: str, call: Reached) -> None:
+    """What reaches the computation is computable: finite values within the documented limits."""
+    from cargo_opt.problems.limits import MAX_DURATION, MAX_NODES, MAX_SAMPLES
+
+    numbers = [a for a in call.args_ if isinstance(a, float)]
+    assert all(math.isfinite(n) and n >= 0 for n in numbers), call.args_
+    protocol = call.kwargs.get("protocol") or next((a for a in call.args_ if hasattr(a, "samples_per_cycle")), None)
+    if protocol is not None:
+        frequency = call.args_[3]
+        assert frequency > 0 and protocol.cycles / frequency <= MAX_DURATION
+        assert protocol.cycles * protocol.samples_per_cycle <= MAX_SAMPLES
+    if command == "orbit":
+        assert 1 <= call.kwargs["options"].nodes_per_segment <= MAX_NODES
+
+
+@pytest.fixture(scope="module")
+def parameter_files(tmp_path_factory):
+    """Parameter files for ``--parameters``: valid, invalid, not YAML, a folder, missing."""
+    folder = tmp_path_factory.mktemp("parameters")
+    files = {"valid": "spring_stiffness: 2000\n", "unknown": "spring_stifness: 2000\n",
+             "negative": "payload_mass: -1\n", "not_yaml": "a: [\n", "list": "- 1\n", "empty": ""}
+    paths = {name: folder / f"{name}.yaml" for name in files}
+    for name, text in files.items():
+        paths[name].write_text(text)
+    return {**paths, "folder": folder, "missing": folder / "missing.yaml"}
+
+
+@pytest.mark.parametrize("command", CLI_FUZZ)
+def test_random_flags_end_in_exit_0_2_or_3_never_a_traceback(command, parameter_files):
+    """Every example: exit 0 (--help), 2 with one message, or the computation reached with computable input."""
+    from unittest import mock
+
+    @settings(max_examples=CLI_FUZZ[command], deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(words=command_lines(command, parameter_files))
+    def example(words):
+        with mock.patch("cargo_opt.analysis.model_cache.cargo_model", lambda *a, **k: None), \
+                mock.patch(COMPUTES[command], stand_in):
+            code, out, err = run_cli(words)
+        assert "Traceback" not in err, (words, err)
+        if isinstance(code, Reached):
+            check_reached(command, code)
+        elif code == 0:
+            assert out.startswith(f"usage: cargo-opt {command}"), (words, out)
+        else:
+            assert code == 2, (words, code, err)
+            last = err.strip().splitlines()[-1]
+            assert last.startswith(("cargo-opt: error: ", f"cargo-opt {command}: error: ")), (words, err)
+
+    example()
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(payload=st.floats(0, 300), amplitude=st.floats(0, 80) | st.sampled_from([0.0, 1e6]),
+       frequency=st.floats(0.2, 20) | st.sampled_from([1e3, 1e6]), cycles=st.integers(1, 3))
+def test_real_short_simulations_end_in_exit_0_or_3(payload, amplitude, frequency, cycles):
+    """The computation itself, on short runs of odd operating points: a result (0) or a failed run (3)."""
+    words = ["simulate", "--payload", repr(payload), "--amplitude", repr(amplitude), "--frequency", repr(frequency),
+             "--cycles", str(cycles), "--json"]
+    with time_limit(60.0):
+        code, out, err = run_cli(words)
+    assert code in (0, 3) and "Traceback" not in err, (words, err)
+    failed = json.loads(out)["classification"] == "failed"
+    assert failed == (code == 3), (words, out)

@@ -39,7 +39,8 @@ AFTER_CTRL_C = 30.0
 #: [s] any single wait of these tests at the most.
 TIMEOUT = 300.0
 
-pytestmark = pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="scans /proc for the process group")
+pytestmark = [pytest.mark.heavy,  # a minute and more: seven solves of a map in fresh processes
+              pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="scans /proc for the process group")]
 
 
 def group_members(group: int) -> list[int]:

@@ -79,6 +79,7 @@ def test_the_lock_is_exclusive_within_one_process_and_released_on_an_error(tmp_p
         assert (tmp_path / LOCK_NAME).read_text().startswith(f"PID {os.getpid()} (cargo-opt ")
 
 
+@pytest.mark.heavy  # two solves of a map in fresh processes
 def test_two_concurrent_solves_into_one_folder_never_interleave(tmp_path):
     problem = tmp_path / "map.yaml"
     problem.write_text(MAP)

@@ -22,7 +22,7 @@ from cargo_opt.analysis.protocol import Protocol
 from cargo_opt.analysis.sweep import EXECUTORS, Executor, address_problem
 from cargo_opt.models.cargo.parameters import CargoParameters, ParameterError
 from cargo_opt.problems.errors import ProblemError
-from cargo_opt.problems.limits import MAX_SAMPLES, run_size_problem
+from cargo_opt.problems.limits import MAX_SAMPLES, MAX_WORKERS, run_size_problem
 from cargo_opt.problems.schema import Cursor, Key, ListOf, Number, OneOf, Record, Spec, Text, as_finite_float, shape
 from cargo_opt.problems.source import format_path
 
@@ -206,7 +206,7 @@ def _execution(values: dict[str, Any], at: Cursor) -> dict[str, Any]:
 
 EXECUTION = Record({
     "executor": Key(Text(EXECUTORS), "where the points run: local processes, or a dask cluster", default="local"),
-    "workers": Key(Number(low=1, integer=True), "worker processes (default: all cores; for dask without an "
+    "workers": Key(Number(low=1, high=MAX_WORKERS, integer=True), "worker processes (default: all cores; for dask without an "
                    "address, the size of the LocalCluster started for the run)", default=None),
     "address": Key(Text(), "dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: start a LocalCluster)",
                    default=None),

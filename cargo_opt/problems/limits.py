@@ -1,4 +1,4 @@
-"""What one protocol run may ask for: the bounds that keep a valid-looking input from exhausting memory or time.
+"""What one protocol run (and one command) may ask for: the bounds that keep a valid-looking input from exhausting memory or time.
 
 A run of ``cycles`` torque cycles at ``frequency`` [Hz] samples
 ``cycles × samples_per_cycle`` output points and integrates over
@@ -17,6 +17,12 @@ from __future__ import annotations
 MAX_SAMPLES = 1_000_000
 #: Longest simulated time one protocol run may cover, cycles / frequency [s] (an hour of hopping).
 MAX_DURATION = 3600.0
+
+
+#: Most worker processes a sweep may start (a mistyped count must not fork thousands of processes).
+MAX_WORKERS = 256
+#: Most shooting nodes per segment (each adds a full state of unknowns and a CasADi integrator call).
+MAX_NODES = 100
 
 
 def run_size_problem(cycles: int, frequency: float, samples_per_cycle: int) -> str:
