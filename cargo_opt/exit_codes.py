@@ -1,7 +1,9 @@
 """The exit codes of ``cargo-opt``, defined once: the command returns them, ``--help`` and the README list them.
 
 Scripts and sweeps over problem files can tell the outcomes apart: a solve
-whose results can be used (0), a file to fix (2), results written but not
+whose results can be used (0), input to fix (2: a file, an option, an
+output folder that cannot be written or is in use, a sweep log of other
+settings; see ``docs/cli.md``), results written but not
 to be trusted without a look (3: the solver failed or one of the solve's own
 checks did; ``report.md`` says which), and a run stopped by Ctrl-C (130,
 the shell's code for SIGINT; a sweep keeps its finished points and

@@ -451,3 +451,14 @@ def test_resume_and_executor_options_apply_only_to_sweeps(capsys):
     assert code == 2 and "--resume applies to the kinds that log their progress (running_map" in err
     code, _, err = run(capsys, "solve", str(PROBLEM), "--workers", "2")
     assert code == 2 and "apply to sweep kinds, not to natural_frequency" in err
+
+
+def test_the_exit_codes_lock_and_limits_are_documented_in_docs_cli():
+    from cargo_opt.problems import limits
+    from cargo_opt.problems.folder_lock import LOCK_NAME
+
+    text = (REPO / "docs" / "cli.md").read_text()
+    for code, meaning in MEANINGS.items():
+        assert f"| {int(code)} | {meaning} |" in text
+    assert LOCK_NAME in text and f"{limits.MAX_SAMPLES:,}" in text and f"{limits.MAX_DURATION:g} s" in text
+    assert f"1 to {limits.MAX_WORKERS}" in text and f"1 to {limits.MAX_NODES}" in text
