@@ -335,9 +335,7 @@ class _LocalPool:
         methods = multiprocessing.get_all_start_methods()
         mp_context = multiprocessing.get_context("forkserver" if "forkserver" in methods else None)
         if mp_context.get_start_method() == "forkserver":
-            module = worker.__module__
-            mp_context.set_forkserver_preload(["cargo_opt.analysis.ignore_sigint",
-                                               *([module] if module != "__main__" else [])])
+            mp_context.set_forkserver_preload(["cargo_opt.analysis.ignore_sigint"])
             from multiprocessing import resource_tracker  # it unblocks SIGINT after starting: start it first
             resource_tracker.ensure_running()
         masked = threading.current_thread() is threading.main_thread()
