@@ -1,5 +1,5 @@
-"""The ``cargo-opt`` command line: ``info``, ``simulate``, ``orbit``, ``min-tcot``, ``solve``, ``validate``, ``list``,
-``kinds``, ``schema``.
+"""The ``cargo-opt`` command line: ``info``, ``simulate``, ``orbit``, ``min-tcot``, ``solve``, ``report``, ``validate``,
+``list``, ``kinds``, ``schema``.
 
 Exit codes (:mod:`cargo_opt.exit_codes`): 0 success; 2 bad input (a
 problem file, a parameter, an option, an output folder that cannot be
@@ -351,16 +351,16 @@ def add_solve(solve_cmd: argparse.ArgumentParser) -> None:
 
     solve_cmd.description = (
         "Validate and solve a YAML problem file, print a short summary and write the results (tables, figures, "
-        "result.json with provenance, report.md) into one folder. A sweep (running_map) logs every finished run "
-        "in the folder as it goes; if it is stopped (Ctrl-C, a kill), --resume continues it, computing only the "
-        "missing runs. Without --resume an existing log is never overwritten: the solve stops and says so. One "
+        "result.json with provenance, report.md and report.html) into one folder. A sweep (running_map) logs every "
+        "finished run in the folder as it goes; if it is stopped (Ctrl-C, a kill), --resume continues it, computing "
+        "only the missing runs. Without --resume an existing log is never overwritten: the solve stops and says so. One "
         "solve at a time writes a folder: a second one is refused (exit 2) while the first runs. Exit code 3: the "
         "solver failed or one of the solve's checks did (everything computed is still written, report.md lists the "
         "checks); 2: the file is invalid or the folder cannot be written; 130: Ctrl-C.")
     solve_cmd.epilog = (
         "examples:\n  cargo-opt solve problems/natural_frequency.yaml\n"
         "  -> results/natural_frequency/{table.csv, result.json, natural_frequency.png, "
-        "natural_frequency.svg, report.md}\n"
+        "natural_frequency.svg, report.md, report.html}\n"
         "  cargo-opt solve problems/fig5_7_running_map_100kg.yaml --workers 2\n"
         "  cargo-opt solve problems/fig5_7_running_map_100kg.yaml --resume\n"
         "  cargo-opt solve problems/fig5_7_running_map_100kg.yaml --executor dask --address tcp://host:8786\n"
@@ -381,6 +381,39 @@ def add_solve(solve_cmd: argparse.ArgumentParser) -> None:
                            help="sweeps: dask scheduler address, e.g. tcp://10.0.0.5:8786 (implies --executor dask; "
                                 "without it dask starts a LocalCluster)")
     solve_cmd.set_defaults(handler=run_solve)
+
+
+def run_report(args: argparse.Namespace) -> int:
+    """Write a result folder's report.html and report.md anew (or FILE.html and FILE.md with --out)."""
+    from cargo_opt.problems.errors import ProblemError
+    from cargo_opt.report.page.folder import write_reports
+    from cargo_opt.report.page.html import PageTooLarge
+
+    if not Path(args.directory).is_dir():
+        raise ProblemError(f"{args.directory}: no such folder")
+    try:
+        markdown, html = write_reports(Path(args.directory), Path(args.out) if args.out else None)
+    except PageTooLarge as err:
+        print(f"cargo-opt: report: {err}; report.md is written", file=sys.stderr)
+        return ExitCode.SOLVE_FAILED
+    except OSError as err:
+        raise ProblemError(f"cannot write the report: {err.strerror or err}: {err.filename}") from None
+    print(f"wrote {_shown(html)} ({html.stat().st_size / 1000:.0f} kB) and {_shown(markdown)}")
+    return ExitCode.OK
+
+
+def add_report(report_cmd: argparse.ArgumentParser) -> None:
+    report_cmd.description = (
+        "Build the page of a result folder written by `cargo-opt solve` (from its result.json and figures): a "
+        "pass/fail line per check, the figures, the tables, provenance and the raw data, as report.html (one file: "
+        "figures, style and result.json inside, no network; opens offline and can be mailed) and its Markdown twin "
+        "report.md. `solve` writes both already; this rebuilds them.")
+    report_cmd.epilog = ("examples:\n  cargo-opt report results/payload_sweep\n"
+                         "  cargo-opt report results/payload_sweep --out sweep.html   # also writes sweep.md")
+    report_cmd.add_argument("directory", metavar="DIR", help="a result folder (with result.json)")
+    report_cmd.add_argument("--out", metavar="FILE.html",
+                            help="write the page here (and its Markdown twin as FILE.md) instead of into DIR")
+    report_cmd.set_defaults(handler=run_report)
 
 
 def run_validate(args: argparse.Namespace) -> int:
@@ -524,6 +557,7 @@ COMMANDS = (
     Command("orbit", "one gait as an exact periodic orbit: multipliers, stability, TCOT", add_orbit),
     Command("min-tcot", "the minimum-TCOT gait at one payload, verified by simulation", add_min_tcot),
     Command("solve", "solve a problem file and write its results", add_solve),
+    Command("report", "write a result folder's report as one self-contained HTML page", add_report),
     Command("validate", "check problem files without solving them", add_validate),
     Command("list", "list the shipped problem files with their descriptions", add_list),
     Command("kinds", "describe the problem kinds and their keys", add_kinds),
