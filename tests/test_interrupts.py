@@ -70,9 +70,12 @@ def forked_workers(group: int) -> int:
 
 
 def solve(problem: Path, out: Path, *options: str) -> subprocess.Popen:
+    """``cargo-opt solve`` leading a process group of its own, with Ctrl-C's default action (as in a terminal:
+    a test run as a background job of a script would pass on its ignored SIGINT, which the command respects)."""
     return subprocess.Popen([sys.executable, "-m", "cargo_opt", "solve", str(problem), "--out", str(out), *options],
                             cwd=problem.parent, env=ENV, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            stdin=subprocess.DEVNULL, start_new_session=True)
+                            stdin=subprocess.DEVNULL, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def wait_for(condition, process: subprocess.Popen) -> None:

@@ -233,6 +233,7 @@ def test_a_payload_given_twice_is_refused(capsys, tmp_path):
                           "`payload:` (line 2)")
 
 
+@pytest.mark.heavy  # a failed simulation's solve in a fresh process
 def test_the_first_line_of_a_failed_run_is_its_outcome_not_a_library_warning(tmp_path):
     """A matplotlib UserWarning with a source path was the first stderr line of a failed simulation's solve."""
     problem = tmp_path / "failed.yaml"

@@ -195,7 +195,8 @@ def test_ctrl_c_in_a_real_process_keeps_the_finished_points_and_a_resume_complet
     script.write_text(textwrap.dedent(SLOW_SWEEP))
     log = tmp_path / "slow.jsonl"
     process = subprocess.Popen([sys.executable, str(script), str(log), "30"], cwd=tmp_path, text=True,
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # as in a terminal
     deadline = time.monotonic() + 60
     while (not log.exists() or len(log.read_text().splitlines()) < 3) and time.monotonic() < deadline:
         time.sleep(0.05)

@@ -351,7 +351,9 @@ class _LocalPool:
                 signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
     def results(self, worker: Worker, context: dict, points: Sequence[dict]) -> Iterator[dict]:
-        handled = threading.current_thread() is threading.main_thread()
+        # a process started with Ctrl-C ignored (nohup, a background job of a script) keeps ignoring it
+        handled = (threading.current_thread() is threading.main_thread()
+                   and signal.getsignal(signal.SIGINT) is not signal.SIG_IGN)
         previous = signal.signal(signal.SIGINT, self._on_sigint) if handled else None
         try:
             self._start(worker, context, points)
