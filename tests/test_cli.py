@@ -462,3 +462,30 @@ def test_the_exit_codes_lock_and_limits_are_documented_in_docs_cli():
         assert f"| {int(code)} | {meaning} |" in text
     assert LOCK_NAME in text and f"{limits.MAX_SAMPLES:,}" in text and f"{limits.MAX_DURATION:g} s" in text
     assert f"1 to {limits.MAX_WORKERS}" in text and f"1 to {limits.MAX_NODES}" in text
+
+
+LOADED = """
+import contextlib, io, sys
+from cargo_opt.cli import main
+with contextlib.redirect_stdout(io.StringIO()):
+    try:
+        main(sys.argv[1:])
+    except SystemExit:
+        pass
+print(" ".join(sorted(m for m in ("casadi", "numpy", "scipy", "matplotlib", "yaml", "tqdm") if m in sys.modules)))
+"""
+
+
+@pytest.mark.parametrize("argv, loaded", [
+    (["--help"], ""),
+    (["simulate", "--payload", "100", "--amplitude", "18", "--frequency", "2.62", "--cycles", "2"], "casadi numpy"),
+])
+def test_the_command_line_imports_only_what_the_command_needs(argv, loaded):
+    """The start-up budget (benchmarks/bench_startup.py): --help loads no library, simulate neither SciPy nor
+    matplotlib nor the problem-file layer (once a warm simulate's cache holds its compiled libraries)."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
+    for _ in range(2):  # the first run may compile the simulator's library (which needs SciPy's tableau)
+        result = subprocess.run([sys.executable, "-c", LOADED, *argv], env=env, capture_output=True, text=True,
+                                timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == loaded
