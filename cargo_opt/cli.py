@@ -615,32 +615,36 @@ def main(argv: Sequence[str] | None = None) -> int:
     one line each without the source path: the first line on stderr is
     the outcome, not a library's aside.
 
-    ``argv`` None is the process's own command line: then, once interrupted,
-    the process ends at once with code 130 (``os._exit``, after flushing its
-    output): a Ctrl-C that landed in code run through ``PyRun_String`` (some
+    ``argv`` None is the process's own command line: then a ``KeyboardInterrupt``
+    ends the process at once with code 130 (``os._exit``, after flushing its
+    output): one that landed in code run through ``PyRun_String`` (some
     extension modules' imports do) makes CPython end by re-raising SIGINT
     even though it was handled here, and a further Ctrl-C must not reach the
-    interpreter's own clean-up. The sweep has ended its worker processes by
-    then; the forkserver and the resource tracker end when this process does.
+    interpreter's own clean-up. An interrupted sweep ends normally instead
+    (its Ctrl-C never was a ``KeyboardInterrupt`` in foreign code): it has
+    ended its worker processes, and the normal exit releases the pool's
+    semaphores, which the resource tracker would otherwise report as leaked.
     """
     words = sys.argv[1:] if argv is None else list(argv)
     command = _command_of(words)
     with warnings.catch_warnings(record=True) as caught:  # the filters stay as they are; only the display moves
-        code = _run(words, command)
+        code = _run(words, command, own_process=argv is None)
     for message in dict.fromkeys(f"cargo-opt: warning: {w.category.__name__}: {w.message}" for w in caught):
         print(" ".join(message.split()), file=sys.stderr)
     if code == ExitCode.INTERRUPTED and argv is None:
-        _exit_now(code)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # the process is ending: a further Ctrl-C must not interfere
     return code
 
 
-def _run(words: list[str], command: str | None) -> int:
+def _run(words: list[str], command: str | None, own_process: bool) -> int:
     """Parse ``words`` and run the command; the exit code, its reason printed on stderr (see :func:`main`)."""
     try:
         args = build_parser(command or "").parse_args(words)
         return args.handler(args)
     except KeyboardInterrupt:
         print(f"cargo-opt: {command or 'start-up'} interrupted", file=sys.stderr)
+        if own_process:
+            _exit_now(ExitCode.INTERRUPTED)
         return ExitCode.INTERRUPTED
     except Exception as err:
         if isinstance(err, _loaded("cargo_opt.problems.errors", "ProblemError")

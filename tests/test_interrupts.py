@@ -120,14 +120,19 @@ def reference(tmp_path_factory):
     return problem, (folder / "out" / "map.csv").read_bytes()
 
 
-@pytest.mark.parametrize("moment", MOMENTS)
-def test_ctrl_c_ends_the_solve_with_130_and_nothing_left_and_resume_completes_it_exactly(moment, reference, tmp_path):
+@pytest.mark.parametrize("moment, presses", [*((moment, 1) for moment in MOMENTS),
+                                             ("after some points are logged", 2)])
+def test_ctrl_c_ends_the_solve_with_130_and_nothing_left_and_resume_completes_it_exactly(moment, presses, reference,
+                                                                                         tmp_path):
+    """Once or twice (the second stops at once, the started points unlogged)."""
     problem, expected = reference
     out = tmp_path / "out"
     process = solve(problem, out)
     group = process.pid
     wait_for(lambda: MOMENTS[moment](group, out), process)
-    os.killpg(group, signal.SIGINT)
+    for _ in range(presses):
+        os.killpg(group, signal.SIGINT)
+        time.sleep(0.05)
     pressed = time.monotonic()
     try:
         _, err = process.communicate(timeout=AFTER_CTRL_C)

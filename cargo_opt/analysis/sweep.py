@@ -390,6 +390,7 @@ class _LocalPool:
             return
         if not self.pending:
             self.pool.shutdown(wait=True)
+            self.pool = None
             return
         processes = list((self.pool._processes or {}).values())  # noqa: SLF001  (no public handle on them)
         self.pool.shutdown(wait=False, cancel_futures=True)
@@ -401,6 +402,10 @@ class _LocalPool:
             if process.is_alive():
                 process.kill()
                 process.join()
+        # the pool's manager thread sees its processes gone and closes its queues; joining it and dropping the
+        # pool releases their semaphores, which the resource tracker would otherwise report as leaked
+        self.pool.shutdown(wait=True)
+        self.pool = None
 
 
 class _Dask:
