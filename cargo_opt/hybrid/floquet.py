@@ -59,10 +59,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
-import scipy.linalg
-import scipy.optimize
 
+from cargo_opt.hybrid.node_flows import second_order_flows_for
 from cargo_opt.hybrid.shooting import ModeSequence, OrbitGuess, ShootingOptions, ShootingProblem, \
     ShootingResult, solve_periodic_orbit
 from cargo_opt.hybrid.simulation import simulate
@@ -192,6 +192,84 @@ def monodromy_from_jacobian(problem: ShootingProblem, jacobian: np.ndarray) -> n
             + jacobian[np.ix_(periodic, others)] @ du)
 
 
+class MonodromyDerivative:
+    """The saltation monodromy M(z, p) of a forced shooting problem and its derivatives along directions of (z, p).
+
+    M = Φ_{S−1} Ξ_{S−2} ⋯ Ξ_0 Φ_0 as :func:`monodromy_matrix`, every factor
+    evaluated at the unknowns z (node states, durations) and parameters p:
+    Φ_j the product of segment j's node-interval state-transition matrices
+    from its nodes' states and times, Ξ_j the saltation matrix at the end of
+    the segment's last node interval and the event time the durations give.
+    Along a direction (δz, δp) the product rule gives δM, with δΦ from the
+    second-order variational equations of each node interval
+    (:class:`~cargo_opt.hybrid.node_flows.SecondOrderFlows`, along the
+    interval's own direction (δx0, δp, δτ, δh)) and δΞ from CasADi's
+    Jacobian of the symbolic saltation matrix. An interval's δS is linear in
+    its direction, so where the directions outnumber the interval's inputs
+    they move (e.g. every unknown's unit vector), it is integrated along
+    those inputs' unit vectors and combined. On a solved orbit M equals
+    :func:`monodromy_from_jacobian` of the shooting Jacobian up to the
+    integrator's error; off it, M is this product (no orbit is re-solved).
+    """
+
+    def __init__(self, problem: ShootingProblem):
+        if problem.sequence.autonomous:
+            raise ValueError("MonodromyDerivative handles forced orbits (a stroboscopic section) only")
+        self.problem = problem
+        system, seq = problem.system, problem.sequence
+        opts = problem.options
+        self.flows = second_order_flows_for(system, rtol=opts.rtol, atol=opts.atol,
+                                            max_num_steps=opts.max_num_steps)
+        p = ca.MX.sym("p", system.np)
+        section = ca.MX(problem.section_time(p))  # a constant where the system names no forcing frequency
+        self.section = ca.Function("section_time", [p], [section, ca.jacobian(section, p)])
+        t, x = ca.MX.sym("t"), ca.MX.sym("x", system.nx)
+        self.saltations = []
+        for j, transition in enumerate(seq.transitions):
+            value = saltation_function(system, seq.modes[j], transition.guard_index, problem.outcomes[j])(t, x, p)
+            self.saltations.append(ca.Function(f"saltation_derivative_{j}", [t, x, p], [
+                value, ca.jacobian(ca.vec(value), ca.vertcat(t, x, p))]))
+
+    def _interval(self, mode: str, x0: np.ndarray, p_aug: np.ndarray, directions: np.ndarray):
+        """(x_f, S, δx_f (nx × K), δS (K × nx × nx)) of one node interval along its K directions (columns)."""
+        nx = self.problem.system.nx
+        moved = np.flatnonzero(np.any(directions != 0, axis=1))
+        if moved.size < directions.shape[1]:  # integrate along the moved inputs' unit vectors, then combine
+            basis, weights = np.eye(directions.shape[0])[:, moved], directions[moved]
+        else:
+            basis, weights = directions, np.eye(directions.shape[1])
+        runs = [self.flows.directional(mode, x0, p_aug, basis[:, b]) for b in range(basis.shape[1])] or \
+            [self.flows.directional(mode, x0, p_aug, np.zeros(directions.shape[0]))]
+        d_end = np.column_stack([run[2] for run in runs])[:, :basis.shape[1]] @ weights
+        d_stm = np.einsum("bij,bk->kij", np.array([run[3] for run in runs])[:basis.shape[1]], weights)
+        return runs[0][0], runs[0][1], d_end.reshape(nx, -1), d_stm.reshape(-1, nx, nx)
+
+    def __call__(self, z: np.ndarray, p: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """M (nx × nx) and δM along each column (δz, δp) of ``directions`` ((nz + np) × K), as a K × nx × nx array."""
+        problem = self.problem
+        lay, seq, nx = problem.layout, problem.sequence, problem.system.nx
+        directions = np.asarray(directions, float).reshape(lay.size + p.size, -1)
+        d_z, d_p = directions[:lay.size], directions[lay.size:]
+        section, d_section = (np.asarray(v) for v in self.section(p))
+        durations, d_durations = z[lay.durations], d_z[lay.durations]
+        m, d_m = np.eye(nx), np.zeros((directions.shape[1], nx, nx))
+        start, d_start = float(section.item()), (d_section @ d_p).ravel()
+        for j, mode in enumerate(seq.modes):
+            h, d_h = durations[j] / lay.nodes, d_durations[j] / lay.nodes
+            for i in range(lay.nodes):
+                x_end, stm, d_end, d_stm = self._interval(mode, z[lay.node(j, i)], np.concatenate(
+                    [p, [start + i * h, h]]), np.vstack([d_z[lay.node(j, i)], d_p, d_start + i * d_h, d_h]))
+                d_m = d_stm @ m + stm @ d_m
+                m = stm @ m
+            start, d_start = start + durations[j], d_start + d_durations[j]
+            if j < len(seq.transitions):
+                xi, d_xi = (np.asarray(v) for v in self.saltations[j](start, x_end, p))
+                d_xi = (d_xi @ np.vstack([d_start, d_end, d_p])).T.reshape(-1, nx, nx).transpose(0, 2, 1)
+                d_m = d_xi @ m + xi @ d_m
+                m = xi @ m
+        return m, d_m
+
+
 def floquet(orbit: ShootingResult, zero_tolerance: float = 1e-8, monodromy: np.ndarray | None = None
             ) -> FloquetResult:
     """Floquet multipliers, eigenvectors and the stability verdict of a converged orbit (see the module docs).
@@ -246,6 +324,7 @@ def _poincare_jacobian(orbit: ShootingResult, m: np.ndarray,
     Bᵀ·M_r·B with B an orthonormal basis of the hyperplane normal to the
     reduced flow direction.
     """
+    import scipy.linalg  # here, not at the top: SciPy is most of the command line's start-up
     system = orbit.problem.system
     keep = [i for i in range(system.nx) if i not in orbit.translation]
     reduced = m[np.ix_(keep, keep)]
@@ -336,6 +415,7 @@ def poincare_map_finite_differences(orbit: ShootingResult, step: float = 3e-5, r
 
 def multiplier_distance(first: np.ndarray, second: np.ndarray) -> float:
     """Largest |μ − ν| over the pairing of two equally long sets of multipliers that minimises the total distance."""
+    import scipy.optimize  # here, not at the top: SciPy is most of the command line's start-up
     first, second = np.asarray(first).ravel(), np.asarray(second).ravel()
     if first.size != second.size:
         raise ValueError(f"cannot pair {first.size} multipliers with {second.size}")
