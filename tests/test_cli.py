@@ -304,8 +304,8 @@ def test_a_failed_check_exits_with_the_solve_failed_code_and_writes_everything(c
     problem.write_text(MAP)
     code, out, err = run(capsys, "solve", str(problem), "--out", str(tmp_path / "out"))
     assert code == ExitCode.SOLVE_FAILED
-    assert err.strip().startswith("cargo-opt: solve: 1 of 1 checks FAILED: every grid point was computed (1 of 2 "
-                                  "points failed)")
+    assert err.strip().startswith("cargo-opt: solve: 1 of 1 checks FAILED: every grid point was computed: NOT MET "
+                                  "(1 of 2 points failed)")
     assert f"see {(tmp_path / 'out').as_posix()}/report.md" in err
     for name in ("map.jsonl", "map.csv", "map.npz", "patterns.png", "result.json", "report.md"):
         assert (tmp_path / "out" / name).exists(), name
@@ -452,3 +452,41 @@ def test_resume_and_executor_options_apply_only_to_sweeps(capsys):
     assert code == 2 and "--resume applies to the kinds that log their progress (running_map" in err
     code, _, err = run(capsys, "solve", str(PROBLEM), "--workers", "2")
     assert code == 2 and "apply to sweep kinds, not to natural_frequency" in err
+
+
+def test_the_exit_codes_lock_and_limits_are_documented_in_docs_cli():
+    from cargo_opt.problems import limits
+    from cargo_opt.problems.folder_lock import LOCK_NAME
+
+    text = (REPO / "docs" / "cli.md").read_text()
+    for code, meaning in MEANINGS.items():
+        assert f"| {int(code)} | {meaning} |" in text
+    assert LOCK_NAME in text and f"{limits.MAX_SAMPLES:,}" in text and f"{limits.MAX_DURATION:g} s" in text
+    assert f"1 to {limits.MAX_WORKERS}" in text and f"1 to {limits.MAX_NODES}" in text
+
+
+LOADED = """
+import contextlib, io, sys
+from cargo_opt.cli import main
+with contextlib.redirect_stdout(io.StringIO()):
+    try:
+        main(sys.argv[1:])
+    except SystemExit:
+        pass
+print(" ".join(sorted(m for m in ("casadi", "numpy", "scipy", "matplotlib", "yaml", "tqdm") if m in sys.modules)))
+"""
+
+
+@pytest.mark.parametrize("argv, loaded", [
+    (["--help"], ""),
+    (["simulate", "--payload", "100", "--amplitude", "18", "--frequency", "2.62", "--cycles", "2"], "casadi numpy"),
+])
+def test_the_command_line_imports_only_what_the_command_needs(argv, loaded):
+    """The start-up budget (benchmarks/bench_startup.py): --help loads no library, simulate neither SciPy nor
+    matplotlib nor the problem-file layer (once a warm simulate's cache holds its compiled libraries)."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
+    for _ in range(2):  # the first run may compile the simulator's library (which needs SciPy's tableau)
+        result = subprocess.run([sys.executable, "-c", LOADED, *argv], env=env, capture_output=True, text=True,
+                                timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == loaded

@@ -18,10 +18,11 @@ import difflib
 import math
 from typing import Any
 
-from cargo_opt.analysis.protocol import Protocol
-from cargo_opt.analysis.sweep import EXECUTORS, Executor
+from cargo_opt.analysis.protocol import METHODS, Protocol
+from cargo_opt.analysis.sweep import EXECUTORS, Executor, address_problem
 from cargo_opt.models.cargo.parameters import CargoParameters, ParameterError
 from cargo_opt.problems.errors import ProblemError
+from cargo_opt.problems.limits import MAX_SAMPLES, MAX_WORKERS, run_size_problem
 from cargo_opt.problems.schema import Cursor, Key, ListOf, Number, OneOf, Record, Spec, Text, as_finite_float, shape
 from cargo_opt.problems.source import format_path
 
@@ -163,9 +164,21 @@ COMMON_KEYS = {
 _PROTOCOL = Protocol()
 
 
+def check_run_size(cycles: int, frequency: float, samples_per_cycle: int, at: Cursor) -> None:
+    """Raise ``at.error`` when the protocol run cannot be computed (see :func:`run_size_problem`)."""
+    problem = run_size_problem(cycles, frequency, samples_per_cycle)
+    if problem:
+        raise at.error(f"{cycles} torque cycles at {frequency:g} Hz: {problem}")
+
+
 def _protocol(values: dict[str, Any], at: Cursor) -> dict[str, Any]:
     if values["analysed"] > values["cycles"]:
         raise at.child("analysed").error(f"expected at most cycles = {values['cycles']}, got {values['analysed']}")
+    if values["cycles"] * values["samples_per_cycle"] > MAX_SAMPLES:
+        raise at.child("cycles").error(f"{values['cycles']} cycles of {values['samples_per_cycle']} samples: "
+                                       f"at most {MAX_SAMPLES} output samples are accepted")
+    if values["min_step"] > values["step"]:
+        raise at.child("min_step").error(f"expected at most step = {values['step']:g} s, got {values['min_step']:g}")
     return values
 
 
@@ -182,18 +195,26 @@ PROTOCOL = Record({
                              default=_PROTOCOL.samples_per_cycle),
     "rtol": Key(Number(low=0.0, low_open=True), "integrator relative tolerance", default=_PROTOCOL.rtol),
     "atol": Key(Number(low=0.0, low_open=True), "integrator absolute tolerance", default=_PROTOCOL.atol),
+    "method": Key(Text(METHODS), "the simulator: event_driven (rtol, atol apply) or time_stepping, the paper's "
+                  "midpoint rule with the contact LCP (step, min_step apply)", default=_PROTOCOL.method),
+    "step": Key(Number(low=0.0, low_open=True, unit="s"), "time stepping: the nominal step (the paper: 0.5 ms)",
+                default=_PROTOCOL.step),
+    "min_step": Key(Number(low=0.0, low_open=True, unit="s"), "time stepping: a step whose LCP has no solution is "
+                    "bisected down to this (the paper: 0.025 ms)", default=_PROTOCOL.min_step),
 }, convert=_protocol)
 
 
 def _execution(values: dict[str, Any], at: Cursor) -> dict[str, Any]:
     if values["address"] is not None and values["executor"] != "dask":
         raise at.child("address").error("an address is only used by `executor: dask`")
+    if values["address"] is not None and address_problem(values["address"]):
+        raise at.child("address").error(address_problem(values["address"]))
     return values
 
 
 EXECUTION = Record({
     "executor": Key(Text(EXECUTORS), "where the points run: local processes, or a dask cluster", default="local"),
-    "workers": Key(Number(low=1, integer=True), "worker processes (default: all cores; for dask without an "
+    "workers": Key(Number(low=1, high=MAX_WORKERS, integer=True), "worker processes (default: all cores; for dask without an "
                    "address, the size of the LocalCluster started for the run)", default=None),
     "address": Key(Text(), "dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: start a LocalCluster)",
                    default=None),
