@@ -9,8 +9,9 @@ Steps (each documented in its module):
    too low); the settled run's last cycles give the mode sequence, and
    :func:`~cargo_opt.analysis.gait.solve_gait` shoots the exact orbit.
 2. **NLP** (:func:`cargo_opt.optimisation.min_tcot.minimise_tcot`) from that orbit.
-3. **Proof** (:func:`cargo_opt.optimisation.verification.verify_optimum`): the
-   paper's protocol from standstill at the optimal actuation.
+3. **Proof** (:func:`cargo_opt.optimisation.verification.verify_optimum`): runs
+   from standstill at the optimal actuation, (a) the paper's protocol and
+   (b) a run as long as the orbit's spectral radius asks; verified means (b).
 
 **Hop height at the bound.** The optimum's steady orbit sits on the hop
 bound (2 mm by default: lower hops cost less). The protocol, however, checks
@@ -24,8 +25,9 @@ from standstill*), so the NLP is re-solved, warm-started at the last optimum,
 with the hop bound raised by twice the shortfall the run showed, at most
 ``MAX_REFINEMENTS`` times. Every bound tried, with its TCOT and why it was
 raised, is recorded (``refinements``); the record's ``min_hop_height`` is
-the bound of the reported optimum. Any other failure of the proof is not
-refined: it is reported (``verified: false`` with the reasons).
+the bound of the reported optimum. The refinement serves the paper's filter
+(a), whatever (b) says; any other failure of the proof is not refined: it is
+reported (``verified: false`` or ``protocol_passes: false`` with the reasons).
 """
 
 from __future__ import annotations
@@ -131,6 +133,8 @@ class PayloadOptimum:
             "at_sequence_boundary": result.at_sequence_boundary,
             "sequence": result.sequence,
             "ipopt": result.ipopt,
+            "protocol_passes": ver.protocol_passes if ver else None,
+            "verification_cycles": ver.long_run.cycles if ver else None,
             "verification": ver.as_dict() if ver else None,
         })
         return record
@@ -234,18 +238,21 @@ def optimise_payload(model: CargoModel, payload_mass: float, options: MinTcotOpt
                                   refinements, options.max_spectral_radius, time.perf_counter() - started, timings)
         check_started = time.perf_counter()
         verification = verify_optimum(model, payload_mass, result.actuation, result.p, result.gait.orbit,
-                                      result.tcot, protocol)
+                                      result.tcot, protocol, spectral_radius=result.spectral_radius)
         timings["verification"] += time.perf_counter() - check_started
-        step["verified"] = verification.verified
+        step["verified"], step["protocol_passes"] = verification.verified, verification.protocol_passes
         shortfall = protocol.min_clearance - verification.run.summary.get("hop_height_min", math.nan)
         hop_active = any(a["name"].startswith("hop height") for a in result.active)
-        if verification.verified or not (hop_active and shortfall > 0) or attempt == MAX_REFINEMENTS:
+        if verification.protocol_passes or not (hop_active and shortfall > 0) or attempt == MAX_REFINEMENTS:
             break
         step["reason"] = (f"the protocol's transient hops {shortfall * 1e3:.3g} mm below the "
                           f"{protocol.min_clearance * 1e3:g} mm filter; re-solving with the bound raised by twice that")
         bound += 2 * shortfall
     status = "verified" if verification.verified else "unverified"
-    message = result.message + ("; verified by the protocol from standstill" if verification.verified
+    long = verification.long_run
+    message = result.message + (f"; verified by a {long.cycles}-cycle run from standstill" if verification.verified
                                 else "; NOT verified: " + "; ".join(verification.reasons))
+    message += (f"; the paper's {protocol.cycles}-cycle protocol passes" if verification.protocol_passes
+                else "; the paper's protocol does not pass: " + "; ".join(verification.protocol_reasons))
     return PayloadOptimum(payload_mass, status, message, f_nat, result, verification, start, refinements,
                           options.max_spectral_radius, time.perf_counter() - started, timings)

@@ -1,15 +1,26 @@
-"""Proof of an optimum by simulation: the paper's protocol from standstill must settle onto the optimal orbit.
+"""Proof of an optimum by simulation: runs from standstill must settle onto the optimal orbit.
 
 An NLP optimum is an orbit of a fixed mode sequence that the optimiser
-found; whether the robot *runs* it is a separate question. The check runs the
-paper's protocol (``analysis.protocol.run``: rest in the static equilibrium,
-the optimal torque for 50 cycles, the last 25 analysed) with the
-event-driven simulator, and asks three things:
+found; whether the robot *runs* it is a separate question. Two runs of the
+event-driven simulator from standstill (rest in the static equilibrium, the
+optimal torque from t = 0) answer it, and both verdicts are reported:
 
-1. **successful**: the protocol classifies the run as successful running
-   (forward in every analysed cycle, flight with ≥ 2 mm clearance in every
-   step, the Table II limits, speed ratio ≤ 1.2);
-2. **converged to the optimal orbit**: at one phase of the torque cycle
+(a) **the paper's protocol** (``analysis.protocol.run``: 50 cycles, the last
+    25 analysed) with its classification, as the paper filters gaits;
+(b) **the long run**: as many cycles as the orbit's spectral radius ρ needs
+    to shrink the initial deviation d₀ below the state tolerance,
+    n = ⌈log(tol/d₀)/log ρ⌉ + ``analysed`` (the margin: the TCOT window
+    of the last ``analysed`` cycles), at least the protocol's cycles and at
+    most ``MAX_CYCLES``. d₀ is the rest state's deviation from the orbit at
+    the comparison phase, measured as below. A slowly attracting orbit
+    (ρ 0.9–0.97 at light payloads) is still far off after 50 cycles but is
+    reached by the long run. An orbit with ρ ≥ 1 attracts nothing, so (b)
+    is not run and the verdict says so with ρ.
+
+**Verified** means (b) passes; ``protocol_passes`` says whether (a) does.
+Each run is compared with the orbit in the same way:
+
+1. **converged to the optimal orbit**: at one phase of the torque cycle
    (the middle of the orbit's longest segment, far from its events:
    :func:`comparison_sample`), in each of the last ``compared_cycles``
    cycles, the simulated state is in the orbit's mode and equals the orbit's
@@ -20,19 +31,26 @@ event-driven simulator, and asks three things:
    at the rate of the leading Floquet multiplier, rather than sitting near
    the orbit by chance): its largest value over the last half of them is at
    most that over the first half (complex multipliers make the convergence
-   oscillate from cycle to cycle: at 100 kg the deviation went 1.7e-4,
-   1.1e-4, 1.7e-4 in three cycles while shrinking 100× every 30 cycles). The simulated state at the section is integrated
+   oscillate from cycle to cycle). The simulated state at the section is integrated
    exactly to the section time from the last output sample before it;
-3. **TCOT agrees**: the protocol's TCOT (the mean over the analysed steps,
+2. **TCOT agrees**: the run's TCOT (the mean over its analysed steps,
    Eq. 16) is within ``tcot_tolerance`` (0.5 %) of the optimum's.
 
-``verified`` is the conjunction; ``reasons`` lists every failed item. The
-cyclic deviation D_c (Eq. 15) of an exact periodic orbit is 0; the D_c
-reported for an optimum is the verifying run's.
+(a) passes when its run is also classified successful running (forward in
+every analysed cycle, flight with ≥ 2 mm clearance in every step, the
+Table II limits, speed ratio ≤ 1.2). (b) does not ask for the filter: a run
+that has settled onto the optimal orbit runs that orbit, whose limits and
+hop height the NLP enforced; its classification is reported.
+
+The top-level fields of :class:`Verification` (``classification``,
+``tcot_error``, ``state_deviation``, ...) are (a)'s, as the paper reports
+them; ``long_run`` holds (b)'s. The cyclic deviation D_c (Eq. 15) of an
+exact periodic orbit is 0; the D_c reported for an optimum is (a)'s run's.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -42,17 +60,69 @@ from cargo_opt.analysis.protocol import Protocol, RunResult, run
 from cargo_opt.hybrid.shooting import ShootingResult
 from cargo_opt.hybrid.simulate import simulator_for
 from cargo_opt.models.cargo.model import CargoModel
+from cargo_opt.models.cargo.statics import equilibrium
 
 TCOT_TOLERANCE = 0.005
 STATE_TOLERANCE = 0.01
 COMPARED_CYCLES = 10
+#: The long run's cap [torque cycles].
+MAX_CYCLES = 600
+
+
+@dataclass
+class Comparison:
+    """One run from standstill against the optimal orbit (items 1 and 2 of the module docs)."""
+
+    converged: bool
+    tcot_agrees: bool
+    classification: str
+    reason: str
+    tcot_run: float
+    tcot_error: float  # relative
+    state_deviation: float  # at the last compared section, relative to each coordinate's range on the orbit
+    reasons: list = field(default_factory=list)
+    run: RunResult | None = field(default=None, repr=False)
+
+    @property
+    def successful(self) -> bool:
+        return self.classification == "successful_running"
+
+
+@dataclass
+class LongRun:
+    """Verdict (b): the run from standstill as long as ρ asks (see the module docs).
+
+    ``cycles`` the run's length (0: not run, for ρ ≥ 1 or no ρ),
+    ``needed_cycles`` the linear estimate log(tol/d₀)/log ρ, ``capped``
+    whether MAX_CYCLES cut it.
+    """
+
+    verified: bool
+    spectral_radius: float
+    initial_deviation: float
+    needed_cycles: float
+    cycles: int
+    capped: bool
+    comparison: Comparison | None = None
+    reasons: list = field(default_factory=list)
+
+    def as_dict(self) -> dict:
+        c = self.comparison
+        return {"verified": self.verified, "spectral_radius": self.spectral_radius,
+                "initial_deviation": self.initial_deviation, "needed_cycles": self.needed_cycles,
+                "cycles": self.cycles, "capped": self.capped,
+                "converged": c.converged if c else False, "tcot_agrees": c.tcot_agrees if c else False,
+                "classification": c.classification if c else None, "tcot_run": c.tcot_run if c else None,
+                "tcot_error": c.tcot_error if c else None, "state_deviation": c.state_deviation if c else None,
+                "reasons": self.reasons}
 
 
 @dataclass
 class Verification:
-    """The simulator's verdict on one optimum (see the module docs)."""
+    """The simulator's verdict on one optimum (see the module docs): (b) ``verified``, (a) ``protocol_passes``."""
 
     verified: bool
+    protocol_passes: bool
     successful: bool
     converged: bool
     tcot_agrees: bool
@@ -63,13 +133,18 @@ class Verification:
     tcot_error: float  # relative
     state_deviation: float  # at the last compared section, relative to each coordinate's range on the orbit
     cyclic_deviation: float  # D_c of the run [rad]
-    reasons: list = field(default_factory=list)
+    long_run: LongRun
+    reasons: list = field(default_factory=list)  # why (b) fails
+    protocol_reasons: list = field(default_factory=list)  # why (a) fails
     run: RunResult | None = field(default=None, repr=False)
 
     def as_dict(self) -> dict:
-        return {key: getattr(self, key) for key in (
-            "verified", "successful", "converged", "tcot_agrees", "classification", "reason", "tcot_run",
-            "tcot_orbit", "tcot_error", "state_deviation", "cyclic_deviation", "reasons")}
+        record = {key: getattr(self, key) for key in (
+            "verified", "protocol_passes", "successful", "converged", "tcot_agrees", "classification", "reason",
+            "tcot_run", "tcot_orbit", "tcot_error", "state_deviation", "cyclic_deviation", "reasons",
+            "protocol_reasons")}
+        record["long_run"] = self.long_run.as_dict()
+        return record
 
 
 def comparison_sample(orbit: ShootingResult) -> int:
@@ -87,6 +162,22 @@ def comparison_sample(orbit: ShootingResult) -> int:
     return min(inside, key=lambda k: abs(orbit.samples.t[k] - middle))
 
 
+def _section_frame(model: CargoModel, orbit: ShootingResult) -> tuple[int, list[int], np.ndarray, np.ndarray]:
+    """The comparison sample, the compared coordinates, the orbit's state there and each coordinate's range."""
+    index = comparison_sample(orbit)
+    keep = [i for i in range(model.system.nx) if i not in orbit.translation]
+    samples = orbit.samples.x[:, keep]
+    scale = np.maximum(samples.max(axis=0) - samples.min(axis=0), 1e-12)
+    return index, keep, orbit.samples.x[index, keep], scale
+
+
+def initial_deviation(model: CargoModel, orbit: ShootingResult, p: np.ndarray) -> float:
+    """d₀: max_i |x_rest,i − x_orbit,i| / range_i of the static equilibrium against the orbit at the comparison phase."""
+    _, keep, target, scale = _section_frame(model, orbit)
+    rest = equilibrium(model, p).state
+    return float(np.max(np.abs(np.asarray(rest)[keep] - target) / scale))
+
+
 def section_deviations(model: CargoModel, run_result: RunResult, orbit: ShootingResult, p: np.ndarray,
                        protocol: Protocol, compared_cycles: int = COMPARED_CYCLES) -> list[float]:
     """Per compared cycle: max_i |x_sim,i(t_k) − x_orbit,i| / range_i over the non-translation coordinates.
@@ -98,12 +189,8 @@ def section_deviations(model: CargoModel, run_result: RunResult, orbit: Shooting
     """
     sim = run_result.simulation
     period = 1.0 / float(p[model.parameter_names.index("frequency")])
-    index = comparison_sample(orbit)
+    index, keep, target, scale = _section_frame(model, orbit)
     phase = orbit.samples.t[index] % period
-    keep = [i for i in range(model.system.nx) if i not in orbit.translation]
-    target = orbit.samples.x[index, keep]
-    samples = orbit.samples.x[:, keep]
-    scale = np.maximum(samples.max(axis=0) - samples.min(axis=0), 1e-12)
     mode0 = orbit.samples.mode[index]
     simulator = simulator_for(model.system, rtol=protocol.rtol, atol=protocol.atol)
     deviations = []
@@ -119,16 +206,10 @@ def section_deviations(model: CargoModel, run_result: RunResult, orbit: Shooting
     return deviations
 
 
-def verify_optimum(model: CargoModel, payload_mass: float, actuation: dict, p: np.ndarray, orbit: ShootingResult,
-                   tcot_orbit: float, protocol: Protocol | None = None, tcot_tolerance: float = TCOT_TOLERANCE,
-                   state_tolerance: float = STATE_TOLERANCE) -> Verification:
-    """Run the protocol at the optimal actuation and compare it with the optimal orbit (see the module docs)."""
-    protocol = protocol or Protocol()
-    values = dict(actuation)
-    amplitude = values.pop("amplitude", 0.0)
-    frequency = values.pop("frequency")
-    result = run(model, payload_mass, amplitude, frequency, protocol, keep_simulation=True, **values)
-    successful = result.successful
+def compare_run(model: CargoModel, result: RunResult, orbit: ShootingResult, p: np.ndarray, tcot_orbit: float,
+                protocol: Protocol, tcot_tolerance: float = TCOT_TOLERANCE,
+                state_tolerance: float = STATE_TOLERANCE) -> Comparison:
+    """Items 1 and 2 of the module docs for one run of ``protocol`` (kept simulation) against the orbit."""
     tcot_run = float(result.summary.get("tcot", math.nan))
     error = abs(tcot_run - tcot_orbit) / tcot_orbit if math.isfinite(tcot_run) else math.inf
     deviations = section_deviations(model, result, orbit, p, protocol) if result.simulation.ok else [math.inf]
@@ -138,18 +219,73 @@ def verify_optimum(model: CargoModel, payload_mass: float, actuation: dict, p: n
     converged = deviation <= state_tolerance and not growing
     agrees = error <= tcot_tolerance
     reasons = []
-    if not successful:
-        reasons.append(f"the protocol run is {result.classification.replace('_', ' ')}: {result.reason}")
     if not converged:
-        reasons.append("the run does not settle onto the optimal orbit: " + (
+        reasons.append(f"after {protocol.cycles} cycles the run does not settle onto the optimal orbit: " + (
             f"state deviation at the section {deviation:.3g} of the orbit's range > {state_tolerance:g}"
             if math.isfinite(deviation) and not growing else
             f"the deviation at the section grows: at most {max(deviations[:half]):.3g} in the first "
             f"{half} compared cycles, {max(deviations[half:]):.3g} in the last {len(deviations) - half}" if growing
             else "at the section it is in another contact mode than the orbit"))
     if not agrees:
-        reasons.append(f"the run's TCOT {tcot_run:.6g} differs from the optimum's {tcot_orbit:.6g} by "
-                       f"{error * 100:.3g} % > {tcot_tolerance * 100:g} %")
-    return Verification(successful and converged and agrees, successful, converged, agrees, result.classification,
-                        result.reason, tcot_run, tcot_orbit, error, deviation,
-                        float(result.summary.get("cyclic_deviation", math.nan)), reasons, result)
+        reasons.append(f"the run's TCOT {tcot_run:.6g} (last {protocol.analysed} of {protocol.cycles} cycles) "
+                       f"differs from the optimum's {tcot_orbit:.6g} by {error * 100:.3g} % > {tcot_tolerance * 100:g} %")
+    return Comparison(converged, agrees, result.classification, result.reason, tcot_run, error, deviation, reasons,
+                      result)
+
+
+def long_run_cycles(spectral_radius: float, d0: float, protocol: Protocol,
+                    state_tolerance: float = STATE_TOLERANCE, cap: int = MAX_CYCLES) -> tuple[float, int, bool]:
+    """(needed cycles log(tol/d₀)/log ρ, the long run's cycles, whether the cap cut it) for 0 < ρ < 1."""
+    needed = max(0.0, math.log(state_tolerance / max(d0, state_tolerance)) / math.log(spectral_radius))
+    wanted = max(protocol.cycles, math.ceil(needed) + protocol.analysed)
+    return needed, min(wanted, cap), wanted > cap
+
+
+def verify_optimum(model: CargoModel, payload_mass: float, actuation: dict, p: np.ndarray, orbit: ShootingResult,
+                   tcot_orbit: float, protocol: Protocol | None = None, tcot_tolerance: float = TCOT_TOLERANCE,
+                   state_tolerance: float = STATE_TOLERANCE, spectral_radius: float | None = None,
+                   max_cycles: int = MAX_CYCLES) -> Verification:
+    """Run (a) the protocol and (b) the long run at the optimal actuation against the optimal orbit (module docs).
+
+    ``spectral_radius``: ρ of the orbit's monodromy (None: (b) is not run
+    and the optimum is not verified).
+    """
+    protocol = protocol or Protocol()
+    values = dict(actuation)
+    amplitude = values.pop("amplitude", 0.0)
+    frequency = values.pop("frequency")
+
+    def simulate(cycles_protocol: Protocol) -> RunResult:
+        return run(model, payload_mass, amplitude, frequency, cycles_protocol, keep_simulation=True, **values)
+
+    def compare(result: RunResult, cycles_protocol: Protocol) -> Comparison:
+        return compare_run(model, result, orbit, p, tcot_orbit, cycles_protocol, tcot_tolerance, state_tolerance)
+
+    paper = compare(simulate(protocol), protocol)
+    protocol_reasons = list(paper.reasons)
+    if not paper.successful:
+        protocol_reasons.insert(0, f"the protocol run is {paper.classification.replace('_', ' ')}: {paper.reason}")
+    passes = paper.successful and paper.converged and paper.tcot_agrees
+    rho = math.nan if spectral_radius is None else float(spectral_radius)
+    d0 = initial_deviation(model, orbit, p)
+    if not 0 < rho < 1:
+        why = ("no spectral radius of the orbit was given" if not math.isfinite(rho) else
+               f"the orbit is unstable (spectral radius {rho:.4g} >= 1): no run from standstill settles onto it")
+        long = LongRun(False, rho, d0, math.inf, 0, False, None, [why])
+    else:
+        needed, cycles, capped = long_run_cycles(rho, d0, protocol, state_tolerance, max_cycles)
+        if cycles == protocol.cycles:
+            comparison = paper
+        else:
+            longer = dataclasses.replace(protocol, cycles=cycles)
+            comparison = compare(simulate(longer), longer)
+        reasons = list(comparison.reasons)
+        if reasons and capped:
+            reasons.append(f"the run was capped at {max_cycles} cycles; spectral radius {rho:.4g} needs about "
+                           f"{needed:.0f} from the initial deviation {d0:.3g}")
+        long = LongRun(comparison.converged and comparison.tcot_agrees, rho, d0, needed, cycles, capped, comparison,
+                       reasons)
+    return Verification(long.verified, passes, paper.successful, paper.converged, paper.tcot_agrees,
+                        paper.classification, paper.reason, paper.tcot_run, tcot_orbit, paper.tcot_error,
+                        paper.state_deviation, float(paper.run.summary.get("cyclic_deviation", math.nan)), long,
+                        long.reasons, protocol_reasons, paper.run)

@@ -88,10 +88,12 @@ def _checks(records: list[dict], verification_is_a_check: bool) -> list[Check]:
         checks.append(Check(label, bool(r.get("optimal")), r["message"] if not r.get("optimal") else
                             f"TCOT {r['tcot']:.5f}, {r['ipopt']['iterations']} IPOPT iterations"))
         if verification_is_a_check and r.get("optimal"):
+            long = r["verification"]["long_run"]
             detail = r["message"] if not r.get("verified") else (
-                f"run's TCOT within {r['verification']['tcot_error'] * 100:.3f} %, "
-                f"state deviation {r['verification']['state_deviation']:.1e}")
-            checks.append(Check(f"{r['payload_mass']:g} kg: verified by the protocol from standstill",
+                f"{long['cycles']}-cycle run's TCOT within {long['tcot_error'] * 100:.3f} %, "
+                f"state deviation {long['state_deviation']:.1e}; the paper's protocol "
+                + ("passes" if r["protocol_passes"] else "fails"))
+            checks.append(Check(f"{r['payload_mass']:g} kg: verified by a run from standstill",
                                 bool(r.get("verified")), detail))
     return checks
 

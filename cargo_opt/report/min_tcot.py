@@ -1,9 +1,10 @@
 """Outputs of the minimum-TCOT optimum: the Fig. 9-style figure, the CSV/JSON table, text and report lines.
 
-Every row carries its simulator verdict: an optimum that the protocol did
-not confirm is marked ``NOT VERIFIED`` in the printed table, ``verified =
+Every row carries its simulator verdict: an optimum that the long run from
+standstill did not confirm is marked ``NOT VERIFIED`` in the printed table, ``verified =
 False`` in the CSV, and drawn as an open marker in the figure, so that it is
-never read as if it held.
+never read as if it held. Whether the paper's 50-cycle protocol also passes
+is the column ``paper protocol`` (``protocol_passes`` in the CSV).
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ COLUMNS = (
     ("spectral_radius", "rho", "-", "{:.3f}"),
 )
 #: Extra CSV columns beyond the table's.
-CSV_EXTRA = ("status", "verified", "stable", "within_margin", "mean_abs_current", "max_motor_speed",
+CSV_EXTRA = ("status", "verified", "protocol_passes", "verification_cycles", "stable", "within_margin", "mean_abs_current", "max_motor_speed",
              "max_hip_deflection", "duty_factor", "min_hop_height", "tcot_gap", "at_sequence_boundary")
 
 
@@ -48,6 +49,13 @@ def _verdict(record: dict) -> str:
     return record.get("status", "failed")
 
 
+def _protocol(record: dict) -> str:
+    """The paper's 50-cycle filter (verification (a)), reported apart from the verdict (b)."""
+    if record.get("protocol_passes") is None:
+        return "-"
+    return "passes" if record["protocol_passes"] else "fails"
+
+
 def _active(record: dict) -> str:
     if not record.get("optimal"):
         return "-"
@@ -58,8 +66,9 @@ def _active(record: dict) -> str:
 def table_rows(records: Sequence[dict]) -> tuple[list[str], list[list[str]]]:
     """Headers (with units) and formatted rows, with the verdict and the active constraints."""
     headers = [f"{header} [{unit}]" if unit != "-" else header for _, header, unit, _ in COLUMNS]
-    rows = [[_cell(r, key, fmt) for key, _, _, fmt in COLUMNS] + [_verdict(r), _active(r)] for r in records]
-    return headers + ["simulator", "active constraints"], rows
+    rows = [[_cell(r, key, fmt) for key, _, _, fmt in COLUMNS] + [_verdict(r), _protocol(r), _active(r)]
+            for r in records]
+    return headers + ["simulator", "paper protocol", "active constraints"], rows
 
 
 def summary_text(records: Sequence[dict], indent: str = "  ") -> str:
