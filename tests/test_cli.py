@@ -415,6 +415,8 @@ def test_every_shipped_problem_runs_in_its_quick_form(problem, capsys, tmp_path)
                 "floquet": ["floquet.npz", "orbit.csv", "multipliers.png", "convergence.png"],
                 "min_tcot": ["table.csv"],
                 "payload_sweep": ["sweep.jsonl", "table.csv", "min_tcot_payload.png", "min_tcot_payload.svg"],
+                "design_study": ["design_study.jsonl", "capacity.jsonl", "points.csv", "designs.csv",
+                                 "design_study.npz", "tcot_min_maps.png", "capacity_map.png"],
                 "continuation": ["branch.csv", "branch.npz", "bifurcation.png", "branch_moduli.png",
                                  "branch_multipliers.png"]}
     for name in expected[result["kind"]]:

@@ -41,6 +41,7 @@ import numpy as np
 
 from cargo_opt.analysis.gait import Gait, gait_guess, solve_gait
 from cargo_opt.analysis.protocol import Protocol, RunResult, run
+from cargo_opt.hybrid.shooting import OrbitGuess
 from cargo_opt.models.cargo.model import CargoModel
 from cargo_opt.models.cargo.statics import eq17_frequency
 from cargo_opt.optimisation.min_tcot import MinTcotOptions, MinTcotResult, minimise_tcot, orbit_guess
@@ -181,36 +182,52 @@ def _hops_too_low(run_result: RunResult) -> bool:
     return run_result.classification == "unsteady_running" and "foot clearance below" in run_result.reason
 
 
-def optimise_payload(model: CargoModel, payload_mass: float, options: MinTcotOptions | None = None,
-                     protocol: Protocol | None = None, hint: dict | None = None) -> PayloadOptimum:
-    """The verified minimum-TCOT gait at ``payload_mass`` [kg] (see the module docs).
-
-    ``hint`` {amplitude, frequency} (e.g. the previous payload's optimum)
-    is tried first, then the cold start search.
-    """
-    options = options or MinTcotOptions()
-    protocol = protocol or Protocol()
-    started = time.perf_counter()
-    f_nat = eq17_frequency(model.parameters, payload_mass)
+def _start_search(model: CargoModel, payload_mass: float, protocol: Protocol, options: MinTcotOptions,
+                  hint: dict | None) -> tuple[Gait | None, list]:
+    """The hint's protocol run {amplitude, frequency} (if any), then the cold search: the first gait and every try."""
     gait, tries = None, []
     if hint:
         gait, tries = starting_gait(model, payload_mass, protocol, options, [hint["amplitude"]], hint["frequency"])
     if gait is None:
         gait, cold = starting_gait(model, payload_mass, protocol, options)
         tries += cold
+    return gait, tries
+
+
+def optimise_payload(model: CargoModel, payload_mass: float, options: MinTcotOptions | None = None,
+                     protocol: Protocol | None = None, hint: dict | None = None,
+                     orbit: tuple[OrbitGuess, np.ndarray] | None = None) -> PayloadOptimum:
+    """The verified minimum-TCOT gait at ``payload_mass`` [kg] (see the module docs).
+
+    ``hint`` {amplitude, frequency} (e.g. the previous payload's optimum)
+    is tried first, then the cold start search. ``orbit`` (a guess and its
+    parameter vector at this model and payload, e.g. an optimum at a
+    neighbouring design carried over) skips the search: the NLP starts from
+    it, and only if that NLP fails does the search (hint, then cold) run.
+    """
+    options = options or MinTcotOptions()
+    protocol = protocol or Protocol()
+    started = time.perf_counter()
+    f_nat = eq17_frequency(model.parameters, payload_mass)
+    gait, tries = (None, []) if orbit is not None else _start_search(model, payload_mass, protocol, options, hint)
     found = time.perf_counter()
     start = {"tries": tries}
-    if gait is None:
+    if orbit is not None:
+        guess, p = orbit
+        start["from_orbit"] = True
+    elif gait is None:
         return PayloadOptimum(payload_mass, "no_start", "no successful protocol run to start from: "
                               + "; ".join(f"A = {t['amplitude']:g} N m: {t['message']}" for t in tries), f_nat,
                               start=start, max_spectral_radius=options.max_spectral_radius,
                               wall_time=time.perf_counter() - started, timings={"start": found - started})
-    start.update(amplitude=tries[-1]["amplitude"], frequency=tries[-1]["frequency"], tcot=gait.metrics["tcot"])
-    guess, p = orbit_guess(gait.orbit), gait.p
+    else:
+        start.update(amplitude=tries[-1]["amplitude"], frequency=tries[-1]["frequency"], tcot=gait.metrics["tcot"])
+        guess, p = orbit_guess(gait.orbit), gait.p
     bound = options.min_hop_height
     refinements, result = [], None
     timings = {"start": found - started, "nlp": 0.0, "verification": 0.0}
-    cold_retry = bool(hint) and len(tries) == 1  # the hint gave the start: a failed first NLP retries cold
+    # a start handed in (the orbit, or the hint's run) that fails the first NLP: search again (hint, cold)
+    retry = orbit is not None or (bool(hint) and len(tries) == 1)
     for attempt in range(MAX_REFINEMENTS + 1):
         solve_started = time.perf_counter()
         result = minimise_tcot(model, guess, p, dataclasses.replace(options, min_hop_height=bound), warm=result)
@@ -218,12 +235,14 @@ def optimise_payload(model: CargoModel, payload_mass: float, options: MinTcotOpt
         step = {"min_hop_height": bound, "status": result.status, "tcot": result.tcot,
                 "iterations": result.ipopt["iterations"]}
         refinements.append(step)
-        if not result.success and attempt == 0 and cold_retry:
-            cold_retry = False
-            gait, cold = starting_gait(model, payload_mass, protocol, options)
-            tries += cold
+        if not result.success and attempt == 0 and retry:
+            retry = False
+            gait, more = _start_search(model, payload_mass, protocol, options, hint if orbit is not None else None)
+            tries += more
             if gait is not None:
-                step["reason"] = "the NLP from the previous payload's optimum failed; retrying from the cold start"
+                step["reason"] = ("the NLP from the given orbit failed; retrying from the start search"
+                                  if orbit is not None else
+                                  "the NLP from the previous payload's optimum failed; retrying from the cold start")
                 start.update(amplitude=tries[-1]["amplitude"], frequency=tries[-1]["frequency"],
                              tcot=gait.metrics["tcot"])
                 guess, p = orbit_guess(gait.orbit), gait.p

@@ -14,6 +14,7 @@ from cargo_opt.problems import natural_frequency, running_map, simulation  # noq
 from cargo_opt.problems import floquet, orbit  # noqa: F401  (register the kinds)
 from cargo_opt.problems import min_tcot  # noqa: F401  (register min_tcot and payload_sweep)
 from cargo_opt.problems import continuation  # noqa: F401  (register the kind)
+from cargo_opt.problems import design_study  # noqa: F401  (register the kind)
 
 __all__ = ["Problem", "ProblemError", "ProblemKind", "Solved", "get_kind", "kinds", "load_parameters",
            "load_problem", "output_directory", "register", "solve"]

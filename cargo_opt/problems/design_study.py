@@ -1,0 +1,154 @@
+"""Problem kind ``design_study``: minimum-TCOT gaits over a grid of design parameters × payloads.
+
+Keys (besides ``description``, ``model``, ``outputs``, ``quick``):
+``grid`` (design parameters, each a list or a ``{start, stop, step}`` range:
+``spring_stiffness`` [N m/rad], ``foot_radius`` [m], ``hip_damping``
+[N m s/rad], ``friction_coefficient``; left out: spring stiffness × foot
+radius at 0.7-1.3 × the model's values); ``payloads`` [kg] (default 0, 50,
+100, 150); ``capacity`` (``cap``, ``step``, ``resolution`` [kg]); the
+minimum-TCOT sections ``optimisation``, ``actuation``, ``protocol``; and
+``execution`` (executor, workers, address). The method is
+:mod:`cargo_opt.optimisation.design_study`.
+
+Writes ``design_study.jsonl`` and ``capacity.jsonl`` (the resumable logs),
+``points.csv`` (one row per design and payload), ``designs.csv`` (one row
+per design), ``design_study.npz`` (the grid and every quantity as arrays
+indexed [design axes..., payload]), ``tcot_min_maps`` and ``capacity_map``
+figures, ``result.json`` and ``report.md``. ``result.json`` holds ``grid``
+(the parameters with units and values, the payloads, the paper's design and
+the seed), ``points`` (per design and payload), ``designs`` (per design: mean
+and worst TCOT_min, capacity and what limits it), ``best``, ``sweep`` (what
+was computed or reused, failures, the executor), ``units``, ``checks`` and
+``provenance``. An existing log is never overwritten: ``cargo-opt solve
+--resume`` continues it.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+from cargo_opt.models.cargo import CargoParameters
+from cargo_opt.analysis.protocol import Protocol
+from cargo_opt.optimisation.design_study import (GRID_PARAMETERS, PAYLOADS as DEFAULT_PAYLOADS, Capacity, DesignGrid,
+                                                 design_row, design_study, point_row)
+from cargo_opt.problems.common import (EXECUTION, PAYLOAD_MASS, PAYLOADS, executor_of, number_range, parameter_number,
+                                       refuse_earlier_log)
+from cargo_opt.problems.loader import Problem
+from cargo_opt.problems.min_tcot import _COMMON as MIN_TCOT_KEYS, _actuation, _options
+from cargo_opt.problems.provenance import provenance, provenance_lines
+from cargo_opt.problems.registry import ProblemKind, Solved, register
+from cargo_opt.problems.schema import Cursor, Key, ListOf, Number, OneOf, Record
+from cargo_opt.report.design_study import (plot_capacity_map, plot_tcot_maps, report_body, summary_text,
+                                           units, write_designs_csv, write_points_csv, write_study_npz)
+from cargo_opt.report.jsonfile import write_json
+from cargo_opt.report.markdown import Check, embedded_figures, write_report
+
+LOG_NAME = "design_study.jsonl"
+CAPACITY_LOG_NAME = "capacity.jsonl"
+_CAPACITY = Capacity()
+
+
+def _grid(values: dict[str, Any], at: Cursor) -> dict[str, list[float]]:
+    """The given axes only, each sorted without repeats (none given: the default grid)."""
+    return {name: sorted(set(axis)) for name, axis in values.items() if axis is not None}
+
+
+GRID = Record({name: Key(OneOf((ListOf(parameter_number(name)), number_range(parameter_number(name)))),
+                         f"values of {name} (a list or a range)", default=None) for name in GRID_PARAMETERS},
+              convert=_grid)
+
+CAPACITY = Record({
+    "cap": Key(PAYLOAD_MASS, "the capacity search stops at this payload [kg]", default=_CAPACITY.cap),
+    "step": Key(Number(low=0.0, low_open=True, unit="kg"), "payload step of the search upwards", default=_CAPACITY.step),
+    "resolution": Key(Number(low=0.0, low_open=True, unit="kg"), "the bisection stops at this payload gap",
+                      default=_CAPACITY.resolution),
+})
+
+
+def study_grid(problem: Problem) -> DesignGrid:
+    """The problem's design grid (its given axes, or the default around the model's parameters)."""
+    axes = problem.data["grid"]
+    if not axes:
+        return DesignGrid.around(problem.parameters)
+    return DesignGrid(tuple(axes), tuple(tuple(axes[name]) for name in axes))
+
+
+def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
+    """Run (or resume) the study and write every output file into ``directory``."""
+    data = problem.data
+    log, capacity_log = directory / LOG_NAME, directory / CAPACITY_LOG_NAME
+    refuse_earlier_log(log, resume, "points")
+    grid = study_grid(problem)
+    payloads = data["payloads"] or list(DEFAULT_PAYLOADS)
+    executor = executor_of(data["execution"])
+    parameters = problem.parameters
+    started = time.perf_counter()
+    study = design_study(parameters, grid, payloads, _options(data), Protocol(**data["protocol"]), log, capacity_log,
+                         _actuation(data), executor, Capacity(**data["capacity"]))
+    computed = time.perf_counter()
+    points = [point_row(study.records[(index, m)], parameters) for index in grid.indices() for m in study.payloads]
+    designs = [design_row(study, index) for index in grid.indices()]
+    formats = data["outputs"]["formats"]
+    figures = (*plot_tcot_maps(study, parameters, directory, formats),
+               *plot_capacity_map(study, designs, parameters, directory, formats))
+    files = [log, capacity_log, write_points_csv(points, grid.names, directory / "points.csv"),
+             write_designs_csv(designs, grid.names, directory / "designs.csv"),
+             write_study_npz(study, points, designs, directory / "design_study.npz"), *figures]
+    record = provenance(problem, {"study": computed - started, "files_and_figures": time.perf_counter() - computed})
+    checks = [Check("every design and payload was computed", not study.failed,
+                    f"{len(study.failed)} points failed" if study.failed else f"{len(points)} points, {len(designs)} "
+                    "capacity searches")]
+    best = _best(designs)
+    files.append(write_json(directory / "result.json", {
+        "kind": problem.kind.name,
+        "grid": {"parameters": [{"name": n, "unit": units()[n], "values": list(v)} for n, v in zip(grid.names,
+                                                                                               grid.values)],
+                 "payloads": list(study.payloads), "paper_design": _paper_design(grid, parameters),
+                 "seed": grid.design(study.seed), "seed_index": list(study.seed), "shape": list(grid.shape)},
+        "points": points,
+        "designs": designs,
+        "best": best,
+        "sweep": {"points": len(points), "computed": study.computed, "reused": study.reused, "waves": study.waves,
+                  "failed": study.failed, "executor": executor.describe(), "logs": [LOG_NAME, CAPACITY_LOG_NAME]},
+        "units": units(),
+        "checks": [c.as_dict() for c in checks],
+        "provenance": record,
+    }))
+    files.append(write_report(directory, f"Design study ({problem.file.name})", problem.description,
+                              report_body(study, points, designs, best, parameters), embedded_figures(figures),
+                              checks, provenance_lines(record)))
+    return Solved(summary=summary_text(designs, grid.names, best), files=tuple(files), checks=tuple(checks))
+
+
+def _paper_design(grid: DesignGrid, parameters: CargoParameters) -> dict[str, float]:
+    """The model's own values of the grid's parameters (Table I unless overridden)."""
+    values = parameters.as_dict()
+    return {name: values[name] for name in grid.names}
+
+
+def _best(designs: list[dict]) -> dict[str, Any]:
+    """The designs with the least mean and the least worst TCOT_min over the payloads, and the largest capacity."""
+    def pick(key: str, better) -> dict | None:
+        chosen = better((d for d in designs if d[key] is not None), key=lambda d: d[key], default=None)
+        return None if chosen is None else {k: chosen[k] for k in ("design", "tcot_mean", "tcot_worst", "capacity")}
+
+    return {"mean": pick("tcot_mean", min), "worst": pick("tcot_worst", min), "capacity": pick("capacity", max)}
+
+
+KIND = register(ProblemKind(
+    name="design_study",
+    summary="minimum-TCOT gaits over a design grid (spring stiffness x foot radius) x payloads, continued along the "
+            "grid, verified by simulation, with payload capacity; resumable",
+    keys={
+        "grid": Key(GRID, "the design grid: values per design parameter (left out: spring_stiffness x foot_radius at "
+                    "0.7-1.3 x the model's values)", default=None),
+        "payloads": Key(PAYLOADS, "payload masses [kg] (default 0, 50, 100, 150)", default=None),
+        "capacity": Key(CAPACITY, "the payload-capacity search per design", default=None),
+        **MIN_TCOT_KEYS,
+        "execution": Key(EXECUTION, "where the points are computed", default=None),
+    },
+    solve=solve,
+    resumable=True,
+))

@@ -1,0 +1,24 @@
+# yaml-language-server: $schema=../cargo_opt/problems/cargo-opt.schema.json
+# Which hip spring and which foot make Cargo cheapest to run over 0-150 kg? The minimum-TCOT
+# gait (the NLP of problems/min_tcot_100kg.yaml) at every spring stiffness x foot radius of a
+# 7 x 7 grid around Table I (c = 2276 N m/rad, R = 0.42 m) and every payload, continued over
+# the grid from the paper's design (each design's NLP starts from its neighbour's optimal
+# orbit), each optimum verified by a run from standstill (and the paper's 50-cycle protocol
+# reported apart). Per design: mean and worst TCOT_min over the payloads and the payload
+# capacity with the constraint that ends it. Every finished point is logged; after a stop
+# continue with: cargo-opt solve problems/design_study.yaml --resume
+kind: design_study
+description: minimum-TCOT gaits over spring stiffness x foot radius (7 x 7 around Table I) at 0-150 kg, with payload capacity
+grid:
+  spring_stiffness: [1600, 1850, 2050, 2276, 2550, 2850, 3200]
+  foot_radius: [0.30, 0.35, 0.42, 0.49, 0.55, 0.62, 0.70]
+payloads: [0, 50, 100, 150]
+capacity: {cap: 300, step: 25, resolution: 1}
+execution: {workers: 2}
+# the quick form (cargo-opt solve --quick, and the tests): the paper's design and one stiffer
+# spring at 100 kg, capacity searched to 110 kg
+quick:
+  grid: {spring_stiffness: [2276, 2550], foot_radius: [0.42]}
+  payloads: [100]
+  capacity: {cap: 110, step: 10}
+  execution: {workers: 1}

@@ -1,0 +1,94 @@
+"""The design study: continuation over a design grid, agreement with the payload sweep, resume, the kind's files."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cargo_opt.analysis.protocol import Protocol
+from cargo_opt.analysis.sweep import Executor
+from cargo_opt.cli import main
+from cargo_opt.models.cargo import CargoParameters
+from cargo_opt.optimisation.design_study import (Capacity, DesignGrid, design_row, design_study, orbit_from_record,
+                                                 orbit_record, point_row)
+from cargo_opt.optimisation.min_tcot import MinTcotOptions
+from cargo_opt.optimisation.payload_sweep import payload_sweep
+
+REPO = Path(__file__).resolve().parents[1]
+OPTIONS = MinTcotOptions(nodes_per_segment=2)
+TABLE_I = CargoParameters()
+GRID = DesignGrid(("spring_stiffness", "foot_radius"), ((TABLE_I.spring_stiffness, 2550.0), (TABLE_I.foot_radius,)))
+
+
+def test_the_grid_is_continued_in_waves_from_the_seed_one_step_at_a_time():
+    grid = DesignGrid(("spring_stiffness", "foot_radius"), ((1600.0, 2276.0, 3200.0), (0.3, 0.42, 0.55, 0.7)))
+    seed = grid.seed(TABLE_I)
+    assert grid.design(seed) == {"spring_stiffness": 2276.0, "foot_radius": 0.42}
+    waves = grid.waves(seed)
+    assert sorted(i for wave in waves for i in wave) == sorted(grid.indices()) and waves[0] == [seed]
+    for distance, wave in enumerate(waves[1:], 1):
+        for index in wave:
+            parent = grid.parent(index, seed)
+            assert parent in waves[distance - 1] and parent in grid.neighbours(index)
+    with pytest.raises(ValueError, match="payload_mass"):
+        DesignGrid(("payload_mass",), ((0.0, 100.0),))
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("study")
+    return folder, design_study(TABLE_I, GRID, [100.0], OPTIONS, Protocol(), folder / "d.jsonl", folder / "c.jsonl",
+                                executor=Executor(workers=1), capacity=Capacity(cap=100.0), progress=False)
+
+
+def test_at_the_papers_design_the_study_reproduces_the_payload_sweep(study, tmp_path):
+    folder, result = study
+    sweep = payload_sweep(TABLE_I, [100.0], OPTIONS, Protocol(), tmp_path / "sweep.jsonl", progress=False)
+    seed_record = result.records[(result.seed, 100.0)]
+    assert seed_record["tcot"] == pytest.approx(sweep.records[0]["tcot"], rel=1e-6)
+    assert seed_record["verified"] and sweep.records[0]["verified"]
+
+
+def test_the_next_design_starts_from_its_neighbours_optimum_and_keeps_the_physics(study):
+    _, result = study
+    other = result.records[((1, 0), 100.0)]
+    row = point_row(other, TABLE_I)
+    assert row["start"] == "continued" and other["continued_from"]["design"] == result.grid.design(result.seed)
+    assert not other["start"]["tries"]  # no protocol search was needed
+    assert other["optimal"] and other["design"]["spring_stiffness"] == 2550.0
+    # the optimum at the stiffer spring is an orbit of that robot: its own Eq. 17 range, the NLP's bounds
+    assert row["direction"] == "forwards" and row["speed"] > 0
+    assert row["hop_height"] >= OPTIONS.min_hop_height * (1 - 1e-4)
+    assert all(0 <= margin <= 1 for margin in row["margins"].values())
+    summary = design_row(result, (1, 0))
+    assert summary["tcot_mean"] == summary["tcot_worst"] == other["tcot"]  # one payload
+    assert summary["capacity"] == 100.0 and summary["capacity_reached_cap"]
+
+
+def test_the_study_resumes_from_its_logs(study):
+    folder, result = study
+    again = design_study(TABLE_I, GRID, [100.0], OPTIONS, Protocol(), folder / "d.jsonl", folder / "c.jsonl",
+                         executor=Executor(workers=1), capacity=Capacity(cap=100.0), progress=False)
+    assert again.computed == 0 and again.reused == result.computed + result.reused
+    assert again.records == result.records
+
+
+def test_an_orbit_survives_its_log_form(study):
+    _, result = study
+    record = result.records[(result.seed, 100.0)]["orbit"]
+    guess = orbit_from_record(json.loads(json.dumps(record)))
+    assert orbit_record(guess) == record
+
+
+def test_the_shipped_problem_writes_its_tables_and_figures(tmp_path, capsys):
+    out = tmp_path / "out"
+    code = main(["solve", str(REPO / "problems" / "design_study.yaml"), "--quick", "--out", str(out)])
+    assert code == 0, capsys.readouterr().err
+    result = json.loads((out / "result.json").read_text())
+    assert {"grid", "points", "designs", "best", "sweep", "units", "checks", "provenance"} <= set(result)
+    assert len(result["points"]) == np.prod(result["grid"]["shape"]) * len(result["grid"]["payloads"])
+    arrays = np.load(out / "design_study.npz")
+    assert arrays["tcot"].shape == (*result["grid"]["shape"], len(result["grid"]["payloads"]))
+    for name in ("points.csv", "designs.csv", "tcot_min_maps.png", "capacity_map.png", "report.md"):
+        assert (out / name).exists(), name
