@@ -59,6 +59,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
@@ -295,6 +296,7 @@ class DesignStudy:
     computed: int
     reused: int
     failed: list[dict]
+    timings: dict = dataclasses.field(default_factory=dict)  # wall time [s] of the grid's waves and the capacities
 
     def of_design(self, index: tuple[int, ...]) -> list[dict]:
         return [self.records[(index, m)] for m in self.payloads]
@@ -332,6 +334,7 @@ def design_study(parameters: CargoParameters, grid: DesignGrid, payloads: Sequen
                  executor: Executor | None = None, capacity: Capacity | None = None,
                  progress: bool | None = None) -> DesignStudy:
     """Solve (or resume from the logs) the optimum at every design and payload, then every design's capacity."""
+    started = time.perf_counter()
     actuation = actuation or {"profile": "sine"}
     executor = executor or Executor()
     capacity = capacity or Capacity()
@@ -374,6 +377,7 @@ def design_study(parameters: CargoParameters, grid: DesignGrid, payloads: Sequen
         for key, point, raw in zip(keys, points, evaluate(design_point, points, executor,
                                                            f"design study: wave {number}/{len(waves) - 1}")):
             records[key] = _outcome(raw, point)
+    waves_done = time.perf_counter()
     indices = grid.indices()
     best = {index: max((r for r in (records[(index, m)] for m in payloads) if _good(r)),
                        key=lambda r: r["payload_mass"], default=None) for index in indices}
@@ -383,7 +387,8 @@ def design_study(parameters: CargoParameters, grid: DesignGrid, payloads: Sequen
     for index, point, raw in zip(solvable, points, evaluate(capacity_point, points, executor,
                                                             "design study: payload capacity")):
         capacities[index] = raw["result"] if raw["status"] == "ok" else {
-            "design": point["design"], "capacity": None, "error": raw["error"]}
+            "design": point["design"], "capacity": None, "reached_cap": False, "active_at_capacity": [], "trials": [],
+            "limited_by": {"reason": f"the capacity search failed: {raw['error']}"}}
     for index in indices:
         if index not in capacities:
             capacities[index] = {"design": grid.design(index), "capacity": None, "reached_cap": False,
@@ -392,7 +397,8 @@ def design_study(parameters: CargoParameters, grid: DesignGrid, payloads: Sequen
                                                     f"{r['payload_mass']:g} kg {r['status']}"
                                                     for r in (records[(index, m)] for m in payloads))},
                                  "active_at_capacity": [], "trials": []}
-    return DesignStudy(grid, payloads, seed, records, capacities, len(waves), computed, reused, failed)
+    return DesignStudy(grid, payloads, seed, records, capacities, len(waves), computed, reused, failed,
+                       {"grid": waves_done - started, "capacity": time.perf_counter() - waves_done})
 
 
 # --- tables ------------------------------------------------------------------------------------------

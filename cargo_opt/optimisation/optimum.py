@@ -26,8 +26,13 @@ with the hop bound raised by twice the shortfall the run showed, at most
 ``MAX_REFINEMENTS`` times. Every bound tried, with its TCOT and why it was
 raised, is recorded (``refinements``); the record's ``min_hop_height`` is
 the bound of the reported optimum. The refinement serves the paper's filter
-(a), whatever (b) says; any other failure of the proof is not refined: it is
-reported (``verified: false`` or ``protocol_passes: false`` with the reasons).
+(a), and only where (a)'s run has settled onto the orbit (state and TCOT
+agree) so that the hop height is all the filter objects to: a run still far
+from a slowly attracting orbit after 50 cycles (light payloads) says nothing
+about the orbit's hop height, and that optimum is reported at the asked
+bound, verified or not by (b). Any other failure of the proof is not
+refined: it is reported (``verified: false`` or ``protocol_passes: false``
+with the reasons).
 """
 
 from __future__ import annotations
@@ -262,7 +267,9 @@ def optimise_payload(model: CargoModel, payload_mass: float, options: MinTcotOpt
         step["verified"], step["protocol_passes"] = verification.verified, verification.protocol_passes
         shortfall = protocol.min_clearance - verification.run.summary.get("hop_height_min", math.nan)
         hop_active = any(a["name"].startswith("hop height") for a in result.active)
-        if verification.protocol_passes or not (hop_active and shortfall > 0) or attempt == MAX_REFINEMENTS:
+        settled = verification.converged and verification.tcot_agrees  # (a)'s run is on the orbit
+        if verification.protocol_passes or not (hop_active and shortfall > 0 and settled) \
+                or attempt == MAX_REFINEMENTS:
             break
         step["reason"] = (f"the protocol's transient hops {shortfall * 1e3:.3g} mm below the "
                           f"{protocol.min_clearance * 1e3:g} mm filter; re-solving with the bound raised by twice that")

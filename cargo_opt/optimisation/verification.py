@@ -12,10 +12,13 @@ optimal torque from t = 0) answer it, and both verdicts are reported:
     n = ⌈log(tol/d₀)/log ρ⌉ + ``analysed`` (the margin: the TCOT window
     of the last ``analysed`` cycles), at least the protocol's cycles and at
     most ``MAX_CYCLES``. d₀ is the rest state's deviation from the orbit at
-    the comparison phase, measured as below. A slowly attracting orbit
-    (ρ 0.9–0.97 at light payloads) is still far off after 50 cycles but is
-    reached by the long run. An orbit with ρ ≥ 1 attracts nothing, so (b)
-    is not run and the verdict says so with ρ.
+    the comparison phase, measured as below. Where the run ends still off
+    the orbit (the estimate from d₀ ignores the nonlinear start), it is
+    lengthened by what its measured deviation needs at the rate ρ plus the
+    margin, at most ``MAX_EXTENSIONS`` times and up to the cap. A slowly
+    attracting orbit (ρ 0.9–0.97 at light payloads) is still far off after
+    50 cycles but is reached by the long run. An orbit with ρ ≥ 1 attracts
+    nothing, so (b) is not run and the verdict says so with ρ.
 
 **Verified** means (b) passes; ``protocol_passes`` says whether (a) does.
 Each run is compared with the orbit in the same way:
@@ -31,8 +34,10 @@ Each run is compared with the orbit in the same way:
    at the rate of the leading Floquet multiplier, rather than sitting near
    the orbit by chance): its largest value over the last half of them is at
    most that over the first half (complex multipliers make the convergence
-   oscillate from cycle to cycle). The simulated state at the section is integrated
-   exactly to the section time from the last output sample before it;
+   oscillate from cycle to cycle). For (b), every compared cycle must be
+   within the tolerance instead (see :func:`compare_run`). The simulated
+   state at the section is integrated exactly to the section time from the
+   last output sample before it;
 2. **TCOT agrees**: the run's TCOT (the mean over its analysed steps,
    Eq. 16) is within ``tcot_tolerance`` (0.5 %) of the optimum's.
 
@@ -67,6 +72,8 @@ STATE_TOLERANCE = 0.01
 COMPARED_CYCLES = 10
 #: The long run's cap [torque cycles].
 MAX_CYCLES = 600
+#: Times the long run is lengthened when its measured deviation says the estimate fell short.
+MAX_EXTENSIONS = 2
 
 
 @dataclass
@@ -207,21 +214,29 @@ def section_deviations(model: CargoModel, run_result: RunResult, orbit: Shooting
 
 
 def compare_run(model: CargoModel, result: RunResult, orbit: ShootingResult, p: np.ndarray, tcot_orbit: float,
-                protocol: Protocol, tcot_tolerance: float = TCOT_TOLERANCE,
-                state_tolerance: float = STATE_TOLERANCE) -> Comparison:
-    """Items 1 and 2 of the module docs for one run of ``protocol`` (kept simulation) against the orbit."""
+                protocol: Protocol, tcot_tolerance: float = TCOT_TOLERANCE, state_tolerance: float = STATE_TOLERANCE,
+                whole_window: bool = False) -> Comparison:
+    """Items 1 and 2 of the module docs for one run of ``protocol`` (kept simulation) against the orbit.
+
+    ``whole_window`` (the long run): the deviation is the largest over the
+    compared cycles, each within the tolerance, instead of the last one and
+    the growth test (over a few cycles at ρ ≈ 0.97 the oscillation of
+    complex multipliers outweighs the shrinking, and a run as long as ρ
+    needs has no chance to sit near the orbit by accident).
+    """
     tcot_run = float(result.summary.get("tcot", math.nan))
     error = abs(tcot_run - tcot_orbit) / tcot_orbit if math.isfinite(tcot_run) else math.inf
     deviations = section_deviations(model, result, orbit, p, protocol) if result.simulation.ok else [math.inf]
-    deviation = deviations[-1]
+    deviation = max(deviations) if whole_window else deviations[-1]
     half = len(deviations) // 2
-    growing = half > 0 and max(deviations[half:]) > max(deviations[:half])
+    growing = not whole_window and half > 0 and max(deviations[half:]) > max(deviations[:half])
     converged = deviation <= state_tolerance and not growing
     agrees = error <= tcot_tolerance
     reasons = []
     if not converged:
         reasons.append(f"after {protocol.cycles} cycles the run does not settle onto the optimal orbit: " + (
-            f"state deviation at the section {deviation:.3g} of the orbit's range > {state_tolerance:g}"
+            f"{'largest ' if whole_window else ''}state deviation at the section {deviation:.3g} of the orbit's "
+            f"range > {state_tolerance:g}"
             if math.isfinite(deviation) and not growing else
             f"the deviation at the section grows: at most {max(deviations[:half]):.3g} in the first "
             f"{half} compared cycles, {max(deviations[half:]):.3g} in the last {len(deviations) - half}" if growing
@@ -236,9 +251,14 @@ def compare_run(model: CargoModel, result: RunResult, orbit: ShootingResult, p: 
 def long_run_cycles(spectral_radius: float, d0: float, protocol: Protocol,
                     state_tolerance: float = STATE_TOLERANCE, cap: int = MAX_CYCLES) -> tuple[float, int, bool]:
     """(needed cycles log(tol/d₀)/log ρ, the long run's cycles, whether the cap cut it) for 0 < ρ < 1."""
-    needed = max(0.0, math.log(state_tolerance / max(d0, state_tolerance)) / math.log(spectral_radius))
+    needed = _cycles_to_tolerance(spectral_radius, d0, state_tolerance)
     wanted = max(protocol.cycles, math.ceil(needed) + protocol.analysed)
     return needed, min(wanted, cap), wanted > cap
+
+
+def _cycles_to_tolerance(spectral_radius: float, deviation: float, state_tolerance: float) -> float:
+    """log(tol/d)/log ρ: the cycles that shrink ``deviation`` d to the tolerance at the rate ρ (0 if already below)."""
+    return max(0.0, math.log(state_tolerance / max(deviation, state_tolerance)) / math.log(spectral_radius))
 
 
 def verify_optimum(model: CargoModel, payload_mass: float, actuation: dict, p: np.ndarray, orbit: ShootingResult,
@@ -258,8 +278,9 @@ def verify_optimum(model: CargoModel, payload_mass: float, actuation: dict, p: n
     def simulate(cycles_protocol: Protocol) -> RunResult:
         return run(model, payload_mass, amplitude, frequency, cycles_protocol, keep_simulation=True, **values)
 
-    def compare(result: RunResult, cycles_protocol: Protocol) -> Comparison:
-        return compare_run(model, result, orbit, p, tcot_orbit, cycles_protocol, tcot_tolerance, state_tolerance)
+    def compare(result: RunResult, cycles_protocol: Protocol, whole_window: bool = False) -> Comparison:
+        return compare_run(model, result, orbit, p, tcot_orbit, cycles_protocol, tcot_tolerance, state_tolerance,
+                           whole_window)
 
     paper = compare(simulate(protocol), protocol)
     protocol_reasons = list(paper.reasons)
@@ -274,11 +295,15 @@ def verify_optimum(model: CargoModel, payload_mass: float, actuation: dict, p: n
         long = LongRun(False, rho, d0, math.inf, 0, False, None, [why])
     else:
         needed, cycles, capped = long_run_cycles(rho, d0, protocol, state_tolerance, max_cycles)
-        if cycles == protocol.cycles:
-            comparison = paper
-        else:
+        for _ in range(MAX_EXTENSIONS + 1):
             longer = dataclasses.replace(protocol, cycles=cycles)
-            comparison = compare(simulate(longer), longer)
+            comparison = compare(paper.run if cycles == protocol.cycles else simulate(longer), longer, True)
+            deviation = comparison.state_deviation
+            if comparison.converged and comparison.tcot_agrees or capped or not math.isfinite(deviation):
+                break
+            # the linear estimate from the rest state fell short: extend by what the measured deviation needs
+            wanted = cycles + math.ceil(_cycles_to_tolerance(rho, deviation, state_tolerance)) + protocol.analysed
+            cycles, capped = min(wanted, max_cycles), wanted > max_cycles
         reasons = list(comparison.reasons)
         if reasons and capped:
             reasons.append(f"the run was capped at {max_cycles} cycles; spectral radius {rho:.4g} needs about "

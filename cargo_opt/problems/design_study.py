@@ -84,7 +84,6 @@ def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
     payloads = data["payloads"] or list(DEFAULT_PAYLOADS)
     executor = executor_of(data["execution"])
     parameters = problem.parameters
-    started = time.perf_counter()
     study = design_study(parameters, grid, payloads, _options(data), Protocol(**data["protocol"]), log, capacity_log,
                          _actuation(data), executor, Capacity(**data["capacity"]))
     computed = time.perf_counter()
@@ -96,7 +95,8 @@ def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
     files = [log, capacity_log, write_points_csv(points, grid.names, directory / "points.csv"),
              write_designs_csv(designs, grid.names, directory / "designs.csv"),
              write_study_npz(study, points, designs, directory / "design_study.npz"), *figures]
-    record = provenance(problem, {"study": computed - started, "files_and_figures": time.perf_counter() - computed})
+    record = provenance(problem, {**{f"study_{k}": v for k, v in study.timings.items()},
+                                  "files_and_figures": time.perf_counter() - computed})
     checks = [Check("every design and payload was computed", not study.failed,
                     f"{len(study.failed)} points failed" if study.failed else f"{len(points)} points, {len(designs)} "
                     "capacity searches")]
