@@ -92,3 +92,16 @@ def test_the_shipped_problem_writes_its_tables_and_figures(tmp_path, capsys):
     assert arrays["tcot"].shape == (*result["grid"]["shape"], len(result["grid"]["payloads"]))
     for name in ("points.csv", "designs.csv", "tcot_min_maps.png", "capacity_map.png", "report.md"):
         assert (out / name).exists(), name
+
+
+def test_no_gait_is_reported_with_its_evidence_and_a_backward_runner_is_named():
+    """A start search whose every protocol run moves backwards ends 'no_start'; the row says they ran backwards."""
+    tries = [{"amplitude": a, "frequency": 2.6, "status": "not_running", "classification": "in_place_swinging",
+              "message": "in_place_swinging: ...", "speed": v} for a, v in ((20.0, -0.13), (25.0, -0.4))]
+    record = {"design": {"spring_stiffness": 2276.0, "foot_radius": 0.3}, "payload_mass": 100.0, "status": "no_start",
+              "message": "no successful protocol run to start from: ...", "optimal": False, "verified": False,
+              "start": {"tries": tries}, "continued_from": None}
+    row = point_row(record, TABLE_I)
+    assert row["tcot"] is None and row["direction"] is None and not row["verified"]
+    assert "no successful protocol run" in row["evidence"] and "moves backwards" in row["evidence"]
+    assert "-0.4 to -0.13 m/s" in row["evidence"]

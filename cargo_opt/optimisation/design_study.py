@@ -434,9 +434,19 @@ def point_row(record: dict, parameters: CargoParameters) -> dict:
         "start": "search" if origin is None else "continued",
         "continued_from": origin,
         "verification": record.get("verification"),
-        "evidence": None if _good(record) else _trial(record)["reason"],
+        "evidence": None if _good(record) else _evidence(record),
         "wall_time": record.get("wall_time"), "timings": record.get("timings"),
     }
+
+
+def _evidence(record: dict) -> str:
+    """Why a point has no verified gait; a start search whose every run moved backwards says so."""
+    why = _trial(record)["reason"] or record["status"]
+    speeds = [t.get("speed") for t in (record.get("start") or {}).get("tries") or []]
+    if not record.get("optimal") and speeds and all(v is not None and v < 0 for v in speeds):
+        why += (f"; every run of the start search moves backwards (mean speeds {min(speeds):.3g} to "
+                f"{max(speeds):.3g} m/s): a backward runner, which the forward-speed NLP does not optimise")
+    return why
 
 
 def design_row(study: DesignStudy, index: tuple[int, ...]) -> dict:

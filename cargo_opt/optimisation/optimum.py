@@ -156,7 +156,9 @@ def starting_gait(model: CargoModel, payload_mass: float, protocol: Protocol, op
     a Table II limit (the NLP enforces both), will do, provided one torque period of it
     shoots to a periodic orbit with a flight phase. With a Fourier profile
     the amplitude is the first sine coefficient. Returns the gait (None if
-    none) and the tries [{amplitude, frequency, status, message}].
+    none) and the tries [{amplitude, frequency, status, classification,
+    message, speed}] (speed [m/s]: the mean over the analysed cycles, negative
+    for a run that moves backwards).
     """
     frequency = frequency or eq17_frequency(model.parameters, payload_mass)
     if amplitudes is None:
@@ -176,7 +178,8 @@ def starting_gait(model: CargoModel, payload_mass: float, protocol: Protocol, op
         status = gait.status if gait else "not_running"
         message = gait.message if gait else f"{run_result.classification}: {run_result.reason}"
         tries.append({"amplitude": float(amplitude), "frequency": frequency, "status": status,
-                      "classification": run_result.classification, "message": message})
+                      "classification": run_result.classification, "message": message,
+                      "speed": run_result.summary.get("speed")})
         if gait is not None and gait.success:
             return gait, tries
     return None, tries
