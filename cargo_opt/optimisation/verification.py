@@ -11,7 +11,8 @@ optimal torque from t = 0) answer it, and both verdicts are reported:
     to shrink the initial deviation d₀ below the state tolerance,
     n = ⌈log(tol/d₀)/log ρ⌉ + ``analysed`` (the margin: the TCOT window
     of the last ``analysed`` cycles), at least the protocol's cycles and at
-    most ``MAX_CYCLES``. d₀ is the rest state's deviation from the orbit at
+    most ``MAX_CYCLES``; (a)'s own run is enough where it has settled by
+    (b)'s criteria already. d₀ is the rest state's deviation from the orbit at
     the comparison phase, measured as below. Where the run ends still off
     the orbit (the estimate from d₀ ignores the nonlinear start), it is
     lengthened by what its measured deviation needs at the rate ρ plus the
@@ -89,6 +90,7 @@ class Comparison:
     state_deviation: float  # at the last compared section, relative to each coordinate's range on the orbit
     reasons: list = field(default_factory=list)
     run: RunResult | None = field(default=None, repr=False)
+    deviations: list = field(default_factory=list)  # per compared cycle
 
     @property
     def successful(self) -> bool:
@@ -215,8 +217,10 @@ def section_deviations(model: CargoModel, run_result: RunResult, orbit: Shooting
 
 def compare_run(model: CargoModel, result: RunResult, orbit: ShootingResult, p: np.ndarray, tcot_orbit: float,
                 protocol: Protocol, tcot_tolerance: float = TCOT_TOLERANCE, state_tolerance: float = STATE_TOLERANCE,
-                whole_window: bool = False) -> Comparison:
+                whole_window: bool = False, deviations: list[float] | None = None) -> Comparison:
     """Items 1 and 2 of the module docs for one run of ``protocol`` (kept simulation) against the orbit.
+
+    ``deviations``: the run's :func:`section_deviations` if already measured.
 
     ``whole_window`` (the long run): the deviation is the largest over the
     compared cycles, each within the tolerance, instead of the last one and
@@ -226,7 +230,8 @@ def compare_run(model: CargoModel, result: RunResult, orbit: ShootingResult, p: 
     """
     tcot_run = float(result.summary.get("tcot", math.nan))
     error = abs(tcot_run - tcot_orbit) / tcot_orbit if math.isfinite(tcot_run) else math.inf
-    deviations = section_deviations(model, result, orbit, p, protocol) if result.simulation.ok else [math.inf]
+    if deviations is None:
+        deviations = section_deviations(model, result, orbit, p, protocol) if result.simulation.ok else [math.inf]
     deviation = max(deviations) if whole_window else deviations[-1]
     half = len(deviations) // 2
     growing = not whole_window and half > 0 and max(deviations[half:]) > max(deviations[:half])
@@ -245,7 +250,7 @@ def compare_run(model: CargoModel, result: RunResult, orbit: ShootingResult, p: 
         reasons.append(f"the run's TCOT {tcot_run:.6g} (last {protocol.analysed} of {protocol.cycles} cycles) "
                        f"differs from the optimum's {tcot_orbit:.6g} by {error * 100:.3g} % > {tcot_tolerance * 100:g} %")
     return Comparison(converged, agrees, result.classification, result.reason, tcot_run, error, deviation, reasons,
-                      result)
+                      result, list(deviations))
 
 
 def long_run_cycles(spectral_radius: float, d0: float, protocol: Protocol,
@@ -278,9 +283,10 @@ def verify_optimum(model: CargoModel, payload_mass: float, actuation: dict, p: n
     def simulate(cycles_protocol: Protocol) -> RunResult:
         return run(model, payload_mass, amplitude, frequency, cycles_protocol, keep_simulation=True, **values)
 
-    def compare(result: RunResult, cycles_protocol: Protocol, whole_window: bool = False) -> Comparison:
+    def compare(result: RunResult, cycles_protocol: Protocol, whole_window: bool = False,
+                deviations: list[float] | None = None) -> Comparison:
         return compare_run(model, result, orbit, p, tcot_orbit, cycles_protocol, tcot_tolerance, state_tolerance,
-                           whole_window)
+                           whole_window, deviations)
 
     paper = compare(simulate(protocol), protocol)
     protocol_reasons = list(paper.reasons)
@@ -295,9 +301,12 @@ def verify_optimum(model: CargoModel, payload_mass: float, actuation: dict, p: n
         long = LongRun(False, rho, d0, math.inf, 0, False, None, [why])
     else:
         needed, cycles, capped = long_run_cycles(rho, d0, protocol, state_tolerance, max_cycles)
+        settled = compare(paper.run, protocol, True, paper.deviations)  # (a)'s run judged as (b) judges
+        if settled.converged and settled.tcot_agrees:  # settled already: more cycles would add nothing
+            cycles, capped = protocol.cycles, False
         for _ in range(MAX_EXTENSIONS + 1):
             longer = dataclasses.replace(protocol, cycles=cycles)
-            comparison = compare(paper.run if cycles == protocol.cycles else simulate(longer), longer, True)
+            comparison = settled if cycles == protocol.cycles else compare(simulate(longer), longer, True)
             deviation = comparison.state_deviation
             if comparison.converged and comparison.tcot_agrees or capped or not math.isfinite(deviation):
                 break
