@@ -107,6 +107,8 @@ class DesignGrid:
             raise ValueError(f"design parameters {unknown} cannot span a grid; these can: {', '.join(GRID_PARAMETERS)}")
         if len(self.names) != len(self.values) or not self.names or not all(self.values):
             raise ValueError("a design grid needs at least one parameter, each with at least one value")
+        if any(list(v) != sorted(set(v)) for v in self.values):
+            raise ValueError("the values of each design parameter must be increasing, without repeats")
 
     @classmethod
     def around(cls, parameters: CargoParameters, factors: dict[str, Sequence[float]] | None = None) -> "DesignGrid":
@@ -129,8 +131,8 @@ class DesignGrid:
     def seed(self, parameters: CargoParameters) -> tuple[int, ...]:
         """The grid point nearest ``parameters`` (relative distance per axis)."""
         base = parameters.as_dict()
-        return tuple(int(np.argmin([abs(v / base[n] - 1) for v in values])) for n, values in zip(self.names,
-                                                                                                  self.values))
+        return tuple(int(np.argmin([abs(v - base[n]) / (abs(base[n]) or 1.0) for v in values]))
+                     for n, values in zip(self.names, self.values))
 
     def parent(self, index: Sequence[int], seed: Sequence[int]) -> tuple[int, ...] | None:
         """One grid step from ``index`` towards ``seed``, along the axis where it is farthest (None at the seed)."""
@@ -247,18 +249,23 @@ def capacity_point(context: dict, point: dict) -> dict:
 
 def _trial(record: dict) -> dict:
     """A capacity trial in brief: the payload, its verdicts and, when it failed, why."""
-    why = None
-    if not _good(record):
-        verification = record.get("verification") or {}
-        phase1 = (record.get("ipopt") or {}).get("phase1") or {}
-        why = ("; ".join(phase1.get("violated") or []) or record.get("message") if record["status"] == "infeasible"
-               else f"unstable: spectral radius {record['spectral_radius']:.4g}" if record.get("optimal")
-               and not record.get("stable") else
-               f"outside the stability margin: spectral radius {record['spectral_radius']:.4g}"
-               if record.get("optimal") and not record.get("within_margin") else
-               "; ".join(verification.get("reasons") or []) if record.get("optimal") else record.get("message"))
     return {"payload_mass": record["payload_mass"], "status": record["status"], "verified": record.get("verified"),
-            "tcot": record.get("tcot"), "spectral_radius": record.get("spectral_radius"), "reason": why}
+            "tcot": record.get("tcot"), "spectral_radius": record.get("spectral_radius"),
+            "reason": None if _good(record) else _failure(record)}
+
+
+def _failure(record: dict) -> str:
+    """Why a point has no verified gait within the margin: the certificate, ρ, the verification or the message."""
+    if record["status"] == "infeasible":
+        violated = ((record.get("ipopt") or {}).get("phase1") or {}).get("violated")
+        return "phase 1: " + "; ".join(violated) if violated else record.get("message", "infeasible")
+    if not record.get("optimal"):
+        return record.get("message") or record["status"]
+    if not record.get("stable"):
+        return f"unstable: spectral radius {record['spectral_radius']:.4g}"
+    if not record.get("within_margin"):
+        return f"outside the stability margin: spectral radius {record['spectral_radius']:.4g}"
+    return "; ".join((record.get("verification") or {}).get("reasons") or []) or record["status"]
 
 
 def start_from(parameters: dict, record: dict | None, design: dict, payload: float) -> dict | None:
@@ -441,7 +448,7 @@ def point_row(record: dict, parameters: CargoParameters) -> dict:
 
 def _evidence(record: dict) -> str:
     """Why a point has no verified gait; a start search whose every run moved backwards says so."""
-    why = _trial(record)["reason"] or record["status"]
+    why = _failure(record)
     speeds = [t.get("speed") for t in (record.get("start") or {}).get("tries") or []]
     if not record.get("optimal") and speeds and all(v is not None and v < 0 for v in speeds):
         why += (f"; every run of the start search moves backwards (mean speeds {min(speeds):.3g} to "

@@ -17,8 +17,8 @@ optimal torque from t = 0) answer it, and both verdicts are reported:
     the orbit (the estimate from d₀ ignores the nonlinear start), it is
     lengthened by what its measured deviation needs at the rate ρ plus the
     margin, at most ``MAX_EXTENSIONS`` times and up to the cap. A slowly
-    attracting orbit (ρ 0.9–0.97 at light payloads) is still far off after
-    50 cycles but is reached by the long run. An orbit with ρ ≥ 1 attracts
+    attracting orbit (ρ close to 1, as at light payloads) is still far off
+    after 50 cycles but is reached by the long run. An orbit with ρ ≥ 1 attracts
     nothing, so (b) is not run and the verdict says so with ρ.
 
 **Verified** means (b) passes; ``protocol_passes`` says whether (a) does.
@@ -224,7 +224,7 @@ def compare_run(model: CargoModel, result: RunResult, orbit: ShootingResult, p: 
 
     ``whole_window`` (the long run): the deviation is the largest over the
     compared cycles, each within the tolerance, instead of the last one and
-    the growth test (over a few cycles at ρ ≈ 0.97 the oscillation of
+    the growth test (over a few cycles at ρ close to 1 the oscillation of
     complex multipliers outweighs the shrinking, and a run as long as ρ
     needs has no chance to sit near the orbit by accident).
     """
