@@ -1,9 +1,20 @@
-"""Shared fixtures: one Cargo model per test session (building it takes ~0.3 s)."""
+"""Shared fixtures and builders: one Cargo model per test session, a tight reference integrator,
+the vibrating table's and the kicked hopper's closed-form orbits, the 100 kg reference gait, the quick
+forms of the shipped problems solved once per session, and synthetic design results for the report tests."""
+
+import contextlib
+import io
+import math
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
 import pytest
 
+from cargo_opt.analysis.protocol import run
+from cargo_opt.hybrid import Guard, HybridSystem, Mode, Outcome, make_function
+from cargo_opt.hybrid.shooting import ModeSequence, OrbitGuess, Transition
+from cargo_opt.models.bouncing_ball import period_one_orbits
 from cargo_opt.models.cargo import CargoModel, CargoParameters
 
 
@@ -27,3 +38,223 @@ def integrate_flow(flow: ca.Function, x0, p, duration: float, samples: int = 201
                            0.0, grid[1:], {"abstol": tol, "reltol": tol, "max_num_steps": 200000})
     states = np.asarray(solver(x0=x0, p=p)["xf"]).T
     return grid, np.vstack([np.asarray(x0, float), states])
+
+
+# --- reference systems and the Cargo gait shared by the shooting, Floquet, continuation and gait tests
+
+G, E, A, F = 9.81, 0.5, 0.011, 5.0  # one stable and one saddle period-one orbit
+T = 1 / F
+CARGO = dict(payload_mass=100.0, amplitude=30.0, frequency=2.6)
+CARGO_PERIOD = 1 / CARGO["frequency"]
+
+
+def table_orbits() -> dict[str, dict]:
+    """The closed-form period-one orbits of the vibrating table, keyed 'stable' and 'saddle'."""
+    orbits = sorted(period_one_orbits(G, E, A, F), key=lambda o: np.abs(o["multipliers"]).max())
+    return {"stable": orbits[0], "saddle": orbits[1]}
+
+
+def table_state(orbit: dict, after_impact: float) -> np.ndarray:
+    """Ball state (height, velocity) a time ``after_impact`` [s] after the orbit's impact."""
+    t0, u = orbit["impact_time"], orbit["velocity_after"]
+    y0 = A * math.sin(2 * math.pi * F * t0)
+    return np.array([y0 + u * after_impact - G * after_impact**2 / 2, u - G * after_impact])
+
+
+def table_guess(orbit: dict, phase: float, error: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> OrbitGuess:
+    """Guess of a period-one orbit with a stroboscopic section ``phase``·T after the impact.
+
+    ``error`` = (height [m], velocity [m/s], impact time [s]) perturbs the
+    section state and the guessed impact.
+    """
+    t_section = orbit["impact_time"] + phase * T
+    state = table_state(orbit, phase * T) + np.array(error[:2])
+    at_impact = table_state(orbit, 0.0)
+    sequence = ModeSequence(("flight", "flight"), (Transition("impact", 0, "bounce"),), T, 1)
+    durations = np.array([(1 - phase) * T + error[2], phase * T - error[2]])
+    return OrbitGuess(sequence, t_section, np.array([state, at_impact]), durations)
+
+
+def kicked_hopper(gravity: float = 9.81, restitution: float = 0.6, kick: float = 2.0, drag: float = 0.5,
+                  push: float = 0.4) -> HybridSystem:
+    """A point hopper on flat ground: autonomous and invariant to its forward position.
+
+    State (x, y, v_x, v_y); flight ẍ = 0, ÿ = −g; touchdown y = 0 falling;
+    the reset keeps x, puts y = 0 and sets v_x⁺ = a·v_x + b, v_y⁺ = −e·v_y + c
+    (``drag`` a, ``push`` b, ``restitution`` e, ``kick`` c). Its hop is
+    v_y* = c/(1 − e), v_x* = b/(1 − a), period 2v_y*/g, forward shift
+    v_x*·period, with the Poincaré multipliers a and e.
+    """
+    t, x, p = ca.SX.sym("t"), ca.SX.sym("x", 4), ca.SX.sym("p", 5)
+    flow = make_function("hop_flow", t, x, p, ca.vertcat(x[2], x[3], 0, -p[0]), "xdot")
+    gap = make_function("hop_gap", t, x, p, x[1], "gap")
+    reset = make_function("hop_reset", t, x, p, ca.vertcat(x[0], 0, p[3] * x[2] + p[4], -p[1] * x[3] + p[2]),
+                          "x_plus")
+    mode = Mode("flight", flow, (Guard("touchdown", gap, (Outcome("flight", reset, label="hop"),), -1),))
+    return HybridSystem("kicked_hopper", ("x", "y", "v_x", "v_y"),
+                        ("gravity", "restitution", "kick", "drag", "push"),
+                        np.array([gravity, restitution, kick, drag, push]), {"flight": mode},
+                        translation_invariant=(0,))
+
+
+def hopper_orbit(system: HybridSystem) -> dict:
+    """Closed-form hop of :func:`kicked_hopper`: take-off velocities, period, shift, multipliers."""
+    g, e, c, a, b = system.default_parameters
+    vy, vx = c / (1 - e), b / (1 - a)
+    return {"vx": vx, "vy": vy, "period": 2 * vy / g, "shift": vx * 2 * vy / g, "multipliers": (a, e)}
+
+
+def cargo_protocol(cargo):
+    """The protocol run at 100 kg, 30 N m, 2.6 Hz with its simulation, and the model's p."""
+    result = run(cargo, CARGO["payload_mass"], CARGO["amplitude"], CARGO["frequency"], keep_simulation=True)
+    assert result.successful, result.reason
+    return result, cargo.parameter_vector(**CARGO)
+
+
+def grid_time(simulation, cycles: float) -> float:
+    """The output-grid time closest to ``cycles`` torque periods (the simulated state is exact there)."""
+    return float(simulation.t[np.argmin(np.abs(simulation.t - cycles * CARGO_PERIOD))])
+
+
+def state_at(simulation, t: float) -> np.ndarray:
+    """The simulated state at an output-grid time t."""
+    index = int(np.argmin(np.abs(simulation.t - t)))
+    assert abs(simulation.t[index] - t) < 1e-12
+    return simulation.x[index]
+
+
+# --- the heavy marker: a test whose call and setup take longer than this is marked heavy
+
+HEAVY_SECONDS = 5.0
+_unmarked_durations: dict[str, float] = {}
+
+
+def pytest_runtest_logreport(report):
+    if report.when in ("setup", "call") and "heavy" not in report.keywords:
+        _unmarked_durations[report.nodeid] = _unmarked_durations.get(report.nodeid, 0.0) + report.duration
+
+
+def pytest_terminal_summary(terminalreporter):
+    """Name the unmarked tests that took longer than the threshold (a load-dependent hint, not a failure)."""
+    slow = sorted(((t, n) for n, t in _unmarked_durations.items() if t > HEAVY_SECONDS), reverse=True)
+    if slow:
+        terminalreporter.write_sep("-", f"unmarked tests over the heavy threshold of {HEAVY_SECONDS:g} s")
+        for seconds, nodeid in slow:
+            terminalreporter.write_line(f"{seconds:6.1f} s  {nodeid}")
+
+
+SHIPPED_PROBLEMS = sorted((Path(__file__).resolve().parents[1] / "problems").glob("*.yaml"))
+
+
+@pytest.fixture(scope="session")
+def quick_solve(tmp_path_factory):
+    """``solve(problem_file)``: the file's quick form solved once per test session by ``cargo-opt solve --quick``.
+
+    Returns (exit code, stdout, output folder); later calls for the same file
+    reuse the folder, so the CLI test and the report tests solve each shipped
+    problem once between them.
+    """
+    from cargo_opt.cli import main
+
+    solved = {}
+
+    def solve(problem: Path):
+        if problem not in solved:
+            folder = tmp_path_factory.mktemp("quick") / problem.stem
+            out = io.StringIO()
+            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()):
+                code = main(["solve", str(problem), "--quick", "--out", str(folder)])
+            solved[problem] = (code, out.getvalue(), folder)
+        return solved[problem]
+
+    return solve
+
+
+# --------------------------------------------------------------------------- synthetic result folders
+# The design_study and co_design kinds are being written elsewhere; their page builders
+# (cargo_opt/report/page/kinds/design.py) are tested on folders shaped like the result.json
+# described there. Adapt these two functions together with that module.
+
+
+def synthetic_provenance(kind: str) -> dict:
+    """A provenance record with every key the pages read (as problems/provenance.py writes it)."""
+    from cargo_opt.models.cargo import CargoParameters
+    from cargo_opt.problems.provenance import versions
+
+    text = f"kind: {kind}\ndescription: a synthetic {kind} result for the report tests\n"
+    return {"problem": {"file": f"problems/{kind}.yaml", "kind": kind, "quick_form": False, "text": text,
+                        "data": {"kind": kind, "description": f"a synthetic {kind} result for the report tests",
+                                 "model": {"parameters": {}}}},
+            "parameters": CargoParameters().as_dict(), "versions": versions(), "platform": "test",
+            "created": "2026-01-01T00:00:00+00:00", "timings_s": {"study": 1.0}}
+
+
+def _non_dominated(points: list[tuple[int, float, float]]) -> list[int]:
+    """Indices of (index, cost, benefit) points no other point beats in both (lower cost, higher benefit)."""
+    return [i for i, cost, benefit in points
+            if not any(c <= cost and b >= benefit and (c, b) != (cost, benefit) for _, c, b in points)]
+
+
+def design_study_result(stiffnesses: int = 7, radii: int = 7, payloads=(0.0, 50.0, 100.0, 150.0)) -> dict:
+    """A design study over a stiffness × radius grid whose TCOT_min is a smooth bowl, with unverified corners."""
+    k = np.linspace(1500.0, 3000.0, stiffnesses)
+    r = np.linspace(0.3, 0.5, radii)
+    designs = []
+    for ki in k:
+        for ri in r:
+            rows = []
+            for m in payloads:
+                bowl = 0.15 + 0.2 * ((ki - 2300.0) / 1500.0) ** 2 + 0.5 * (ri - 0.42) ** 2 + 1e-4 * m
+                verified = bool(bowl < 0.2 or m < 60.0)
+                rows.append({"payload": m, "tcot": bowl if verified else None,
+                             "speed": 0.2 - 1e-4 * m + 0.1 * (ri - 0.3) if verified else None, "verified": verified})
+            carried = [row for row in rows if row["verified"]]
+            designs.append({"spring_stiffness": float(ki), "foot_radius": float(ri),
+                            "capacity": max(row["payload"] for row in carried) if carried else None,
+                            "mean_tcot": float(np.mean([row["tcot"] for row in carried])) if carried else None,
+                            "mean_speed": float(np.mean([row["speed"] for row in carried])) if carried else None,
+                            "payloads": rows})
+    shown = [(i, d["mean_tcot"], d) for i, d in enumerate(designs) if d["mean_tcot"] is not None]
+    return {"kind": "design_study",
+            "grid": {"spring_stiffness": k.tolist(), "foot_radius": r.tolist(), "payloads": list(payloads)},
+            "paper_design": {"spring_stiffness": float(k[stiffnesses // 2]), "foot_radius": float(r[-2])},
+            "co_design": {"spring_stiffness": float(k[stiffnesses // 2 + 1]), "foot_radius": float(r[-3])},
+            "designs": designs,
+            "pareto": {"capacity": _non_dominated([(i, c, d["capacity"]) for i, c, d in shown]),
+                       "speed": _non_dominated([(i, c, d["mean_speed"]) for i, c, d in shown])},
+            "checks": [{"name": "every design was computed", "passed": True, "detail": f"{len(designs)} designs"}],
+            "provenance": synthetic_provenance("design_study")}
+
+
+def co_design_result() -> dict:
+    """A co-design whose robot is cheaper than the paper's at every payload, with one unverified payload."""
+    payloads = [0.0, 50.0, 100.0, 150.0]
+
+    def rows(offset: float) -> list[dict]:
+        return [{"payload": m, "tcot": 0.14 + offset + 2e-4 * m, "speed": 0.2 - offset - 1e-4 * m,
+                 "amplitude": 15.0 + 0.05 * m, "frequency": 3.2 - 0.005 * m, "spectral_radius": 0.7 + 0.001 * m,
+                 "verified": m < 150.0} for m in payloads]
+
+    co, base = rows(0.0), rows(0.02)
+    objective, baseline = float(np.mean([r["tcot"] for r in co])), float(np.mean([r["tcot"] for r in base]))
+    return {"kind": "co_design", "design": {"spring_stiffness": 2450.0, "foot_radius": 0.46},
+            "objective": objective, "baseline_objective": baseline, "improvement": 1 - objective / baseline,
+            "payloads": co, "baseline_payloads": base, "best_grid_payloads": rows(0.01),
+            "sensitivities": {"spring_stiffness": 1.2e-5, "foot_radius": -0.08},
+            "checks": [{"name": f"{r['payload']:g} kg: verified by the protocol from standstill",
+                        "passed": r["verified"], "detail": ""} for r in co],
+            "provenance": synthetic_provenance("co_design")}
+
+
+@pytest.fixture
+def synthetic_folder(tmp_path):
+    """``make(result)``: a result folder holding only ``result`` as result.json."""
+    import json
+
+    def make(result: dict) -> Path:
+        folder = tmp_path / result["kind"]
+        folder.mkdir()
+        (folder / "result.json").write_text(json.dumps(result, indent=2), encoding="utf-8")
+        return folder
+
+    return make

@@ -61,8 +61,8 @@ def test_the_next_design_starts_from_its_neighbours_optimum_and_keeps_the_physic
     assert row["direction"] == "forwards" and row["speed"] > 0
     assert row["hop_height"] >= OPTIONS.min_hop_height * (1 - 1e-4)
     assert all(0 <= margin <= 1 for margin in row["margins"].values())
-    summary = design_row(result, (1, 0))
-    assert summary["tcot_mean"] == summary["tcot_worst"] == other["tcot"]  # one payload
+    summary = design_row(result, (1, 0), TABLE_I)
+    assert summary["mean_tcot"] == summary["worst_tcot"] == other["tcot"] == row["tcot"]  # one payload, verified
     assert summary["capacity"] == 100.0 and summary["capacity_reached_cap"]
 
 
@@ -81,16 +81,19 @@ def test_an_orbit_survives_its_log_form(study):
     assert orbit_record(guess) == record
 
 
+@pytest.mark.heavy
 def test_the_shipped_problem_writes_its_tables_and_figures(tmp_path, capsys):
     out = tmp_path / "out"
     code = main(["solve", str(REPO / "problems" / "design_study.yaml"), "--quick", "--out", str(out)])
     assert code == 0, capsys.readouterr().err
     result = json.loads((out / "result.json").read_text())
-    assert {"grid", "points", "designs", "best", "sweep", "units", "checks", "provenance"} <= set(result)
-    assert len(result["points"]) == np.prod(result["grid"]["shape"]) * len(result["grid"]["payloads"])
+    assert {"grid", "paper_design", "designs", "pareto", "best", "sweep", "units", "checks", "provenance"} <= set(result)
+    assert len(result["designs"]) == np.prod(result["grid"]["shape"])
+    assert all(len(d["payloads"]) == len(result["grid"]["payloads"]) for d in result["designs"])
+    assert result["grid"]["spring_stiffness"] == [d["spring_stiffness"] for d in result["designs"]]  # stiffness-major
     arrays = np.load(out / "design_study.npz")
     assert arrays["tcot"].shape == (*result["grid"]["shape"], len(result["grid"]["payloads"]))
-    for name in ("points.csv", "designs.csv", "tcot_min_maps.png", "capacity_map.png", "report.md"):
+    for name in ("points.csv", "designs.csv", "tcot_min_maps.png", "capacity_map.png", "report.md", "report.html"):
         assert (out / name).exists(), name
 
 

@@ -73,7 +73,7 @@ from cargo_opt.hybrid.shooting import ModeSequence, OrbitGuess, Transition
 from cargo_opt.models.cargo import CargoParameters
 from cargo_opt.models.cargo.model import DESIGN_PARAMETERS
 from cargo_opt.models.cargo.statics import eq17_frequency
-from cargo_opt.optimisation.min_tcot import MinTcotOptions, orbit_guess
+from cargo_opt.optimisation.min_tcot import MinTcotOptions
 from cargo_opt.optimisation.optimum import PayloadOptimum, optimise_payload
 from cargo_opt.optimisation.payload_sweep import WARM_AMPLITUDE_MARGIN, sweep_context, warm_start
 
@@ -204,7 +204,7 @@ def _record(optimum: PayloadOptimum, design: dict, start: dict | None) -> dict:
     record["design"] = dict(design)
     record["continued_from"] = (start or {}).get("from")
     if optimum.optimal:
-        record["orbit"] = orbit_record(orbit_guess(optimum.result.gait.orbit))
+        record["orbit"] = orbit_record(optimum.result.gait.orbit.as_guess())
     return record
 
 
@@ -417,7 +417,12 @@ LIMITS = {"motor_speed": ("max_motor_speed", "max_motor_speed"),
 
 
 def point_row(record: dict, parameters: CargoParameters) -> dict:
-    """One design and payload in brief (SI units): the optimum, its verdicts, margins, start, evidence."""
+    """One payload of one design in brief (SI units): the optimum, its verdicts, margins, start, evidence.
+
+    ``tcot`` is the TCOT_min of a verified gait within the stability margin
+    (None otherwise: no gait to report); ``tcot_optimum`` the NLP optimum's
+    whatever the verdict.
+    """
     optimal = bool(record.get("optimal"))
     limits = parameters.as_dict()
     margins = {name: (1 - record[metric] / limits[limit]) if optimal and record.get(metric) is not None else None
@@ -425,11 +430,11 @@ def point_row(record: dict, parameters: CargoParameters) -> dict:
     speed = record.get("speed") if optimal else None
     origin = record.get("continued_from")
     return {
-        "design": record["design"], "payload_mass": record["payload_mass"], "status": record["status"],
+        "payload": record["payload_mass"], "status": record["status"],
         "verified": bool(record.get("verified")), "protocol_passes": record.get("protocol_passes"),
         "verification_cycles": record.get("verification_cycles"),
-        "tcot": record.get("tcot") if optimal else None, "speed": speed,
-        "direction": None if speed is None else "forwards" if speed > 0 else "backwards",
+        "tcot": record["tcot"] if _good(record) else None, "tcot_optimum": record.get("tcot") if optimal else None,
+        "speed": speed, "direction": None if speed is None else "forwards" if speed > 0 else "backwards",
         "amplitude": record.get("amplitude") if optimal else None,
         "frequency": record.get("frequency") if optimal else None,
         "actuation": record.get("actuation") if optimal else None,
@@ -456,18 +461,33 @@ def _evidence(record: dict) -> str:
     return why
 
 
-def design_row(study: DesignStudy, index: tuple[int, ...]) -> dict:
-    """One design: mean and worst TCOT_min over the payloads (when every one is verified), and its capacity."""
-    records = study.of_design(index)
-    good = [r for r in records if _good(r)]
-    tcots = [r["tcot"] for r in good]
-    complete = len(good) == len(records)
+def design_row(study: DesignStudy, index: tuple[int, ...], parameters: CargoParameters) -> dict:
+    """One design: its parameters (as keys), every payload's row, mean and worst TCOT_min, capacity.
+
+    The means (TCOT_min, speed) and the worst TCOT_min are over every
+    payload of the study, so only a design verified at all of them has them
+    (a mean over fewer payloads would not compare); ``mean_tcot_verified``
+    is the mean over the payloads it carries.
+    """
+    rows = [point_row(r, parameters) for r in study.of_design(index)]
+    good = [r for r in rows if r["tcot"] is not None]
+    complete = len(good) == len(rows)
     cap = study.capacities[index]
-    return {"design": study.grid.design(index), "index": list(index), "seed": index == study.seed,
-            "verified_payloads": [r["payload_mass"] for r in good],
-            "tcot_mean": float(np.mean(tcots)) if complete else None,
-            "tcot_worst": float(np.max(tcots)) if complete else None,
-            "tcot_mean_verified": float(np.mean(tcots)) if tcots else None,
-            "capacity": cap.get("capacity"), "capacity_reached_cap": cap.get("reached_cap"),
-            "capacity_limited_by": cap.get("limited_by"), "active_at_capacity": cap.get("active_at_capacity"),
-            "capacity_trials": cap.get("trials")}
+    return {**study.grid.design(index), "index": list(index), "seed": index == study.seed,
+            "capacity": cap.get("capacity"),
+            "mean_tcot": float(np.mean([r["tcot"] for r in good])) if complete else None,
+            "worst_tcot": float(np.max([r["tcot"] for r in good])) if complete else None,
+            "mean_speed": float(np.mean([r["speed"] for r in good])) if complete else None,
+            "mean_tcot_verified": float(np.mean([r["tcot"] for r in good])) if good else None,
+            "verified_payloads": [r["payload"] for r in good],
+            "capacity_reached_cap": cap.get("reached_cap"), "capacity_limited_by": cap.get("limited_by"),
+            "active_at_capacity": cap.get("active_at_capacity"), "capacity_trials": cap.get("trials"),
+            "payloads": rows}
+
+
+def pareto_front(designs: Sequence[dict], benefit: str) -> list[int]:
+    """Indices of the designs no other beats in both mean TCOT_min (lower) and ``benefit`` (higher)."""
+    shown = [(i, d["mean_tcot"], d[benefit]) for i, d in enumerate(designs)
+             if d["mean_tcot"] is not None and d[benefit] is not None]
+    return [i for i, cost, gain in shown
+            if not any(c <= cost and g >= gain and (c, g) != (cost, gain) for _, c, g in shown)]

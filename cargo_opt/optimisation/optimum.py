@@ -49,7 +49,7 @@ from cargo_opt.analysis.protocol import Protocol, RunResult, run
 from cargo_opt.hybrid.shooting import OrbitGuess
 from cargo_opt.models.cargo.model import CargoModel
 from cargo_opt.models.cargo.statics import eq17_frequency
-from cargo_opt.optimisation.min_tcot import MinTcotOptions, MinTcotResult, minimise_tcot, orbit_guess
+from cargo_opt.optimisation.min_tcot import MinTcotOptions, MinTcotResult, minimise_tcot
 from cargo_opt.optimisation.verification import Verification, verify_optimum
 
 #: Start search: first amplitude [N m], step [N m], last amplitude [N m] (the paper's grid ends at 55).
@@ -230,7 +230,7 @@ def optimise_payload(model: CargoModel, payload_mass: float, options: MinTcotOpt
                               wall_time=time.perf_counter() - started, timings={"start": found - started})
     else:
         start.update(amplitude=tries[-1]["amplitude"], frequency=tries[-1]["frequency"], tcot=gait.metrics["tcot"])
-        guess, p = orbit_guess(gait.orbit), gait.p
+        guess, p = gait.orbit.as_guess(), gait.p
     bound = options.min_hop_height
     refinements, result = [], None
     timings = {"start": found - started, "nlp": 0.0, "verification": 0.0}
@@ -253,7 +253,7 @@ def optimise_payload(model: CargoModel, payload_mass: float, options: MinTcotOpt
                                   "the NLP from the previous payload's optimum failed; retrying from the cold start")
                 start.update(amplitude=tries[-1]["amplitude"], frequency=tries[-1]["frequency"],
                              tcot=gait.metrics["tcot"])
-                guess, p = orbit_guess(gait.orbit), gait.p
+                guess, p = gait.orbit.as_guess(), gait.p
                 solve_started = time.perf_counter()
                 result = minimise_tcot(model, guess, p, dataclasses.replace(options, min_hop_height=bound))
                 timings["nlp"] += time.perf_counter() - solve_started

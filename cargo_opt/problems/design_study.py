@@ -14,12 +14,17 @@ Writes ``design_study.jsonl`` and ``capacity.jsonl`` (the resumable logs),
 ``points.csv`` (one row per design and payload), ``designs.csv`` (one row
 per design), ``design_study.npz`` (the grid and every quantity as arrays
 indexed [design axes..., payload]), ``tcot_min_maps`` and ``capacity_map``
-figures, ``result.json`` and ``report.md``. ``result.json`` holds ``grid``
-(the parameters with units and values, the payloads, the paper's design and
-the seed), ``points`` (per design and payload), ``designs`` (per design: mean
-and worst TCOT_min, capacity and what limits it), ``best``, ``sweep`` (what
-was computed or reused, failures, the executor), ``units``, ``checks`` and
-``provenance``. An existing log is never overwritten: ``cargo-opt solve
+figures and ``result.json`` (the solve adds report.md and report.html from
+it). ``result.json`` holds ``grid`` (each axis by name, the payloads, the
+axes with units, the shape and the seed), ``paper_design``, ``co_design``
+(None: the slot a co-design fills), ``designs`` (in grid order, the first
+axis slowest: the parameters as keys, capacity and what limits it, mean and
+worst TCOT_min, mean speed, and ``payloads``: a row per payload with the
+gait, its verdicts, margins, start and evidence), ``pareto`` (indices of the
+designs on the fronts of mean TCOT_min against capacity and against mean
+speed), ``best``, ``sweep`` (what was computed or reused, failures, the
+executor), ``units``, ``checks`` and ``provenance``; docs/design_studies.md
+lists every key. An existing log is never overwritten: ``cargo-opt solve
 --resume`` continues it.
 """
 
@@ -32,18 +37,18 @@ from typing import Any
 from cargo_opt.models.cargo import CargoParameters
 from cargo_opt.analysis.protocol import Protocol
 from cargo_opt.optimisation.design_study import (GRID_PARAMETERS, PAYLOADS as DEFAULT_PAYLOADS, Capacity, DesignGrid,
-                                                 design_row, design_study, point_row)
+                                                 design_row, design_study, pareto_front)
 from cargo_opt.problems.common import (EXECUTION, PAYLOAD_MASS, PAYLOADS, executor_of, number_range, parameter_number,
                                        refuse_earlier_log)
 from cargo_opt.problems.loader import Problem
 from cargo_opt.problems.min_tcot import _COMMON as MIN_TCOT_KEYS, _actuation, _options
-from cargo_opt.problems.provenance import provenance, provenance_lines
+from cargo_opt.problems.provenance import provenance
 from cargo_opt.problems.registry import ProblemKind, Solved, register
 from cargo_opt.problems.schema import Cursor, Key, ListOf, Number, OneOf, Record
-from cargo_opt.report.design_study import (plot_capacity_map, plot_tcot_maps, report_body, summary_text,
-                                           units, write_designs_csv, write_points_csv, write_study_npz)
+from cargo_opt.report.design_study import (plot_capacity_map, plot_tcot_maps, summary_text, units, write_designs_csv,
+                                           write_points_csv, write_study_npz)
 from cargo_opt.report.jsonfile import write_json
-from cargo_opt.report.markdown import Check, embedded_figures, write_report
+from cargo_opt.report.markdown import Check
 
 LOG_NAME = "design_study.jsonl"
 CAPACITY_LOG_NAME = "capacity.jsonl"
@@ -76,7 +81,7 @@ def study_grid(problem: Problem) -> DesignGrid:
 
 
 def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
-    """Run (or resume) the study and write every output file into ``directory``."""
+    """Run (or resume) the study and write its files into ``directory`` (the solve adds the reports)."""
     data = problem.data
     log, capacity_log = directory / LOG_NAME, directory / CAPACITY_LOG_NAME
     refuse_earlier_log(log, resume, "points")
@@ -87,38 +92,37 @@ def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
     study = design_study(parameters, grid, payloads, _options(data), Protocol(**data["protocol"]), log, capacity_log,
                          _actuation(data), executor, Capacity(**data["capacity"]))
     computed = time.perf_counter()
-    points = [point_row(study.records[(index, m)], parameters) for index in grid.indices() for m in study.payloads]
-    designs = [design_row(study, index) for index in grid.indices()]
+    designs = [design_row(study, index, parameters) for index in grid.indices()]
     formats = data["outputs"]["formats"]
     figures = (*plot_tcot_maps(study, parameters, directory, formats),
                *plot_capacity_map(study, designs, parameters, directory, formats))
-    files = [log, capacity_log, write_points_csv(points, grid.names, directory / "points.csv"),
+    files = [log, capacity_log, write_points_csv(designs, grid.names, directory / "points.csv"),
              write_designs_csv(designs, grid.names, directory / "designs.csv"),
-             write_study_npz(study, points, designs, directory / "design_study.npz"), *figures]
+             write_study_npz(study, designs, directory / "design_study.npz"), *figures]
     record = provenance(problem, {**{f"study_{k}": v for k, v in study.timings.items()},
                                   "files_and_figures": time.perf_counter() - computed})
+    points = len(designs) * len(study.payloads)
     checks = [Check("every design and payload was computed", not study.failed,
-                    f"{len(study.failed)} points failed" if study.failed else f"{len(points)} points, {len(designs)} "
+                    f"{len(study.failed)} points failed" if study.failed else f"{points} points, {len(designs)} "
                     "capacity searches")]
-    best = _best(designs)
+    best = _best(designs, grid.names)
     files.append(write_json(directory / "result.json", {
         "kind": problem.kind.name,
-        "grid": {"parameters": [{"name": n, "unit": units()[n], "values": list(v)} for n, v in zip(grid.names,
-                                                                                               grid.values)],
-                 "payloads": list(study.payloads), "paper_design": _paper_design(grid, parameters),
-                 "seed": grid.design(study.seed), "seed_index": list(study.seed), "shape": list(grid.shape)},
-        "points": points,
+        "grid": {**{n: list(v) for n, v in zip(grid.names, grid.values)}, "payloads": list(study.payloads),
+                 "parameters": [{"name": n, "unit": units()[n], "values": list(v)} for n, v in zip(grid.names,
+                                                                                                grid.values)],
+                 "shape": list(grid.shape), "seed": grid.design(study.seed), "seed_index": list(study.seed)},
+        "paper_design": _paper_design(grid, parameters),
+        "co_design": None,
         "designs": designs,
+        "pareto": {"capacity": pareto_front(designs, "capacity"), "speed": pareto_front(designs, "mean_speed")},
         "best": best,
-        "sweep": {"points": len(points), "computed": study.computed, "reused": study.reused, "waves": study.waves,
+        "sweep": {"points": points, "computed": study.computed, "reused": study.reused, "waves": study.waves,
                   "failed": study.failed, "executor": executor.describe(), "logs": [LOG_NAME, CAPACITY_LOG_NAME]},
         "units": units(),
         "checks": [c.as_dict() for c in checks],
         "provenance": record,
     }))
-    files.append(write_report(directory, f"Design study ({problem.file.name})", problem.description,
-                              report_body(study, points, designs, best, parameters), embedded_figures(figures),
-                              checks, provenance_lines(record)))
     return Solved(summary=summary_text(designs, grid.names, best), files=tuple(files), checks=tuple(checks))
 
 
@@ -128,13 +132,13 @@ def _paper_design(grid: DesignGrid, parameters: CargoParameters) -> dict[str, fl
     return {name: values[name] for name in grid.names}
 
 
-def _best(designs: list[dict]) -> dict[str, Any]:
+def _best(designs: list[dict], names) -> dict[str, Any]:
     """The designs with the least mean and the least worst TCOT_min over the payloads, and the largest capacity."""
     def pick(key: str, better) -> dict | None:
         chosen = better((d for d in designs if d[key] is not None), key=lambda d: d[key], default=None)
-        return None if chosen is None else {k: chosen[k] for k in ("design", "tcot_mean", "tcot_worst", "capacity")}
+        return None if chosen is None else {k: chosen[k] for k in (*names, "mean_tcot", "worst_tcot", "capacity")}
 
-    return {"mean": pick("tcot_mean", min), "worst": pick("tcot_worst", min), "capacity": pick("capacity", max)}
+    return {"mean": pick("mean_tcot", min), "worst": pick("worst_tcot", min), "capacity": pick("capacity", max)}
 
 
 KIND = register(ProblemKind(

@@ -24,15 +24,17 @@ from cargo_opt.optimisation.design_study import LIMITS, DesignStudy
 from cargo_opt.report.arrays import write_npz
 from cargo_opt.report.figures import new_figure, save_figure
 from cargo_opt.report.maps import cell_edges
-from cargo_opt.report.tables import markdown_table, text_table, write_csv
+from cargo_opt.report.tables import text_table, write_csv
 
 #: Unit of each quantity in the study's tables (SI; "" for ratios).
 _UNITS = {"spring_stiffness": "N m/rad", "foot_radius": "m", "hip_damping": "N m s/rad", "friction_coefficient": "",
-          "payload_mass": "kg", "tcot": "", "speed": "m/s", "amplitude": "N m", "frequency": "Hz",
+          "payload": "kg", "tcot": "", "speed": "m/s", "amplitude": "N m", "frequency": "Hz",
           "spectral_radius": "", "hop_height": "m", "verification_cycles": "torque cycles", "wall_time": "s",
-          "capacity": "kg", "tcot_mean": "", "tcot_worst": "", **{f"margin_{name}": "" for name in LIMITS}}
+          "capacity": "kg", "mean_tcot": "", "worst_tcot": "", "mean_speed": "m/s",
+          "tcot_optimum": "", **{f"margin_{name}": "" for name in LIMITS}}
 #: Per-point CSV columns after the design parameters.
-POINT_COLUMNS = ("payload_mass", "status", "verified", "protocol_passes", "verification_cycles", "tcot", "speed",
+POINT_COLUMNS = ("payload", "status", "verified", "protocol_passes", "verification_cycles", "tcot", "tcot_optimum",
+                 "speed",
                  "direction", "amplitude", "frequency", "spectral_radius", "stable", "within_margin",
                  *(f"margin_{name}" for name in LIMITS), "hop_height", "start", "active_constraints", "evidence",
                  "wall_time")
@@ -51,24 +53,25 @@ def _value(row: dict, key: str):
     return row.get(key)
 
 
-def write_points_csv(points: Sequence[dict], names: Sequence[str], path: Path) -> Path:
+def write_points_csv(designs: Sequence[dict], names: Sequence[str], path: Path) -> Path:
     """One row per design and payload (SI units); sensitivities dTCOT_min/dθ where the optimiser gave them."""
-    sensitivity = sorted({name for row in points for name in (row.get("sensitivities") or {})})
+    rows = [(d, row) for d in designs for row in d["payloads"]]
+    sensitivity = sorted({name for _, row in rows for name in (row.get("sensitivities") or {})})
     headers = [*names, *POINT_COLUMNS, *(f"dtcot_d{name}" for name in sensitivity)]
-    rows = [[row["design"][n] for n in names] + ["" if _value(row, k) is None else _value(row, k) for k in POINT_COLUMNS]
-            + ["" if (row.get("sensitivities") or {}).get(n) is None else row["sensitivities"][n] for n in sensitivity]
-            for row in points]
-    return write_csv(path, headers, rows)
+    lines = [[d[n] for n in names] + ["" if _value(row, k) is None else _value(row, k) for k in POINT_COLUMNS]
+             + ["" if (row.get("sensitivities") or {}).get(n) is None else row["sensitivities"][n] for n in sensitivity]
+             for d, row in rows]
+    return write_csv(path, headers, lines)
 
 
 def write_designs_csv(designs: Sequence[dict], names: Sequence[str], path: Path) -> Path:
     """One row per design: mean and worst TCOT_min, verified payloads, capacity and what ends it."""
-    headers = [*names, "tcot_mean", "tcot_worst", "tcot_mean_verified", "verified_payloads", "capacity",
+    headers = [*names, "mean_tcot", "worst_tcot", "mean_speed", "mean_tcot_verified", "verified_payloads", "capacity",
                "capacity_limited_by"]
-    rows = [[d["design"][n] for n in names] + [_blank(d["tcot_mean"]), _blank(d["tcot_worst"]),
-                                               _blank(d["tcot_mean_verified"]),
-                                               " ".join(f"{m:g}" for m in d["verified_payloads"]),
-                                               _blank(d["capacity"]), _limit(d)] for d in designs]
+    rows = [[d[n] for n in names] + [_blank(d["mean_tcot"]), _blank(d["worst_tcot"]), _blank(d["mean_speed"]),
+                                     _blank(d["mean_tcot_verified"]),
+                                     " ".join(f"{m:g}" for m in d["verified_payloads"]),
+                                     _blank(d["capacity"]), _limit(d)] for d in designs]
     return write_csv(path, headers, rows)
 
 
@@ -87,20 +90,23 @@ def _limit(design: dict) -> str:
     return where + (limited.get("reason") or "")
 
 
-def write_study_npz(study: DesignStudy, points: Sequence[dict], designs: Sequence[dict], path: Path) -> Path:
-    """The grid values and every quantity as arrays of shape (*grid shape, payloads) or (*grid shape)."""
+def write_study_npz(study: DesignStudy, designs: Sequence[dict], path: Path) -> Path:
+    """The grid values and every quantity as arrays of shape (*grid shape, payloads) or (*grid shape).
+
+    ``tcot`` holds verified gaits only (NaN elsewhere), ``tcot_optimum`` every optimum's.
+    """
     shape = (*study.grid.shape, len(study.payloads))
+    rows = [row for d in designs for row in d["payloads"]]
     arrays = {f"grid_{name}": np.asarray(values) for name, values in zip(study.grid.names, study.grid.values)}
     arrays["payloads"] = np.asarray(study.payloads)
-    for key in ("tcot", "speed", "amplitude", "frequency", "spectral_radius", "verification_cycles"):
-        arrays[key] = np.array([np.nan if row[key] is None else row[key] for row in points], float).reshape(shape)
-    for key in ("verified", "stable", "within_margin"):
-        arrays[key] = np.array([bool(row[key]) for row in points]).reshape(shape)
-    arrays["protocol_passes"] = np.array([bool(row["protocol_passes"]) for row in points]).reshape(shape)
+    for key in ("tcot", "tcot_optimum", "speed", "amplitude", "frequency", "spectral_radius", "verification_cycles"):
+        arrays[key] = np.array([np.nan if row[key] is None else row[key] for row in rows], float).reshape(shape)
+    for key in ("verified", "stable", "within_margin", "protocol_passes"):
+        arrays[key] = np.array([bool(row[key]) for row in rows]).reshape(shape)
     for name in LIMITS:
         arrays[f"margin_{name}"] = np.array([np.nan if row["margins"][name] is None else row["margins"][name]
-                                             for row in points], float).reshape(shape)
-    for key in ("tcot_mean", "tcot_worst", "capacity"):
+                                             for row in rows], float).reshape(shape)
+    for key in ("mean_tcot", "worst_tcot", "mean_speed", "capacity"):
         arrays[key] = np.array([np.nan if d[key] is None else d[key] for d in designs], float).reshape(study.grid.shape)
     return write_npz(path, arrays)
 
@@ -218,21 +224,9 @@ def _number(value, fmt: str = "{:.4f}") -> str:
 def design_table(designs: Sequence[dict], names: Sequence[str]) -> tuple[list[str], list[list[str]]]:
     headers = [f"{n} [{_UNITS[n]}]" if _UNITS[n] else n for n in names] + [
         "TCOT_min mean", "TCOT_min worst", "verified payloads [kg]", "capacity [kg]", "capacity ends at"]
-    rows = [[f"{d['design'][n]:g}" for n in names] + [
-        _number(d["tcot_mean"]), _number(d["tcot_worst"]), " ".join(f"{m:g}" for m in d["verified_payloads"]) or "-",
+    rows = [[f"{d[n]:g}" for n in names] + [
+        _number(d["mean_tcot"]), _number(d["worst_tcot"]), " ".join(f"{m:g}" for m in d["verified_payloads"]) or "-",
         _number(d["capacity"], "{:g}"), _limit(d) or "-"] for d in designs]
-    return headers, rows
-
-
-def point_table(points: Sequence[dict], names: Sequence[str]) -> tuple[list[str], list[list[str]]]:
-    headers = [*names, "payload [kg]", "TCOT_min", "speed [m/s]", "A [N m]", "f [Hz]", "rho", "verified",
-               "paper protocol", "start"]
-    rows = [[f"{p['design'][n]:g}" for n in names] + [
-        f"{p['payload_mass']:g}", _number(p["tcot"]), _number(p["speed"]), _number(p["amplitude"], "{:.2f}"),
-        _number(p["frequency"]), _number(p["spectral_radius"], "{:.3f}"),
-        "yes" if p["verified"] else ("NO: " + (p["evidence"] or p["status"])),
-        "-" if p["protocol_passes"] is None else ("passes" if p["protocol_passes"] else "fails"), p["start"]]
-        for p in points]
     return headers, rows
 
 
@@ -240,31 +234,18 @@ def _best_lines(best: dict, names: Sequence[str]) -> list[str]:
     def named(entry: dict | None) -> str:
         if entry is None:
             return "none (no design has a verified gait at every payload)"
-        return ", ".join(f"{n} = {entry['design'][n]:g}" for n in names)
+        return ", ".join(f"{n} = {entry[n]:g}" for n in names)
 
     capacity = best["capacity"]
-    return [f"least mean TCOT_min: {named(best['mean'])}" + (f" ({best['mean']['tcot_mean']:.4f})" if best["mean"]
+    return [f"least mean TCOT_min: {named(best['mean'])}" + (f" ({best['mean']['mean_tcot']:.4f})" if best["mean"]
                                                               else ""),
-            f"least worst TCOT_min: {named(best['worst'])}" + (f" ({best['worst']['tcot_worst']:.4f})"
+            f"least worst TCOT_min: {named(best['worst'])}" + (f" ({best['worst']['worst_tcot']:.4f})"
                                                                 if best["worst"] else ""),
             "largest payload capacity: " + (f"{named(capacity)} ({capacity['capacity']:g} kg)" if capacity
                                             else "none")]
 
 
 def summary_text(designs: Sequence[dict], names: Sequence[str], best: dict, indent: str = "  ") -> str:
+    """The designs table and the best designs, for the terminal."""
     headers, rows = design_table(designs, names)
     return text_table(headers, rows, indent) + "\n" + "\n".join(indent + line for line in _best_lines(best, names))
-
-
-def report_body(study: DesignStudy, points: Sequence[dict], designs: Sequence[dict], best: dict,
-                parameters: CargoParameters) -> list[str]:
-    names = study.grid.names
-    seed = study.grid.design(study.seed)
-    return [f"{len(designs)} designs × {len(study.payloads)} payloads ({study.computed} points solved, "
-            f"{study.reused} reused from the logs), continued over the grid in {study.waves} waves from the seed "
-            + ", ".join(f"{n} = {seed[n]:g}" for n in names) + ". Verified: a run from standstill as long as the "
-            "orbit's spectral radius needs settles onto the optimum with its TCOT to 0.5 %; the paper's 50-cycle "
-            "protocol is reported apart.",
-            "\n".join(f"- {line}" for line in _best_lines(best, names)),
-            "## Designs\n\n" + markdown_table(*design_table(designs, names)),
-            "## Designs and payloads\n\n" + markdown_table(*point_table(points, names))]

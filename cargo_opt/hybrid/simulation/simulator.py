@@ -6,13 +6,13 @@ import numpy as np
 
 from cargo_opt.hybrid import jit as _jit
 from cargo_opt.hybrid.compiled import CompiledModes, system_identity
+from cargo_opt.hybrid.per_system import PerSystemCache
 from cargo_opt.hybrid.simulation.compiled_loop import run_compiled
 from cargo_opt.hybrid.simulation.cvodes_loop import CvodesRun
 from cargo_opt.hybrid.simulation.functions import CvodesFunctions
 from cargo_opt.hybrid.simulation.grids import FixedGrid, FreeGrid
 from cargo_opt.hybrid.simulation.results import SimulationResult
 from cargo_opt.hybrid.simulation.rules import RunSettings
-from cargo_opt.hybrid.per_system import PerSystemCache
 from cargo_opt.hybrid.system import HybridSystem
 
 
@@ -102,7 +102,7 @@ class Simulator:
         ``"max_events"`` after ``max_events`` events and ``"zeno"`` when
         ``zeno_events`` consecutive events fall within ``zeno_window`` [s].
         ``guard_zero_tol`` (in guard units) is how close to zero a guard must
-        be at mode entry to count as *at* zero (see :meth:`CvodesRun._begin`).
+        be at mode entry to count as *at* zero (see :func:`~cargo_opt.hybrid.simulation.rules.entry_rule`).
         """
         system = self.system
         if mode not in system.modes:
