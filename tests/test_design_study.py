@@ -108,3 +108,26 @@ def test_no_gait_is_reported_with_its_evidence_and_a_backward_runner_is_named():
     assert row["tcot"] is None and row["direction"] is None and not row["verified"]
     assert "no successful protocol run" in row["evidence"] and "moves backwards" in row["evidence"]
     assert "-0.4 to -0.13 m/s" in row["evidence"]
+
+
+def test_the_capacity_search_steps_up_then_bisects_to_the_resolution(monkeypatch):
+    """With optima that turn unstable above 137 kg, the search ends at 137 kg and names 138 kg's spectral radius."""
+    from cargo_opt.optimisation import design_study as module
+
+    def optimum(context, design, payload, start):
+        good = payload <= 137.0
+        return {"payload_mass": payload, "status": "verified" if good else "unverified", "verified": good,
+                "within_margin": good, "stable": good, "optimal": True, "spectral_radius": 0.9 if good else 1.05,
+                "tcot": 0.1, "amplitude": 15.0, "frequency": 2.3, "actuation": {"amplitude": 15.0, "frequency": 2.3},
+                "orbit": {}, "design": design, "active_constraints": [{"name": "hop height"}]}
+
+    monkeypatch.setattr(module, "_continued", optimum)
+    monkeypatch.setattr(module, "_record", lambda result, design, start: result)
+    context = {"parameters": TABLE_I.as_dict(), "capacity": {"cap": 300.0, "step": 25.0, "resolution": 1.0}}
+    design = {"spring_stiffness": TABLE_I.spring_stiffness, "foot_radius": TABLE_I.foot_radius}
+    found = module.capacity_point(context, {"design": design, "from": optimum(None, design, 100.0, None)})
+    tried = [t["payload_mass"] for t in found["trials"]]
+    assert tried[:2] == [125.0, 150.0] and found["capacity"] == 137.0 and not found["reached_cap"]
+    assert found["limited_by"]["payload_mass"] == 138.0 and "spectral radius 1.05" in found["limited_by"]["reason"]
+    assert len(tried) <= 2 + 5  # the bisection halves the 25 kg gap down to 1 kg
+    assert found["active_at_capacity"] == ["hop height"]
