@@ -51,6 +51,8 @@ from cargo_opt.report.jsonfile import write_json
 from cargo_opt.report.markdown import Check
 
 LOG_NAME = "design_study.jsonl"
+#: The axes of the report page's maps (always in result.json's grid, as one value when not a grid axis).
+MAP_AXES = ("spring_stiffness", "foot_radius")
 CAPACITY_LOG_NAME = "capacity.jsonl"
 _CAPACITY = Capacity()
 
@@ -92,7 +94,9 @@ def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
     study = design_study(parameters, grid, payloads, _options(data), Protocol(**data["protocol"]), log, capacity_log,
                          _actuation(data), executor, Capacity(**data["capacity"]))
     computed = time.perf_counter()
-    designs = [design_row(study, index, parameters) for index in grid.indices()]
+    # the page's maps span spring stiffness x foot radius: one left out of the grid is its one fixed value
+    fixed = {n: parameters.as_dict()[n] for n in MAP_AXES if n not in grid.names}
+    designs = [{**fixed, **design_row(study, index, parameters)} for index in grid.indices()]
     formats = data["outputs"]["formats"]
     figures = (*plot_tcot_maps(study, parameters, directory, formats),
                *plot_capacity_map(study, designs, parameters, directory, formats))
@@ -108,7 +112,8 @@ def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
     best = _best(designs, grid.names)
     files.append(write_json(directory / "result.json", {
         "kind": problem.kind.name,
-        "grid": {**{n: list(v) for n, v in zip(grid.names, grid.values)}, "payloads": list(study.payloads),
+        "grid": {**{n: [v] for n, v in fixed.items()}, **{n: list(v) for n, v in zip(grid.names, grid.values)},
+                 "payloads": list(study.payloads),
                  "parameters": [{"name": n, "unit": units()[n], "values": list(v)} for n, v in zip(grid.names,
                                                                                                 grid.values)],
                  "shape": list(grid.shape), "seed": grid.design(study.seed), "seed_index": list(study.seed)},
@@ -127,9 +132,9 @@ def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
 
 
 def _paper_design(grid: DesignGrid, parameters: CargoParameters) -> dict[str, float]:
-    """The model's own values of the grid's parameters (Table I unless overridden)."""
+    """The model's own values of the grid's parameters and the map axes (Table I unless overridden)."""
     values = parameters.as_dict()
-    return {name: values[name] for name in grid.names}
+    return {name: values[name] for name in dict.fromkeys((*MAP_AXES, *grid.names))}
 
 
 def _best(designs: list[dict], names) -> dict[str, Any]:
