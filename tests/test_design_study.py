@@ -87,7 +87,8 @@ def test_the_shipped_problem_writes_its_tables_and_figures(tmp_path, capsys):
     code = main(["solve", str(REPO / "problems" / "design_study.yaml"), "--quick", "--out", str(out)])
     assert code == 0, capsys.readouterr().err
     result = json.loads((out / "result.json").read_text())
-    assert {"grid", "paper_design", "designs", "pareto", "best", "sweep", "units", "checks", "provenance"} <= set(result)
+    keys = {"grid", "paper_design", "designs", "pareto", "best", "sweep", "units", "checks", "provenance"}
+    assert keys <= set(result)
     assert len(result["designs"]) == np.prod(result["grid"]["shape"])
     assert all(len(d["payloads"]) == len(result["grid"]["payloads"]) for d in result["designs"])
     assert result["grid"]["spring_stiffness"] == [d["spring_stiffness"] for d in result["designs"]]  # stiffness-major

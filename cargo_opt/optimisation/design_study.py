@@ -172,8 +172,8 @@ def orbit_record(guess: OrbitGuess) -> dict:
 
 def orbit_from_record(record: dict) -> OrbitGuess:
     """The inverse of :func:`orbit_record`."""
-    sequence = ModeSequence(tuple(record["modes"]), tuple(Transition(k, int(g), o) for k, g, o in record["transitions"]),
-                            record["forcing_period"], int(record["periods"]))
+    transitions = tuple(Transition(k, int(g), o) for k, g, o in record["transitions"])
+    sequence = ModeSequence(tuple(record["modes"]), transitions, record["forcing_period"], int(record["periods"]))
     return OrbitGuess(sequence, float(record["t_section"]), np.asarray(record["states"], float),
                       np.asarray(record["durations"], float))
 
@@ -280,7 +280,8 @@ def start_from(parameters: dict, record: dict | None, design: dict, payload: flo
         return None
     hint = None
     if record.get("amplitude") is not None:
-        f_from = eq17_frequency(CargoParameters.from_mapping({**parameters, **record["design"]}), record["payload_mass"])
+        f_from = eq17_frequency(CargoParameters.from_mapping({**parameters, **record["design"]}),
+                                record["payload_mass"])
         f_to = eq17_frequency(CargoParameters.from_mapping({**parameters, **design}), payload)
         hint = {"amplitude": round(record["amplitude"] + WARM_AMPLITUDE_MARGIN, 9),
                 "frequency": round(record["frequency"] * f_to / f_from, 9)}
@@ -454,10 +455,11 @@ def point_row(record: dict, parameters: CargoParameters) -> dict:
 def _evidence(record: dict) -> str:
     """Why a point has no verified gait; a start search whose every run moved backwards says so."""
     why = _failure(record)
-    speeds = [t.get("speed") for t in (record.get("start") or {}).get("tries") or []]
-    if not record.get("optimal") and speeds and all(v is not None and v < 0 for v in speeds):
-        why += (f"; every run of the start search moves backwards (mean speeds {min(speeds):.3g} to "
-                f"{max(speeds):.3g} m/s): a backward runner, which the forward-speed NLP does not optimise")
+    speeds = [t["speed"] for t in (record.get("start") or {}).get("tries") or [] if t.get("speed") is not None]
+    if not record.get("optimal") and speeds and all(v < 0 for v in speeds):
+        why += (f"; every run of the start search that ran its cycles moves backwards (mean speeds "
+                f"{min(speeds):.3g} to {max(speeds):.3g} m/s): a backward runner, which the forward-speed NLP "
+                "does not optimise")
     return why
 
 

@@ -181,7 +181,7 @@ def _section_frame(model: CargoModel, orbit: ShootingResult) -> tuple[int, list[
 
 
 def initial_deviation(model: CargoModel, orbit: ShootingResult, p: np.ndarray) -> float:
-    """d₀: max_i |x_rest,i − x_orbit,i| / range_i of the static equilibrium against the orbit at the comparison phase."""
+    """d₀ = max_i |x_rest,i − x_orbit,i| / range_i: the static equilibrium against the orbit's comparison phase."""
     _, keep, target, scale = _section_frame(model, orbit)
     rest = equilibrium(model, p).state
     return float(np.max(np.abs(np.asarray(rest)[keep] - target) / scale))
@@ -248,7 +248,8 @@ def compare_run(model: CargoModel, result: RunResult, orbit: ShootingResult, p: 
             else "at the section it is in another contact mode than the orbit"))
     if not agrees:
         reasons.append(f"the run's TCOT {tcot_run:.6g} (last {protocol.analysed} of {protocol.cycles} cycles) "
-                       f"differs from the optimum's {tcot_orbit:.6g} by {error * 100:.3g} % > {tcot_tolerance * 100:g} %")
+                       f"differs from the optimum's {tcot_orbit:.6g} by {error * 100:.3g} % > "
+                       f"{tcot_tolerance * 100:g} %")
     return Comparison(converged, agrees, result.classification, result.reason, tcot_run, error, deviation, reasons,
                       result, list(deviations))
 
@@ -262,7 +263,7 @@ def long_run_cycles(spectral_radius: float, d0: float, protocol: Protocol,
 
 
 def _cycles_to_tolerance(spectral_radius: float, deviation: float, state_tolerance: float) -> float:
-    """log(tol/d)/log ρ: the cycles that shrink ``deviation`` d to the tolerance at the rate ρ (0 if already below)."""
+    """log(tol/d)/log ρ: the cycles that shrink ``deviation`` d to the tolerance at the rate ρ (0 if below it)."""
     return max(0.0, math.log(state_tolerance / max(deviation, state_tolerance)) / math.log(spectral_radius))
 
 

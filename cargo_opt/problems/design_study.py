@@ -68,7 +68,8 @@ GRID = Record({name: Key(OneOf((ListOf(parameter_number(name)), number_range(par
 
 CAPACITY = Record({
     "cap": Key(PAYLOAD_MASS, "the capacity search stops at this payload [kg]", default=_CAPACITY.cap),
-    "step": Key(Number(low=0.0, low_open=True, unit="kg"), "payload step of the search upwards", default=_CAPACITY.step),
+    "step": Key(Number(low=0.0, low_open=True, unit="kg"), "payload step of the search upwards",
+                default=_CAPACITY.step),
     "resolution": Key(Number(low=0.0, low_open=True, unit="kg"), "the bisection stops at this payload gap",
                       default=_CAPACITY.resolution),
 })
