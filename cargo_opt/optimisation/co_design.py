@@ -32,10 +32,11 @@ Start and baseline
     start the joint NLP. ``improvement`` = (baseline − objective) / baseline.
 
 Proof
-    every payload's gait at the co-designed design is re-solved as an orbit
-    (Floquet multipliers) and run by the event-driven simulator from
-    standstill (:func:`cargo_opt.optimisation.verification.verify_optimum`
-    with the model at the co-designed parameters).
+    every payload's gait at the co-designed design (and at the paper's) is
+    re-solved as an orbit (Floquet multipliers) and run by the event-driven
+    simulator from standstill (:func:`cargo_opt.optimisation.verification.verify_optimum`
+    with the model at that design): verified means its long run (b);
+    whether the paper's 50-cycle protocol (a) passes is ``protocol_passes``.
 """
 
 from __future__ import annotations
@@ -132,6 +133,7 @@ class CoDesignGait:
         return {"payload": self.payload, "tcot": self.tcot, "amplitude": self.actuation.get("amplitude"),
                 "frequency": self.actuation.get("frequency"), "actuation": self.actuation,
                 "spectral_radius": self.spectral_radius, "verified": self.verified,
+                "protocol_passes": self.verification.protocol_passes if self.verification is not None else None,
                 "speed": metrics.get("speed"), "hop_height": metrics.get("hop_height"),
                 "sequence": self.gait.orbit.sequence.describe() if self.gait.orbit is not None else None,
                 "orbit": self.gait.message,
@@ -257,7 +259,8 @@ def _gaits(model, problem: CoDesignProblem, raw: dict, options: MinTcotOptions):
 def _verify(model, gaits: list, protocol: Protocol) -> None:
     """Each gait's proof by simulation with ``model`` (at the gaits' design)."""
     for g in gaits:
-        g.verification = verify_optimum(model, g.payload, g.actuation, g.p, g.gait.orbit, g.tcot, protocol)
+        g.verification = verify_optimum(model, g.payload, g.actuation, g.p, g.gait.orbit, g.tcot, protocol,
+                                        spectral_radius=g.spectral_radius)
 
 
 def co_design(parameters: CargoParameters, options: CoDesignOptions | None = None,

@@ -95,6 +95,7 @@ KIND_MODULES = (
     "cargo_opt.problems.floquet",
     "cargo_opt.problems.min_tcot",  # min_tcot and payload_sweep
     "cargo_opt.problems.continuation",
+    "cargo_opt.problems.design_study",
     "cargo_opt.problems.co_design",
 )
 
