@@ -171,6 +171,9 @@ def step_metrics(model: CargoModel, result: SimulationResult, traj: Trajectory, 
         plan.append((first, second, segments, moving, liftoff, base))
     values = _evaluate_points(model, np.array(times), np.array(states), p)
     com_x, com_v, q_paper = values[0], values[2:4], values[4:8]
+    # the spring at each step's two touchdowns, with the samples between (a short hop may have none)
+    spring_torque = values[8 + model.hip_names.index("spring_torque")]
+    spring_energy = values[13 + model.energy_names.index("spring")]
     steps = []
     for first, second, segments, moving, liftoff, base in plan:
         quad = np.sum([s.quadratures for s in segments], axis=0)
@@ -182,7 +185,7 @@ def step_metrics(model: CargoModel, result: SimulationResult, traj: Trajectory, 
         slide = sum(float(d) for s, d in zip(moving, travel) if s.mode.startswith("slip"))
         i0 = int(np.searchsorted(traj.t, first.time, side="left"))
         i1 = int(np.searchsorted(traj.t, second.time, side="right"))
-        window = slice(i0, i1)
+        window, ends = slice(i0, i1), slice(base, base + 2)
         flight = is_flight[window]
         theta2 = np.concatenate([traj.q_paper[window][~flight, 2]] + [
             [offset - s.x_start[2], offset - s.x_end[2]] for s in stance])
@@ -209,8 +212,8 @@ def step_metrics(model: CargoModel, result: SimulationResult, traj: Trajectory, 
             rolling_distance=roll / length,
             sliding_distance=slide / length,
             effective_foot_length=radius * float(np.ptp(theta2)) if theta2.size else 0.0,
-            peak_spring_torque=float(np.abs(traj.spring_torque[window]).max()),
-            peak_spring_energy=float(traj.spring_energy[window].max()),
+            peak_spring_torque=float(np.abs(np.append(traj.spring_torque[window], spring_torque[ends])).max()),
+            peak_spring_energy=float(np.append(traj.spring_energy[window], spring_energy[ends]).max()),
             hip_energy=float(work),
             positive_work_share=float(positive / absolute) if absolute > 0 else float("nan"),
             q3_touchdown=float(q_touchdown[2]),

@@ -655,7 +655,7 @@ int rk_entry_rule(int ng, const int *dir, const double *g, const double *r, doub
     int at_zero = fabs(g[i]) <= eps + fabs(r[i]) * tau;
     double o = both ? (((at_zero ? r[i] : g[i]) < 0) ? -1.0 : 1.0) : -(double)dir[i];
     double w = o * g[i], rate = o * r[i];
-    int fires = !both && significant && rate < 0 && w + rate * tau < -eps;
+    int fires = !both && ((w < 0 && !at_zero) || (significant && rate < 0 && w + rate * tau < -eps));
     orient[i] = o;
     two_sided[i] = both;
     armed[i] = !fires && (w > 0 || at_zero);

@@ -21,13 +21,16 @@ if TYPE_CHECKING:
 def check_guards(problem: ShootingProblem, pieces, starts: np.ndarray, p: np.ndarray) -> list[str]:
     """Violations of the guard logic along every segment (see the module docs).
 
-    With the oriented guard w = −direction·g (> 0 on the armed side; a
-    two-sided guard is oriented by its sign of largest magnitude on the
-    segment), a guard is armed once w ≥ −tol (the simulator's rule: w > 0 on
-    the segment, or at zero at entry), and an armed guard below −tol is a
-    missed event; tol = guard_tolerance·max(1, max |g| on the segment). The
-    firing guard is exempt at the segment's last sample, where w = 0, and
-    must arrive there with dw/dt < 0 (no grazing).
+    With the oriented guard w = −direction·g (> 0 inside the mode's domain;
+    a two-sided guard is oriented by its sign of largest magnitude on the
+    segment), every sample must have w ≥ −tol, tol =
+    guard_tolerance·max(1, max |g| on the segment): below it later on, the
+    guard has crossed (a missed event); below it at the segment's start,
+    the mode is entered clearly outside its domain, and the simulator's
+    entry rule (:func:`~cargo_opt.hybrid.simulation.rules.entry_rule`) leaves
+    it at once through that guard. The firing guard is exempt at the
+    segment's last sample, where w = 0, and must arrive there with dw/dt < 0
+    (no grazing).
     """
     system, seq, opts = problem.system, problem.sequence, problem.options
     found = []
@@ -38,13 +41,15 @@ def check_guards(problem: ShootingProblem, pieces, starts: np.ndarray, p: np.nda
             orientation = -guard.direction if guard.direction else np.sign(values[np.argmax(np.abs(values))])
             w = orientation * values
             tol = opts.guard_tolerance * max(1.0, float(np.max(np.abs(values))))
-            checked = w[1:-1] if index == firing else w[1:]
-            armed = np.logical_or.accumulate(np.concatenate([[w[0] >= -tol], checked >= -tol]))[1:]
-            missed = armed & (checked < -tol)
-            if missed.any():
+            checked = w[:-1] if index == firing else w
+            missed = checked < -tol
+            if missed[0]:
+                found.append(f"segment {j} ({mode}): guard {guard.kind!r} is {checked[0]:.3e} at the segment's "
+                             f"start, t = {t[0]:.9g} s: the mode is left at once")
+            elif missed.any():
                 k = int(np.argmax(missed))
                 found.append(f"segment {j} ({mode}): guard {guard.kind!r} crosses to {checked[k]:.3e} at "
-                             f"t = {t[1 + k]:.9g} s, before the segment ends")
+                             f"t = {t[k]:.9g} s, before the segment ends")
             if index == firing:
                 rate = orientation * float(system.guard_rate(mode, index)(starts[j + 1], x[-1], p))
                 if not rate < 0:

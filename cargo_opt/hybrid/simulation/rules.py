@@ -78,19 +78,31 @@ def entry_rule(g: np.ndarray, r: np.ndarray, directions: np.ndarray, tau: float,
     ``directions`` are the guards' (−1, 0, +1), ``tau`` [s] the look-ahead
     (10·event_time_tol) and ``eps`` the guard zero tolerance. A guard's rate
     ẇ is *significant* when |ẇ|·τ > ε, and the guard is *at zero* when
-    |w| ≤ ε + |ẇ|·τ. A one-sided guard fires at entry when its rate is
-    significant and negative and it is, or within τ will be, more than ε
-    past zero: it has crossed, or is about to. One at zero that does not
-    fire is armed: moving away (as the slip guard v_T = 0 just after slip
-    onset), it fires when it crosses back. One at zero with an
+    |w| ≤ ε + |ẇ|·τ. A one-sided guard fires at entry when it is clearly
+    past zero (w < 0 and not at zero), whatever its rate, and when its rate
+    is significant and negative and within τ it will be more than ε past
+    zero: it is about to cross. A one-sided guard bounds its mode's domain
+    w ≥ 0 (a stance mode's λ_N ≥ 0 and friction cone, flight's gap ≥ 0), so
+    a mode entered clearly outside it is left at once through that guard:
+    a plastic touchdown into slip whose normal force would have to pull
+    (λ_N < 0) lifts off again at the same instant, as the contact problem
+    at the post-impact velocity demands, instead of holding the contact
+    until λ_N has come back to zero. This cannot chatter: every firing at
+    once needs its mode entered clearly outside its domain, and such a
+    cascade happens at one instant, so it either ends in a mode whose
+    guards hold or is stopped by the Zeno limit; after that liftoff the
+    foot is on the ground with zero normal velocity, where the touchdown
+    guard grazes (below) and fires only after a flight. One at zero that
+    does not fire is armed: moving away (as the slip guard v_T = 0 just
+    after slip onset), it fires when it crosses back. One at zero with an
     insignificant rate starts *grazing* (the gap at liftoff, where the
     normal velocity is zero as well): rounding and the integration error
     can put it a little below zero while the flow lifts it away, so until
     it has exceeded +ε its crossing is detected only once it is below −ε
-    (and then located at zero, as any other). One clearly on the wrong
-    side has to come back first. A two-sided guard never fires at entry;
-    grazing, it takes the sign it has on leaving [−ε, ε] as orientation.
-    The first firing guard, in declaration order, wins.
+    (and then located at zero, as any other). A two-sided guard (a
+    crossing in either direction, with no domain side) never fires at
+    entry; grazing, it takes the sign it has on leaving [−ε, ε] as
+    orientation. The first firing guard, in declaration order, wins.
     """
     directions = np.asarray(directions, dtype=float)
     two_sided = directions == 0
@@ -99,7 +111,7 @@ def entry_rule(g: np.ndarray, r: np.ndarray, directions: np.ndarray, tau: float,
     entry_sign = np.where(np.where(at_zero, r, g) < 0, -1.0, 1.0)
     orientation = np.where(two_sided, entry_sign, -directions)
     w, rate = orientation * g, orientation * r
-    fire = ~two_sided & significant & (rate < 0) & (w + rate * tau < -eps)
+    fire = ~two_sided & (((w < 0) & ~at_zero) | (significant & (rate < 0) & (w + rate * tau < -eps)))
     armed = ~fire & ((w > 0) | at_zero)
     grazing = armed & at_zero & ~significant
     offset = np.where(grazing, np.where(two_sided, np.inf, eps), 0.0)
