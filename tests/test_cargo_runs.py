@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from cargo_opt.analysis.protocol import Protocol, run
+from cargo_opt.analysis.running_map import frequency_centre
 from cargo_opt.hybrid.simulation import simulate
 from cargo_opt.models.cargo.statics import equilibrium
 
@@ -77,3 +78,37 @@ def test_passive_swing_matches_linearisation(cargo, payload):
     eq = equilibrium(cargo, p)
     swing = passive_swing_frequency(cargo, eq, p)
     assert swing == pytest.approx(linearised_frequencies(cargo, eq, p).hip_frequency, rel=0.01)
+
+
+def _short_hop_point(cargo):
+    """(A [N m], f [Hz], p) at 150 kg, f_nat − 0.1 Hz, where plastic touchdowns into slip would need λ_N < 0."""
+    frequency = frequency_centre(cargo.parameters, 150.0, "eq17") - 0.1
+    return 50.0, frequency, cargo.parameter_vector(payload_mass=150.0, amplitude=50.0, frequency=frequency)
+
+
+def test_a_touchdown_into_a_pulling_contact_lifts_off_at_once(cargo):
+    """Every touchdown enters stance with λ_N ≥ 0, or lifts off at the same instant (the ground cannot pull)."""
+    amplitude, frequency, p = _short_hop_point(cargo)
+    events = run(cargo, 150.0, amplitude, frequency, keep_simulation=True).simulation.events
+    lifted = 0
+    for event, after in zip(events, events[1:]):
+        if event.kind != "touchdown":
+            continue
+        normal = float(cargo.evaluate(cargo.contact_forces[event.mode_after], event.x_after, p, event.time)[0])
+        if normal < 0:
+            assert after.kind == "liftoff" and after.time == event.time, (event.time, normal)
+            lifted += 1
+    assert lifted > 0  # the point has such touchdowns
+
+
+def test_short_hops_agree_with_time_stepping(cargo):
+    """The same point by the paper's time stepping: the same class and steps, hop heights within its
+    first-order error (the foot sinks in by about v_N·h at touchdown, h = 0.5 ms)."""
+    amplitude, frequency, _ = _short_hop_point(cargo)
+    event_driven = run(cargo, 150.0, amplitude, frequency)
+    stepped = run(cargo, 150.0, amplitude, frequency, Protocol(method="time_stepping"))
+    assert event_driven.classification == stepped.classification == "unsteady_running"
+    hops = [np.sort([s.hop_height for s in r.steps]) for r in (event_driven, stepped)]
+    assert hops[0].size == hops[1].size
+    assert np.sum(hops[0] < 0.002) == np.sum(hops[1] < 0.002) > 0
+    assert np.max(np.abs(hops[0] - hops[1])) < 1e-3

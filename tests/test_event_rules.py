@@ -124,3 +124,14 @@ def test_the_ctypes_mirror_matches_the_library_and_a_wrong_one_is_refused(driver
     monkeypatch.setattr(interface, "RkCall", Swapped)
     with pytest.raises(RuntimeError, match="rk_call layout"):
         interface.check_layout(driver)
+
+
+def test_a_guard_clearly_past_zero_at_entry_fires_whatever_its_rate(driver):
+    """A mode entered clearly outside a one-sided guard's side (a stance mode with λ_N < 0) is left at once,
+    even with the guard on its way back; at zero it is armed instead, and a two-sided guard never fires."""
+    for g, r, direction in itertools.product((-0.5, -2e-6, 0.0), (0.0, 4.1, 1e3), (-1, 1)):
+        value, rate = -direction * g, -direction * r  # oriented: w = g, ẇ = r
+        _assert_same_entry(driver, [value], [rate], [direction])
+        fire = entry_rule(np.array([value]), np.array([rate]), np.array([direction]), TAU, EPS).fire
+        assert fire == (0 if g < 0 and abs(g) > EPS + abs(r) * TAU else None), (g, r, direction)
+    assert entry_rule(np.array([-0.5]), np.array([1e3]), np.array([0]), TAU, EPS).fire is None
