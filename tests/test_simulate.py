@@ -230,16 +230,20 @@ def test_rising_guard_fires_on_rising_crossings_only():
     assert [e.kind for e in rising.events] == ["reach"]
     assert rising.events[0].time == pytest.approx(2.5, abs=1e-9)
     assert rising.mode_final == "stop" and rising.x_final[0] == pytest.approx(3.0, abs=1e-9)
-    falling = simulate(ramp(lambda x: x - 3, -1), [0.5], "go", 5.0)
-    assert falling.events == [] and falling.x_final[0] == pytest.approx(5.5)
+    falling = simulate(ramp(lambda x: x - 3, -1), [3.5], "go", 5.0)  # moving away from a falling guard
+    assert falling.events == [] and falling.x_final[0] == pytest.approx(8.5)
 
 
-def test_falling_guard_ignores_a_rising_crossing():
+def test_a_mode_entered_past_a_one_sided_guard_is_left_at_once():
+    outside = simulate(ramp(lambda x: x - 3, -1), [0.5], "go", 5.0)  # below a falling guard, rising
+    assert [(e.time, e.mode_after) for e in outside.events] == [(0.0, "stop")]
+    assert outside.x_final[0] == 0.5
     system = oscillator(lambda x: x, -1, switch_to="b")  # a: x falling -> b: x rising -> a
-    result = simulate(system, [-1.0, 0.0], "a", 12.0)  # x = −cos t rises through 0 at π/2 first
+    result = simulate(system, [-1.0, 0.0], "a", 12.0)  # x = −cos t: a is entered below its guard
     assert result.ok
-    np.testing.assert_allclose(result.event_times(), [1.5 * np.pi, 2.5 * np.pi, 3.5 * np.pi], atol=1e-9)
-    assert [e.kind for e in result.events] == ["cross", "back", "cross"]
+    np.testing.assert_allclose(result.event_times(), [0.0, 0.5 * np.pi, 1.5 * np.pi, 2.5 * np.pi, 3.5 * np.pi],
+                               atol=1e-9)
+    assert [e.kind for e in result.events] == ["cross", "back", "cross", "back", "cross"]
 
 
 def test_two_sided_guard_fires_on_every_crossing():

@@ -4,7 +4,11 @@ A hybrid system here is a set of *modes*, each with one smooth vector field
 (its *flow*) and a list of *guards*. A guard is a scalar function of time,
 state and parameters; the mode is left when a guard crosses zero in its
 declared direction (scipy's ``solve_ivp`` event convention: ``direction = -1``
-fires on a falling crossing, ``+1`` on a rising one, ``0`` on both).
+fires on a falling crossing, ``+1`` on a rising one, ``0`` on both). A
+one-sided guard also bounds its mode's domain (g ≥ 0 for ``-1``, g ≤ 0 for
+``+1``): a mode entered clearly on the other side is left at once through
+it (:func:`cargo_opt.hybrid.simulation.rules.entry_rule`), as a contact
+mode entered with a pulling normal force must be.
 Crossing a guard applies one of its *outcomes*: a reset map ``x+ = R(t, x-, p)``
 and the mode entered. Where the physics needs a case distinction at the
 event (an impact ending in roll or in slip, a stick/slip switch), a guard
