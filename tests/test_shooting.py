@@ -125,6 +125,20 @@ def test_a_guard_crossed_without_firing_makes_an_inconsistent_orbit():
     assert "not consistent" in result.message and "'ceiling' crosses" in result.message
 
 
+def test_a_segment_that_starts_past_a_guard_makes_an_inconsistent_orbit():
+    """A falling guard below zero all along the flight (above the apex): the simulator leaves the mode at
+    once (the entry rule), so the orbit that stays in it is not the hybrid system's."""
+    orbit = table_orbits()["stable"]
+    apex = table_state(orbit, orbit["velocity_after"] / G)[0]
+    t, x, p = ca.SX.sym("t"), ca.SX.sym("x", 2), ca.SX.sym("p", 4)
+    above = Guard("above", make_function("above", t, x, p, x[0] - (apex + 0.01), "g"),
+                  (Outcome("flight", make_function("same", t, x, p, x, "x_plus")),), -1)
+    system = table_with(guards_after_impact=(above,))
+    result = solve_periodic_orbit(system, system.parameters(), table_guess(orbit, 0.3))
+    assert result.status == "inconsistent_sequence"
+    assert "'above' is" in result.message and "the mode is left at once" in result.message
+
+
 def test_an_outcome_the_system_would_not_take_makes_an_inconsistent_orbit():
     orbit = table_orbits()["stable"]
     t, x, p = ca.SX.sym("t"), ca.SX.sym("x", 2), ca.SX.sym("p", 4)
