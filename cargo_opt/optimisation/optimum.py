@@ -9,8 +9,9 @@ Steps (each documented in its module):
    too low); the settled run's last cycles give the mode sequence, and
    :func:`~cargo_opt.analysis.gait.solve_gait` shoots the exact orbit.
 2. **NLP** (:func:`cargo_opt.optimisation.min_tcot.minimise_tcot`) from that orbit.
-3. **Proof** (:func:`cargo_opt.optimisation.verification.verify_optimum`): the
-   paper's protocol from standstill at the optimal actuation.
+3. **Proof** (:func:`cargo_opt.optimisation.verification.verify_optimum`): runs
+   from standstill at the optimal actuation, (a) the paper's protocol and
+   (b) a run as long as the orbit's spectral radius asks; verified means (b).
 
 **Hop height at the bound.** The optimum's steady orbit sits on the hop
 bound (2 mm by default: lower hops cost less). The protocol, however, checks
@@ -24,8 +25,14 @@ from standstill*), so the NLP is re-solved, warm-started at the last optimum,
 with the hop bound raised by twice the shortfall the run showed, at most
 ``MAX_REFINEMENTS`` times. Every bound tried, with its TCOT and why it was
 raised, is recorded (``refinements``); the record's ``min_hop_height`` is
-the bound of the reported optimum. Any other failure of the proof is not
-refined: it is reported (``verified: false`` with the reasons).
+the bound of the reported optimum. The refinement serves the paper's filter
+(a), and only where (a)'s run has settled onto the orbit (state and TCOT
+agree) so that the hop height is all the filter objects to: a run still far
+from a slowly attracting orbit after 50 cycles (light payloads) says nothing
+about the orbit's hop height, and that optimum is reported at the asked
+bound, verified or not by (b). Any other failure of the proof is not
+refined: it is reported (``verified: false`` or ``protocol_passes: false``
+with the reasons).
 """
 
 from __future__ import annotations
@@ -39,6 +46,7 @@ import numpy as np
 
 from cargo_opt.analysis.gait import Gait, gait_guess, solve_gait
 from cargo_opt.analysis.protocol import Protocol, RunResult, run
+from cargo_opt.hybrid.shooting import OrbitGuess
 from cargo_opt.models.cargo.model import CargoModel
 from cargo_opt.models.cargo.statics import eq17_frequency
 from cargo_opt.optimisation.min_tcot import MinTcotOptions, MinTcotResult, minimise_tcot
@@ -131,6 +139,8 @@ class PayloadOptimum:
             "at_sequence_boundary": result.at_sequence_boundary,
             "sequence": result.sequence,
             "ipopt": result.ipopt,
+            "protocol_passes": ver.protocol_passes if ver else None,
+            "verification_cycles": ver.long_run.cycles if ver else None,
             "verification": ver.as_dict() if ver else None,
         })
         return record
@@ -146,7 +156,9 @@ def starting_gait(model: CargoModel, payload_mass: float, protocol: Protocol, op
     a Table II limit (the NLP enforces both), will do, provided one torque period of it
     shoots to a periodic orbit with a flight phase. With a Fourier profile
     the amplitude is the first sine coefficient. Returns the gait (None if
-    none) and the tries [{amplitude, frequency, status, message}].
+    none) and the tries [{amplitude, frequency, status, classification,
+    message, speed}] (speed [m/s]: the mean over the analysed cycles, negative
+    for a run that moves backwards).
     """
     frequency = frequency or eq17_frequency(model.parameters, payload_mass)
     if amplitudes is None:
@@ -166,7 +178,8 @@ def starting_gait(model: CargoModel, payload_mass: float, protocol: Protocol, op
         status = gait.status if gait else "not_running"
         message = gait.message if gait else f"{run_result.classification}: {run_result.reason}"
         tries.append({"amplitude": float(amplitude), "frequency": frequency, "status": status,
-                      "classification": run_result.classification, "message": message})
+                      "classification": run_result.classification, "message": message,
+                      "speed": run_result.summary.get("speed")})
         if gait is not None and gait.success:
             return gait, tries
     return None, tries
@@ -177,36 +190,52 @@ def _hops_too_low(run_result: RunResult) -> bool:
     return run_result.classification == "unsteady_running" and "foot clearance below" in run_result.reason
 
 
-def optimise_payload(model: CargoModel, payload_mass: float, options: MinTcotOptions | None = None,
-                     protocol: Protocol | None = None, hint: dict | None = None) -> PayloadOptimum:
-    """The verified minimum-TCOT gait at ``payload_mass`` [kg] (see the module docs).
-
-    ``hint`` {amplitude, frequency} (e.g. the previous payload's optimum)
-    is tried first, then the cold start search.
-    """
-    options = options or MinTcotOptions()
-    protocol = protocol or Protocol()
-    started = time.perf_counter()
-    f_nat = eq17_frequency(model.parameters, payload_mass)
+def _start_search(model: CargoModel, payload_mass: float, protocol: Protocol, options: MinTcotOptions,
+                  hint: dict | None) -> tuple[Gait | None, list]:
+    """The hint's protocol run {amplitude, frequency} (if any), then the cold search: the first gait and every try."""
     gait, tries = None, []
     if hint:
         gait, tries = starting_gait(model, payload_mass, protocol, options, [hint["amplitude"]], hint["frequency"])
     if gait is None:
         gait, cold = starting_gait(model, payload_mass, protocol, options)
         tries += cold
+    return gait, tries
+
+
+def optimise_payload(model: CargoModel, payload_mass: float, options: MinTcotOptions | None = None,
+                     protocol: Protocol | None = None, hint: dict | None = None,
+                     orbit: tuple[OrbitGuess, np.ndarray] | None = None) -> PayloadOptimum:
+    """The verified minimum-TCOT gait at ``payload_mass`` [kg] (see the module docs).
+
+    ``hint`` {amplitude, frequency} (e.g. the previous payload's optimum)
+    is tried first, then the cold start search. ``orbit`` (a guess and its
+    parameter vector at this model and payload, e.g. an optimum at a
+    neighbouring design carried over) skips the search: the NLP starts from
+    it, and only if that NLP fails does the search (hint, then cold) run.
+    """
+    options = options or MinTcotOptions()
+    protocol = protocol or Protocol()
+    started = time.perf_counter()
+    f_nat = eq17_frequency(model.parameters, payload_mass)
+    gait, tries = (None, []) if orbit is not None else _start_search(model, payload_mass, protocol, options, hint)
     found = time.perf_counter()
     start = {"tries": tries}
-    if gait is None:
+    if orbit is not None:
+        guess, p = orbit
+        start["from_orbit"] = True
+    elif gait is None:
         return PayloadOptimum(payload_mass, "no_start", "no successful protocol run to start from: "
                               + "; ".join(f"A = {t['amplitude']:g} N m: {t['message']}" for t in tries), f_nat,
                               start=start, max_spectral_radius=options.max_spectral_radius,
                               wall_time=time.perf_counter() - started, timings={"start": found - started})
-    start.update(amplitude=tries[-1]["amplitude"], frequency=tries[-1]["frequency"], tcot=gait.metrics["tcot"])
-    guess, p = gait.orbit.as_guess(), gait.p
+    else:
+        start.update(amplitude=tries[-1]["amplitude"], frequency=tries[-1]["frequency"], tcot=gait.metrics["tcot"])
+        guess, p = gait.orbit.as_guess(), gait.p
     bound = options.min_hop_height
     refinements, result = [], None
     timings = {"start": found - started, "nlp": 0.0, "verification": 0.0}
-    cold_retry = bool(hint) and len(tries) == 1  # the hint gave the start: a failed first NLP retries cold
+    # a start handed in (the orbit, or the hint's run) that fails the first NLP: search again (hint, cold)
+    retry = orbit is not None or (bool(hint) and len(tries) == 1)
     for attempt in range(MAX_REFINEMENTS + 1):
         solve_started = time.perf_counter()
         result = minimise_tcot(model, guess, p, dataclasses.replace(options, min_hop_height=bound), warm=result)
@@ -214,12 +243,14 @@ def optimise_payload(model: CargoModel, payload_mass: float, options: MinTcotOpt
         step = {"min_hop_height": bound, "status": result.status, "tcot": result.tcot,
                 "iterations": result.ipopt["iterations"]}
         refinements.append(step)
-        if not result.success and attempt == 0 and cold_retry:
-            cold_retry = False
-            gait, cold = starting_gait(model, payload_mass, protocol, options)
-            tries += cold
+        if not result.success and attempt == 0 and retry:
+            retry = False
+            gait, more = _start_search(model, payload_mass, protocol, options, hint if orbit is not None else None)
+            tries += more
             if gait is not None:
-                step["reason"] = "the NLP from the previous payload's optimum failed; retrying from the cold start"
+                step["reason"] = ("the NLP from the given orbit failed; retrying from the start search"
+                                  if orbit is not None else
+                                  "the NLP from the previous payload's optimum failed; retrying from the cold start")
                 start.update(amplitude=tries[-1]["amplitude"], frequency=tries[-1]["frequency"],
                              tcot=gait.metrics["tcot"])
                 guess, p = gait.orbit.as_guess(), gait.p
@@ -234,18 +265,23 @@ def optimise_payload(model: CargoModel, payload_mass: float, options: MinTcotOpt
                                   refinements, options.max_spectral_radius, time.perf_counter() - started, timings)
         check_started = time.perf_counter()
         verification = verify_optimum(model, payload_mass, result.actuation, result.p, result.gait.orbit,
-                                      result.tcot, protocol)
+                                      result.tcot, protocol, spectral_radius=result.spectral_radius)
         timings["verification"] += time.perf_counter() - check_started
-        step["verified"] = verification.verified
+        step["verified"], step["protocol_passes"] = verification.verified, verification.protocol_passes
         shortfall = protocol.min_clearance - verification.run.summary.get("hop_height_min", math.nan)
         hop_active = any(a["name"].startswith("hop height") for a in result.active)
-        if verification.verified or not (hop_active and shortfall > 0) or attempt == MAX_REFINEMENTS:
+        settled = verification.converged and verification.tcot_agrees  # (a)'s run is on the orbit
+        if verification.protocol_passes or not (hop_active and shortfall > 0 and settled) \
+                or attempt == MAX_REFINEMENTS:
             break
         step["reason"] = (f"the protocol's transient hops {shortfall * 1e3:.3g} mm below the "
                           f"{protocol.min_clearance * 1e3:g} mm filter; re-solving with the bound raised by twice that")
         bound += 2 * shortfall
     status = "verified" if verification.verified else "unverified"
-    message = result.message + ("; verified by the protocol from standstill" if verification.verified
+    long = verification.long_run
+    message = result.message + (f"; verified by a {long.cycles}-cycle run from standstill" if verification.verified
                                 else "; NOT verified: " + "; ".join(verification.reasons))
+    message += (f"; the paper's {protocol.cycles}-cycle protocol passes" if verification.protocol_passes
+                else "; the paper's protocol does not pass: " + "; ".join(verification.protocol_reasons))
     return PayloadOptimum(payload_mass, status, message, f_nat, result, verification, start, refinements,
                           options.max_spectral_radius, time.perf_counter() - started, timings)
