@@ -118,16 +118,18 @@ def test_solve_writes_table_result_figures_and_report(capsys, tmp_path):
     assert f"wrote {out_dir.as_posix()}/" in out
 
 
-def test_the_readme_shows_what_the_main_job_prints(capsys, tmp_path, monkeypatch):
-    """The README's printed table is the main job's output, verbatim (run from a checkout's top level)."""
+def test_the_results_page_shows_what_the_natural_frequency_problem_prints(capsys, tmp_path, monkeypatch):
+    """docs/results.md's printed table is the problem's output, verbatim (run from a checkout's top level).
+
+    The README's own example, the main job's output, is checked by .ci/run, which runs the main job."""
     (tmp_path / "problems").mkdir()
     (tmp_path / "problems" / PROBLEM.name).write_text(PROBLEM.read_text())
     monkeypatch.chdir(tmp_path)
     code, out, _ = run(capsys, "solve", "problems/natural_frequency.yaml")
     assert code == 0
-    readme = (REPO / "README.md").read_text()
-    assert "cargo-opt solve problems/natural_frequency.yaml" in readme
-    assert f"```\n{out}```" in readme
+    results = (REPO / "docs" / "results.md").read_text()
+    assert "cargo-opt solve problems/natural_frequency.yaml" in results
+    assert f"```\n{out}```" in results
 
 
 def test_solve_writes_to_results_stem_by_default_and_honours_outputs(capsys, tmp_path, monkeypatch):
