@@ -10,8 +10,8 @@ from cargo_opt.analysis.protocol import Protocol
 from cargo_opt.analysis.sweep import Executor
 from cargo_opt.cli import main
 from cargo_opt.models.cargo import CargoParameters
-from cargo_opt.optimisation.design_study import (Capacity, DesignGrid, design_row, design_study, orbit_from_record,
-                                                 orbit_record, point_row)
+from cargo_opt.optimisation.design_study import (Capacity, DesignGrid, best_design, design_row, design_study,
+                                                 grid_co_design, orbit_from_record, orbit_record, point_row)
 from cargo_opt.optimisation.min_tcot import MinTcotOptions
 from cargo_opt.optimisation.payload_sweep import payload_sweep
 
@@ -96,6 +96,33 @@ def test_the_shipped_problem_writes_its_tables_and_figures(tmp_path, capsys):
     assert arrays["tcot"].shape == (*result["grid"]["shape"], len(result["grid"]["payloads"]))
     for name in ("points.csv", "designs.csv", "tcot_min_maps.png", "capacity_map.png", "report.md", "report.html"):
         assert (out / name).exists(), name
+    co = result["co_design"]  # the co-design step, started from the best grid design, beside it
+    assert co["start"] == "best grid design" and co["verified"]
+    assert co["objective"] <= co["best_grid_objective"] and len(co["best_grid_payloads"]) == len(co["payloads"])
+
+
+@pytest.mark.heavy
+def test_the_co_design_beats_the_best_grid_design_under_the_same_margin_and_every_gait_is_verified(tmp_path):
+    """3 x 3 designs around Table I at 100 and 150 kg, every optimum held to rho <= 0.95, then the co-design in the
+    grid's box from the best grid design: its objective is no higher (to IPOPT's tolerance), each gait verified."""
+    options = MinTcotOptions(nodes_per_segment=2, max_spectral_radius=0.95)
+    payloads = (100.0, 150.0)
+    grid = DesignGrid.around(TABLE_I, {"spring_stiffness": (0.9, 1.0, 1.1), "foot_radius": (0.9, 1.0, 1.1)})
+    study = design_study(TABLE_I, grid, payloads, options, Protocol(), tmp_path / "d.jsonl", tmp_path / "c.jsonl",
+                         executor=Executor(workers=1), capacity=Capacity(cap=max(payloads)), progress=False)
+    best = best_design(study)
+    assert best is not None, [r["status"] for r in study.records.values()]
+    best_objective = np.mean([r["tcot"] for r in study.of_design(best)])
+    assert best_objective == min(np.mean([r["tcot"] for r in study.of_design(i)]) for i in grid.indices()
+                                 if all(r.get("verified") and r.get("within_margin") for r in study.of_design(i)))
+    result, start = grid_co_design(study, TABLE_I, options, Protocol())
+    assert start == best
+    assert result.status == "optimal", result.message  # an IPOPT failure fails the test
+    assert result.objective <= best_objective * (1 + 1e-6)
+    assert result.verified and [g.payload for g in result.gaits] == list(payloads)
+    assert all(g.spectral_radius <= 0.95 + 1e-6 for g in result.gaits)
+    for name, values in zip(grid.names, grid.values):
+        assert values[0] - 1e-9 <= result.design[name] <= values[-1] + 1e-9
 
 
 def test_no_gait_is_reported_with_its_evidence_and_a_backward_runner_is_named():

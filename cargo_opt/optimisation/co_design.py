@@ -29,7 +29,9 @@ Start and baseline
     the paper's design (the model's parameters): at every payload the
     minimum-TCOT gait of the same NLP settings (start search, NLP, margin),
     whose mean (or worst) TCOT is the *baseline objective*, and whose optima
-    start the joint NLP. ``improvement`` = (baseline − objective) / baseline.
+    start the joint NLP (a design study starts it instead from its best
+    grid design's optima: :func:`cargo_opt.optimisation.design_study.grid_co_design`).
+    ``improvement`` = (baseline − objective) / baseline.
 
 Proof
     every payload's gait at the co-designed design (and at the paper's) is
@@ -264,8 +266,16 @@ def _verify(model, gaits: list, protocol: Protocol) -> None:
 
 
 def co_design(parameters: CargoParameters, options: CoDesignOptions | None = None,
-              protocol: Protocol | None = None, actuation: dict | None = None) -> CoDesignResult:
-    """The co-designed robot over ``options.payloads`` (see the module docs)."""
+              protocol: Protocol | None = None, actuation: dict | None = None,
+              start: tuple[dict[str, float], list[tuple[OrbitGuess, np.ndarray]]] | None = None) -> CoDesignResult:
+    """The co-designed robot over ``options.payloads`` (see the module docs).
+
+    ``start``: the design {name: value} [SI] within the bounds and, per
+    payload in the order of ``options.payloads``, the optimal orbit and
+    parameter vector at that design the joint NLP starts from (a design
+    study's best grid design, so that the co-design can only improve on
+    it); default the paper's design and its optima (the baselines).
+    """
     options = options or CoDesignOptions()
     protocol = protocol or Protocol()
     actuation = actuation or {"profile": "sine"}
@@ -284,8 +294,8 @@ def co_design(parameters: CargoParameters, options: CoDesignOptions | None = Non
         return result
     reduce = np.mean if Objective(options.objective) is Objective.MEAN else np.max
     result.baseline_objective = float(reduce([b.tcot for b in baselines]))
-    design = {n: float(getattr(parameters, n)) for n in bounds}
-    starts = [(b.gait.orbit.as_guess(), b.p) for b in baselines]
+    design, starts = start or ({n: float(getattr(parameters, n)) for n in bounds},
+                               [(b.gait.orbit.as_guess(), b.p) for b in baselines])
     problem = CoDesignProblem(model, starts, design, bounds, options.objective, nlp)
     raw = problem.solve()
     gaits = _gaits(model, problem, raw, nlp) if status_of(raw["return_status"]) == OPTIMAL else None

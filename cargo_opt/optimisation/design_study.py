@@ -73,6 +73,7 @@ from cargo_opt.hybrid.shooting import ModeSequence, OrbitGuess, Transition
 from cargo_opt.models.cargo import CargoParameters
 from cargo_opt.models.cargo.model import DESIGN_PARAMETERS
 from cargo_opt.models.cargo.statics import eq17_frequency
+from cargo_opt.optimisation.co_design import CoDesignOptions, CoDesignResult, Objective, co_design, default_bounds
 from cargo_opt.optimisation.min_tcot import MinTcotOptions
 from cargo_opt.optimisation.optimum import PayloadOptimum, optimise_payload
 from cargo_opt.optimisation.payload_sweep import WARM_AMPLITUDE_MARGIN, sweep_context, warm_start
@@ -407,6 +408,53 @@ def design_study(parameters: CargoParameters, grid: DesignGrid, payloads: Sequen
                                  "active_at_capacity": [], "trials": []}
     return DesignStudy(grid, payloads, seed, records, capacities, len(waves), computed, reused, failed,
                        {"grid": waves_done - started, "capacity": time.perf_counter() - waves_done})
+
+
+# --- the co-design over the grid's box ---------------------------------------------------------------
+
+def best_design(study: DesignStudy, objective: str = Objective.MEAN.value) -> tuple[int, ...] | None:
+    """The grid point with the least mean (or worst, ``objective="max"``) TCOT_min over the payloads.
+
+    Only designs with a verified optimum within the stability margin at every
+    payload compete (the designs a mean over all payloads exists for); None
+    when there is none.
+    """
+    reduce = np.mean if Objective(objective) is Objective.MEAN else np.max
+    complete = [(float(reduce([r["tcot"] for r in study.of_design(index)])), index) for index in study.grid.indices()
+                if all(_good(r) for r in study.of_design(index))]
+    return min(complete)[1] if complete else None
+
+
+def grid_co_design(study: DesignStudy, parameters: CargoParameters, options: MinTcotOptions, protocol: Protocol,
+                   actuation: dict | None = None, objective: str = Objective.MEAN.value,
+                   from_best: bool = True) -> tuple[CoDesignResult, tuple[int, ...] | None]:
+    """The co-design over the study's payloads within its grid's box, and the best grid design it starts from.
+
+    The same question as the grid asks, so that the two answers compare:
+    the same payloads, the same per-payload NLP ``options`` (so the same
+    stability margin ``max_spectral_radius``, held by every grid optimum and
+    by every co-designed gait), the design bounded by the grid's least and
+    largest value of each axis (a default co-design parameter that is no
+    axis held at its value in ``parameters``). The joint NLP starts from
+    the optima of :func:`best_design` (so, unless IPOPT fails, its objective
+    is no higher than that design's), from the paper's design when no grid
+    design is verified at every payload, or with ``from_best=False`` (the
+    co-design as it runs on its own, for a benchmark against the grid).
+    """
+    grid = study.grid
+    bounds = {name: (float(getattr(parameters, name)),) * 2 for name in default_bounds(parameters)}
+    bounds.update({name: (values[0], values[-1]) for name, values in zip(grid.names, grid.values)})
+    best = best_design(study, objective)
+    start = None
+    if best is not None and from_best:
+        design = {**{name: low for name, (low, _) in bounds.items()}, **grid.design(best)}
+        model = cargo_model({**parameters.as_dict(), **design}, actuation or {"profile": "sine"})
+        start = (design, [(orbit_from_record(r["orbit"]),
+                           model.parameter_vector(payload_mass=r["payload_mass"], **r["actuation"]))
+                          for r in study.of_design(best)])
+    result = co_design(parameters, CoDesignOptions(study.payloads, objective, bounds, options), protocol, actuation,
+                       start)
+    return result, best
 
 
 # --- tables ------------------------------------------------------------------------------------------

@@ -51,7 +51,7 @@ CO_DESIGN_OPTIMISATION = dataclasses.replace(OPTIMISATION, keys={
                                                default=MAX_SPECTRAL_RADIUS)})
 
 
-def _checks(record: dict) -> list[Check]:
+def co_design_checks(record: dict) -> list[Check]:
     """The joint NLP solved, its objective no higher than the baseline's, and every gait verified."""
     optimal = record["status"] == "optimal"
     checks = [Check("co-design NLP solved (IPOPT optimal, every gait re-solved as a consistent orbit)", optimal,
@@ -81,7 +81,7 @@ def solve(problem: Problem, directory: Path) -> Solved:
     figures = plot_tcot(record, directory, data["outputs"]["formats"]) if record["payloads"] else ()
     files = [write_table_csv(record, directory / "table.csv"), *figures]
     prov = provenance(problem, {"co_design": computed - started, "files": time.perf_counter() - computed})
-    checks = _checks(record)
+    checks = co_design_checks(record)
     files.append(write_json(directory / "result.json", {"kind": problem.kind.name, **record,
                                                         "checks": [c.as_dict() for c in checks], "provenance": prov}))
     return Solved(summary=summary_text(record), files=tuple(files), checks=tuple(checks))

@@ -36,15 +36,18 @@ from typing import Any
 
 from cargo_opt.models.cargo import CargoParameters
 from cargo_opt.analysis.protocol import Protocol
+from cargo_opt.optimisation.co_design import Objective
 from cargo_opt.optimisation.design_study import (GRID_PARAMETERS, PAYLOADS as DEFAULT_PAYLOADS, Capacity, DesignGrid,
-                                                 design_row, design_study, pareto_front)
+                                                 DesignStudy, design_row, design_study, grid_co_design, pareto_front)
+from cargo_opt.problems.co_design import co_design_checks
 from cargo_opt.problems.common import (EXECUTION, PAYLOAD_MASS, PAYLOADS, executor_of, number_range, parameter_number,
                                        refuse_earlier_log)
 from cargo_opt.problems.loader import Problem
 from cargo_opt.problems.min_tcot import COMMON as MIN_TCOT_KEYS, actuation_of, options_of
 from cargo_opt.problems.provenance import provenance
 from cargo_opt.problems.registry import ProblemKind, Solved, register
-from cargo_opt.problems.schema import Cursor, Key, ListOf, Number, OneOf, Record
+from cargo_opt.problems.schema import Cursor, Key, ListOf, Number, OneOf, Record, Text
+from cargo_opt.report.co_design import headline
 from cargo_opt.report.design_study import (plot_capacity_map, plot_tcot_maps, summary_text, units, write_designs_csv,
                                            write_points_csv, write_study_npz)
 from cargo_opt.report.jsonfile import write_json
@@ -74,6 +77,18 @@ CAPACITY = Record({
                       default=_CAPACITY.resolution),
 })
 
+#: ``co_design.objective``: a co-design objective, or this word for no co-design step.
+NO_CO_DESIGN = "none"
+CO_DESIGN = Record({
+    "objective": Key(Text((*(o.value for o in Objective), NO_CO_DESIGN)),
+                     "after the grid, co-design over the same payloads within the grid's box under the same NLP "
+                     "settings and stability margin, minimising the mean or the worst TCOT_min (none: no co-design)",
+                     default=Objective.MEAN.value),
+})
+#: The per-payload quantities of the best grid design's rows beside the co-design's (the co-design page's keys).
+BEST_GRID_KEYS = ("payload", "tcot", "speed", "amplitude", "frequency", "spectral_radius", "verified",
+                  "protocol_passes")
+
 
 def study_grid(problem: Problem) -> DesignGrid:
     """The problem's design grid (its given axes, or the default around the model's parameters)."""
@@ -94,6 +109,10 @@ def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
     parameters = problem.parameters
     study = design_study(parameters, grid, payloads, options_of(data), Protocol(**data["protocol"]), log, capacity_log,
                          actuation_of(data), executor, Capacity(**data["capacity"]))
+    grid_done = time.perf_counter()
+    objective = data["co_design"]["objective"]
+    co_designed = None if objective == NO_CO_DESIGN else grid_co_design(
+        study, parameters, options_of(data), Protocol(**data["protocol"]), actuation_of(data), objective)
     computed = time.perf_counter()
     # the page's maps span spring stiffness x foot radius: one left out of the grid is its one fixed value
     fixed = {n: parameters.as_dict()[n] for n in MAP_AXES if n not in grid.names}
@@ -105,12 +124,19 @@ def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
              write_designs_csv(designs, grid.names, directory / "designs.csv"),
              write_study_npz(study, designs, directory / "design_study.npz"), *figures]
     record = provenance(problem, {**{f"study_{k}": v for k, v in study.timings.items()},
-                                  "files_and_figures": time.perf_counter() - computed})
+                                  "co_design": computed - grid_done, "files_and_figures": time.perf_counter() - computed})
     points = len(designs) * len(study.payloads)
     checks = [Check("every design and payload was computed", not study.failed,
                     f"{len(study.failed)} points failed" if study.failed else f"{points} points, {len(designs)} "
                     "capacity searches")]
     best = _best(designs, grid.names)
+    entry = None if co_designed is None else _co_design_entry(*co_designed, study, designs, computed - grid_done)
+    if entry is not None:
+        checks += co_design_checks(entry)
+        if entry["best_grid_objective"] is not None and entry["status"] == "optimal":
+            checks.append(Check("co-designed objective no higher than the best grid design's (same payloads, box and "
+                                "stability margin)", entry["objective"] <= entry["best_grid_objective"],
+                                f"{entry['objective']:.6g} against {entry['best_grid_objective']:.6g}"))
     files.append(write_json(directory / "result.json", {
         "kind": problem.kind.name,
         "grid": {**{n: [v] for n, v in fixed.items()}, **{n: list(v) for n, v in zip(grid.names, grid.values)},
@@ -119,7 +145,7 @@ def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
                                                                                                 grid.values)],
                  "shape": list(grid.shape), "seed": grid.design(study.seed), "seed_index": list(study.seed)},
         "paper_design": _paper_design(grid, parameters),
-        "co_design": None,
+        "co_design": entry,
         "designs": designs,
         "pareto": {"capacity": pareto_front(designs, "capacity"), "speed": pareto_front(designs, "mean_speed")},
         "best": best,
@@ -129,7 +155,21 @@ def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
         "checks": [c.as_dict() for c in checks],
         "provenance": record,
     }))
-    return Solved(summary=summary_text(designs, grid.names, best), files=tuple(files), checks=tuple(checks))
+    summary = summary_text(designs, grid.names, best) + ("" if entry is None else "\n  " + headline(entry))
+    return Solved(summary=summary, files=tuple(files), checks=tuple(checks))
+
+
+def _co_design_entry(result, best: tuple[int, ...] | None, study: DesignStudy, designs: list[dict],
+                     wall_time: float) -> dict[str, Any]:
+    """result.json's ``co_design``: the co-design's record, where it started, its wall time [s] and the best grid
+    design (its parameters, objective and per-payload rows in the co-design's keys) beside it."""
+    row = None if best is None else designs[study.grid.indices().index(best)]
+    reduce = "mean_tcot" if result.objective_kind == Objective.MEAN.value else "worst_tcot"
+    return {**result.as_dict(), "start": "paper's design" if best is None else "best grid design",
+            "wall_time": wall_time,
+            "best_grid_design": None if best is None else study.grid.design(best),
+            "best_grid_objective": None if row is None else row[reduce],
+            "best_grid_payloads": [] if row is None else [{k: r[k] for k in BEST_GRID_KEYS} for r in row["payloads"]]}
 
 
 def _paper_design(grid: DesignGrid, parameters: CargoParameters) -> dict[str, float]:
@@ -156,6 +196,7 @@ KIND = register(ProblemKind(
                     "0.7-1.3 x the model's values)", default=None),
         "payloads": Key(PAYLOADS, "payload masses [kg] (default 0, 50, 100, 150)", default=None),
         "capacity": Key(CAPACITY, "the payload-capacity search per design", default=None),
+        "co_design": Key(CO_DESIGN, "the co-design step after the grid (on by default: mean TCOT_min)", default=None),
         **MIN_TCOT_KEYS,
         "execution": Key(EXECUTION, "where the points are computed", default=None),
     },

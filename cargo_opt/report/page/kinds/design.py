@@ -10,7 +10,10 @@ of this module alone. The builders draw their figures from result.json
 
     grid:          {spring_stiffness: [k...], foot_radius: [r...], payloads: [m...]}
     paper_design:  {spring_stiffness, foot_radius}
-    co_design:     {spring_stiffness, foot_radius} or null (marked on the maps when given)
+    co_design:     null, or the co-design over the grid's box run after the grid: the keys of a
+                   co_design result below (its ``design`` marked on the maps), with
+                   best_grid_design, best_grid_objective and best_grid_payloads; shown as a
+                   section of its own, the paper's, best grid and co-designed robots side by side
     designs:       one per (k, r), stiffness-major: {spring_stiffness, foot_radius,
                    capacity (the largest payload with a verified gait, or null),
                    mean_tcot, mean_speed (over the payloads it carries, or null),
@@ -22,7 +25,7 @@ of this module alone. The builders draw their figures from result.json
 
     design:              {spring_stiffness, foot_radius, ...}: the co-designed parameters
     objective, baseline_objective, improvement: the mean TCOT of the co-design, of the paper's
-                         design, and the relative improvement
+                         design, and the relative improvement (best_grid_objective too, when given)
     payloads:            [{payload, tcot, amplitude, frequency, spectral_radius, verified}], and speed
                          when every row has it
     baseline_payloads, best_grid_payloads: the same rows for the paper's design and the best design of
@@ -39,7 +42,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from cargo_opt.report.figures import figure_svg, new_figure
-from cargo_opt.report.page.model import Block, Content, Figure, Section, Table, number, pointer, text
+from cargo_opt.report.page.model import Block, Content, Figure, Section, Table, number, pointer, resolve, text
 from cargo_opt.report.page.registry import page_builder
 
 #: Display names and units of the design parameters.
@@ -67,7 +70,7 @@ def _maps(result: dict, values: Sequence[np.ndarray], titles: Sequence[str], lab
         figure.colorbar(mesh, ax=ax, label=label)
         ax.grid(False)
         for key, name, marker, colour in MARKED:
-            design = result.get(key)
+            design = _marked(result, key)
             if design:
                 ax.plot(design["foot_radius"], design["spring_stiffness"], marker, color=colour,
                         markeredgecolor="black", markersize=11, label=name)
@@ -102,7 +105,7 @@ def _pareto_figure(result: dict) -> str:
                        key=lambda d: d[key])
         ax.plot([d[key] for d in front], [d["mean_tcot"] for d in front], "o-", color="tab:blue", label="Pareto front")
         for marked, name, marker, colour in MARKED:
-            design = _find(result, result.get(marked))
+            design = _find(result, _marked(result, marked))
             if design is not None and design[key] is not None:
                 ax.plot(design[key], design["mean_tcot"], marker, color=colour, markeredgecolor="black",
                         markersize=11, label=name)
@@ -110,6 +113,14 @@ def _pareto_figure(result: dict) -> str:
         ax.set_ylabel("mean TCOT_min [-]")
     panels[0].legend(fontsize=8)
     return figure_svg(figure)
+
+
+def _marked(result: dict, key: str) -> dict | None:
+    """The parameters of a marked design: ``paper_design`` as it stands, ``co_design``'s solved ``design``."""
+    design = result.get(key)
+    if key == "co_design":
+        return design["design"] if design and design.get("status") == "optimal" else None
+    return design
 
 
 def _find(result: dict, design: dict | None) -> dict | None:
@@ -157,7 +168,7 @@ def design_study(result: dict) -> Content:
         Figure("design_pareto", "Mean TCOT_min against payload capacity and against mean speed; the Pareto fronts",
                _pareto_figure(result))]
     marked = [(name, result["designs"].index(design)) for key, name, _, _ in MARKED
-              if (design := _find(result, result.get(key))) is not None]
+              if (design := _find(result, _marked(result, key))) is not None]
     blocks: list[Block] = [
         f"{len(result['designs'])} designs ({len(result['grid']['spring_stiffness'])} spring stiffnesses × "
         f"{len(result['grid']['foot_radius'])} foot radii), each at {len(payloads)} payloads.",
@@ -169,7 +180,12 @@ def design_study(result: dict) -> Content:
         Table(_DESIGN_HEADERS, _design_rows(result, result["pareto"]["speed"]),
               "Pareto front: mean TCOT_min against mean speed"),
         *(_tcot_grid_table(result, j) for j in range(len(payloads)))]
-    return Content("Design study", figures, [Section("Trade-offs over the designs", blocks)])
+    sections = [Section("Trade-offs over the designs", blocks)]
+    if result.get("co_design"):
+        figure, section = _co_design_parts(result, "/co_design")
+        figures.append(figure)
+        sections.append(section)
+    return Content("Design study", figures, sections)
 
 
 _PAYLOAD_COLUMNS = (("tcot", "TCOT_min", "{:.4f}"), ("speed", "speed [m/s]", "{:.4f}"), ("amplitude", "A [N m]", "{:.2f}"),
@@ -179,21 +195,21 @@ _COMPARED = (("payloads", "co-designed", "o-"), ("baseline_payloads", "paper's d
              ("best_grid_payloads", "best grid design", "^:"))
 
 
-def _columns(result: dict) -> list[tuple[str, str, str]]:
+def _columns(record: dict) -> list[tuple[str, str, str]]:
     """The per-payload quantities the co-design's rows carry (speed is optional)."""
-    return [column for column in _PAYLOAD_COLUMNS if all(column[0] in row for row in result["payloads"])]
+    return [column for column in _PAYLOAD_COLUMNS if all(column[0] in row for row in record["payloads"])]
 
 
-def _payload_figure(result: dict) -> str:
+def _payload_figure(record: dict) -> str:
     """Each per-payload quantity against payload, one panel each, every compared design in each panel."""
-    columns = _columns(result)
+    columns = _columns(record)
     figure, axes = new_figure(7.5, 2.6 * -(-len(columns) // 2))
     figure.delaxes(axes)
     panels = figure.subplots(-(-len(columns) // 2), 2, squeeze=False).ravel()
     for ax, (key, label, _) in zip(panels, columns):
         ax.grid(True, alpha=0.3)
         for series, name, style in _COMPARED:
-            shown = [r for r in result.get(series) or () if r.get(key) is not None]
+            shown = [r for r in record.get(series) or () if r.get(key) is not None]
             if shown:
                 ax.plot([r["payload"] for r in shown], [r[key] for r in shown], style, label=name)
         ax.set_ylabel(label)
@@ -204,32 +220,44 @@ def _payload_figure(result: dict) -> str:
     return figure_svg(figure)
 
 
-def _payload_table(result: dict, key: str, caption: str) -> Table:
-    columns = _columns(result)
-    rows = [[number(result, pointer(key, i, "payload"), "{:g}"),
-             *(number(result, pointer(key, i, name), fmt) for name, _, fmt in columns),
-             text("verified" if row["verified"] else "NOT VERIFIED")] for i, row in enumerate(result[key])]
+def _payload_table(result: dict, at: str, key: str, caption: str) -> Table:
+    """The rows ``key`` of the co-design record at pointer ``at`` of ``result``, one per payload."""
+    record = resolve(result, at) if at else result
+    columns = _columns(record)
+    rows = [[number(result, at + pointer(key, i, "payload"), "{:g}"),
+             *(number(result, at + pointer(key, i, name), fmt) for name, _, fmt in columns),
+             text("verified" if row["verified"] else "NOT VERIFIED")] for i, row in enumerate(record[key])]
     return Table(["payload [kg]", *(label for _, label, _ in columns), "simulator"], rows, caption)
+
+
+def _co_design_parts(result: dict, at: str) -> tuple[Figure, Section]:
+    """The figure and section of the co-design record at JSON pointer ``at`` of ``result`` ("" for the root):
+    the design, the objective against the paper's (and the best grid design's), a table per compared design
+    (each payload's verification in its last column), the sensitivities."""
+    record = resolve(result, at) if at else result
+    design: dict[str, Any] = record["design"]
+    objectives = [[text("co-designed"), number(result, at + "/objective", "{:.4f}")],
+                  [text("paper's design"), number(result, at + "/baseline_objective", "{:.4f}")]]
+    if record.get("best_grid_objective") is not None:
+        objectives.append([text("best grid design"), number(result, at + "/best_grid_objective", "{:.4f}")])
+    objectives.append([text("improvement [%]"), number(result, at + "/improvement", "{:.2f}", scale=100.0)])
+    blocks: list[Block] = [
+        Table(["parameter", "value"], [[text(name), number(result, at + pointer("design", name), "{:.6g}")]
+                                       for name in design], "The co-designed parameters"),
+        Table(["", f"{record.get('objective_kind', 'mean')} TCOT_min"], objectives, "The objective")]
+    blocks += [_payload_table(result, at, key, f"The {name} robot at each payload" if key == "payloads" else
+                              f"The {name} at each payload") for key, name, _ in _COMPARED if record.get(key)]
+    if record.get("sensitivities"):
+        blocks.append(Table(["parameter", "d objective / d parameter"], [
+            [text(name), number(result, at + pointer("sensitivities", name), "{:.4g}")]
+            for name in record["sensitivities"]], "Sensitivities of the objective at the co-design"))
+    figure = Figure("co_design_payloads", "TCOT_min, speed, A, f and spectral radius against payload, the compared "
+                                          "designs side by side", _payload_figure(record))
+    return figure, Section("The co-designed robot", blocks)
 
 
 @page_builder("co_design")
 def co_design(result: dict) -> Content:
-    """The per-payload comparison figure; the design, the objective against the baseline, a table per compared
-    design (each payload's verification in its last column), the sensitivities."""
-    design: dict[str, Any] = result["design"]
-    blocks: list[Block] = [
-        Table(["parameter", "value"], [[text(name), number(result, pointer("design", name), "{:.6g}")]
-                                       for name in design], "The co-designed parameters"),
-        Table(["", "mean TCOT_min"], [[text("co-designed"), number(result, "/objective", "{:.4f}")],
-                                      [text("paper's design"), number(result, "/baseline_objective", "{:.4f}")],
-                                      [text("improvement [%]"), number(result, "/improvement", "{:.2f}", scale=100.0)]],
-              "The objective")]
-    blocks += [_payload_table(result, key, f"The {name} robot at each payload" if key == "payloads" else
-                              f"The {name} at each payload") for key, name, _ in _COMPARED if result.get(key)]
-    if result.get("sensitivities"):
-        blocks.append(Table(["parameter", "d objective / d parameter"], [
-            [text(name), number(result, pointer("sensitivities", name), "{:.4g}")] for name in result["sensitivities"]],
-            "Sensitivities of the objective at the co-design"))
-    return Content("Co-design", [Figure("co_design_payloads", "TCOT_min, speed, A, f and spectral radius against "
-                                                              "payload, the compared designs side by side",
-                                        _payload_figure(result))], [Section("The co-designed robot", blocks)])
+    """The co-design's figure and section (:func:`_co_design_parts` at the root of result.json)."""
+    figure, section = _co_design_parts(result, "")
+    return Content("Co-design", [figure], [section])
