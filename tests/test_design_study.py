@@ -122,7 +122,7 @@ def test_the_co_design_beats_the_best_grid_design_under_the_same_margin_and_ever
     assert result.verified and [g.payload for g in result.gaits] == list(payloads)
     assert all(g.spectral_radius <= 0.95 + 1e-6 for g in result.gaits)
     for name, values in zip(grid.names, grid.values):
-        assert values[0] - 1e-9 <= result.design[name] <= values[-1] + 1e-9
+        assert values[0] * (1 - 1e-9) <= result.design[name] <= values[-1] * (1 + 1e-9)  # bounds on θ/θ_paper
 
 
 def test_no_gait_is_reported_with_its_evidence_and_a_backward_runner_is_named():
