@@ -189,12 +189,23 @@ def initial_deviation(model: CargoModel, orbit: ShootingResult, p: np.ndarray) -
 
 def section_deviations(model: CargoModel, run_result: RunResult, orbit: ShootingResult, p: np.ndarray,
                        protocol: Protocol, compared_cycles: int = COMPARED_CYCLES) -> list[float]:
-    """Per compared cycle: max_i |x_sim,i(t_k) − x_orbit,i| / range_i over the non-translation coordinates.
+    """The last ``compared_cycles`` of :func:`cycle_deviations`; [inf] when any of them is inf."""
+    deviations = cycle_deviations(model, run_result, orbit, p, protocol,
+                                  range(protocol.cycles - compared_cycles, protocol.cycles))
+    return deviations if all(map(math.isfinite, deviations)) else [math.inf]
 
-    t_k: the comparison phase (:func:`comparison_sample`) in cycle k.
 
-    range_i is coordinate i's range over the orbit's samples; inf when the
-    run is in another mode at the section (or the short run to it fails).
+def cycle_deviations(model: CargoModel, run_result: RunResult, orbit: ShootingResult, p: np.ndarray,
+                     protocol: Protocol, cycles: range | None = None) -> list[float]:
+    """Per torque cycle k of a run from standstill (kept simulation): its deviation from the orbit.
+
+    The deviation is max_i |x_sim,i(t_k) − x_orbit,i| / range_i over the
+    non-translation coordinates at t_k, the comparison phase
+    (:func:`comparison_sample`) in cycle k; range_i is coordinate i's range
+    over the orbit's samples. inf where the run is in another mode than the
+    orbit at t_k (or has ended, or the short run to t_k fails). ``cycles``
+    default: every cycle of ``protocol``. A run converging onto an orbit of
+    spectral radius ρ has deviations falling as ρ^k.
     """
     sim = run_result.simulation
     period = 1.0 / float(p[model.parameter_names.index("frequency")])
@@ -203,15 +214,13 @@ def section_deviations(model: CargoModel, run_result: RunResult, orbit: Shooting
     mode0 = orbit.samples.mode[index]
     simulator = simulator_for(model.system, rtol=protocol.rtol, atol=protocol.atol)
     deviations = []
-    for k in range(protocol.cycles - compared_cycles, protocol.cycles):
+    for k in range(protocol.cycles) if cycles is None else cycles:
         t_k = k * period + phase
         before = int(np.searchsorted(sim.t, t_k, side="right")) - 1
-        if before < 0 or t_k > sim.t_final:
-            return [math.inf]
-        step = simulator.run(sim.x[before], sim.mode[before], t_k, p, t0=float(sim.t[before]))
-        if not step.ok or step.mode[-1] != mode0:
-            return [math.inf]
-        deviations.append(float(np.max(np.abs(step.x[-1][keep] - target) / scale)))
+        step = None if before < 0 or t_k > sim.t_final else simulator.run(sim.x[before], sim.mode[before], t_k, p,
+                                                                          t0=float(sim.t[before]))
+        ok = step is not None and step.ok and step.mode[-1] == mode0
+        deviations.append(float(np.max(np.abs(step.x[-1][keep] - target) / scale)) if ok else math.inf)
     return deviations
 
 
