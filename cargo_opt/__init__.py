@@ -57,6 +57,7 @@ API: dict[str, tuple[str, str]] = {
     "Executor": ("cargo_opt.analysis.sweep", "Executor"),
     # figures
     "plot_run": ("cargo_opt.report.run_figures", "plot_run"),
+    "plot_tcot_maps": ("cargo_opt.report.design_study", "plot_tcot_maps"),
     "BranchRun": ("cargo_opt.report.branch_summary", "BranchRun"),
     "plot_bifurcation": ("cargo_opt.report.bifurcation", "plot_bifurcation"),
     "MultiplierSet": ("cargo_opt.report.orbit_figures", "MultiplierSet"),

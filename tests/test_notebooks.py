@@ -10,7 +10,7 @@ NOTEBOOKS = sorted((Path(__file__).resolve().parent.parent / "notebooks").glob("
 
 
 #: Notebooks that take longer than the heavy threshold (see pyproject.toml) to execute.
-SLOW = {"02_stability_analysis.ipynb"}
+SLOW = {"02_stability_analysis.ipynb", "03_design_tradeoffs.ipynb"}
 
 
 @pytest.mark.parametrize("path", [pytest.param(p, marks=pytest.mark.heavy) if p.name in SLOW else p for p in NOTEBOOKS],

@@ -42,7 +42,8 @@ def energy_budget(model: CargoModel, orbit: ShootingResult) -> dict:
 
     Returns ``energy`` {channel: J per period} for :data:`CHANNELS` and
     ``supply``, ``hip_work``, ``standby``; ``tcot`` {channel: J/(m g Δx),
-    dimensionless} for the channels, whose sum is ``tcot_total``;
+    dimensionless} for the channels, whose sum is ``tcot_total``
+    (``tcot_standby``: the standby part of the drivetrain's share);
     ``tcot_orbit`` = E_supply / (m g Δx), the orbit's TCOT; ``touchdowns``, the
     energy [J] each touchdown destroys; ``residual``, the relative
     misclosure W_hip − ΣE_mech-losses over E_supply; ``period`` [s] and
@@ -68,11 +69,12 @@ def energy_budget(model: CargoModel, orbit: ShootingResult) -> dict:
     per_metre_and_newton = 1.0 / (float(weight(model, p)) * distance)
     shares = {name: value * per_metre_and_newton for name, value in losses.items()}
     mechanical = losses["impact"] + losses["friction"] + losses["damper"]
+    standby = (par.controller_idle_power + par.computer_power) * orbit.period
     return {
-        "energy": {**losses, "supply": supply, "hip_work": hip_work,
-                   "standby": (par.controller_idle_power + par.computer_power) * orbit.period},
+        "energy": {**losses, "supply": supply, "hip_work": hip_work, "standby": standby},
         "tcot": shares,
         "tcot_total": float(sum(shares.values())),
+        "tcot_standby": standby * per_metre_and_newton,
         "tcot_orbit": supply * per_metre_and_newton,
         "touchdowns": touchdowns,
         "residual": (hip_work - mechanical) / supply,
