@@ -35,7 +35,7 @@ from cargo_opt.optimisation.design_study import (Capacity, DesignGrid, design_po
                                                  study_context)
 from cargo_opt.problems import load_problem
 from cargo_opt.problems.design_study import study_grid
-from cargo_opt.problems.min_tcot import _actuation, _options
+from cargo_opt.problems.min_tcot import actuation_of, options_of
 from cargo_opt.report.jsonfile import json_safe
 
 REPO = Path(__file__).resolve().parents[1]
@@ -55,7 +55,7 @@ def warm_solves(size: int) -> dict:
     table_i = CargoParameters()
     factors = [1 + 0.1 * (k - size // 2) for k in range(size)]
     grid = DesignGrid.around(table_i, {"spring_stiffness": factors, "foot_radius": factors})
-    context = study_context(table_i, _actuation(problem.data), _options(problem.data), Protocol(), Capacity())
+    context = study_context(table_i, actuation_of(problem.data), options_of(problem.data), Protocol(), Capacity())
     seed = grid.seed(table_i)
     seed_record = design_point(context, {"design": grid.design(seed), "payload_mass": PAYLOAD, "start": None})
     seed_record = json.loads(json.dumps(json_safe(seed_record)))  # as the log holds it
@@ -85,8 +85,8 @@ def shipped_study(workers: int) -> dict:
     grid = study_grid(problem)
     with tempfile.TemporaryDirectory() as folder:
         started = time.perf_counter()
-        study = design_study(problem.parameters, grid, data["payloads"], _options(data), Protocol(**data["protocol"]),
-                             Path(folder) / "d.jsonl", Path(folder) / "c.jsonl", _actuation(data),
+        study = design_study(problem.parameters, grid, data["payloads"], options_of(data), Protocol(**data["protocol"]),
+                             Path(folder) / "d.jsonl", Path(folder) / "c.jsonl", actuation_of(data),
                              Executor(workers=workers), Capacity(**data["capacity"]), progress=False)
         elapsed = time.perf_counter() - started
     records = list(study.records.values())

@@ -1,5 +1,5 @@
-"""The ``cargo-opt`` command line: ``info``, ``simulate``, ``orbit``, ``min-tcot``, ``solve``, ``report``, ``validate``,
-``list``, ``kinds``, ``schema``.
+"""The ``cargo-opt`` command line: ``info``, ``simulate``, ``orbit``, ``min-tcot``, ``co-design``, ``solve``,
+``report``, ``validate``, ``list``, ``kinds``, ``schema``.
 
 Exit codes (:mod:`cargo_opt.exit_codes`): 0 success; 2 bad input (a
 problem file, a parameter, an option, an output folder that cannot be
@@ -267,13 +267,24 @@ def run_min_tcot(args: argparse.Namespace) -> int:
     from cargo_opt.optimisation.min_tcot import MinTcotOptions
     from cargo_opt.optimisation.optimum import optimise_payload
     from cargo_opt.report.jsonfile import dumps
-    from cargo_opt.report.min_tcot import summary_text
+    from cargo_opt.report.min_tcot import sensitivity_text, summary_text
 
     parameters = _parameters(args)
-    options = MinTcotOptions(min_hop_height=args.min_hop_height, max_spectral_radius=args.max_spectral_radius)
-    optimum = optimise_payload(cargo_model(parameters.as_dict()), args.payload, options)
+    sensitivities = tuple(n.strip() for n in args.sensitivities.split(",") if n.strip()) if args.sensitivities else ()
+    model = cargo_model(parameters.as_dict())
+    allowed = [n for n in model.parameter_names if n not in model.actuation.parameter_names]
+    if any(n not in allowed for n in sensitivities):
+        print(f"cargo-opt: min-tcot: --sensitivities takes model parameters ({', '.join(allowed)}), "
+              f"not {args.sensitivities!r}", file=sys.stderr)
+        return ExitCode.INVALID_INPUT
+    options = MinTcotOptions(min_hop_height=args.min_hop_height, max_spectral_radius=args.max_spectral_radius,
+                             sensitivities=sensitivities)
+    optimum = optimise_payload(model, args.payload, options)
     record = optimum.as_dict()
-    print(dumps(record) if args.json else summary_text([record]) + f"\n  {record['message']}")
+    text = summary_text([record]) + f"\n  {record['message']}"
+    if "sensitivities" in record:
+        text += "\n" + sensitivity_text(record)
+    print(dumps(record) if args.json else text)
     if not optimum.verified:
         print(f"cargo-opt: min-tcot: {optimum.status}: {optimum.message}", file=sys.stderr)
         return ExitCode.SOLVE_FAILED
@@ -289,16 +300,63 @@ def add_min_tcot(min_tcot: argparse.ArgumentParser) -> None:
         "(with IPOPT's status).")
     min_tcot.epilog = ("examples:\n  cargo-opt min-tcot --payload 100\n  cargo-opt min-tcot --payload 100 --json\n"
                        "  cargo-opt min-tcot --payload 100 --parameters limits.yaml   # limits.yaml: "
-                       "max_continuous_current: 0.5")
+                       "max_continuous_current: 0.5\n  cargo-opt min-tcot --payload 100 --sensitivities --json")
     min_tcot.add_argument("--payload", type=_payload, required=True, metavar="KG", help="payload mass [kg], >= 0")
     min_tcot.add_argument("--min-hop-height", type=_number("m"), default=0.002, metavar="M",
                           help="least apex foot clearance [m] (default 0.002, the paper's filter)")
     min_tcot.add_argument("--max-spectral-radius", type=_number("-", positive=True), metavar="RHO",
                           help="stability margin: constrain the spectral radius of the optimum's monodromy to <= RHO")
     min_tcot.add_argument("--parameters", metavar="FILE.yaml", help="YAML mapping of parameter overrides")
+    min_tcot.add_argument("--sensitivities", nargs="?", const="spring_stiffness,foot_radius", metavar="NAMES",
+                          help="also the optimum's derivatives dTCOT_min, dA, df by the model parameters NAMES "
+                               "(comma-separated; default spring_stiffness,foot_radius), from the solved NLP")
     min_tcot.add_argument("--json", action="store_true",
-                          help="print one JSON object (tcot, amplitude, frequency, verified, ipopt, ...)")
+                          help="print one JSON object (tcot, amplitude, frequency, verified, ipopt, ...; "
+                               "sensitivities, amplitude_sensitivities, frequency_sensitivities)")
     min_tcot.set_defaults(handler=run_min_tcot)
+
+
+def _payload_list(text: str) -> tuple[float, ...]:
+    """argparse type for ``--payloads``: comma-separated payload masses [kg], each in the accepted range."""
+    return tuple(_payload(item) for item in text.split(","))
+
+
+def run_co_design(args: argparse.Namespace) -> int:
+    """The co-designed spring and foot over the payloads; exit 3 unless solved and every gait verified."""
+    from cargo_opt.optimisation.co_design import MAX_SPECTRAL_RADIUS, CoDesignOptions, co_design
+    from cargo_opt.optimisation.options import MinTcotOptions
+    from cargo_opt.report.co_design import summary_text
+    from cargo_opt.report.jsonfile import dumps
+
+    margin = MAX_SPECTRAL_RADIUS if args.max_spectral_radius is None else args.max_spectral_radius
+    options = CoDesignOptions(payloads=args.payloads, objective=args.objective,
+                              nlp=MinTcotOptions(max_spectral_radius=margin))
+    record = co_design(_parameters(args), options).as_dict()
+    print(dumps(record) if args.json else summary_text(record))
+    if not record["verified"]:
+        print(f"cargo-opt: co-design: {record['status']}: {record['message']}", file=sys.stderr)
+        return ExitCode.SOLVE_FAILED
+    return ExitCode.OK
+
+
+def add_co_design(co: argparse.ArgumentParser) -> None:
+    co.description = (
+        "Minimise the mean (or worst) TCOT_min over the payloads in one NLP whose unknowns are the spring stiffness "
+        "and foot radius (0.5-2x Table I, 0.25-0.7 m) and one periodic gait per payload, under every constraint of "
+        "min-tcot and a stability margin; then verify every gait by simulation at the co-designed robot. Exit code "
+        "0 only when solved and every gait is verified; 3 otherwise.")
+    co.epilog = ("examples:\n  cargo-opt co-design --payloads 0,50,100,150\n"
+                 "  cargo-opt co-design --payloads 100,150 --objective max --json")
+    co.add_argument("--payloads", type=_payload_list, default=(0.0, 50.0, 100.0, 150.0), metavar="KG,KG,...",
+                    help="payload masses [kg] (default 0,50,100,150)")
+    co.add_argument("--objective", choices=("mean", "max"), default="mean",
+                    help="minimise the mean (default) or the worst TCOT_min over the payloads")
+    co.add_argument("--max-spectral-radius", type=_number("-", positive=True), metavar="RHO",
+                    help="stability margin of every gait (default 0.95)")
+    co.add_argument("--parameters", metavar="FILE.yaml", help="YAML mapping of parameter overrides")
+    co.add_argument("--json", action="store_true",
+                    help="print one JSON object (design, objective, baseline_objective, improvement, payloads)")
+    co.set_defaults(handler=run_co_design)
 
 
 def _with_execution(problem, args: argparse.Namespace):
@@ -563,6 +621,7 @@ COMMANDS = (
     Command("simulate", "one run of the paper's protocol at one payload, A and f", add_simulate),
     Command("orbit", "one gait as an exact periodic orbit: multipliers, stability, TCOT", add_orbit),
     Command("min-tcot", "the minimum-TCOT gait at one payload, verified by simulation", add_min_tcot),
+    Command("co-design", "the spring and foot cheapest over several payloads, one NLP", add_co_design),
     Command("solve", "solve a problem file and write its results", add_solve),
     Command("report", "write a result folder's report as one self-contained HTML page", add_report),
     Command("validate", "check problem files without solving them", add_validate),

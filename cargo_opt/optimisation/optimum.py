@@ -50,6 +50,7 @@ from cargo_opt.hybrid.shooting import OrbitGuess
 from cargo_opt.models.cargo.model import CargoModel
 from cargo_opt.models.cargo.statics import eq17_frequency
 from cargo_opt.optimisation.min_tcot import MinTcotOptions, MinTcotResult, minimise_tcot
+from cargo_opt.optimisation.nlp_layout import ConstraintKind
 from cargo_opt.optimisation.verification import Verification, verify_optimum
 
 #: Start search: first amplitude [N m], step [N m], last amplitude [N m] (the paper's grid ends at 55).
@@ -143,7 +144,21 @@ class PayloadOptimum:
             "verification_cycles": ver.long_run.cycles if ver else None,
             "verification": ver.as_dict() if ver else None,
         })
+        if result.sensitivities is not None:
+            record.update(sensitivity_record(result.sensitivities))
         return record
+
+
+def sensitivity_record(sensitivities: dict) -> dict:
+    """The record's sensitivity keys: ``sensitivities`` {θ: dTCOT_min/dθ}, ``amplitude_sensitivities`` and
+    ``frequency_sensitivities`` {θ: dA*/dθ, df*/dθ} (SI units per unit of θ), ``sensitivity_analysis`` (the
+    active set they hold on, every free parameter's derivatives, the chain-rule check, notes)."""
+    actuation = sensitivities["actuation"]
+    return {"sensitivities": sensitivities["tcot"],
+            "amplitude_sensitivities": actuation.get("amplitude"),
+            "frequency_sensitivities": actuation.get("frequency"),
+            "sensitivity_analysis": {key: sensitivities[key] for key in (
+                "active_set", "null_space", "actuation", "tcot_by_chain_rule", "notes")}}
 
 
 def starting_gait(model: CargoModel, payload_mass: float, protocol: Protocol, options: MinTcotOptions,
@@ -269,7 +284,7 @@ def optimise_payload(model: CargoModel, payload_mass: float, options: MinTcotOpt
         timings["verification"] += time.perf_counter() - check_started
         step["verified"], step["protocol_passes"] = verification.verified, verification.protocol_passes
         shortfall = protocol.min_clearance - verification.run.summary.get("hop_height_min", math.nan)
-        hop_active = any(a["name"].startswith("hop height") for a in result.active)
+        hop_active = any(a["kind"] == ConstraintKind.HOP_HEIGHT.name for a in result.active)
         settled = verification.converged and verification.tcot_agrees  # (a)'s run is on the orbit
         if verification.protocol_passes or not (hop_active and shortfall > 0 and settled) \
                 or attempt == MAX_REFINEMENTS:

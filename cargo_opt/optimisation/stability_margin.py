@@ -47,10 +47,13 @@ class StabilityMargin:
 
     ``shooting`` the NLP's shooting problem (z = w[:its size]), ``p0`` its
     parameter vector, ``free_index`` the positions of a in p and ``a_slice``
-    in w, ``nw`` the size of w.
+    in w, ``nw`` the size of w; ``name`` the Function's, unique per NLP
+    (``ca.cse`` takes two Functions of one name for the same Function, so two
+    gaits' margins need two names).
     """
 
-    def __init__(self, shooting: ShootingProblem, p0: np.ndarray, free_index: list[int], a_slice: slice, nw: int):
+    def __init__(self, shooting: ShootingProblem, p0: np.ndarray, free_index: list[int], a_slice: slice, nw: int,
+                 name: str = "spectral_radius"):
         self.shooting, self.p0, self.free_index, self.a_slice, self.nw = shooting, p0, free_index, a_slice, nw
         self.monodromy = MonodromyDerivative(shooting)
         self.keep = [i for i in range(shooting.system.nx) if i not in shooting.translation]
@@ -61,7 +64,7 @@ class StabilityMargin:
         self.units[nz + np.asarray(free_index, int), nz + np.arange(na)] = 1.0
         self.columns = list(range(nz)) + list(range(nw))[a_slice]
         self.cache: dict[tuple[bytes, bool], tuple[float, np.ndarray]] = {}
-        self.function = _Radius(self)
+        self.function = _Radius(self, name)
 
     def parameters(self, a: np.ndarray) -> np.ndarray:
         p = self.p0.copy()
@@ -96,11 +99,11 @@ class StabilityMargin:
 class _Radius(ca.Callback):
     """w → ρ (1 × 1), its Jacobian nonzero in the columns of z and a."""
 
-    def __init__(self, margin: StabilityMargin):
+    def __init__(self, margin: StabilityMargin, name: str):
         ca.Callback.__init__(self)
         self.margin = margin
         self._jacobian = None
-        self.construct("spectral_radius", {"enable_fd": False})
+        self.construct(name, {"enable_fd": False})
 
     def get_n_in(self):
         return 1

@@ -41,7 +41,7 @@ from cargo_opt.optimisation.design_study import (GRID_PARAMETERS, PAYLOADS as DE
 from cargo_opt.problems.common import (EXECUTION, PAYLOAD_MASS, PAYLOADS, executor_of, number_range, parameter_number,
                                        refuse_earlier_log)
 from cargo_opt.problems.loader import Problem
-from cargo_opt.problems.min_tcot import _COMMON as MIN_TCOT_KEYS, _actuation, _options
+from cargo_opt.problems.min_tcot import COMMON as MIN_TCOT_KEYS, actuation_of, options_of
 from cargo_opt.problems.provenance import provenance
 from cargo_opt.problems.registry import ProblemKind, Solved, register
 from cargo_opt.problems.schema import Cursor, Key, ListOf, Number, OneOf, Record
@@ -92,8 +92,8 @@ def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
     payloads = data["payloads"] or list(DEFAULT_PAYLOADS)
     executor = executor_of(data["execution"])
     parameters = problem.parameters
-    study = design_study(parameters, grid, payloads, _options(data), Protocol(**data["protocol"]), log, capacity_log,
-                         _actuation(data), executor, Capacity(**data["capacity"]))
+    study = design_study(parameters, grid, payloads, options_of(data), Protocol(**data["protocol"]), log, capacity_log,
+                         actuation_of(data), executor, Capacity(**data["capacity"]))
     computed = time.perf_counter()
     # the page's maps span spring stiffness x foot radius: one left out of the grid is its one fixed value
     fixed = {n: parameters.as_dict()[n] for n in MAP_AXES if n not in grid.names}

@@ -25,7 +25,7 @@ from pathlib import Path
 from cargo_opt.analysis.model_cache import cargo_model
 from cargo_opt.analysis.protocol import Protocol
 from cargo_opt.models.cargo.actuation import PROFILES
-from cargo_opt.optimisation.min_tcot import HESSIANS, MinTcotOptions
+from cargo_opt.optimisation.options import OPTION_TABLE, MinTcotOptions
 from cargo_opt.optimisation.optimum import optimise_payload
 from cargo_opt.optimisation.payload_sweep import PAYLOADS as DEFAULT_PAYLOADS, payload_sweep
 from cargo_opt.problems.common import PAYLOAD_MASS, PAYLOADS, PROTOCOL, refuse_earlier_log
@@ -40,20 +40,20 @@ from cargo_opt.report.min_tcot import plot_payload_sweep, summary_text, write_ta
 LOG_NAME = "sweep.jsonl"
 _DEFAULTS = MinTcotOptions()
 
-OPTIMISATION = Record({
-    "min_hop_height": Key(Number(low=0.0, unit="m"), "least apex foot clearance of the optimal orbit",
-                          default=_DEFAULTS.min_hop_height),
-    "max_spectral_radius": Key(Number(low=0.0, low_open=True), "stability margin rho_max: the NLP constrains "
-                               "the spectral radius of the optimum's monodromy to <= rho_max (null: no margin; "
-                               "rho < 1 is reported either way)", default=None),
-    "frequency_half_width": Key(Number(low=0.0, low_open=True, unit="Hz"), "the frequency stays within f_nat "
-                                "(Eq. 17) +- this", default=_DEFAULTS.frequency_half_width),
-    "nodes_per_segment": Key(Number(low=1, integer=True), "shooting nodes per mode segment (path constraints at "
-                             "the interior ones)", default=_DEFAULTS.nodes_per_segment),
-    "hessian": Key(Text(HESSIANS), "IPOPT's Hessian: limited-memory (L-BFGS) or exact",
-                   default=_DEFAULTS.hessian),
-    "max_iterations": Key(Number(low=1, integer=True), "IPOPT iterations at most", default=_DEFAULTS.max_iterations),
-})
+#: The ``optimisation:`` keys a problem file may set (each from its row of the options' table).
+OPTIMISATION_KEYS = ("min_hop_height", "max_spectral_radius", "frequency_half_width", "nodes_per_segment", "hessian",
+                     "max_iterations")
+
+
+def option_key(name: str) -> Key:
+    """The problem-file key of the NLP setting ``name``: its spec, description and default from ``OPTION_TABLE``."""
+    row = OPTION_TABLE[name]
+    spec = Text(row.choices) if row.choices else Number(low=row.low, high=row.high, low_open=row.low_open,
+                                                        unit=row.unit, integer=row.integer)
+    return Key(spec, row.description, default=getattr(_DEFAULTS, name))
+
+
+OPTIMISATION = Record({name: option_key(name) for name in OPTIMISATION_KEYS})
 
 ACTUATION = Record({
     "profile": Key(Text(tuple(PROFILES)), "the hip torque profile: sine (A, f) or fourier (f and coefficients)",
@@ -62,13 +62,13 @@ ACTUATION = Record({
 })
 
 
-def _actuation(data: dict) -> dict:
+def actuation_of(data: dict) -> dict:
     spec = data["actuation"]
     return {"profile": "sine"} if spec["profile"] == "sine" else {"profile": "fourier",
                                                                    "harmonics": spec["harmonics"]}
 
 
-def _options(data: dict) -> MinTcotOptions:
+def options_of(data: dict) -> MinTcotOptions:
     return MinTcotOptions(**data["optimisation"])
 
 
@@ -102,8 +102,8 @@ def solve_one(problem: Problem, directory: Path) -> Solved:
     """The optimum at one payload: result.json and table.csv (the solve adds the reports)."""
     data = problem.data
     started = time.perf_counter()
-    model = cargo_model(problem.parameters.as_dict(), _actuation(data))
-    optimum = optimise_payload(model, data["payload"], _options(data), Protocol(**data["protocol"]))
+    model = cargo_model(problem.parameters.as_dict(), actuation_of(data))
+    optimum = optimise_payload(model, data["payload"], options_of(data), Protocol(**data["protocol"]))
     record = optimum.as_dict()
     computed = time.perf_counter()
     files = [write_table_csv([record], directory / "table.csv")]
@@ -123,8 +123,8 @@ def solve_sweep(problem: Problem, directory: Path, resume: bool = False) -> Solv
     refuse_earlier_log(log, resume, "payloads")
     started = time.perf_counter()
     payloads = data["payloads"] or list(DEFAULT_PAYLOADS)
-    sweep = payload_sweep(problem.parameters, payloads, _options(data), Protocol(**data["protocol"]), log,
-                          _actuation(data))
+    sweep = payload_sweep(problem.parameters, payloads, options_of(data), Protocol(**data["protocol"]), log,
+                          actuation_of(data))
     computed = time.perf_counter()
     records = sweep.records
     formats = data["outputs"]["formats"]
@@ -142,7 +142,7 @@ def solve_sweep(problem: Problem, directory: Path, resume: bool = False) -> Solv
     return Solved(summary=summary_text(records) + f"\n  {conclusion}", files=tuple(files), checks=tuple(checks))
 
 
-_COMMON = {
+COMMON = {
     "optimisation": Key(OPTIMISATION, "the NLP's settings", default=None),
     "actuation": Key(ACTUATION, "the hip torque profile whose parameters are optimised", default=None),
     "protocol": Key(PROTOCOL, "the paper's protocol of the verifying run (Section III-D)", default=None),
@@ -151,14 +151,14 @@ _COMMON = {
 KIND = register(ProblemKind(
     name="min_tcot",
     summary="the minimum-TCOT gait at one payload as a nonlinear program (IPOPT), verified by simulation",
-    keys={"payload": Key(PAYLOAD_MASS, "payload mass m_pl [kg]"), **_COMMON},
+    keys={"payload": Key(PAYLOAD_MASS, "payload mass m_pl [kg]"), **COMMON},
     solve=solve_one,
 ))
 
 SWEEP_KIND = register(ProblemKind(
     name="payload_sweep",
     summary="minimum-TCOT gaits against payload (Fig. 9 by optimisation), warm-started and resumable",
-    keys={"payloads": Key(PAYLOADS, "payload masses [kg] (default 0-200 in 25 kg steps)", default=None), **_COMMON},
+    keys={"payloads": Key(PAYLOADS, "payload masses [kg] (default 0-200 in 25 kg steps)", default=None), **COMMON},
     solve=solve_sweep,
     resumable=True,
 ))

@@ -12,6 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Sequence
 
+from cargo_opt.models.cargo.parameters import CargoParameters
 from cargo_opt.report.figures import new_figure, save_figure
 from cargo_opt.report.page.model import Table, number, pointer, resolve, text
 from cargo_opt.report.tables import text_table, write_csv
@@ -72,6 +73,22 @@ def optimum_table(data: dict, at: Sequence[str]) -> Table:
 def summary_text(records: Sequence[dict], indent: str = "  ") -> str:
     table = optimum_table({"rows": list(records)}, [pointer("rows", i) for i in range(len(records))])
     return text_table(table.headers, table.plain_rows(), indent)
+
+
+def sensitivity_text(record: dict, indent: str = "  ") -> str:
+    """The optimum's sensitivities, one line per parameter θ: dTCOT_min/dθ, dA*/dθ, df*/dθ with units."""
+    units = {row["name"]: row["unit"] for row in CargoParameters.describe()}
+    lines = [f"{indent}sensitivities of the optimum (active set: "
+             f"{', '.join(record['sensitivity_analysis']['active_set']) or 'none'}):"]
+    for name, value in record["sensitivities"].items():
+        per = f" per {units.get(name, '-')}" if units.get(name, "-") != "-" else ""
+        parts = [f"dTCOT_min/d{name} = {value:.6g}{per}"]
+        for key, label, unit in (("amplitude_sensitivities", "dA", "N m"), ("frequency_sensitivities", "df", "Hz")):
+            if record.get(key):
+                parts.append(f"{label}/d{name} = {record[key][name]:.6g} {unit}{per}")
+        lines.append(indent * 2 + ", ".join(parts))
+    lines += [indent * 2 + "note: " + note for note in record["sensitivity_analysis"]["notes"]]
+    return "\n".join(lines)
 
 
 def write_table_csv(records: Sequence[dict], path: Path) -> Path:
