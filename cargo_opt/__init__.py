@@ -55,6 +55,8 @@ API: dict[str, tuple[str, str]] = {
     "Capacity": ("cargo_opt.optimisation.design_study", "Capacity"),
     "design_study": ("cargo_opt.optimisation.design_study", "design_study"),
     "Executor": ("cargo_opt.analysis.sweep", "Executor"),
+    "CoDesignOptions": ("cargo_opt.optimisation.co_design", "CoDesignOptions"),
+    "co_design": ("cargo_opt.optimisation.co_design", "co_design"),
     # figures
     "plot_run": ("cargo_opt.report.run_figures", "plot_run"),
     "plot_tcot_maps": ("cargo_opt.report.design_study", "plot_tcot_maps"),
