@@ -631,13 +631,25 @@ COMMANDS = (
 )
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser whose error message is one printable line, whatever the user typed.
+
+    A word with a control or line-separator character (e.g. U+0085, which
+    terminals and ``str.splitlines`` take as a line break) is shown escaped,
+    so the message stays the one line ``cargo-opt: error: ...``.
+    """
+
+    def error(self, message: str):
+        super().error("".join(c if c.isprintable() else repr(c)[1:-1] for c in message))
+
+
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     """The ``cargo-opt`` parser; with ``command``, only that subcommand's options are added (and imported).
 
     ``command`` None: every subcommand's (the whole parser); a word that names none (``""``): none, the
     top-level parser that ``cargo-opt --help`` and a mistyped command need.
     """
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="cargo-opt", formatter_class=_FORMATTER,
         description="Optimal design and periodic-orbit analysis of the Cargo one-legged hopper.",
         epilog="examples:\n  cargo-opt solve problems/natural_frequency.yaml\n  cargo-opt info --payload 100\n"

@@ -494,3 +494,19 @@ def test_the_command_line_imports_only_what_the_command_needs(argv, loaded):
                                 timeout=300)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == loaded
+
+
+@pytest.mark.parametrize("words, key", [
+    (["\x850", "--payload", "100"], "unrecognized arguments"),
+    (["--payload", "x\u2028"], "argument --payload"),
+    (["--payload", "\x1b[2J"], "argument --payload"),
+])
+def test_an_error_about_a_word_with_a_line_break_or_control_character_stays_one_line(capsys, words, key):
+    """A line separator typed by the user (U+0085, U+2028) or a control sequence is shown escaped."""
+    with pytest.raises(SystemExit) as exit:
+        main(["simulate", *words, "--amplitude", "18", "--frequency", "2.6"])
+    assert exit.value.code == 2
+    err = capsys.readouterr().err
+    last = err.strip().splitlines()[-1]
+    assert last.startswith("cargo-opt") and "error: " + key in last, err
+    assert not any(w in err for w in words if not w.isprintable())
