@@ -270,15 +270,9 @@ def run_min_tcot(args: argparse.Namespace) -> int:
     from cargo_opt.report.min_tcot import sensitivity_text, summary_text
 
     parameters = _parameters(args)
-    sensitivities = tuple(n.strip() for n in args.sensitivities.split(",") if n.strip()) if args.sensitivities else ()
     model = cargo_model(parameters.as_dict())
-    allowed = [n for n in model.parameter_names if n not in model.actuation.parameter_names]
-    if any(n not in allowed for n in sensitivities):
-        print(f"cargo-opt: min-tcot: --sensitivities takes model parameters ({', '.join(allowed)}), "
-              f"not {args.sensitivities!r}", file=sys.stderr)
-        return ExitCode.INVALID_INPUT
     options = MinTcotOptions(min_hop_height=args.min_hop_height, max_spectral_radius=args.max_spectral_radius,
-                             sensitivities=sensitivities)
+                             sensitivities=args.sensitivities or ())
     optimum = optimise_payload(model, args.payload, options)
     record = optimum.as_dict()
     text = summary_text([record]) + f"\n  {record['message']}"
@@ -307,13 +301,28 @@ def add_min_tcot(min_tcot: argparse.ArgumentParser) -> None:
     min_tcot.add_argument("--max-spectral-radius", type=_number("-", positive=True), metavar="RHO",
                           help="stability margin: constrain the spectral radius of the optimum's monodromy to <= RHO")
     min_tcot.add_argument("--parameters", metavar="FILE.yaml", help="YAML mapping of parameter overrides")
-    min_tcot.add_argument("--sensitivities", nargs="?", const="spring_stiffness,foot_radius", metavar="NAMES",
+    from cargo_opt.models.cargo.model import DESIGN_PARAMETERS
+
+    min_tcot.add_argument("--sensitivities", nargs="?", type=_names_among(DESIGN_PARAMETERS),
+                          const=("spring_stiffness", "foot_radius"), metavar="NAMES",
                           help="also the optimum's derivatives dTCOT_min, dA, df by the model parameters NAMES "
                                "(comma-separated; default spring_stiffness,foot_radius), from the solved NLP")
     min_tcot.add_argument("--json", action="store_true",
                           help="print one JSON object (tcot, amplitude, frequency, verified, ipopt, ...; "
                                "sensitivities, amplitude_sensitivities, frequency_sensitivities)")
     min_tcot.set_defaults(handler=run_min_tcot)
+
+
+def _names_among(allowed: tuple[str, ...]):
+    """argparse type: a comma-separated list of names, each one of ``allowed``."""
+    def names(text: str) -> tuple[str, ...]:
+        chosen = tuple(n.strip() for n in text.split(",") if n.strip())
+        unknown = [n for n in chosen if n not in allowed]
+        if unknown or not chosen:
+            raise argparse.ArgumentTypeError(f"expected comma-separated names among {', '.join(allowed)}, "
+                                             f"got {text!r}")
+        return chosen
+    return names
 
 
 def _payload_list(text: str) -> tuple[float, ...]:

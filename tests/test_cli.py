@@ -510,3 +510,11 @@ def test_an_error_about_a_word_with_a_line_break_or_control_character_stays_one_
     last = err.strip().splitlines()[-1]
     assert last.startswith("cargo-opt") and "error: " + key in last, err
     assert not any(w in err for w in words if not w.isprintable())
+
+
+def test_unknown_sensitivity_parameters_are_refused_before_any_model_is_built(capsys):
+    with pytest.raises(SystemExit) as exit:
+        main(["min-tcot", "--payload", "100", "--sensitivities", "spring_stiffness,bogus"])
+    assert exit.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err.startswith("cargo-opt min-tcot: error: argument --sensitivities: expected comma-separated names among")
