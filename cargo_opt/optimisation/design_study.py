@@ -47,6 +47,12 @@ resume logic of every sweep). A point carries its start (the parent's
 orbit as logged), so a resumed study asks for exactly the points an
 uninterrupted one would and reads the finished ones back.
 
+**Co-design over the grid's box** (:func:`grid_co_design`): the study's
+question answered by one NLP (:mod:`cargo_opt.optimisation.co_design`) over
+the same payloads, NLP settings and stability margin, bounded by the grid,
+started from the best grid design (:func:`best_design`), so that the two
+answers compare.
+
 Each record is ``optimise_payload``'s (``PayloadOptimum.as_dict``) plus the
 design, the start used and the optimal orbit (for the next wave); the
 study's tables add the direction of running, the Table II margins as

@@ -5,7 +5,9 @@ Keys (besides ``description``, ``model``, ``outputs``, ``quick``):
 ``spring_stiffness`` [N m/rad], ``foot_radius`` [m], ``hip_damping``
 [N m s/rad], ``friction_coefficient``; left out: spring stiffness × foot
 radius at 0.7-1.3 × the model's values); ``payloads`` [kg] (default 0, 50,
-100, 150); ``capacity`` (``cap``, ``step``, ``resolution`` [kg]); the
+100, 150); ``capacity`` (``cap``, ``step``, ``resolution`` [kg]);
+``co_design`` (``objective``: mean, max or none, the co-design step after
+the grid); the
 minimum-TCOT sections ``optimisation``, ``actuation``, ``protocol``; and
 ``execution`` (executor, workers, address). The method is
 :mod:`cargo_opt.optimisation.design_study`.
@@ -17,7 +19,9 @@ indexed [design axes..., payload]), ``tcot_min_maps`` and ``capacity_map``
 figures and ``result.json`` (the solve adds report.md and report.html from
 it). ``result.json`` holds ``grid`` (each axis by name, the payloads, the
 axes with units, the shape and the seed), ``paper_design``, ``co_design``
-(None: the slot a co-design fills), ``designs`` (in grid order, the first
+(the co-design step: the co-design's record with the best grid design's
+beside it, :func:`~cargo_opt.optimisation.design_study.grid_co_design`;
+None with ``co_design: {objective: none}``), ``designs`` (in grid order, the first
 axis slowest: the parameters as keys, capacity and what limits it, mean and
 worst TCOT_min, mean speed, and ``payloads``: a row per payload with the
 gait, its verdicts, margins, start and evidence), ``pareto`` (indices of the
