@@ -49,7 +49,8 @@ Verdict: stable iff every non-trivial multiplier has |μ| < 1; the margin is
 Independent checks. :func:`poincare_map_finite_differences` differentiates
 the event-driven simulator's stroboscopic map by central differences (no
 saltation matrix, no shooting integrator: the simulator locates the events
-itself), to compare with M; :func:`moved_section` cuts a converged orbit at
+itself) along the states of the section's mode (M's range), to compare with
+M; :func:`moved_section` cuts a converged orbit at
 another phase, as the guess of a new solve whose multipliers must be the
 same (:func:`multipliers_at_sections` solves and compares them);
 :func:`multiplier_distance` compares two sets of multipliers.
@@ -354,7 +355,9 @@ def _match_directions(vectors: np.ndarray, directions: list[np.ndarray]) -> list
 class FiniteDifferenceMap:
     """Central differences of the simulator's stroboscopic map x(t_s) -> x(t_s + k·T).
 
-    ``jacobian`` (nx × nx) approximates the monodromy M; ``multipliers`` are
+    ``jacobian`` (nx × nx) approximates the monodromy M, differenced on its
+    range and zero on its null space (see
+    :func:`poincare_map_finite_differences`); ``multipliers`` are
     the eigenvalues of its reduced form (translation rows and columns
     deleted, as :attr:`FloquetResult.poincare_jacobian`), descending
     modulus. ``step`` is the state perturbation, ``rtol``/``atol``/
@@ -378,35 +381,54 @@ class FiniteDifferenceMap:
 
 
 def poincare_map_finite_differences(orbit: ShootingResult, step: float = 3e-5, rtol: float = 1e-12,
-                                    atol: float = 1e-12, event_time_tol: float = 1e-12) -> FiniteDifferenceMap:
+                                    atol: float = 1e-12, event_time_tol: float = 1e-12,
+                                    stability: FloquetResult | None = None) -> FiniteDifferenceMap:
     """Differentiate the simulator's stroboscopic map at a forced orbit's section by central differences.
 
-    Column j is (P(x_s + step·e_j) − P(x_s − step·e_j)) / (2·step), P the
-    state after simulating one orbit period (k·T) from t_section. The
-    truncation error is O(step²) and the simulator's error enters as
-    tol/step, so the default step suits tolerances near 1e-12.
+    The map is differenced along an orthonormal basis b_i of the range of
+    the monodromy M (``stability``'s, computed when not given): column i is
+    (P(x_s + step·b_i) − P(x_s − step·b_i)) / (2·step), P the state after
+    simulating one orbit period (k·T) from t_section. Every state the
+    hybrid flow reaches satisfies the constraints of its mode, so the range
+    is the tangent space of the section mode's states (the unit basis when
+    M has full rank). A perturbation off it, as of a stance mode's gap or
+    contact velocities, is no state of that mode: the simulator carries it
+    until the next mode is entered outside its domain and left at once
+    (the entry rule), a change of the mode sequence on one side of the
+    section state only, which central differences cannot resolve. On the
+    null space of M (the directions the plastic impacts remove) the map is
+    taken as zero, so ``jacobian`` is comparable with M entry by entry;
+    only its action on the range is measured. The truncation error is
+    O(step²) and the simulator's error enters as tol/step, so the default
+    step suits tolerances near 1e-12.
     """
     if orbit.problem is None or orbit.sequence.autonomous:
         raise ValueError("finite differences of the stroboscopic map need a forced orbit with its problem")
     system, p = orbit.problem.system, orbit.p
+    stability = floquet(orbit) if stability is None else stability
     t0 = orbit.t_section
     t_end = t0 + float(orbit.problem.period(p))
     events = len(orbit.sequence.transitions)
+    rank = stability.rank
+    left, _, right = np.linalg.svd(stability.monodromy)
+    directions = np.eye(system.nx) if rank == system.nx else left[:, :rank]
     columns, problems = [], []
-    for j in range(system.nx):
-        delta = np.eye(system.nx)[j] * step
+    for k in range(rank):
+        name = system.state_names[k] if rank == system.nx else f"range direction {k}"
         ends = []
         for sign in (1.0, -1.0):
-            run = simulate(system, orbit.x_section + sign * delta, orbit.sequence.modes[0], t_end, p, t0=t0,
-                           rtol=rtol, atol=atol, event_time_tol=event_time_tol)
-            label = f"{'+' if sign > 0 else '-'}{system.state_names[j]}"
+            run = simulate(system, orbit.x_section + sign * step * directions[:, k], orbit.sequence.modes[0], t_end,
+                           p, t0=t0, rtol=rtol, atol=atol, event_time_tol=event_time_tol)
+            label = f"{'+' if sign > 0 else '-'}{name}"
             if not run.ok:
                 problems.append(f"{label}: {run.message}")
             elif len(run.events) != events:
                 problems.append(f"{label}: {len(run.events)} events instead of {events}")
             ends.append(run.x_final)
         columns.append((ends[0] - ends[1]) / (2 * step))
-    jacobian = np.column_stack(columns)
+    # [range | null] spans the state space when M's zero multipliers are semisimple (plastic projections)
+    basis = np.column_stack([directions, right[rank:].T])
+    jacobian = np.linalg.solve(basis.T, np.column_stack(columns + [np.zeros(system.nx)] * (system.nx - rank)).T).T
     keep = [i for i in range(system.nx) if i not in orbit.translation]
     multipliers = np.linalg.eigvals(jacobian[np.ix_(keep, keep)])
     return FiniteDifferenceMap(jacobian, multipliers[np.argsort(-np.abs(multipliers), kind="stable")], step, rtol,

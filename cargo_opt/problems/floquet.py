@@ -96,7 +96,8 @@ LONG_SIMULATION = Record({
 def finite_difference_check(gait: Gait, settings: dict[str, Any]) -> tuple[FiniteDifferenceMap, list[Check], dict]:
     """The map, its two checks (monodromy entries, multipliers) and its record."""
     tolerance, bound = settings["tolerance"], settings["bound"]
-    fd = poincare_map_finite_differences(gait.orbit, settings["step"], tolerance, tolerance, tolerance)
+    fd = poincare_map_finite_differences(gait.orbit, settings["step"], tolerance, tolerance, tolerance,
+                                         gait.stability)
     monodromy = gait.stability.monodromy
     matrix_error = float(np.abs(fd.jacobian - monodromy).max() / np.abs(monodromy).max())
     distance = multiplier_distance(fd.multipliers, gait.stability.nontrivial)
