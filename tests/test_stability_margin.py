@@ -180,7 +180,8 @@ def test_the_sine_under_a_margin_of_0_83_at_100_kg_is_active_converged_and_verif
 
 @pytest.mark.heavy
 def test_a_fourier_torque_under_a_margin_of_0_9_at_100_kg_solves_and_is_verified():
-    """The free 3-harmonic optimum is unstable (ρ about 1.32); under ρ ≤ 0.9 the NLP converges and the gait runs."""
+    """The free 3-harmonic optimum is no orbit (its touchdown needs a pulling contact); under ρ ≤ 0.9 the NLP
+    from the start search converges and the gait runs."""
     model = cargo_model({}, {"profile": "fourier", "harmonics": 3})
     optimum = optimise_payload(model, 100.0, MinTcotOptions(max_spectral_radius=0.9), Protocol())
     result = optimum.result

@@ -7,9 +7,9 @@ import pytest
 from cargo_opt.analysis.model_cache import cargo_model
 from cargo_opt.analysis.protocol import Protocol
 from cargo_opt.optimisation.min_tcot import MinTcotOptions
-from cargo_opt.optimisation.optimum import optimise_payload
+from cargo_opt.optimisation.optimum import optimise_payload, starting_gait
 from cargo_opt.optimisation.verification import COMPARED_CYCLES, MAX_CYCLES, STATE_TOLERANCE, cycle_deviations, \
-    long_run_cycles
+    long_run_cycles, verify_optimum
 
 OPTIONS = MinTcotOptions(nodes_per_segment=2)
 
@@ -48,14 +48,23 @@ def test_a_weakly_attracting_optimum_is_verified_by_the_long_run():
     assert record["verification_cycles"] == long.cycles == record["verification"]["long_run"]["cycles"]
 
 
+def test_an_unstable_orbit_is_not_verified_and_says_its_spectral_radius():
+    """ρ ≥ 1: no run from standstill settles onto the orbit, so (b) runs no cycles and names ρ; (a) still runs."""
+    model = cargo_model({})
+    gait, tries = starting_gait(model, 100.0, Protocol(), OPTIONS)
+    assert gait is not None, tries
+    actuation = {"amplitude": tries[-1]["amplitude"], "frequency": tries[-1]["frequency"]}
+    ver = verify_optimum(model, 100.0, actuation, gait.p, gait.orbit, gait.metrics["tcot"], spectral_radius=1.3)
+    assert not ver.verified and ver.long_run.cycles == 0
+    assert any("spectral radius 1.3 >= 1" in reason for reason in ver.reasons), ver.reasons
+    assert ver.run.summary  # the paper's protocol was run and is reported apart
+
+
 @pytest.mark.heavy
-def test_an_unstable_optimum_is_not_verified_and_says_its_spectral_radius():
-    """The unconstrained Fourier optimum at 100 kg is cheaper than the sine's but unstable (ρ > 1)."""
+def test_the_free_fourier_optimum_at_100_kg_touching_down_into_a_pulling_contact_is_no_orbit():
+    """The NLP's soft landing enters slip with λ_N < 0, which the entry rule leaves at once: not an optimum."""
     model = cargo_model({}, {"profile": "fourier", "harmonics": 3})
     optimum = optimise_payload(model, 100.0, MinTcotOptions(nodes_per_segment=2, max_iterations=100))
-    assert optimum.optimal, optimum.message
-    rho = optimum.result.spectral_radius
-    assert rho > 1 and not optimum.stable
-    assert optimum.status == "unverified" and not optimum.verification.verified
-    assert optimum.verification.long_run.cycles == 0
-    assert f"spectral radius {rho:.4g}" in optimum.message
+    assert optimum.status == "inconsistent_orbit" and not optimum.optimal, optimum.message
+    assert "guard 'liftoff' is" in optimum.message and "at the segment's start" in optimum.message
+    assert optimum.verification is None

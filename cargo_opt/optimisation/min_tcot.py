@@ -337,7 +337,12 @@ def minimise_tcot(model: CargoModel, guess: OrbitGuess, p0: np.ndarray, options:
     NLP with the margin starts from ``guess`` again, not from that optimum
     (a free optimum can sit where an event grazes, e.g. the Fourier torque's
     touchdown at zero approach speed, where the saltation matrix and hence ρ
-    are not differentiable and IPOPT did not converge from it).
+    are not differentiable and IPOPT did not converge from it). A free
+    optimum that is no consistent orbit (its touchdown, say, entering a
+    stance that would need a pulling normal force, which the entry rule
+    leaves at once) has no spectral radius to hold against the margin and
+    is not the NLP with the margin's start either, so that NLP is solved
+    from ``guess`` as well; its optimum is checked the same way.
 
     With ``options.sensitivities``, an optimal result carries the optimum's
     derivatives in those parameters
@@ -346,9 +351,10 @@ def minimise_tcot(model: CargoModel, guess: OrbitGuess, p0: np.ndarray, options:
     options = options or MinTcotOptions()
     if options.max_spectral_radius is not None and not (warm is not None and warm.ipopt.get("margin_row")):
         free = minimise_tcot(model, guess, p0, dataclasses.replace(options, max_spectral_radius=None), warm)
-        if not free.success or free.spectral_radius <= options.max_spectral_radius:
-            if free.success:
-                free.message += f"; within the stability margin {options.max_spectral_radius:g} unconstrained"
+        if free.success and free.spectral_radius <= options.max_spectral_radius:
+            free.message += f"; within the stability margin {options.max_spectral_radius:g} unconstrained"
+            return free
+        if not free.success and free.status != "inconsistent_orbit":
             return free
     started = time.perf_counter()
     problem = MinTcotProblem(model, guess, p0, options)
