@@ -144,6 +144,13 @@ def pytest_terminal_summary(terminalreporter):
 
 
 SHIPPED_PROBLEMS = sorted((Path(__file__).resolve().parents[1] / "problems").glob("*.yaml"))
+#: Shipped problems whose quick form takes longer than the heavy threshold; their tests are marked heavy.
+SLOW_QUICK_FORMS = {"co_design", "design_study"}
+
+
+def shipped_problem_params() -> list:
+    """The shipped problem files as pytest parameters, the slow quick forms marked heavy."""
+    return [pytest.param(p, marks=pytest.mark.heavy) if p.stem in SLOW_QUICK_FORMS else p for p in SHIPPED_PROBLEMS]
 
 
 @pytest.fixture(scope="session")

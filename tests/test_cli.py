@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import shipped_problem_params
 
 from cargo_opt.cli import build_parser, main
 from cargo_opt.exit_codes import MEANINGS, ExitCode
@@ -404,7 +405,7 @@ def test_simulate_rejects_bad_options_in_one_message(argv, message, capsys):
 
 # --- the quick form, resume and executor options ----------------------------------
 
-@pytest.mark.parametrize("problem", sorted((REPO / "problems").glob("*.yaml")), ids=lambda p: p.stem)
+@pytest.mark.parametrize("problem", shipped_problem_params(), ids=lambda p: p.stem)
 def test_every_shipped_problem_runs_in_its_quick_form(problem, quick_solve):
     code, out, folder = quick_solve(problem)
     assert code == 0

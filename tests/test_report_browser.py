@@ -25,7 +25,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import SHIPPED_PROBLEMS, co_design_result, design_study_result
+from conftest import co_design_result, design_study_result, shipped_problem_params
 from cargo_opt.report.page.folder import build_page, write_reports
 from cargo_opt.report.page.model import resolve
 
@@ -128,7 +128,7 @@ def check_page(browser, html: Path, result: dict) -> dict:
     return probe
 
 
-@pytest.mark.parametrize("problem", SHIPPED_PROBLEMS, ids=lambda p: p.stem)
+@pytest.mark.parametrize("problem", shipped_problem_params(), ids=lambda p: p.stem)
 def test_each_shipped_problems_report_renders_with_its_own_numbers(problem, quick_solve, browser):
     code, _, folder = quick_solve(problem)
     assert code == 0
