@@ -4,7 +4,7 @@ Sweep workers receive the problem as JSON-able data (parameters as a dict,
 the torque profile by name), never CasADi objects: those pickle only partly
 and only within one CasADi version.
 :func:`cargo_model` builds the model on first use in each process and
-returns the same object afterwards, so a worker pays the build (~0.3 s) and
+returns the same object afterwards, so a worker pays the build and
 its integrators' construction once, not once per point.
 """
 
