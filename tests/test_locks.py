@@ -76,7 +76,7 @@ def test_the_lock_is_exclusive_within_one_process_and_released_on_an_error(tmp_p
     with pytest.raises(RuntimeError), locked(tmp_path):
         raise RuntimeError("the solve failed")
     with locked(tmp_path):
-        assert (tmp_path / LOCK_NAME).read_text().startswith(f"PID {os.getpid()} (cargo-opt ")
+        assert (tmp_path / LOCK_NAME).read_text().startswith(f"PID {os.getpid()} (cargo-opt")
 
 
 @pytest.mark.heavy  # two solves of a map in fresh processes
