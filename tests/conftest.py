@@ -11,6 +11,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from cargo_opt.analysis.gait import find_gait
 from cargo_opt.analysis.protocol import run
 from cargo_opt.hybrid import Guard, HybridSystem, Mode, Outcome, make_function
 from cargo_opt.hybrid.shooting import ModeSequence, OrbitGuess, Transition
@@ -102,6 +103,14 @@ def hopper_orbit(system: HybridSystem) -> dict:
     g, e, c, a, b = system.default_parameters
     vy, vx = c / (1 - e), b / (1 - a)
     return {"vx": vx, "vy": vy, "period": 2 * vy / g, "shift": vx * 2 * vy / g, "multipliers": (a, e)}
+
+
+@pytest.fixture(scope="session")
+def reference_gait(cargo):
+    """The 100 kg gait at 30 N m, 2.6 Hz found from the protocol run, with its Floquet analysis and metrics."""
+    found = find_gait(cargo, **CARGO)
+    assert found.success, found.message
+    return found
 
 
 def cargo_protocol(cargo):

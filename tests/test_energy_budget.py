@@ -10,24 +10,17 @@ from cargo_opt.analysis.gait import find_gait
 CLOSURE = 1e-8
 
 
-@pytest.fixture(scope="module")
-def gait(cargo):
-    found = find_gait(cargo, 100.0, 30.0, 2.6)
-    assert found.success, found.message
-    return found
-
-
-def test_the_channels_add_up_to_the_tcot(cargo, gait):
-    budget = energy_budget(cargo, gait.orbit)
-    assert budget["tcot_orbit"] == pytest.approx(gait.metrics["tcot"], rel=1e-12)
-    assert budget["tcot_total"] == pytest.approx(gait.metrics["tcot"], rel=CLOSURE)
+def test_the_channels_add_up_to_the_tcot(cargo, reference_gait):
+    budget = energy_budget(cargo, reference_gait.orbit)
+    assert budget["tcot_orbit"] == pytest.approx(reference_gait.metrics["tcot"], rel=1e-12)
+    assert budget["tcot_total"] == pytest.approx(reference_gait.metrics["tcot"], rel=CLOSURE)
     assert abs(budget["residual"]) < CLOSURE
     assert sum(budget["energy"][c] for c in CHANNELS) == pytest.approx(budget["energy"]["supply"], rel=CLOSURE)
 
 
-def test_every_channel_is_a_loss(cargo, gait):
-    budget = energy_budget(cargo, gait.orbit)
-    touchdowns = sum(t.kind == "touchdown" for t in gait.orbit.sequence.transitions)
+def test_every_channel_is_a_loss(cargo, reference_gait):
+    budget = energy_budget(cargo, reference_gait.orbit)
+    touchdowns = sum(t.kind == "touchdown" for t in reference_gait.orbit.sequence.transitions)
     assert len(budget["touchdowns"]) == touchdowns >= 1
     assert all(loss > 0 for loss in budget["touchdowns"])
     assert all(budget["energy"][c] > 0 for c in CHANNELS)  # this gait slides: friction loses energy too

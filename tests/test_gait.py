@@ -26,26 +26,19 @@ from cargo_opt.models.bouncing_ball import bouncing_ball, period_one_orbits
 from conftest import A, E, F, G, T, table_guess, table_orbits
 
 
-@pytest.fixture(scope="module")
-def gait(cargo):
-    found = find_gait(cargo, 100.0, 30.0, 2.6)
-    assert found.success, found.message
-    return found
-
-
-def test_orbit_metrics_equal_the_last_step_of_a_long_simulation(cargo, gait):
-    sim = gait.run.simulation
-    more = simulate(cargo.system, sim.x_final, sim.mode_final, sim.t_final + 30 / 2.6, gait.p,
+def test_orbit_metrics_equal_the_last_step_of_a_long_simulation(cargo, reference_gait):
+    sim = reference_gait.run.simulation
+    more = simulate(cargo.system, sim.x_final, sim.mode_final, sim.t_final + 30 / 2.6, reference_gait.p,
                     t0=sim.t_final, rtol=1e-11, atol=1e-12, output_step=1 / (2.6 * 200))
     assert more.ok, more.message
-    steps = step_metrics(cargo, more, trajectory(cargo, more, gait.p), gait.p, more.t[0])
+    steps = step_metrics(cargo, more, trajectory(cargo, more, reference_gait.p), reference_gait.p, more.t[0])
     last = steps[-1]
-    assert gait.metrics["tcot"] == pytest.approx(last.tcot, rel=1e-6)
-    assert gait.metrics["cot_mech"] == pytest.approx(last.cot_mech, rel=1e-6)
-    assert gait.metrics["speed"] == pytest.approx(last.speed, rel=1e-6)
-    assert gait.metrics["hop_height"] == pytest.approx(last.hop_height, rel=1e-3)  # sampled maxima
-    assert 0 < gait.metrics["duty_factor"] < 1
-    assert gait.stability.stable
+    assert reference_gait.metrics["tcot"] == pytest.approx(last.tcot, rel=1e-6)
+    assert reference_gait.metrics["cot_mech"] == pytest.approx(last.cot_mech, rel=1e-6)
+    assert reference_gait.metrics["speed"] == pytest.approx(last.speed, rel=1e-6)
+    assert reference_gait.metrics["hop_height"] == pytest.approx(last.hop_height, rel=1e-3)  # sampled maxima
+    assert 0 < reference_gait.metrics["duty_factor"] < 1
+    assert reference_gait.stability.stable
 
 
 def test_forced_orbit_follows_the_forcing_frequency():
