@@ -7,7 +7,9 @@
 # reported apart). Per design: mean and worst TCOT_min over the payloads and the payload
 # capacity with the constraint that ends it. Every finished point is logged; after a stop
 # continue with: cargo-opt solve problems/design_study.yaml --resume
-# Every optimum is held to the stability margin rho <= 0.95 (the co-design's default), and after
+# Every optimum is the NLP's at the 2 mm hop bound (protocol_filter: report, the default of this
+# kind; the paper's 50-cycle filter is reported beside the long-run verification, not refined for),
+# held to the stability margin rho <= 0.95 (the co-design's default), and after
 # the grid the co-design over the same payloads, within the grid's box and under the same margin,
 # starts from the best grid design: result.json's co_design puts the two side by side.
 kind: design_study
@@ -17,7 +19,7 @@ grid:
   foot_radius: [0.30, 0.35, 0.42, 0.49, 0.55, 0.62, 0.70]
 payloads: [0, 50, 100, 150]
 capacity: {cap: 300, step: 25, resolution: 1}
-optimisation: {max_spectral_radius: 0.95}
+optimisation: {max_spectral_radius: 0.95, protocol_filter: report}
 co_design: {objective: mean}
 execution: {workers: 2}
 # the quick form (cargo-opt solve --quick, and the tests): the paper's design and one stiffer

@@ -103,9 +103,10 @@ def test_the_shipped_problem_writes_its_tables_and_figures(tmp_path, capsys):
 
 @pytest.mark.heavy
 def test_the_co_design_beats_the_best_grid_design_under_the_same_margin_and_every_gait_is_verified(tmp_path):
-    """3 x 3 designs around Table I at 100 and 150 kg, every optimum held to rho <= 0.95, then the co-design in the
-    grid's box from the best grid design: its objective is no higher (to IPOPT's tolerance), each gait verified."""
-    options = MinTcotOptions(nodes_per_segment=2, max_spectral_radius=0.95)
+    """3 x 3 designs around Table I at 100 and 150 kg, every optimum held to rho <= 0.95 at the asked hop bound (as
+    the co-design's), then the co-design in the grid's box from the best grid design: its objective is no higher (to
+    IPOPT's tolerance), each gait verified."""
+    options = MinTcotOptions(nodes_per_segment=2, max_spectral_radius=0.95, protocol_filter="report")
     payloads = (100.0, 150.0)
     grid = DesignGrid.around(TABLE_I, {"spring_stiffness": (0.9, 1.0, 1.1), "foot_radius": (0.9, 1.0, 1.1)})
     study = design_study(TABLE_I, grid, payloads, options, Protocol(), tmp_path / "d.jsonl", tmp_path / "c.jsonl",

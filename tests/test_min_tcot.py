@@ -142,3 +142,18 @@ def test_the_payload_sweep_resumes_from_its_log(tmp_path):
     assert again.computed == 0 and again.reused == 1
     assert again.records == first.records
     assert again.largest_payload() == 100.0
+
+
+def test_the_paper_filter_is_refined_for_or_reported_as_asked(model, optimum):
+    """``refine`` raises the hop bound until the 50-cycle protocol passes; ``report`` keeps the NLP's optimum at the
+    asked bound (verified by the long run) and reports the filter's verdict beside it."""
+    refined = optimise_payload(model, 100.0, OPTIONS)
+    reported = optimise_payload(model, 100.0, dataclasses.replace(OPTIONS, protocol_filter="report"))
+    assert refined.verified and reported.verified, (refined.message, reported.message)
+    assert len(reported.refinements) == 1 and reported.as_dict()["min_hop_height"] == OPTIONS.min_hop_height
+    assert reported.result.tcot == pytest.approx(optimum.tcot, rel=1e-6)
+    assert not reported.verification.protocol_passes and "does not pass" in reported.message
+    assert len(refined.refinements) > 1 and refined.verification.protocol_passes
+    assert refined.as_dict()["min_hop_height"] > OPTIONS.min_hop_height and refined.result.tcot > reported.result.tcot
+    with pytest.raises(ValueError, match="protocol_filter"):
+        MinTcotOptions(protocol_filter="ignore")

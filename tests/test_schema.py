@@ -12,6 +12,7 @@ from cargo_opt.cli import main
 from cargo_opt.problems import ProblemError, ProblemKind, Solved, load_problem, register, registry
 from cargo_opt.problems.common import COMMON_KEYS, PARAMETER_NAMES
 from cargo_opt.problems.docs import DOCS_FILE, reference_markdown
+from cargo_opt.problems.min_tcot import options_of
 from cargo_opt.problems.json_schema import SHIPPED_SCHEMA, kind_schema, problem_schema, schema_text
 from cargo_opt.problems.schema import Key, Number, Record, Spec, records_in
 from cargo_opt.problems.source import read_document
@@ -203,3 +204,16 @@ def test_the_schema_command_prints_writes_and_selects_a_kind(capsys, tmp_path):
     with pytest.raises(SystemExit) as exit:
         main(["schema", "--kind", "nope"])
     assert exit.value.code == 2
+
+
+def test_a_setting_that_may_be_off_accepts_null_and_the_kinds_defaults_hold(tmp_path):
+    """``max_spectral_radius: null`` switches the margin off even where the kind's default is on (co-design 0.95)."""
+    for kind, extra in (("design_study", ""), ("co_design", ""), ("min_tcot", "payload: 100\n")):
+        off, default = tmp_path / f"{kind}_off.yaml", tmp_path / f"{kind}.yaml"
+        off.write_text(f"kind: {kind}\n{extra}optimisation: {{max_spectral_radius: null}}\n")
+        default.write_text(f"kind: {kind}\n{extra}")
+        assert options_of(load_problem(off).data).max_spectral_radius is None
+        expected = {"design_study": None, "co_design": 0.95, "min_tcot": None}[kind]
+        assert options_of(load_problem(default).data).max_spectral_radius == expected
+        assert options_of(load_problem(default).data).protocol_filter == (
+            "report" if kind == "design_study" else "refine")

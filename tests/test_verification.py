@@ -6,6 +6,9 @@ import pytest
 
 from cargo_opt.analysis.model_cache import cargo_model
 from cargo_opt.analysis.protocol import Protocol
+from cargo_opt.analysis.sweep import Executor
+from cargo_opt.models.cargo import CargoParameters
+from cargo_opt.optimisation.design_study import Capacity, DesignGrid, design_study
 from cargo_opt.optimisation.min_tcot import MinTcotOptions
 from cargo_opt.optimisation.optimum import optimise_payload, starting_gait
 from cargo_opt.optimisation.verification import COMPARED_CYCLES, MAX_CYCLES, STATE_TOLERANCE, cycle_deviations, \
@@ -68,3 +71,26 @@ def test_the_free_fourier_optimum_at_100_kg_touching_down_into_a_pulling_contact
     assert optimum.status == "inconsistent_orbit" and not optimum.optimal, optimum.message
     assert "guard 'liftoff' is" in optimum.message and "at the segment's start" in optimum.message
     assert optimum.verification is None
+
+
+@pytest.mark.heavy
+def test_an_unstable_optimum_reached_by_continuation_is_reported_not_verified_with_its_spectral_radius(tmp_path):
+    """End to end: continued from the paper's design to a 0.49 m foot at 100 kg, the minimum-TCOT orbit is unstable
+    (ρ > 1, cheaper than any stable one there): reported optimal but not verified, with ρ; under ρ ≤ 0.95 the same
+    design's optimum is held to the margin, costs more and is run by the simulator."""
+    grid = DesignGrid(("spring_stiffness", "foot_radius"), ((2276.0,), (0.42, 0.49)))
+    unstable_point = ((0, 1), 100.0)
+    records = {}
+    for margin in (None, 0.95):
+        options = MinTcotOptions(nodes_per_segment=2, max_spectral_radius=margin, protocol_filter="report")
+        study = design_study(CargoParameters(), grid, [100.0], options, Protocol(), tmp_path / f"{margin}.jsonl",
+                             tmp_path / f"{margin}_capacity.jsonl", executor=Executor(workers=1),
+                             capacity=Capacity(cap=100.0), progress=False)
+        records[margin] = study.records[unstable_point]
+    free, held = records[None], records[0.95]
+    assert free["optimal"] and free["continued_from"] and not free["verified"], free["message"]
+    assert free["spectral_radius"] > 1 and not free["stable"]
+    assert any(f"unstable (spectral radius {free['spectral_radius']:.4g} >= 1)" in reason
+               for reason in free["verification"]["reasons"]), free["verification"]["reasons"]
+    assert held["optimal"] and held["spectral_radius"] <= 0.95 + 1e-6, held["message"]
+    assert held["tcot"] > free["tcot"]

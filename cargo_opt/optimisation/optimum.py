@@ -32,7 +32,10 @@ from a slowly attracting orbit after 50 cycles (light payloads) says nothing
 about the orbit's hop height, and that optimum is reported at the asked
 bound, verified or not by (b). Any other failure of the proof is not
 refined: it is reported (``verified: false`` or ``protocol_passes: false``
-with the reasons).
+with the reasons). With ``protocol_filter="report"`` nothing is refined:
+the optimum is the NLP's at the asked bound and (a)'s verdict is reported
+beside it (a design study compares designs, and its co-design, at the same
+constraints this way).
 """
 
 from __future__ import annotations
@@ -51,6 +54,7 @@ from cargo_opt.models.cargo.model import CargoModel
 from cargo_opt.models.cargo.statics import eq17_frequency
 from cargo_opt.optimisation.min_tcot import MinTcotOptions, MinTcotResult, minimise_tcot
 from cargo_opt.optimisation.nlp_layout import ConstraintKind
+from cargo_opt.optimisation.options import ProtocolFilter
 from cargo_opt.optimisation.verification import Verification, verify_optimum
 
 #: Start search: first amplitude [N m], step [N m], last amplitude [N m] (the paper's grid ends at 55).
@@ -286,7 +290,8 @@ def optimise_payload(model: CargoModel, payload_mass: float, options: MinTcotOpt
         shortfall = protocol.min_clearance - verification.run.summary.get("hop_height_min", math.nan)
         hop_active = any(a["kind"] == ConstraintKind.HOP_HEIGHT.name for a in result.active)
         settled = verification.converged and verification.tcot_agrees  # (a)'s run is on the orbit
-        if verification.protocol_passes or not (hop_active and shortfall > 0 and settled) \
+        refine = options.protocol_filter == ProtocolFilter.REFINE
+        if not refine or verification.protocol_passes or not (hop_active and shortfall > 0 and settled) \
                 or attempt == MAX_REFINEMENTS:
             break
         step["reason"] = (f"the protocol's transient hops {shortfall * 1e3:.3g} mm below the "

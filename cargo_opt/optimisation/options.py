@@ -17,6 +17,13 @@ from cargo_opt.hybrid.shooting import ShootingOptions
 from cargo_opt.models.cargo.model import CargoModel
 
 
+class ProtocolFilter(str, enum.Enum):
+    """What a minimum-TCOT optimum does about the paper's 50-cycle filter (see ``optimise_payload``)."""
+
+    REFINE = "refine"  # re-solve with the hop bound raised where only the transient's hops fail the filter
+    REPORT = "report"  # keep the optimum at min_hop_height; the filter's verdict is reported beside it
+
+
 class Hessian(str, enum.Enum):
     """IPOPT's Hessian of the Lagrangian."""
 
@@ -78,6 +85,11 @@ OPTION_TABLE = {
     "max_iterations": Option("IPOPT iterations at most", low=1, integer=True),
     "hessian": Option("IPOPT's Hessian: limited-memory (L-BFGS) or exact", choices=tuple(h.value for h in Hessian)),
     "integrator": Option("the node intervals' integrator", choices=INTEGRATORS),
+    "protocol_filter": Option("refine: where the paper's 50-cycle protocol from standstill fails only because its "
+                              "transient hops below min_hop_height, re-solve with the hop bound raised until it "
+                              "passes (the optimum then passes the paper's filter too); report: keep the optimum at "
+                              "min_hop_height and report the filter's verdict beside the long-run verification",
+                              choices=tuple(f.value for f in ProtocolFilter)),
 }
 
 
@@ -105,7 +117,13 @@ class MinTcotOptions:
     ``sensitivities`` the model parameters θ (by name) by which the optimum is
     differentiated after the solve (:mod:`cargo_opt.optimisation.sensitivities`):
     they enter the NLP as parameters and the node flows integrate their
-    sensitivities too.
+    sensitivities too. ``protocol_filter`` (:class:`ProtocolFilter`) is
+    not the NLP's but its verification's: whether ``optimise_payload``
+    raises the hop bound until the paper's 50-cycle filter passes as well
+    (``"refine"``, the default: the answer compares with the paper's
+    filtered grid search) or reports that filter's verdict beside the
+    optimum at ``min_hop_height`` (``"report"``: every optimum is the NLP's
+    at the same constraints, as the co-design's are).
 
     Two nodes per segment by default: TCOT_min agrees with four nodes to
     about 1e-8 at 100 kg at less cost, and the consistency checks of the
@@ -128,6 +146,7 @@ class MinTcotOptions:
     hessian: str = Hessian.LIMITED_MEMORY.value
     integrator: str = "compiled"
     sensitivities: tuple[str, ...] = ()
+    protocol_filter: str = ProtocolFilter.REFINE.value
 
     def __post_init__(self):
         for name, option in OPTION_TABLE.items():

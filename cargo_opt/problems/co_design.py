@@ -45,8 +45,10 @@ DESIGN = Record({
     "foot_radius": _bounds("foot_radius", f"{FOOT_RADIUS_BOUNDS[0]:g}-{FOOT_RADIUS_BOUNDS[1]:g} m"),
 })
 
+#: The per-payload NLP's keys with the margin on; without ``protocol_filter``: the joint NLP's
+#: gaits are its optima at the asked hop bound, each verified as ``protocol_filter: report`` does.
 CO_DESIGN_OPTIMISATION = dataclasses.replace(OPTIMISATION, keys={
-    **OPTIMISATION.keys,
+    **{name: key for name, key in OPTIMISATION.keys.items() if name != "protocol_filter"},
     "max_spectral_radius": dataclasses.replace(OPTIMISATION.keys["max_spectral_radius"],
                                                default=MAX_SPECTRAL_RADIUS)})
 

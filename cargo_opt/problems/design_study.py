@@ -8,7 +8,9 @@ radius at 0.7-1.3 × the model's values); ``payloads`` [kg] (default 0, 50,
 100, 150); ``capacity`` (``cap``, ``step``, ``resolution`` [kg]);
 ``co_design`` (``objective``: mean, max or none, the co-design step after
 the grid); the
-minimum-TCOT sections ``optimisation``, ``actuation``, ``protocol``; and
+minimum-TCOT sections ``optimisation`` (``protocol_filter`` defaults to
+``report`` here: every optimum at the asked hop bound, as the co-design
+step's), ``actuation``, ``protocol``; and
 ``execution`` (executor, workers, address). The method is
 :mod:`cargo_opt.optimisation.design_study`.
 
@@ -34,6 +36,7 @@ lists every key. An existing log is never overwritten: ``cargo-opt solve
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from pathlib import Path
 from typing import Any
@@ -47,7 +50,8 @@ from cargo_opt.problems.co_design import co_design_checks
 from cargo_opt.problems.common import (EXECUTION, PAYLOAD_MASS, PAYLOADS, executor_of, number_range, parameter_number,
                                        refuse_earlier_log)
 from cargo_opt.problems.loader import Problem
-from cargo_opt.problems.min_tcot import COMMON as MIN_TCOT_KEYS, actuation_of, options_of
+from cargo_opt.optimisation.options import ProtocolFilter
+from cargo_opt.problems.min_tcot import COMMON as MIN_TCOT_KEYS, OPTIMISATION, actuation_of, options_of
 from cargo_opt.problems.provenance import provenance
 from cargo_opt.problems.registry import ProblemKind, Solved, register
 from cargo_opt.problems.schema import Cursor, Key, ListOf, Number, OneOf, Record, Text
@@ -89,6 +93,11 @@ CO_DESIGN = Record({
                      "settings and stability margin, minimising the mean or the worst TCOT_min (none: no co-design)",
                      default=Objective.MEAN.value),
 })
+#: The NLP's keys, every optimum at the asked hop bound by default (``protocol_filter: report``): designs and
+#: the co-design step compare at the same constraints; ``refine`` reproduces the payload sweep's optima.
+STUDY_OPTIMISATION = dataclasses.replace(OPTIMISATION, keys={
+    **OPTIMISATION.keys,
+    "protocol_filter": dataclasses.replace(OPTIMISATION.keys["protocol_filter"], default=ProtocolFilter.REPORT.value)})
 #: The per-payload quantities of the best grid design's rows beside the co-design's (the co-design page's keys).
 BEST_GRID_KEYS = ("payload", "tcot", "speed", "amplitude", "frequency", "spectral_radius", "verified",
                   "protocol_passes")
@@ -202,6 +211,8 @@ KIND = register(ProblemKind(
         "capacity": Key(CAPACITY, "the payload-capacity search per design", default=None),
         "co_design": Key(CO_DESIGN, "the co-design step after the grid (on by default: mean TCOT_min)", default=None),
         **MIN_TCOT_KEYS,
+        "optimisation": Key(STUDY_OPTIMISATION, "the NLP's settings (by default every optimum at the asked hop "
+                            "bound, the paper's filter reported beside it, as in the co-design step)", default=None),
         "execution": Key(EXECUTION, "where the points are computed", default=None),
     },
     solve=solve,

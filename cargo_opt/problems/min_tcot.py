@@ -3,7 +3,7 @@
 ``min_tcot`` keys (besides ``description``, ``model``, ``outputs``,
 ``quick``): ``payload`` [kg]; ``optimisation`` (``min_hop_height`` [m],
 ``max_spectral_radius``, ``frequency_half_width`` [Hz], ``nodes_per_segment``,
-``hessian``, ``max_iterations``); ``actuation`` (``profile: sine`` or
+``hessian``, ``max_iterations``, ``protocol_filter``); ``actuation`` (``profile: sine`` or
 ``fourier`` with ``harmonics``); ``protocol`` (the verifying run). Writes
 ``result.json`` (the optimum, IPOPT's measures, the simulator's verdict,
 checks, provenance), ``table.csv`` and ``report.md``.
@@ -32,7 +32,7 @@ from cargo_opt.problems.common import PAYLOAD_MASS, PAYLOADS, PROTOCOL, refuse_e
 from cargo_opt.problems.loader import Problem
 from cargo_opt.problems.provenance import provenance
 from cargo_opt.problems.registry import ProblemKind, Solved, register
-from cargo_opt.problems.schema import Key, Number, Record, Text
+from cargo_opt.problems.schema import Key, Null, Number, OneOf, Record, Text
 from cargo_opt.report.jsonfile import write_json
 from cargo_opt.report.markdown import Check
 from cargo_opt.report.min_tcot import plot_payload_sweep, summary_text, write_table_csv
@@ -42,7 +42,7 @@ _DEFAULTS = MinTcotOptions()
 
 #: The ``optimisation:`` keys a problem file may set (each from its row of the options' table).
 OPTIMISATION_KEYS = ("min_hop_height", "max_spectral_radius", "frequency_half_width", "nodes_per_segment", "hessian",
-                     "max_iterations")
+                     "max_iterations", "protocol_filter")
 
 
 def option_key(name: str) -> Key:
@@ -50,6 +50,8 @@ def option_key(name: str) -> Key:
     row = OPTION_TABLE[name]
     spec = Text(row.choices) if row.choices else Number(low=row.low, high=row.high, low_open=row.low_open,
                                                         unit=row.unit, integer=row.integer)
+    if row.optional:
+        spec = OneOf((Null(), spec))
     return Key(spec, row.description, default=getattr(_DEFAULTS, name))
 
 

@@ -305,6 +305,28 @@ class Record(Spec):
 
 
 @dataclass(frozen=True)
+class Null(Spec):
+    """``null``: the word for "none" where a setting may be switched off (e.g. no stability margin)."""
+
+    meaning: str = "none"
+
+    @property
+    def expected(self) -> str:
+        return f"null ({self.meaning})"
+
+    def matches(self, value: Any) -> bool:
+        return value is None
+
+    def check(self, value: Any, at: Cursor) -> None:
+        if value is not None:
+            raise at.error(f"expected {self.expected}, got {shape(value)}")
+        return None
+
+    def json_schema(self) -> dict[str, Any]:
+        return {"type": "null", "description": self.expected}
+
+
+@dataclass(frozen=True)
 class OneOf(Spec):
     """The first alternative whose YAML shape matches the value checks it."""
 
