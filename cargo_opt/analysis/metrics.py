@@ -55,7 +55,8 @@ def _point_function(model: CargoModel) -> ca.Function:
 def _sample_evaluator(model: CargoModel, n: int) -> Evaluator:
     """The stacked outputs of :func:`_point_function` at n points: (t (n), X (8 × n), p) -> (20 × n).
 
-    One mapped Function per model and sample count, built once (a protocol at
+    One mapped Function per model family (``CargoModel.family``: the design
+    parameters enter through p) and sample count, built once (a protocol at
     fixed settings always has the same number of samples), evaluated through
     buffers. Not thread-safe (shared buffers), as the simulator's evaluators.
     """
@@ -68,7 +69,7 @@ def _evaluate_points(model: CargoModel, t: np.ndarray, x: np.ndarray, p: np.ndar
     out, start = [], 0
     while start < t.size:
         size = 1 << max(0, min(10, (t.size - start).bit_length() - 1))  # powers of two: few cached maps
-        out.append(_sample_evaluator(model, size)(t[start:start + size], x[start:start + size].T, p)[0])
+        out.append(_sample_evaluator(model.family, size)(t[start:start + size], x[start:start + size].T, p)[0])
         start += size
     return np.hstack(out) if out else np.zeros((20, 0))
 
@@ -81,7 +82,7 @@ def trajectory(model: CargoModel, result: SimulationResult, p: np.ndarray) -> Tr
 def sampled_trajectory(model: CargoModel, t: np.ndarray, x: np.ndarray, mode, quadratures: np.ndarray,
                        p: np.ndarray) -> Trajectory:
     """The derived time series at samples t [s] of states x (n × 8) in modes ``mode`` (a run or an orbit)."""
-    values = _sample_evaluator(model, t.size)(t, x.T, p)[0] if t.size else np.zeros((20, 0))
+    values = _sample_evaluator(model.family, t.size)(t, x.T, p)[0] if t.size else np.zeros((20, 0))
     com, q_paper, hip, energy, contact = np.split(values, [4, 8, 13, 17])
     rest = model.parameters.spring_rest_angle
     return Trajectory(

@@ -16,6 +16,7 @@ from typing import Any, Mapping
 
 from cargo_opt.models.cargo import CargoModel, CargoParameters
 from cargo_opt.models.cargo.actuation import PROFILES
+from cargo_opt.models.cargo.model import DESIGN_PARAMETERS
 
 #: The paper's actuation, T_hip = A·sin(2π f t) (Eq. 9).
 SINE = {"profile": "sine"}
@@ -28,10 +29,20 @@ def actuation_profile(spec: Mapping[str, Any]):
     return PROFILES[name](**options)
 
 
-@functools.lru_cache(maxsize=4)
-def _model(key: str) -> CargoModel:
+@functools.lru_cache(maxsize=8)
+def _family(key: str) -> CargoModel:
+    """The model of the parameters built into the Functions (the design parameters at Table I) and the actuation."""
     spec = json.loads(key)
     return CargoModel(CargoParameters.from_mapping(spec["parameters"]), actuation_profile(spec["actuation"]))
+
+
+@functools.lru_cache(maxsize=64)
+def _model(key: str) -> CargoModel:
+    spec = json.loads(key)
+    parameters = CargoParameters.from_mapping(spec["parameters"])
+    built_in = {name: value for name, value in parameters.as_dict().items() if name not in DESIGN_PARAMETERS}
+    family = _family(json.dumps({"parameters": built_in, "actuation": spec["actuation"]}, sort_keys=True))
+    return family if family.parameters == parameters else family.with_design(parameters)
 
 
 def cargo_model(parameters: Mapping[str, Any], actuation: Mapping[str, Any] = SINE) -> CargoModel:

@@ -27,6 +27,7 @@ the Jacobians the saltation matrix needs are generated here, once, by CasADi.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -105,6 +106,13 @@ class HybridSystem:
     when the system is autonomous or its forcing has no such parameter. With
     it a forced orbit's period 1/f follows p, so the shooting residual can be
     differentiated in f (continuation, optimisation over the frequency).
+
+    ``family`` is the system this one was derived from by
+    :meth:`with_defaults` (None for an original): systems of one family have
+    the same modes, functions and names and differ at most in their default
+    parameters, so the objects built per system (node flows, compiled
+    libraries; :class:`~cargo_opt.hybrid.per_system.PerSystemCache`) serve
+    the whole family.
     """
 
     name: str
@@ -119,6 +127,7 @@ class HybridSystem:
     #: Derived, built on first use: guard rate dg/dt along each mode's flow, saltation matrices.
     _guard_rates: dict[tuple[str, int], ca.Function] = field(default_factory=dict, repr=False)
     _saltations: dict[tuple, ca.Function] = field(default_factory=dict, repr=False)
+    family: "HybridSystem | None" = field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
         self.default_parameters = np.asarray(self.default_parameters, dtype=float).ravel()
@@ -133,6 +142,12 @@ class HybridSystem:
                         )
         if self.forcing_frequency is not None and self.forcing_frequency not in self.parameter_names:
             raise ValueError(f"{self.name}: forcing frequency {self.forcing_frequency!r} is not a parameter")
+
+    def with_defaults(self, default_parameters) -> "HybridSystem":
+        """This system with other default parameters: the same modes and derived functions, one family."""
+        return dataclasses.replace(self, default_parameters=np.array(default_parameters, dtype=float),
+                                   _guard_rates=self._guard_rates, _saltations=self._saltations,
+                                   family=self.family or self)
 
     @property
     def nx(self) -> int:

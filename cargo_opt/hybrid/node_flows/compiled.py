@@ -195,21 +195,23 @@ class CompiledFlows:
             self._cvodes_flows = CvodesFlows(self.system, self.rtol, self.atol, "adams", self.max_steps)
         return self._cvodes_flows
 
-    def _backward(self, mode: str) -> ca.Function:
-        """(x0, p_aug) → ((x_f, q_f), their Jacobian) by CVODES, for a node interval of negative length h.
+    def _backward(self, mode: str, jacobian: bool) -> ca.Function:
+        """(x0, p_aug) → (x_f, q_f), or their Jacobian, by CVODES, for a node interval of negative length h.
 
         The compiled driver integrates forward only; a negative duration
         occurs only at trial points past a mode-sequence boundary (Newton,
         continuation), where the residual must still be defined and smooth.
+        Values and Jacobian are separate Functions: a residual evaluation
+        must not pay for CVODES's forward sensitivities.
         """
-        key = ("backward", mode)
+        key = ("backward", mode, jacobian)
         if key not in self._functions:
             step = self._cvodes().step(mode)
             x0, p_aug = ca.MX.sym("x0", self.nx), ca.MX.sym("p_aug", self.np + 2)
             out = step(x0=x0, p=p_aug)
             y = ca.vertcat(out["xf"], out["qf"]) if self.nq else out["xf"]
-            self._functions[key] = ca.Function(f"backward_{mode}", [x0, p_aug],
-                                               [y, ca.jacobian(y, ca.vertcat(x0, p_aug))])
+            self._functions[key] = ca.Function(f"backward_{'jacobian_' if jacobian else ''}{mode}", [x0, p_aug],
+                                               [ca.jacobian(y, ca.vertcat(x0, p_aug)) if jacobian else y])
         return self._functions[key]
 
     def values(self, mode: str, x0: np.ndarray, p_aug: np.ndarray) -> np.ndarray:
@@ -218,7 +220,7 @@ class CompiledFlows:
 
     def _values(self, mode: str, x0: np.ndarray, p_aug: np.ndarray) -> np.ndarray:
         if p_aug[-1] < 0:
-            return np.asarray(self._backward(mode)(x0, p_aug)[0]).ravel()
+            return np.asarray(self._backward(mode, jacobian=False)(x0, p_aug)).ravel()
         return self.nominal(mode, np.concatenate([x0, np.zeros(self.nq)]), p_aug[:-2], p_aug[-2], p_aug[-1])
 
     def jacobian(self, mode: str, x0: np.ndarray, p_aug: np.ndarray) -> np.ndarray:
@@ -229,7 +231,7 @@ class CompiledFlows:
         ny, nx, ns = self.ny, self.nx, len(self.sensitive)
         p, tau, h = p_aug[:-2], float(p_aug[-2]), float(p_aug[-1])
         if h < 0:
-            jac = np.asarray(self._backward(mode)(x0, p_aug)[1])
+            jac = np.asarray(self._backward(mode, jacobian=True)(x0, p_aug))
             fixed = [nx + k for k in range(self.np) if k not in self.sensitive]
             jac[:, fixed] = 0.0
             return jac

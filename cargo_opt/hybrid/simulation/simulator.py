@@ -67,14 +67,15 @@ class Simulator:
         self.compiled = self.functions.compiled  # names of the Functions evaluated by compiled code
 
     def compiled_modes(self) -> CompiledModes | None:
-        """The system's compiled library (method "dop853"), built or loaded on first use.
+        """The system's compiled library (method "dop853"), built or loaded on first use, one per system family.
 
         None after a failed build, which falls back to CVODES (``method``
         becomes "adams") with one logged warning.
         """
         if self._modes is None and self.method == "dop853":
             try:
-                self._modes = CompiledModes(self.system, identity=system_identity(self.system))
+                self._modes = _LIBRARIES.get(self.system, "modes", lambda: CompiledModes(
+                    self.system, identity=system_identity(self.system)))
                 self.compiled.add("modes")
             except Exception as err:  # noqa: BLE001 - any failure falls back to CVODES
                 _jit.fallback(f"compiled integration of {self.system.name!r}", "CVODES", err)
@@ -128,7 +129,9 @@ class Simulator:
 #: Integration methods: compiled DOP853 (default), CVODES Adams–Moulton or BDF.
 METHODS = ("dop853", "adams", "bdf")
 
-_SIMULATORS = PerSystemCache()
+#: Simulators per system object (a run without p takes its system's defaults); libraries per family.
+_SIMULATORS = PerSystemCache(by_family=False)
+_LIBRARIES = PerSystemCache()
 
 
 def simulator_for(system: HybridSystem, **options) -> Simulator:

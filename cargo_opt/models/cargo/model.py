@@ -17,6 +17,9 @@ without rebuilding; every other quantity is a numeric constant of the
 
 from __future__ import annotations
 
+import copy
+import dataclasses
+
 import casadi as ca
 import numpy as np
 
@@ -68,6 +71,7 @@ class CargoModel:
 
     def __init__(self, parameters: CargoParameters | None = None, actuation=None):
         self.parameters = parameters or CargoParameters()
+        self.family = self  # the model whose Functions these are (see with_design)
         self.actuation = actuation or SineTorque()
         act_names = tuple(self.actuation.parameter_names)
         self.parameter_names = act_names + DESIGN_PARAMETERS
@@ -196,6 +200,27 @@ class CargoModel:
             modes={"open": "flight", "stick": "roll", "slip_positive": "slip_forward",
                    "slip_negative": "slip_backward"},
             friction_loss="friction_loss")
+
+    def with_design(self, parameters: CargoParameters) -> "CargoModel":
+        """This model at other values of its symbolic design parameters (:data:`DESIGN_PARAMETERS`).
+
+        The design parameters enter every CasADi Function through p, so the
+        new model shares them all, and its system is of one family with this
+        one's (``HybridSystem.with_defaults``: node flows and compiled
+        libraries are built once for all designs); only ``parameters`` and
+        the default p differ. ``family`` is the model the Functions were
+        built for. ValueError if a parameter that is built into the
+        Functions as a number (a mass, a length) differs.
+        """
+        mine, theirs = self.parameters.as_dict(), parameters.as_dict()
+        built_in = [name for name in mine if name not in DESIGN_PARAMETERS and mine[name] != theirs[name]]
+        if built_in:
+            raise ValueError(f"{', '.join(built_in)} are built into the model's Functions: a new model is needed")
+        model = copy.copy(self)
+        model.parameters = parameters
+        model.system = self.system.with_defaults(model.parameter_vector())
+        model.contact = dataclasses.replace(self.contact, system=model.system)
+        return model
 
     def parameter_vector(self, **values: float) -> np.ndarray:
         """p with actuation defaults and this model's design parameters, then ``values`` applied."""
