@@ -11,6 +11,7 @@ simulator.
 import casadi as ca
 import numpy as np
 import pytest
+import scipy.linalg
 
 from cargo_opt.analysis.model_cache import cargo_model
 from cargo_opt.analysis.protocol import Protocol
@@ -91,9 +92,38 @@ def test_the_saltation_monodromy_is_floquets(start):
     orbit = start.orbit
     derivative = MonodromyDerivative(orbit.problem)
     z = np.concatenate([orbit.nodes.ravel(), orbit.durations, orbit.shift])
-    m, d_m = derivative(z, orbit.p, np.zeros((z.size + orbit.p.size, 1)))
+    m = derivative(z, orbit.p)
     assert np.max(np.abs(m - floquet(orbit).monodromy)) <= 1e-8 * np.max(np.abs(m))
-    assert not np.any(d_m)
+    left, right = np.ones(m.shape[0]), np.arange(m.shape[0], dtype=float)
+    assert not np.any(derivative.gradient(z, orbit.p, left, right, np.zeros((z.size + orbit.p.size, 1))))
+
+
+def test_the_margin_gradient_is_the_eigenvector_contraction_of_differences_of_the_monodromy(sine, start):
+    """Off the orbit, ∂ρ/∂e = Re(conj(μ)/|μ| · wᴴ δM_e v / wᴴ v) with δM_e by differences of M along every unknown.
+
+    The contraction along the factors must give what the full derivative
+    δM of every unknown gives; δM_e here by Richardson-extrapolated central
+    differences of M itself (first-order node flows only).
+    """
+    problem = MinTcotProblem(sine, start.orbit.as_guess(), start.p, TIGHT)
+    margin = problem.stability
+    rng = np.random.default_rng(3)
+    w = problem.w0 + 1e-3 * rng.standard_normal(problem.w0.size) * np.maximum(np.abs(problem.w0), 1e-2)
+    rho, gradient = margin.evaluate(w)
+    z, p = w[:problem.nz], margin.parameters(w[margin.a_slice])
+    keep = np.ix_(margin.keep, margin.keep)
+    values, left, right = scipy.linalg.eig(margin.monodromy(z, p)[keep], left=True, right=True)
+    k = int(np.argmax(np.abs(values)))
+    mu, left, right = values[k], left[:, k].conj(), right[:, k]
+    assert rho == pytest.approx(abs(mu), rel=1e-14)
+    zp, expected = np.concatenate([z, p]), []
+    for column, unit in enumerate(margin.units.T):
+        scale = max(abs(w[margin.columns[column]]), 0.1)
+        d_m = _richardson(lambda s: margin.monodromy((zp + s * unit)[:problem.nz], (zp + s * unit)[problem.nz:]),
+                          1e-3 * scale)[keep]
+        expected.append(np.real(np.conj(mu) / abs(mu) * (left @ d_m @ right) / (left @ right)))
+    expected = np.array(expected)
+    assert np.max(np.abs(gradient - expected)) <= 1e-8 * np.max(np.abs(expected))
 
 
 def _gradient_check(model, guess, p, options):

@@ -18,8 +18,13 @@ eigenvectors, the derivative along a unit vector e of (z, a) is
 
     ∂ρ/∂e = Re( conj(μ)/|μ| · wᴴ δM_e v / (wᴴ v) ),
 
-δM_e from the second-order variational equations of the node intervals that
-e moves and CasADi's derivative of the saltation matrices. Exact to the
+computed without forming δM: :meth:`MonodromyDerivative.gradient
+<cargo_opt.hybrid.floquet.MonodromyDerivative.gradient>` differentiates
+wᴴ M v factor by factor, with the second-order variational equations of
+each node interval along v carried to it (and along the parameters a moves)
+and CasADi's derivative of the saltation matrices, so its cost does not grow
+with the number of unknowns. M itself needs the first-order node flows only
+(the shooting problem's, which keep the NLP's own evaluations). Exact to the
 integrator's tolerance (for a complex pair, either member gives the same).
 Along the orbit manifold's tangent t_k = (dz*/da_k, e_k) it is the
 derivative of the reduced function ρ̃(a) = ρ(M(z*(a), a)). ρ is smooth
@@ -71,13 +76,19 @@ class StabilityMargin:
         p[self.free_index] = a
         return p
 
-    def radius_and_gradient(self, m: np.ndarray, d_m: np.ndarray) -> tuple[float, np.ndarray]:
-        """ρ of M_r and its derivatives along the K directions of d_m (K × nx × nx): Re(conj(μ)/|μ| · wᴴ δM v / wᴴ v)."""
+    def radius_and_gradient(self, z: np.ndarray, p: np.ndarray, gradient: bool = True) -> tuple[float, np.ndarray]:
+        """ρ of M_r at (z, p) and, when asked, ∂ρ/∂(z, a) = Re(conj(μ)/|μ| · wᴴ δM v / wᴴ v) (module docs)."""
+        m = self.monodromy(z, p)
         keep = np.ix_(self.keep, self.keep)
         values, left, right = scipy.linalg.eig(m[keep], left=True, right=True)
         k = int(np.argmax(np.abs(values)))
         mu, w, v = values[k], left[:, k], right[:, k]
-        d_mu = np.einsum("i,kij,j->k", w.conj(), d_m[:, self.keep][:, :, self.keep], v) / (w.conj() @ v)
+        if not gradient:
+            return float(abs(mu)), np.zeros(0)
+        nx = m.shape[0]
+        row, column = np.zeros(nx, complex), np.zeros(nx, complex)  # wᴴ and v, zero in the translation indices
+        row[self.keep], column[self.keep] = w.conj(), v
+        d_mu = self.monodromy.gradient(z, p, row, column, self.units) / (w.conj() @ v)
         return float(abs(mu)), np.real(np.conj(mu) / abs(mu) * d_mu)
 
     def evaluate(self, w: np.ndarray, gradient: bool = True) -> tuple[float, np.ndarray]:
@@ -85,11 +96,10 @@ class StabilityMargin:
         key = (w.tobytes(), gradient)
         if key not in self.cache:
             z, p = w[:self.shooting.layout.size], self.parameters(w[self.a_slice])
-            directions = self.units if gradient else self.units[:, :0]
             try:
-                result = self.radius_and_gradient(*self.monodromy(z, p, directions))
+                result = self.radius_and_gradient(z, p, gradient)
             except (RuntimeError, ValueError, np.linalg.LinAlgError):
-                result = (math.nan, np.full(directions.shape[1], math.nan))
+                result = (math.nan, np.full(self.units.shape[1] if gradient else 0, math.nan))
             if len(self.cache) > 64:
                 self.cache.clear()
             self.cache[key] = result

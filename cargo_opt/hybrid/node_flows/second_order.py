@@ -116,10 +116,14 @@ class SecondOrderFlows:
             raise ValueError(f"node interval of negative length {h!r} s")
         d_x0, d_p, d_tau, d_h = direction[:nx], direction[nx:nx + npar], direction[-2], direction[-1]
         start = np.concatenate([x0, np.eye(nx).ravel(order="F")])
-        tangent = -np.asarray(self._first[mode](tau, start, p)).ravel() * d_tau
+        tangent = np.zeros(ny)
+        if d_tau:  # F is evaluated only where the times move (its call costs about as much as a short run)
+            tangent -= np.asarray(self._first[mode](tau, start, p)).ravel() * d_tau
         tangent[:nx] += d_x0
         y = self._integrate(mode, np.concatenate([start, tangent, d_p]), p, tau, h)
         end = y[:ny]
-        d_end = y[ny:2 * ny] + np.asarray(self._first[mode](tau + h, end, p)).ravel() * (d_tau + d_h)
+        d_end = y[ny:2 * ny]
+        if d_tau + d_h:
+            d_end = d_end + np.asarray(self._first[mode](tau + h, end, p)).ravel() * (d_tau + d_h)
         return (end[:nx], end[nx:].reshape((nx, nx), order="F"), d_end[:nx],
                 d_end[nx:].reshape((nx, nx), order="F"))
