@@ -120,7 +120,7 @@ def test_the_margin_gradient_is_the_eigenvector_contraction_of_differences_of_th
     for column, unit in enumerate(margin.units.T):
         scale = max(abs(w[margin.columns[column]]), 0.1)
         d_m = _richardson(lambda s: margin.monodromy((zp + s * unit)[:problem.nz], (zp + s * unit)[problem.nz:]),
-                          1e-3 * scale)[keep]
+                          3e-3 * scale)[keep]
         expected.append(np.real(np.conj(mu) / abs(mu) * (left @ d_m @ right) / (left @ right)))
     expected = np.array(expected)
     assert np.max(np.abs(gradient - expected)) <= 1e-8 * np.max(np.abs(expected))
