@@ -99,7 +99,7 @@ def test_the_saltation_monodromy_is_floquets(start):
 
 
 def test_the_margin_gradient_is_the_eigenvector_contraction_of_differences_of_the_monodromy(sine, start):
-    """Off the orbit, ∂ρ/∂e = Re(conj(μ)/|μ| · wᴴ δM_e v / wᴴ v) with δM_e by differences of M along every unknown.
+    """Off the orbit, ∂ρ/∂e = Re(conj(μ)/|μ| · wᴴ δM_e v / wᴴ v), δM_e by differences of M along every unknown.
 
     The contraction along the factors must give what the full derivative
     δM of every unknown gives; δM_e here by Richardson-extrapolated central

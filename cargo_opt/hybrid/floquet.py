@@ -281,14 +281,16 @@ class MonodromyDerivative:
         if mode not in self._by_cvodes:  # CVODES node flows: CasADi's forward sensitivities of their step
             x, q = ca.MX.sym("x0", nx), ca.MX.sym("p_aug", p_aug.size)
             xf = flows.step(mode)(x0=x, p=q)["xf"]
-            self._by_cvodes[mode] = ca.Function(f"node_jacobian_{mode}", [x, q], [xf, ca.jacobian(xf, ca.vertcat(x, q))])
+            self._by_cvodes[mode] = ca.Function(f"node_jacobian_{mode}", [x, q],
+                                                [xf, ca.jacobian(xf, ca.vertcat(x, q))])
         xf, jac = self._by_cvodes[mode](x0, p_aug)
         return np.asarray(xf).ravel(), np.asarray(jac)
 
     def _factors(self, z: np.ndarray, p: np.ndarray, parameters=()):
-        """Every factor of M in order: ("node", mode, x0, p_aug, x_f, ∂x_f/∂inputs) or ("event", j, t, x⁻, Ξ, ∂vec Ξ)."""
+        """Every factor of M in order, as ("node", mode, x0, p_aug, x_f, ∂x_f/∂(x0, p, τ, h)) or ("event", j, t, x⁻, Ξ,
+        ∂vec Ξ/∂(t, x⁻, p)); the node flows' Jacobians hold the sensitivities of ``parameters``."""
         problem = self.problem
-        lay, seq, nx = problem.layout, problem.sequence, problem.system.nx
+        lay, seq = problem.layout, problem.sequence
         flows = self._first_order_flows(parameters)
         durations = z[lay.durations]
         start = float(np.asarray(self.section(p)[0]).item())
@@ -324,7 +326,7 @@ class MonodromyDerivative:
         is the complex vector of the K derivatives (see the class docs).
         """
         problem = self.problem
-        lay, nx, npar = problem.layout, problem.system.nx, p.size
+        lay, npar = problem.layout, p.size
         directions = np.asarray(directions, float).reshape(lay.size + npar, -1)
         d_z, d_p = directions[:lay.size], directions[lay.size:]
         moved = np.flatnonzero(np.any(d_p != 0, axis=1))

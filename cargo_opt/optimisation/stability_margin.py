@@ -77,7 +77,10 @@ class StabilityMargin:
         return p
 
     def radius_and_gradient(self, z: np.ndarray, p: np.ndarray, gradient: bool = True) -> tuple[float, np.ndarray]:
-        """ρ of M_r at (z, p) and, when asked, ∂ρ/∂(z, a) = Re(conj(μ)/|μ| · wᴴ δM v / wᴴ v) (module docs)."""
+        """ρ of M_r at (z, p) and, when asked, ∂ρ/∂(z, a) = Re(conj(μ)/|μ| · wᴴ δM v / wᴴ v) (see the module docs).
+
+        Without the gradient the second array is empty.
+        """
         m = self.monodromy(z, p)
         keep = np.ix_(self.keep, self.keep)
         values, left, right = scipy.linalg.eig(m[keep], left=True, right=True)
