@@ -16,7 +16,8 @@ import scipy.linalg
 from cargo_opt.analysis.model_cache import cargo_model
 from cargo_opt.analysis.protocol import Protocol
 from cargo_opt.hybrid import HybridSystem, Mode
-from cargo_opt.hybrid.floquet import MonodromyDerivative, floquet
+from cargo_opt.hybrid.floquet import floquet
+from cargo_opt.hybrid.monodromy_derivative import MonodromyDerivative
 from cargo_opt.hybrid.node_flows import SecondOrderFlows, flows_for, second_order_flows_for
 from cargo_opt.hybrid.shooting import solve_periodic_orbit
 from cargo_opt.optimisation.min_tcot import MinTcotOptions, MinTcotProblem

@@ -3,7 +3,7 @@
 The row is the spectral radius of the monodromy M as a function of the
 NLP's own unknowns, ρ(M(z, a)): z the multiple-shooting unknowns (node
 states, segment durations), a the free parameters. M is the saltation
-monodromy built on z itself (:class:`cargo_opt.hybrid.floquet.MonodromyDerivative`:
+monodromy built on z itself (:class:`cargo_opt.hybrid.monodromy_derivative.MonodromyDerivative`:
 every node interval's state-transition matrix from its node, the events'
 saltation matrices at the times the durations give), so on the NLP's
 feasible set (c(z, p(a)) = 0: z is the orbit) it is the orbit's Floquet
@@ -19,7 +19,7 @@ eigenvectors, the derivative along a unit vector e of (z, a) is
     ∂ρ/∂e = Re( conj(μ)/|μ| · wᴴ δM_e v / (wᴴ v) ),
 
 computed without forming δM: :meth:`MonodromyDerivative.gradient
-<cargo_opt.hybrid.floquet.MonodromyDerivative.gradient>` differentiates
+<cargo_opt.hybrid.monodromy_derivative.MonodromyDerivative.gradient>` differentiates
 wᴴ M v factor by factor, with the second-order variational equations of
 each node interval along v carried to it (and along the parameters a moves)
 and CasADi's derivative of the saltation matrices, so its cost does not grow
@@ -43,7 +43,7 @@ import casadi as ca
 import numpy as np
 import scipy.linalg
 
-from cargo_opt.hybrid.floquet import MonodromyDerivative
+from cargo_opt.hybrid.monodromy_derivative import MonodromyDerivative
 from cargo_opt.hybrid.shooting import ShootingProblem
 
 

@@ -74,7 +74,8 @@ class Simulator:
         """
         if self._modes is None and self.method == "dop853":
             try:
-                self._modes = _LIBRARIES.get(self.system, "modes", lambda: CompiledModes(
+                # keyed by the builder too: a test's builder of another variant gets its own library
+                self._modes = _LIBRARIES.get(self.system, CompiledModes, lambda: CompiledModes(
                     self.system, identity=system_identity(self.system)))
                 self.compiled.add("modes")
             except Exception as err:  # noqa: BLE001 - any failure falls back to CVODES
