@@ -29,8 +29,13 @@ IPOPT_KEYS = ("return_status", "iterations", "primal_infeasibility", "dual_infea
 
 
 def ipopt_options(options: MinTcotOptions) -> dict:
-    """IPOPT's settings for ``options`` (tolerances, iterations, Hessian; quiet; adaptive barrier)."""
-    return {"ipopt.tol": options.tolerance, "ipopt.constr_viol_tol": options.constraint_tolerance,
+    """IPOPT's settings for ``options`` (tolerances, iterations, Hessian; quiet; adaptive barrier).
+
+    Quiet includes CasADi's warning per NaN evaluation: a trial point where a
+    node interval cannot be integrated (or the margin row is NaN) is an
+    evaluation error by design, which IPOPT answers with a shorter step.
+    """
+    return {"show_eval_warnings": False, "ipopt.tol": options.tolerance, "ipopt.constr_viol_tol": options.constraint_tolerance,
             "ipopt.max_iter": options.max_iterations, "ipopt.hessian_approximation": options.hessian,
             "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False, "error_on_fail": False,
             "ipopt.mu_strategy": "adaptive", "ipopt.acceptable_tol": options.acceptable_tolerance,
