@@ -1,6 +1,7 @@
 """The simulator's proof of an optimum: (a) the paper's 50-cycle protocol, (b) a run as long as ρ asks."""
 
 import math
+from types import SimpleNamespace
 
 import pytest
 
@@ -10,7 +11,7 @@ from cargo_opt.analysis.sweep import Executor
 from cargo_opt.models.cargo import CargoParameters
 from cargo_opt.optimisation.design_study import Capacity, DesignGrid, design_study
 from cargo_opt.optimisation.min_tcot import MinTcotOptions
-from cargo_opt.optimisation.optimum import optimise_payload, starting_gait
+from cargo_opt.optimisation.optimum import PayloadOptimum, optimise_payload, starting_gait
 from cargo_opt.optimisation.verification import COMPARED_CYCLES, MAX_CYCLES, STATE_TOLERANCE, cycle_deviations, \
     long_run_cycles, verify_optimum
 
@@ -93,4 +94,17 @@ def test_an_unstable_optimum_reached_by_continuation_is_reported_not_verified_wi
     assert any(f"unstable (spectral radius {free['spectral_radius']:.4g} >= 1)" in reason
                for reason in free["verification"]["reasons"]), free["verification"]["reasons"]
     assert held["optimal"] and held["spectral_radius"] <= 0.95 + 1e-6, held["message"]
+    assert held["within_margin"]  # the active row holds to IPOPT's tolerance, and that counts as within
     assert held["tcot"] > free["tcot"]
+
+
+def test_an_optimum_on_the_active_margin_row_counts_as_within_the_margin():
+    """IPOPT meets ρ ≤ ρ_max to its tolerance: the re-solved ρ may lie a hair above ρ_max (the capacity search and
+    the best grid design must not drop such optima), a clear excess is outside."""
+    def optimum(rho):
+        stability = SimpleNamespace(stable=rho < 1)
+        result = SimpleNamespace(success=True, spectral_radius=rho, gait=SimpleNamespace(stability=stability))
+        return PayloadOptimum(100.0, "verified", "", 2.6, result=result, max_spectral_radius=0.95)
+
+    assert optimum(0.95 + 7e-10).within_margin and optimum(0.93).within_margin
+    assert not optimum(0.95 + 1e-4).within_margin and not optimum(1.2).within_margin

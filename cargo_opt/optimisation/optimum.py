@@ -63,6 +63,10 @@ AMPLITUDE_STEP = 5.0
 MAX_AMPLITUDE = 55.0
 #: Re-solves with a raised hop bound when the protocol's transient hops below the bound.
 MAX_REFINEMENTS = 3
+#: How far the re-solved orbit's ρ may exceed ρ_max and still be within the margin: where the margin row
+#: is active, IPOPT meets it to its constraint tolerance and the re-solved Floquet ρ differs from the
+#: NLP's by the integrators' noise (both far below this).
+MARGIN_TOLERANCE = 1e-6
 
 
 @dataclass
@@ -102,10 +106,11 @@ class PayloadOptimum:
 
     @property
     def within_margin(self) -> bool:
-        """Stable, and ρ ≤ ρ_max when a stability margin was asked for."""
+        """Stable, and ρ ≤ ρ_max (to :data:`MARGIN_TOLERANCE`) when a stability margin was asked for."""
         if not self.stable:
             return False
-        return self.max_spectral_radius is None or self.result.spectral_radius <= self.max_spectral_radius
+        return self.max_spectral_radius is None or \
+            self.result.spectral_radius <= self.max_spectral_radius + MARGIN_TOLERANCE
 
     def as_dict(self) -> dict:
         """JSON-ready record: the keys the CLI prints and the sweep table holds (SI units)."""
