@@ -6,6 +6,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+import cargo_opt.optimisation.co_design as co_design_module
 from cargo_opt.analysis.model_cache import cargo_model
 from cargo_opt.analysis.protocol import Protocol
 from cargo_opt.models.cargo import CargoParameters
@@ -86,3 +87,17 @@ def test_the_co_design_is_no_worse_than_the_paper_and_every_gait_is_verified():
     low, high = record["design_bounds"]["foot_radius"]
     assert low <= record["design"]["foot_radius"] <= high
     assert dataclasses.asdict(options.nlp)["max_spectral_radius"] == record["max_spectral_radius"]
+
+
+def test_a_joint_nlp_that_does_not_converge_is_solved_again_with_the_next_settings(monkeypatch):
+    """The first settings stop IPOPT after 3 iterations (as a stalled path ends): the second solve from the same
+    start converges to the co-design the first settings alone reach, and both attempts are reported."""
+    box = {name: (0.9 * value, 1.1 * value) for name, value in DESIGN.items()}
+    options = CoDesignOptions(payloads=PAYLOADS, bounds=box, nlp=MinTcotOptions(max_spectral_radius=0.95))
+    direct = co_design(PAPER, options)
+    monkeypatch.setattr(co_design_module, "JOINT_NLP_SETTINGS", ({"ipopt.max_iter": 3}, {}))
+    retried = co_design(PAPER, options)
+    assert [a["return_status"] for a in retried.ipopt["attempts"]] == ["Maximum_Iterations_Exceeded",
+                                                                       direct.ipopt["return_status"]]
+    assert retried.status == direct.status == "optimal" and "attempt 2" in retried.message
+    assert retried.objective == pytest.approx(direct.objective, rel=1e-9)

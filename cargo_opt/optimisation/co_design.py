@@ -33,6 +33,11 @@ Start and baseline
     grid design's optima: :func:`cargo_opt.optimisation.design_study.grid_co_design`).
     ``improvement`` = (baseline − objective) / baseline.
 
+Solve
+    IPOPT with the L-BFGS Hessian from the start; a solve that does not
+    converge is repeated from the same start with the next settings of
+    :data:`JOINT_NLP_SETTINGS` (every attempt is reported).
+
 Proof
     every payload's gait at the co-designed design (and at the paper's) is
     re-solved as an orbit (Floquet multipliers) and run by the event-driven
@@ -67,6 +72,12 @@ from cargo_opt.optimisation.verification import verify_optimum
 PAYLOADS = (0.0, 50.0, 100.0, 150.0)
 #: Default stability margin ρ_max of every payload's gait.
 MAX_SPECTRAL_RADIUS = 0.95
+#: IPOPT settings (over the NLP's own) tried in turn for the joint NLP. Its path from the start
+#: design is long (through designs where the margin rows of several gaits bind) and sensitive
+#: to round-off: with one L-BFGS memory it can stall where another passes, and the other way
+#: round on another path (docs/optimisation.md). A second memory from the same start is tried
+#: before the co-design is reported as not converged.
+JOINT_NLP_SETTINGS = ({}, {"ipopt.limited_memory_max_history": 20})
 #: Default bounds: the stiffness as factors of the model's, the foot radius in m.
 STIFFNESS_FACTORS = (0.5, 2.0)
 FOOT_RADIUS_BOUNDS = (0.25, 0.7)
@@ -226,9 +237,22 @@ class CoDesignProblem:
         ratios = self.layout.of(w, VariableKind.DESIGN)
         return {n: float(v * r) for n, v, r in zip(self.names, ratios, self.reference)}
 
-    def solve(self) -> dict:
-        """IPOPT from the layout's guess (every gait's start at the start design)."""
-        return solve_layout(self.layout, self.objective, self.g, ipopt_options(self.options), {"x0": self.layout.w0})
+    def solve(self, settings: dict | None = None) -> dict:
+        """IPOPT from the layout's guess (every gait's start at the start design), ``settings`` over the defaults."""
+        return solve_layout(self.layout, self.objective, self.g, {**ipopt_options(self.options), **(settings or {})},
+                            {"x0": self.layout.w0})
+
+    def solve_with_retries(self) -> tuple[dict, list[dict]]:
+        """IPOPT with each of :data:`JOINT_NLP_SETTINGS` in turn from the same guess until one does not end
+        ``not_converged``; the last solve and every attempt {settings, return_status, iterations}."""
+        attempts = []
+        for settings in JOINT_NLP_SETTINGS:
+            raw = self.solve(settings)
+            attempts.append({"settings": settings, "return_status": raw["return_status"],
+                             "iterations": raw["iterations"]})
+            if status_of(raw["return_status"]) != "not_converged":
+                break
+        return raw, attempts
 
 
 def _baselines(model, payloads, options: MinTcotOptions, protocol: Protocol) -> list:
@@ -297,18 +321,21 @@ def co_design(parameters: CargoParameters, options: CoDesignOptions | None = Non
     design, starts = start or ({n: float(getattr(parameters, n)) for n in bounds},
                                [(b.gait.orbit.as_guess(), b.p) for b in baselines])
     problem = CoDesignProblem(model, starts, design, bounds, options.objective, nlp)
-    raw = problem.solve()
+    raw, attempts = problem.solve_with_retries()
     gaits = _gaits(model, problem, raw, nlp) if status_of(raw["return_status"]) == OPTIMAL else None
     solved = time.perf_counter()
     result.timings["nlp"] = solved - started - result.timings["baseline"]
     w = raw["w"]
     result.ipopt = {key: raw[key] for key in IPOPT_KEYS}
     result.ipopt.update(unscaled_measures(problem.layout, raw))
-    result.ipopt.update(unknowns=problem.layout.nw, constraints=problem.layout.ng)
+    result.ipopt.update(unknowns=problem.layout.nw, constraints=problem.layout.ng, attempts=attempts)
     result.status = status_of(raw["return_status"])
     result.design, result.objective = problem.design_at(w), float(raw["f"])
     result.active = problem.layout.active(w, problem.g_at(w), raw["lam_g"], raw["lam_x"])
     result.message = f"IPOPT: {raw['return_status']} after {raw['iterations']} iterations"
+    if len(attempts) > 1:
+        result.message += (f" (attempt {len(attempts)}; before: " + "; ".join(
+            f"{a['return_status']} after {a['iterations']} iterations" for a in attempts[:-1]) + ")")
     if result.status == OPTIMAL and gaits is None:
         result.status = "inconsistent_orbit"
         result.message += "; a gait at the co-designed point does not re-solve as a consistent orbit"
