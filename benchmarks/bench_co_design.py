@@ -33,6 +33,7 @@ from pathlib import Path
 
 from cargo_opt.analysis.protocol import Protocol
 from cargo_opt.analysis.sweep import Executor
+from cargo_opt.optimisation.co_design import no_higher
 from cargo_opt.optimisation.design_study import Capacity, DesignGrid, best_design, design_study, grid_co_design
 from cargo_opt.problems import load_problem
 from cargo_opt.problems.design_study import study_grid
@@ -98,7 +99,7 @@ def main() -> None:
         run = numbers[name]
         design = ", ".join(f"{k} = {v:.5g}" for k, v in run["design"].items())
         against = "" if grid["best_objective"] is None else \
-            f", {'no higher' if run['objective'] <= grid['best_objective'] else 'HIGHER'} than the best grid design's"
+            f", {'no higher' if no_higher(run['objective'], grid['best_objective']) else 'HIGHER'} than the best grid design's"
         print(f"{label}: {run['status']}, {design}: mean TCOT_min {run['objective']:.5f} (paper's design "
               f"{run['baseline_objective']:.5f}){against}; {'every gait verified' if run['verified'] else 'NOT verified'}"
               f"; {run['wall_s']:.1f} s, grid / co-design {grid['wall_s'] / run['wall_s']:.2f} (target "

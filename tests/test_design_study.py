@@ -12,6 +12,7 @@ from cargo_opt.cli import main
 from cargo_opt.models.cargo import CargoParameters
 from cargo_opt.optimisation.design_study import (Capacity, DesignGrid, best_design, design_row, design_study,
                                                  grid_co_design, orbit_from_record, orbit_record, point_row)
+from cargo_opt.optimisation.co_design import no_higher
 from cargo_opt.optimisation.min_tcot import MinTcotOptions
 from cargo_opt.optimisation.payload_sweep import payload_sweep
 
@@ -98,7 +99,7 @@ def test_the_shipped_problem_writes_its_tables_and_figures(tmp_path, capsys):
         assert (out / name).exists(), name
     co = result["co_design"]  # the co-design step, started from the best grid design, beside it
     assert co["start"] == "best grid design" and co["verified"]
-    assert co["objective"] <= co["best_grid_objective"] and len(co["best_grid_payloads"]) == len(co["payloads"])
+    assert no_higher(co["objective"], co["best_grid_objective"]) and len(co["best_grid_payloads"]) == len(co["payloads"])
 
 
 @pytest.mark.heavy
@@ -119,7 +120,7 @@ def test_the_co_design_beats_the_best_grid_design_under_the_same_margin_and_ever
     result, start = grid_co_design(study, TABLE_I, options, Protocol())
     assert start == best
     assert result.status == "optimal", result.message  # an IPOPT failure fails the test
-    assert result.objective <= best_objective * (1 + 1e-6)
+    assert no_higher(result.objective, best_objective)
     assert result.verified and [g.payload for g in result.gaits] == list(payloads)
     assert all(g.spectral_radius <= 0.95 + 1e-6 for g in result.gaits)
     for name, values in zip(grid.names, grid.values):

@@ -72,6 +72,16 @@ from cargo_opt.optimisation.verification import verify_optimum
 PAYLOADS = (0.0, 50.0, 100.0, 150.0)
 #: Default stability margin ρ_max of every payload's gait.
 MAX_SPECTRAL_RADIUS = 0.95
+#: Relative slack of "no higher than" between two optima: they agree to about IPOPT's tolerance, not to the
+#: last digit (a co-design that stays at its start design returns the start's objective to round-off).
+OBJECTIVE_TOLERANCE = 1e-6
+
+
+def no_higher(objective: float, reference: float) -> bool:
+    """``objective`` ≤ ``reference`` to :data:`OBJECTIVE_TOLERANCE` (relative)."""
+    return objective <= reference * (1 + OBJECTIVE_TOLERANCE)
+
+
 #: IPOPT settings (over the NLP's own) tried in turn for the joint NLP. Its path from the start
 #: design is long (through designs where the margin rows of several gaits bind) and sensitive
 #: to round-off: with one L-BFGS memory it can stall where another passes, and the other way

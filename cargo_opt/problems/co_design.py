@@ -22,7 +22,7 @@ from pathlib import Path
 
 from cargo_opt.analysis.protocol import Protocol
 from cargo_opt.optimisation.co_design import (FOOT_RADIUS_BOUNDS, MAX_SPECTRAL_RADIUS, PAYLOADS as DEFAULT_PAYLOADS,
-                                              STIFFNESS_FACTORS, CoDesignOptions, Objective, co_design)
+                                              STIFFNESS_FACTORS, CoDesignOptions, Objective, co_design, no_higher)
 from cargo_opt.problems.common import PAYLOADS, parameter_number
 from cargo_opt.problems.loader import Problem
 from cargo_opt.problems.min_tcot import COMMON as MIN_TCOT_KEYS, OPTIMISATION, actuation_of, options_of
@@ -60,7 +60,7 @@ def co_design_checks(record: dict) -> list[Check]:
                     record["message"])]
     if optimal:
         checks.append(Check("co-designed objective no higher than at the paper's design",
-                            record["objective"] <= record["baseline_objective"],
+                            no_higher(record["objective"], record["baseline_objective"]),
                             f"{record['objective']:.6g} against {record['baseline_objective']:.6g}"))
         for row in record["payloads"]:
             reasons = "; ".join((row["verification"] or {}).get("reasons") or [])

@@ -43,7 +43,7 @@ from typing import Any
 
 from cargo_opt.models.cargo import CargoParameters
 from cargo_opt.analysis.protocol import Protocol
-from cargo_opt.optimisation.co_design import Objective
+from cargo_opt.optimisation.co_design import Objective, no_higher
 from cargo_opt.optimisation.design_study import (GRID_PARAMETERS, PAYLOADS as DEFAULT_PAYLOADS, Capacity, DesignGrid,
                                                  DesignStudy, design_row, design_study, grid_co_design, pareto_front)
 from cargo_opt.problems.co_design import co_design_checks
@@ -148,7 +148,7 @@ def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
         checks += co_design_checks(entry)
         if entry["best_grid_objective"] is not None and entry["status"] == "optimal":
             checks.append(Check("co-designed objective no higher than the best grid design's (same payloads, box and "
-                                "stability margin)", entry["objective"] <= entry["best_grid_objective"],
+                                "stability margin)", no_higher(entry["objective"], entry["best_grid_objective"]),
                                 f"{entry['objective']:.6g} against {entry['best_grid_objective']:.6g}"))
     files.append(write_json(directory / "result.json", {
         "kind": problem.kind.name,
