@@ -16,7 +16,6 @@ solve adds ``report.md``/``report.html``
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from pathlib import Path
 
@@ -25,7 +24,7 @@ from cargo_opt.optimisation.co_design import (FOOT_RADIUS_BOUNDS, MAX_SPECTRAL_R
                                               STIFFNESS_FACTORS, CoDesignOptions, Objective, co_design, no_higher)
 from cargo_opt.problems.common import PAYLOADS, parameter_number
 from cargo_opt.problems.loader import Problem
-from cargo_opt.problems.min_tcot import COMMON as MIN_TCOT_KEYS, OPTIMISATION, actuation_of, options_of
+from cargo_opt.problems.min_tcot import COMMON as MIN_TCOT_KEYS, actuation_of, optimisation_section, options_of
 from cargo_opt.problems.provenance import provenance
 from cargo_opt.problems.registry import ProblemKind, Solved, register
 from cargo_opt.problems.schema import Key, Record, Text
@@ -47,10 +46,8 @@ DESIGN = Record({
 
 #: The per-payload NLP's keys with the margin on; without ``protocol_filter``: the joint NLP's
 #: gaits are its optima at the asked hop bound, each verified as ``protocol_filter: report`` does.
-CO_DESIGN_OPTIMISATION = dataclasses.replace(OPTIMISATION, keys={
-    **{name: key for name, key in OPTIMISATION.keys.items() if name != "protocol_filter"},
-    "max_spectral_radius": dataclasses.replace(OPTIMISATION.keys["max_spectral_radius"],
-                                               default=MAX_SPECTRAL_RADIUS)})
+CO_DESIGN_OPTIMISATION = optimisation_section({"max_spectral_radius": MAX_SPECTRAL_RADIUS},
+                                              without=("protocol_filter",))
 
 
 def co_design_checks(record: dict) -> list[Check]:

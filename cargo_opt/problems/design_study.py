@@ -36,7 +36,6 @@ lists every key. An existing log is never overwritten: ``cargo-opt solve
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from pathlib import Path
 from typing import Any
@@ -51,7 +50,7 @@ from cargo_opt.problems.common import (EXECUTION, PAYLOAD_MASS, PAYLOADS, execut
                                        refuse_earlier_log)
 from cargo_opt.problems.loader import Problem
 from cargo_opt.optimisation.options import ProtocolFilter
-from cargo_opt.problems.min_tcot import COMMON as MIN_TCOT_KEYS, OPTIMISATION, actuation_of, options_of
+from cargo_opt.problems.min_tcot import COMMON as MIN_TCOT_KEYS, actuation_of, optimisation_section, options_of
 from cargo_opt.problems.provenance import provenance
 from cargo_opt.problems.registry import ProblemKind, Solved, register
 from cargo_opt.problems.schema import Cursor, Key, ListOf, Number, OneOf, Record, Text
@@ -95,9 +94,7 @@ CO_DESIGN = Record({
 })
 #: The NLP's keys, every optimum at the asked hop bound by default (``protocol_filter: report``): designs and
 #: the co-design step compare at the same constraints; ``refine`` reproduces the payload sweep's optima.
-STUDY_OPTIMISATION = dataclasses.replace(OPTIMISATION, keys={
-    **OPTIMISATION.keys,
-    "protocol_filter": dataclasses.replace(OPTIMISATION.keys["protocol_filter"], default=ProtocolFilter.REPORT.value)})
+STUDY_OPTIMISATION = optimisation_section({"protocol_filter": ProtocolFilter.REPORT.value})
 #: The per-payload quantities of the best grid design's rows beside the co-design's (the co-design page's keys).
 BEST_GRID_KEYS = ("payload", "tcot", "speed", "amplitude", "frequency", "spectral_radius", "verified",
                   "protocol_passes")

@@ -19,6 +19,7 @@ stable gait), the Fig. 9-style figure ``min_tcot_payload.<format>`` and
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from pathlib import Path
 
@@ -56,6 +57,14 @@ def option_key(name: str) -> Key:
 
 
 OPTIMISATION = Record({name: option_key(name) for name in OPTIMISATION_KEYS})
+
+
+def optimisation_section(defaults: dict | None = None, without: tuple[str, ...] = ()) -> Record:
+    """The ``optimisation:`` section of a kind that sets its own ``defaults`` {key: value} and leaves out ``without``."""
+    defaults = defaults or {}
+    return dataclasses.replace(OPTIMISATION, keys={
+        name: dataclasses.replace(key, default=defaults[name]) if name in defaults else key
+        for name, key in OPTIMISATION.keys.items() if name not in without})
 
 ACTUATION = Record({
     "profile": Key(Text(tuple(PROFILES)), "the hip torque profile: sine (A, f) or fourier (f and coefficients)",
