@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from cargo_opt.models.cargo.paper.protocol import Protocol, run
+from cargo_opt.models.cargo.paper.metrics import trajectory
+from cargo_opt.models.cargo.paper.protocol import CLEARANCE_TOLERANCE, Protocol, run
 from cargo_opt.models.cargo.paper.running_map import frequency_centre
 from cargo_opt.hybrid.simulation import simulate
 from cargo_opt.models.cargo.statics import equilibrium
@@ -57,6 +58,35 @@ def test_successful_run_metrics_are_physical(cargo):
     # the step speeds average to the cycle speed (both are COM travel over time)
     speeds = [step.speed for step in result.steps]
     assert np.mean(speeds) == pytest.approx(s["speed"], rel=0.02)
+
+
+def test_the_hop_height_is_the_apex_whatever_the_output_grid(cargo):
+    """A step's hop height is the clearance at the apex between samples (the cubic Hermite of the clearance and its
+    rate, fourth order in the spacing): on the protocol's grid it is within a nanometre of a grid ten times finer,
+    far inside the clearance tolerance, where the sampled maximum falls short by micrometres."""
+    runs = [run(cargo, 100.0, 30.0, 2.6, Protocol(cycles=10, analysed=8, samples_per_cycle=n), keep_simulation=True)
+            for n in (200, 2000)]
+    hops = [np.array([step.hop_height for step in r.steps]) for r in runs]
+    assert hops[0].size == hops[1].size >= 5
+    np.testing.assert_allclose(hops[0], hops[1], rtol=0, atol=2e-9)
+    assert 2e-9 < CLEARANCE_TOLERANCE
+    traj = trajectory(cargo, runs[0].simulation, runs[0].p)
+    for step, hop in zip(runs[0].steps, hops[1]):
+        inside = (traj.t >= step.t_touchdown) & (traj.t <= step.t_touchdown + step.duration) & (traj.mode == "flight")
+        assert hop - traj.gap[inside].max() > 1e-7
+
+
+def test_the_apex_of_a_ballistic_flight_is_found_between_its_samples():
+    from cargo_opt.models.cargo.paper.metrics import Trajectory, apex_clearance
+    t = np.linspace(0.0, 0.1, 11)  # samples every 10 ms, the apex at 47.3 ms between two of them
+    gap, rate = 0.004 - 4.905 * (t - 0.0473) ** 2, -9.81 * (t - 0.0473)
+    empty = np.zeros((t.size, 0))
+    traj = Trajectory(t, np.array(["flight"] * t.size), empty, empty, gap, rate, gap, gap, gap, gap, empty)
+    assert gap.max() < 0.004 - 3e-5
+    assert apex_clearance(traj, np.array([0]), np.array([t.size]))[0] == pytest.approx(0.004, abs=1e-15)
+    # in stance nothing is refined: a range without a flight sample has no clearance
+    traj.mode[:] = "roll"
+    assert apex_clearance(traj, np.array([0]), np.array([t.size]))[0] == -np.inf
 
 
 def test_robot_at_rest_is_in_place_swinging(cargo):

@@ -178,15 +178,11 @@ def test_a_capacity_search_that_stops_below_the_cap_does_not_say_it_reached_it()
 
 
 @pytest.mark.heavy
-def test_the_studys_robustness_measures_each_good_optimum_and_draws_tcot_against_margin(tmp_path, capsys):
-    """Heavy (about 60 s): 2 x 1 designs at 100 kg, each good optimum's friction range and mean hops to failure."""
-    problem = tmp_path / "robust_study.yaml"
-    problem.write_text("kind: design_study\ngrid: {spring_stiffness: [2276, 2550], foot_radius: [0.42]}\n"
-                       "payloads: [100]\ncapacity: {cap: 110, step: 10}\nco_design: {objective: none}\n"
-                       "robustness: {payloads: [100], measures: [friction_range], rough_ground_sigma: 0.001}\n")
-    out = tmp_path / "out"
-    code = main(["solve", str(problem), "--out", str(out)])
-    assert code == 0, capsys.readouterr().err
+def test_the_studys_robustness_measures_each_good_optimum_and_draws_tcot_against_margin(quick_solve):
+    """Heavy (about 40 s): the quick form of problems/design_study_robustness.yaml, 2 x 1 designs at 100 kg, each
+    good optimum's friction and payload ranges and mean hops to failure, the fronts and the robots compared."""
+    code, _, out = quick_solve(REPO / "problems" / "design_study_robustness.yaml")
+    assert code == 0, (out / "report.md").read_text()
     result = json.loads((out / "result.json").read_text())
     record = result["record"]
     assert {c["name"]: c["passed"] for c in result["checks"]}["robustness: every good optimum at the asked payloads "
@@ -200,6 +196,27 @@ def test_the_studys_robustness_measures_each_good_optimum_and_draws_tcot_against
         assert h_lo <= s_lo <= friction["nominal"] == TABLE_I.friction_coefficient <= s_hi <= h_hi
         assert (row["friction_range_success_lo"], row["friction_range_hopping_hi"]) == (s_lo, h_hi)
         assert 1 < row["mfpt"] == row["robustness"]["mfpt"]["mfpt"] < 1e6
+        # an optimum on its hop bound keeps the success conditions (the apex clears 2 mm to the tolerance): its
+        # success range is one-sided, not empty
+        assert s_hi - s_lo > 0.1
     header = (out / "points.csv").read_text().splitlines()[0].split(",")
     assert {"friction_range_success_lo", "friction_range_hopping_hi", "mfpt"} <= set(header)
     assert (out / "tcot_against_margin.png").exists()
+    # the trade-off: no measured design beats a front design in both TCOT_min and margin, and every design off the
+    # front is beaten; the robots side by side are the cheapest and the most robust by each measure
+    width = {i: row["friction_range_success_hi"] - row["friction_range_success_lo"]
+             for i, design in enumerate(record["designs"]) for row in design["payloads"] if row["tcot"] is not None}
+    tcot = {i: design["payloads"][0]["tcot"] for i, design in enumerate(record["designs"]) if i in width}
+    fronts = {(f["payload"], f["measure"]): set(f["designs"]) for f in record["robustness"]["fronts"]}
+    front = fronts[(100.0, "friction_range")]
+    beaten = {i for i in width if any(tcot[j] <= tcot[i] and width[j] >= width[i] and (tcot[j], width[j]) !=
+                                      (tcot[i], width[i]) for j in width)}
+    assert front and front == set(width) - beaten
+    rows = {r["design"]: r for r in record["robustness"]["compared"][0]["rows"]}
+    named = {name: r for label, r in rows.items() for name in label.split(", ")}
+    assert named["cheapest"]["tcot"] == min(tcot.values())
+    robust = named["most robust by friction_range"]
+    assert robust["friction_range_success_hi"] - robust["friction_range_success_lo"] == max(width.values())
+    assert "paper's design" in named and (100.0, "mfpt") in fronts
+    page = (out / "report.md").read_text()
+    assert "The robots side by side at 100 kg" in page and "Pareto front at 100 kg: TCOT_min against mfpt" in page

@@ -57,7 +57,7 @@ def test_the_solution_is_feasible_and_first_order_optimal_by_ipopts_measures(opt
     assert optimum.metrics["max_motor_speed"] <= par.max_motor_speed
     assert optimum.metrics["max_hip_deflection"] <= par.max_hip_deflection
     assert optimum.metrics["mean_abs_current"] <= par.max_continuous_current
-    assert optimum.metrics["hop_height"] >= OPTIONS.min_hop_height * (1 - 1e-4)
+    assert optimum.metrics["hop_height"] >= OPTIONS.min_hop_height - 1e-10  # at the exact apex, as the NLP's row
     assert optimum.metrics["speed"] > 0
 
 
@@ -69,6 +69,7 @@ def test_the_objective_is_the_orbit_tcot_and_the_brute_force_best_is_not_better(
 
 def test_raising_the_hop_bound_cannot_lower_tcot_and_the_multiplier_predicts_it(model, optimum):
     assert any(a["kind"] == ConstraintKind.HOP_HEIGHT.name for a in optimum.active)
+    assert optimum.metrics["hop_height"] == pytest.approx(OPTIONS.min_hop_height, abs=1e-10)  # on the bound
     slope = optimum.multipliers["dtcot_dmin_hop_height"]
     assert slope > 0
     raised = dataclasses.replace(OPTIONS, min_hop_height=OPTIONS.min_hop_height + 2e-4)

@@ -132,8 +132,8 @@ def test_min_tcot_scenarios_from_the_command_line(capsys):
     (["--scenarios", "payload_mass=95,abc"], "expected a number"),
     (["--scenarios", "payload_mass=-5"], "payload_mass"),
     (["--scenarios", "payload_mass=95", "--scenarios", "payload_mass=105"], "given twice"),
-    (["--hop-margin", "0.001"], "give --scenarios too"),
-    (["--scenario-objective", "worst"], "give --scenarios too"),
+    (["--hop-margin", "0.001"], "give scenarios too"),
+    (["--scenario-objective", "worst"], "give scenarios too"),
     (["--scenarios", "payload_mass=95", "--sensitivities"], "not available for a robust gait"),
 ])
 def test_bad_scenario_flags_are_one_message_and_exit_2(capsys, argv, message):
@@ -166,3 +166,44 @@ def test_the_robust_co_design_holds_each_payloads_torque_at_every_scenario_and_i
     assert record["objective"] <= record["baseline_objective"] * (1 + 1e-6)
     for name, (low, high) in record["design_bounds"].items():
         assert low <= record["design"][name] <= high
+
+
+def test_the_co_design_refuses_scenarios_of_its_own_payload_axis(capsys):
+    code = main(["co-design", "--payloads", "50", "--scenarios", "payload_mass=40,60"])
+    err = capsys.readouterr().err
+    assert code == ExitCode.INVALID_INPUT
+    assert "--scenarios: payload_mass:" in err and "its own axis" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("optimisation, message", [
+    ("{scenarios: {friction_coefficient: []}}", "optimisation.scenarios.friction_coefficient: expected a list"),
+    ("{scenarios: {amplitude: [10, 20]}}", "optimisation.scenarios.amplitude: unknown key"),
+    ("{scenarios: {friction_coefficient: [0.25, -1]}}", "optimisation.scenarios.friction_coefficient"),
+    ("{hop_margin: 0.001}", "optimisation.hop_margin: shapes a robust gait: give scenarios too"),
+    ("{scenario_objective: worst, scenarios: {friction_coefficient: null}}", "give scenarios too"),
+])
+def test_a_problem_files_bad_scenarios_are_one_message_with_the_key(tmp_path, capsys, optimisation, message):
+    problem = tmp_path / "robust.yaml"
+    problem.write_text(f"kind: min_tcot\npayload: 100\noptimisation: {optimisation}\n")
+    assert main(["validate", str(problem)]) == ExitCode.INVALID_INPUT
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.heavy
+def test_the_robust_gait_of_a_problem_file_is_the_commands(quick_solve, capsys):
+    """The quick form of problems/min_tcot_robust_100kg.yaml (two frictions) and ``min-tcot --scenarios`` with the
+    same lists give the same robust gait; the page shows it beside the nominal optimum."""
+    from pathlib import Path
+
+    code, _, folder = quick_solve(Path(__file__).resolve().parents[1] / "problems" / "min_tcot_robust_100kg.yaml")
+    assert code == ExitCode.OK
+    record = json.loads((folder / "result.json").read_text())["record"]
+    assert main(["min-tcot", "--payload", "100", "--scenarios", "friction_coefficient=0.25,0.31", "--json"]) == 0
+    command = json.loads(capsys.readouterr().out)
+    assert record["robust"]["amplitude"] == pytest.approx(command["amplitude"], rel=1e-9)
+    assert record["robust"]["tcot"] == pytest.approx(command["tcot"], rel=1e-9)
+    assert record["optimum"]["tcot"] == pytest.approx(command["nominal"]["tcot"], rel=1e-9)
+    assert record["robust"]["price_of_robustness"] > 0
+    page = (folder / "report.md").read_text()
+    assert "## The robust gait" in page and "## The nominal optimum" in page

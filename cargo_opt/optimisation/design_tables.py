@@ -88,7 +88,12 @@ def design_row(study: DesignStudy, index: tuple[int, ...], limits) -> dict:
 
 def pareto_front(designs: Sequence[dict], benefit: str) -> list[int]:
     """Indices of the designs no other beats in both mean TCOT_min (lower) and ``benefit`` (higher)."""
-    shown = [(i, d["mean_tcot"], d[benefit]) for i, d in enumerate(designs)
-             if d["mean_tcot"] is not None and d[benefit] is not None]
-    return [i for i, cost, gain in shown
-            if not any(c <= cost and g >= gain and (c, g) != (cost, gain) for _, c, g in shown)]
+    return non_dominated([(i, d["mean_tcot"], d[benefit]) for i, d in enumerate(designs)
+                          if d["mean_tcot"] is not None and d[benefit] is not None])
+
+
+def non_dominated(points: Sequence[tuple[int, float, float]]) -> list[int]:
+    """The indices of the (index, cost, gain) points that no other point beats in both (cost no higher, gain no
+    lower, one of them strictly)."""
+    return [i for i, cost, gain in points
+            if not any(c <= cost and g >= gain and (c, g) != (cost, gain) for _, c, g in points)]

@@ -212,11 +212,12 @@ def optimum_from_start(model: RunningRobot, payload_mass: float, guess: OrbitGue
                                       result.tcot, protocol, spectral_radius=result.spectral_radius)
         timings["verification"] += time.perf_counter() - check_started
         step["verified"], step["protocol_passes"] = verification.verified, verification.protocol_passes
-        shortfall = protocol.min_clearance - verification.run.summary.get("hop_height_min", math.nan)
+        hop_min = verification.run.summary.get("hop_height_min", math.nan)
+        shortfall, low = protocol.min_clearance - hop_min, math.isfinite(hop_min) and not protocol.clears(hop_min)
         hop_active = any(a["kind"] == ConstraintKind.HOP_HEIGHT.name for a in result.active)
         settled = verification.converged and verification.tcot_agrees  # (a)'s run is on the orbit
         refine = options.protocol_filter == ProtocolFilter.REFINE
-        if not refine or verification.protocol_passes or not (hop_active and shortfall > 0 and settled) \
+        if not refine or verification.protocol_passes or not (hop_active and low and settled) \
                 or attempt == MAX_REFINEMENTS:
             break
         step["reason"] = (f"the protocol's transient hops {shortfall * 1e3:.3g} mm below the "

@@ -89,7 +89,9 @@ class CommandLine(Document):
     options: dict[KeyPath, str] = field(default_factory=dict)
 
     def error(self, path: KeyPath, message: str) -> ProblemError:
-        return ProblemError(message, key=self.options.get(path) or format_path(path))
+        """The error under the option that set ``path`` or the mapping holding it (the longest such prefix)."""
+        option = next((self.options[path[:n]] for n in range(len(path), 0, -1) if path[:n] in self.options), None)
+        return ProblemError(message, key=option or format_path(path))
 
 
 def read_document(path: str | Path) -> Document:

@@ -64,7 +64,10 @@ def _given(values: dict) -> dict:
 #: Where the commands' options go in their kinds' problems (for messages: a mistake names the option).
 OPTION_KEYS = {("payload",): "--payload", ("payloads",): "--payloads", ("objective",): "--objective",
                ("model", "parameters"): "--parameters", ("optimisation", "min_hop_height"): "--min-hop-height",
-               ("optimisation", "max_spectral_radius"): "--max-spectral-radius"}
+               ("optimisation", "max_spectral_radius"): "--max-spectral-radius",
+               ("optimisation", "scenarios"): "--scenarios",
+               ("optimisation", "scenario_objective"): "--scenario-objective",
+               ("optimisation", "hop_margin"): "--hop-margin"}
 
 
 def _problem(command: str, kind: str, args: argparse.Namespace, **data):
@@ -253,13 +256,14 @@ def run_min_tcot(args: argparse.Namespace) -> int:
 
     problem = _problem("min-tcot", "min_tcot", args, payload=args.payload,
                        optimisation=_given({"min_hop_height": args.min_hop_height,
-                                            "max_spectral_radius": args.max_spectral_radius}))
+                                            "max_spectral_radius": args.max_spectral_radius, **_scenario_keys(args)}))
     from cargo_opt.models.cargo.kinds.min_tcot import kind_model, options_of  # after the kinds' registry has loaded
+    from cargo_opt.models.cargo.kinds.scenario_keys import scenario_options
     from cargo_opt.models.cargo.paper.protocol import Protocol
 
     model, data = kind_model(problem), problem.data
     options = dataclasses.replace(options_of(data), sensitivities=args.sensitivities or ())
-    scenarios = _scenario_options(args)
+    scenarios = scenario_options(data["optimisation"])
     if scenarios is not None:
         return _run_robust(args, model, options, scenarios)
     from cargo_opt.optimisation.gait_finder import find_optimum
@@ -274,28 +278,17 @@ def run_min_tcot(args: argparse.Namespace) -> int:
                   None if optimum.verified else f"min-tcot: {optimum.status}: {optimum.message}")
 
 
-def _scenario_options(args: argparse.Namespace):
-    """The scenarios of ``--scenarios`` (None without), refused (exit 2) where a parameter is listed twice or,
-    for the co-design, is the payload."""
+def _scenario_keys(args: argparse.Namespace) -> dict:
+    """The ``optimisation:`` keys of a robust gait that ``--scenarios``, ``--scenario-objective`` and
+    ``--hop-margin`` give (the kind checks them); a parameter listed twice is refused (exit 2)."""
     from cargo_opt.problems.errors import ProblemError
 
-    if not args.scenarios:
-        shaping = [flag for flag, value in (("--scenario-objective", args.scenario_objective),
-                                            ("--hop-margin", getattr(args, "hop_margin", None))) if value is not None]
-        if shaping:
-            raise ProblemError(f"{' and '.join(shaping)} shape a robust gait: give --scenarios too")
-        return None
-    from cargo_opt.optimisation.scenarios import ScenarioOptions
-
-    names = [name for name, _ in args.scenarios]
+    names = [name for name, _ in args.scenarios or ()]
     repeated = sorted({name for name in names if names.count(name) > 1})
     if repeated:
         raise ProblemError(f"--scenarios: {', '.join(repeated)} given twice (one list per parameter)")
-    if args.command == "co-design" and "payload_mass" in names:
-        raise ProblemError("--scenarios: payload_mass: the co-design's payloads are --payloads; scenarios vary "
-                           "the other conditions")
-    return ScenarioOptions(tuple(args.scenarios), args.scenario_objective or "nominal",
-                           getattr(args, "hop_margin", None) or 0.0)
+    return {"scenarios": {name: list(values) for name, values in args.scenarios} if args.scenarios else None,
+            "scenario_objective": args.scenario_objective, "hop_margin": getattr(args, "hop_margin", None)}
 
 
 def _run_robust(args: argparse.Namespace, model, options, scenarios) -> int:
@@ -366,7 +359,7 @@ def run_co_design(args: argparse.Namespace) -> int:
     exit 3 unless solved and every gait verified."""
     problem = _problem("co-design", "co_design", args, **_given({"payloads": args.payloads and list(args.payloads),
                                                                  "objective": args.objective}),
-                       optimisation=_given({"max_spectral_radius": args.max_spectral_radius}))
+                       optimisation=_given({"max_spectral_radius": args.max_spectral_radius, **_scenario_keys(args)}))
     from cargo_opt.models.cargo.kinds.co_design import co_design_options  # after the kinds' registry has loaded
     from cargo_opt.models.cargo.kinds.co_design_report import summary_text
     from cargo_opt.models.cargo.kinds.design_records import CoDesignRecord
@@ -374,7 +367,7 @@ def run_co_design(args: argparse.Namespace) -> int:
     from cargo_opt.models.cargo.paper.protocol import Protocol
     from cargo_opt.optimisation.co_design import co_design
 
-    options = co_design_options(problem.data, _scenario_options(args))
+    options = co_design_options(problem.data)
     record = co_design(kind_model(problem), options, Protocol(**problem.data["protocol"])).as_dict()
     return answer(args.json, record, lambda: summary_text(CoDesignRecord.of(record)),
                   None if record["verified"] else f"co-design: {record['status']}: {record['message']}")

@@ -26,6 +26,7 @@ from cargo_opt.models.cargo.robot import FOOT_RADIUS_BOUNDS, STIFFNESS_FACTORS, 
 from cargo_opt.optimisation.co_design import (MAX_SPECTRAL_RADIUS, PAYLOADS as DEFAULT_PAYLOADS, CoDesignOptions,
                                               Objective, co_design, no_higher)
 from cargo_opt.models.cargo.kinds.keys import PAYLOADS, cargo_check, parameter_number
+from cargo_opt.models.cargo.kinds.scenario_keys import SCENARIO_KEYS, check_scenarios, scenario_options
 from cargo_opt.problems.loader import Problem
 from cargo_opt.models.cargo.kinds.min_tcot import COMMON as MIN_TCOT_KEYS, kind_model, optimisation_section, options_of
 from cargo_opt.problems.registry import ProblemKind, Solved, register
@@ -51,8 +52,8 @@ DESIGN = Record({
 
 #: The per-payload NLP's keys with the margin on; without ``protocol_filter``: the joint NLP's
 #: gaits are its optima at the asked hop bound, each verified as ``protocol_filter: report`` does.
-CO_DESIGN_OPTIMISATION = optimisation_section({"max_spectral_radius": MAX_SPECTRAL_RADIUS},
-                                              without=("protocol_filter",))
+CO_DESIGN_OPTIMISATION = Record({**optimisation_section({"max_spectral_radius": MAX_SPECTRAL_RADIUS},
+                                                       without=("protocol_filter",)).keys, **SCENARIO_KEYS})
 
 
 def co_design_checks(record: CoDesignRecord) -> list[Check]:
@@ -84,7 +85,8 @@ def design_bounds(data: dict[str, Any]) -> dict[str, tuple[float, float]] | None
 
 def check_design(data: dict[str, Any], root: Cursor) -> None:
     """The kind's check: each design parameter's bounds (a bound given alone against the other's default) in
-    order, so that ``validate`` refuses what the co-design would."""
+    order, so that ``validate`` refuses what the co-design would; scenarios that leave the payload alone."""
+    check_scenarios(data["optimisation"], root.child("optimisation"), refused=("payload_mass",))
     for name, (low, high) in (design_bounds(data) or {}).items():
         if not low < high:
             given = data["design"][name]
@@ -94,11 +96,11 @@ def check_design(data: dict[str, Any], root: Cursor) -> None:
                 + ("" if given["low"] is not None and given["high"] is not None else " (the other bound's default)"))
 
 
-def co_design_options(data: dict[str, Any], scenarios=None) -> CoDesignOptions:
-    """The :class:`CoDesignOptions` of a validated co-design problem (``scenarios``: the command line's robust
-    gaits, which the kind has no key for)."""
+def co_design_options(data: dict[str, Any]) -> CoDesignOptions:
+    """The :class:`CoDesignOptions` of a validated co-design problem (with scenarios: robust gaits)."""
     return CoDesignOptions(payloads=tuple(data["payloads"] or DEFAULT_PAYLOADS), objective=data["objective"],
-                           bounds=design_bounds(data), nlp=options_of(data), scenarios=scenarios)
+                           bounds=design_bounds(data), nlp=options_of(data),
+                           scenarios=scenario_options(data["optimisation"]))
 
 
 def solve(problem: Problem, directory: Path) -> Solved:

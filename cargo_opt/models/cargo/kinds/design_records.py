@@ -65,7 +65,9 @@ class DesignStudyRecord(ResultRecord):
     pareto: dict[str, list[int]]  # design indices of the fronts: mean TCOT against capacity, against mean speed
     best: dict[str, Any] = quantity(units_from="quantity_units")
     sweep: dict[str, Any]
-    #: The ``robustness:`` section's settings, how many optima it measured and the co-design's measured gaits
-    #: (None when off); the measures themselves are in the designs' payload rows.
+    #: The ``robustness:`` section's settings, how many optima it measured, the co-design's measured gaits, the
+    #: Pareto fronts of TCOT_min against each margin and the designs compared side by side (None when off;
+    #: :mod:`~cargo_opt.models.cargo.kinds.robustness_tradeoffs`); the measures themselves are in the designs'
+    #: payload rows.
     robustness: dict[str, Any] | None = None
     quantity_units: dict[str, str] = unit_table()

@@ -13,17 +13,15 @@ co-design's verified gaits there, is shot again as an orbit from its logged
 one at its design and measured. Its payload row gains ``robustness`` (the
 ranges' records and the chain's) and the flat columns of
 :func:`flat_columns` (``friction_range_success_lo`` ... [the range's unit],
-``mfpt`` [hops]) that points.csv writes. ``tcot_against_margin`` draws, per
-payload and measure, TCOT_min against the width of the success range
-(filled) and of the hopping range (open), one point per design, the paper's
-design and the co-design marked.
+``mfpt`` [hops]) that points.csv writes. What the measures say about the
+designs (fronts, the designs side by side, the figure) is
+:mod:`~cargo_opt.models.cargo.kinds.robustness_tradeoffs`'s.
 """
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 
 from cargo_opt.analysis.gait import solve_gait
 from cargo_opt.hybrid.shooting import OrbitGuess
@@ -33,7 +31,6 @@ from cargo_opt.models.cargo.robustness.ranges import RANGES, parameter_range
 from cargo_opt.models.cargo.robustness.text import VERDICTS
 from cargo_opt.optimisation.design_capacity import good
 from cargo_opt.problems.schema import Cursor, Key, ListOf, Null, Number, OneOf, Record, Text
-from cargo_opt.report.figures import new_figure, save_figure
 
 #: The ranges a study may ask for: record key -> the parameter continued.
 RANGE_PARAMETERS = {key: name for name, (key, _) in RANGES.items()}
@@ -115,50 +112,3 @@ def measure_co_design(model, result, spec: dict[str, Any]) -> list[dict[str, Any
              **measure_gait(model.with_parameters(**result.design, payload_mass=entry.payload), entry.gait, spec)}
             for entry in result.gaits
             if entry.payload in spec["payloads"] and entry.verified and entry.gait.success]
-
-
-def plot_tcot_against_margin(designs: Sequence[dict], paper: dict[str, float], co_designed: Sequence[dict],
-                             spec: dict[str, Any], stem: Path, formats: Iterable[str]) -> tuple[Path, ...]:
-    """TCOT_min against each margin's width, one panel per payload and measure (module docs); the files."""
-    keys = [*spec["measures"], *(["mfpt"] if spec["rough_ground_sigma"] is not None else [])]
-    panels_wanted = [(payload, key) for payload in spec["payloads"] for key in keys]
-    figure, axes = new_figure(4.2 * len(keys), 3.4 * len(spec["payloads"]))
-    figure.delaxes(axes)
-    panels = figure.subplots(len(spec["payloads"]), len(keys), squeeze=False).ravel()
-    for ax, (payload, key) in zip(panels, panels_wanted):
-        ax.grid(True, alpha=0.3)
-        points = [(d, row) for d in designs for row in d["payloads"]
-                  if row["payload"] == payload and row.get("tcot") is not None and f"{key}" in _widths(row)]
-        for filled, verdict in ((True, "success"), (False, "hopping")):
-            if key == "mfpt" and not filled:
-                continue
-            ax.plot([_widths(row)[key][verdict] for _, row in points], [row["tcot"] for _, row in points], "o",
-                    color="tab:blue", fillstyle="full" if filled else "none",
-                    label="designs" if key == "mfpt" else f"designs, {verdict}")
-        marked = [(row, "*", "red", 13, "paper's design") for d, row in points
-                  if all(d.get(n) == v for n, v in paper.items())]
-        marked += [(row, "D", "white", 9, "co-designed") for row in co_designed
-                   if row["payload"] == payload and key in _widths(row)]
-        for row, marker, colour, size, label in marked:  # at each verdict's width the row has
-            for verdict, width in _widths(row)[key].items():
-                ax.plot(width, row["tcot"], marker, color=colour, markeredgecolor="black", markersize=size,
-                        label=label if verdict == "success" else None)
-        unit = RANGE_UNITS.get(key)
-        ax.set_xlabel("mean hops to failure (σ = {:g} mm)".format(spec["rough_ground_sigma"] * 1e3) if key == "mfpt"
-                      else f"width of {key} [{unit or '-'}]")
-        shown = [_widths(row)[key]["success"] for _, row in points]
-        if key == "mfpt" and shown and max(shown) > 10 * min(shown):  # hops to failure span decades
-            ax.set_xscale("log")
-        ax.set_ylabel(f"TCOT_min at {payload:g} kg")
-        ax.legend(fontsize=7)
-    return save_figure(figure, stem, formats)
-
-
-def _widths(row: dict) -> dict[str, dict[str, float]]:
-    """{measure: {verdict: width of its range}} and {"mfpt": {"success": hops}} of a measured row."""
-    measured = row.get("robustness") or {}
-    widths = {key: {verdict: value[verdict][1] - value[verdict][0] for verdict in VERDICTS}
-              for key, value in measured.items() if key in RANGE_PARAMETERS}
-    if measured.get("mfpt") is not None:
-        widths["mfpt"] = {"success": measured["mfpt"]["mfpt"]}
-    return widths

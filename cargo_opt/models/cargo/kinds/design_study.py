@@ -65,7 +65,8 @@ from cargo_opt.models.cargo.kinds.design_study_report import (plot_capacity_map,
                                            write_points_csv, write_study_npz)
 from cargo_opt.models.cargo.kinds.design_records import CoDesignRecord, DesignStudyRecord
 from cargo_opt.models.cargo.kinds.design_robustness import (ROBUSTNESS, check_robustness, flat_columns,
-                                                           measure_co_design, measure_study, plot_tcot_against_margin)
+                                                           measure_co_design, measure_study)
+from cargo_opt.models.cargo.kinds.robustness_tradeoffs import plot_tcot_against_margin, tradeoffs
 from cargo_opt.models.cargo.kinds.pages.design import design_study_page
 from cargo_opt.report.markdown import Check
 
@@ -145,13 +146,17 @@ def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
     figures = (*plot_tcot_maps(study, parameters, directory, formats),
                *plot_capacity_map(study, designs, parameters, directory, formats))
     robust, robust_spec = None, data["robustness"]
+    columns = flat_columns(robust_spec) if robust_spec["payloads"] else {}
     if robust_spec["payloads"]:
         robust = {"settings": robust_spec, "measured": measure_study(model, study, designs, robust_spec),
                   "co_design": [] if co_designed is None else measure_co_design(model, co_designed[0], robust_spec)}
-        figures += plot_tcot_against_margin(designs, _paper_design(grid, parameters), robust["co_design"],
-                                            robust_spec, directory / "tcot_against_margin", formats)
+        paper = _paper_design(grid, parameters)
+        robust.update(tradeoffs(designs, paper,
+                                None if co_designed is None else co_designed[0].design, robust["co_design"],
+                                robust_spec, tuple(columns)))
+        figures += plot_tcot_against_margin(designs, paper, robust["co_design"],
+                                            robust_spec, robust["fronts"], directory / "tcot_against_margin", formats)
     robust_done = time.perf_counter()
-    columns = flat_columns(robust_spec) if robust is not None else {}
     files = [log, capacity_log, write_points_csv(designs, grid.names, directory / "points.csv", tuple(columns)),
              write_designs_csv(designs, grid.names, directory / "designs.csv"),
              write_study_npz(study, designs, directory / "design_study.npz"), *figures]

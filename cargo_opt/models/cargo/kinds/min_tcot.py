@@ -3,10 +3,13 @@
 ``min_tcot`` keys (besides ``description``, ``model``, ``outputs``,
 ``quick``): ``payload`` [kg]; ``optimisation`` (``min_hop_height`` [m],
 ``max_spectral_radius``, ``frequency_half_width`` [Hz], ``nodes_per_segment``,
-``hessian``, ``max_iterations``, ``protocol_filter``); ``actuation`` (``profile: sine`` or
-``fourier`` with ``harmonics``); ``protocol`` (the verifying run). Writes
-``result.json`` (the optimum, IPOPT's measures, the simulator's verdict,
-checks, provenance), ``table.csv`` and ``report.md``.
+``hessian``, ``max_iterations``, ``protocol_filter``, and for a robust gait
+``scenarios``, ``scenario_objective``, ``hop_margin``:
+:mod:`~cargo_opt.models.cargo.kinds.scenario_keys`); ``actuation``
+(``profile: sine`` or ``fourier`` with ``harmonics``); ``protocol`` (the
+verifying run). Writes ``result.json`` (the optimum, IPOPT's measures, the
+simulator's verdict, checks, provenance; with scenarios the robust gait
+beside the nominal optimum), ``table.csv`` and ``report.md``.
 
 ``payload_sweep`` adds ``payloads`` (a list or a ``{start, stop, step}``
 range, default 0-200 kg in 25 kg steps) instead of ``payload``, and writes
@@ -38,8 +41,10 @@ from cargo_opt.problems.schema import Key, Number, Record, Text, settings_sectio
 from cargo_opt.report.records import ResultRecord, quantity
 from cargo_opt.models.cargo.kinds.pages.optimum import min_tcot_page, payload_sweep_page
 from cargo_opt.report.markdown import Check
-from cargo_opt.models.cargo.kinds.min_tcot_report import (OPTIMUM_UNITS, plot_payload_sweep, search_text, summary_text,
-                                                          write_table_csv)
+from cargo_opt.models.cargo.kinds.min_tcot_report import (OPTIMUM_UNITS, ROBUST_UNITS, plot_payload_sweep, robust_text,
+                                                          search_text, summary_text, write_table_csv)
+from cargo_opt.models.cargo.kinds.scenario_keys import SCENARIO_KEYS, check_scenarios, scenario_options
+from cargo_opt.optimisation.scenarios import robust_optimum
 
 LOG_NAME = "sweep.jsonl"
 
@@ -71,7 +76,8 @@ def actuation_of(data: dict) -> dict:
 
 
 def options_of(data: dict) -> MinTcotOptions:
-    return MinTcotOptions(**data["optimisation"])
+    """The NLP's options of a validated problem (its ``optimisation`` section but the robust gait's keys)."""
+    return MinTcotOptions(**{name: value for name, value in data["optimisation"].items() if name not in SCENARIO_KEYS})
 
 
 def kind_model(problem: Problem):
@@ -105,6 +111,18 @@ def _checks(records: list[dict], verification_is_a_check: bool) -> list[Check]:
     return checks
 
 
+def robust_checks(robust: dict) -> list[Check]:
+    """The robust NLP solved, and every scenario's gait verified by a run from standstill at its conditions."""
+    checks = [Check("robust gait found (IPOPT optimal, every scenario's orbit re-solved)",
+                    robust["status"] == "optimal", robust["message"])]
+    for s in robust["scenarios"]:
+        conditions = ", ".join(f"{name} {value:g}" for name, value in s["conditions"].items())
+        checks.append(Check(f"scenario {conditions}: verified by a run from standstill", bool(s["verified"]),
+                            f"TCOT {s['tcot']:.5f}" if s["verified"] else
+                            "; ".join((s["verification"] or {}).get("reasons") or [s["orbit"]])))
+    return checks
+
+
 @dataclass(frozen=True)
 class MinTcotRecord(ResultRecord):
     """The ``min_tcot`` kind's result: the optimum at one payload
@@ -114,6 +132,9 @@ class MinTcotRecord(ResultRecord):
     KIND: ClassVar[str] = "min_tcot"
 
     optimum: dict[str, Any] = quantity(OPTIMUM_UNITS)
+    #: With scenarios, the robust gait (:meth:`~cargo_opt.optimisation.scenarios.RobustResult.as_dict` but its
+    #: ``nominal``, which is ``optimum``); None without.
+    robust: dict[str, Any] | None = quantity(ROBUST_UNITS, default=None)
 
 
 @dataclass(frozen=True)
@@ -131,16 +152,24 @@ class PayloadSweepRecord(ResultRecord):
 
 
 def solve_one(problem: Problem, directory: Path) -> Solved:
-    """The optimum at one payload: result.json and table.csv (the solve adds the reports)."""
+    """The optimum at one payload, or with scenarios the robust gait beside it: result.json and table.csv (the
+    solve adds the reports)."""
     data = problem.data
     started = time.perf_counter()
-    optimum = find_optimum(kind_model(problem), data["payload"], options_of(data), Protocol(**data["protocol"]))
-    record = MinTcotRecord(optimum.as_dict())
+    model, options, protocol = kind_model(problem), options_of(data), Protocol(**data["protocol"])
+    scenarios = scenario_options(data["optimisation"])
+    if scenarios is None:
+        record = MinTcotRecord(find_optimum(model, data["payload"], options, protocol).as_dict())
+        checks = _checks([record.optimum], verification_is_a_check=True)
+        summary = summary_text([record.optimum]) + f"\n  {record.optimum['message']}\n" + search_text(record.optimum)
+    else:
+        robust = robust_optimum(model, data["payload"], scenarios, options, protocol).as_dict()
+        record = MinTcotRecord(robust.pop("nominal"), robust=robust)
+        checks = robust_checks(robust)
+        summary = robust_text(robust)
     computed = time.perf_counter()
     files = [write_table_csv([record.optimum], directory / "table.csv")]
-    checks = _checks([record.optimum], verification_is_a_check=True)
-    return Solved(summary=summary_text([record.optimum]) + f"\n  {record.optimum['message']}\n"
-                  + search_text(record.optimum), files=tuple(files), checks=tuple(checks), record=record,
+    return Solved(summary=summary, files=tuple(files), checks=tuple(checks), record=record,
                   timings={"optimisation": computed - started, "files": time.perf_counter() - computed})
 
 
@@ -176,12 +205,15 @@ COMMON = {
 
 KIND = register(ProblemKind(
     name="min_tcot",
-    summary="the minimum-TCOT gait at one payload as a nonlinear program (IPOPT), verified by simulation",
-    keys={"payload": Key(PAYLOAD_MASS, "payload mass m_pl [kg]"), **COMMON},
+    summary="the minimum-TCOT gait at one payload as a nonlinear program (IPOPT), verified by simulation; with "
+            "scenarios the robust gait",
+    keys={"payload": Key(PAYLOAD_MASS, "payload mass m_pl [kg]"), **COMMON,
+          "optimisation": Key(Record({**OPTIMISATION.keys, **SCENARIO_KEYS}), "the NLP's settings, and the robust "
+                              "gait's scenarios", default=None)},
     solve=solve_one,
     record=MinTcotRecord,
     page=min_tcot_page,
-    check=cargo_check(),
+    check=cargo_check(lambda data, root: check_scenarios(data["optimisation"], root.child("optimisation"))),
 ))
 
 SWEEP_KIND = register(ProblemKind(

@@ -34,6 +34,10 @@ COLUMNS = (
 OPTIMUM_UNITS = {**{key: "m" if key == "hop_height" else "" if unit == "-" else unit for key, _, unit, _ in COLUMNS},
                  "mean_abs_current": "A", "max_motor_speed": "rad/s", "max_hip_deflection": "rad",
                  "min_hop_height": "m", "tcot_gap": ""}
+#: The units of a robust gait's record (its scenarios' rows have ``tcot``, ``speed`` and ``hop_height`` too).
+ROBUST_UNITS = {"payload_mass": "kg", "hop_margin": "m", "amplitude": "N m", "frequency": "Hz", "tcot": "",
+                "objective": "", "nominal_tcot": "", "price_of_robustness": "", "max_spectral_radius": "",
+                "speed": "m/s", "hop_height": "m", "spectral_radius": ""}
 #: Extra CSV columns beyond the table's.
 CSV_EXTRA = ("status", "verified", "protocol_passes", "verification_cycles", "stable", "within_margin",
              "mean_abs_current", "max_motor_speed",

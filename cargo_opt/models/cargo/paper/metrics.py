@@ -4,8 +4,11 @@ A *step* runs from one touchdown to the next (Fig. 3); a *torque cycle*
 from k/f to (k+1)/f. Integrals (supply energy, hip work, losses, current
 charge) come from the simulator's quadratures, integrated under error
 control alongside the state, so they are exact to the integrator tolerance;
-extrema over time (peak spring torque, foot clearance, motor speed) are
-taken over the fixed output grid plus the exact event states.
+extrema over time (peak spring torque, motor speed) are taken over the
+fixed output grid plus the exact event states. The foot clearance's maximum
+in flight is the apex itself, between samples (:func:`apex_clearance`): an
+optimum sits on the 2 mm hop bound, which the NLP enforces at the exact
+apex, and a sampled maximum would fall short of it.
 """
 
 from __future__ import annotations
@@ -30,7 +33,8 @@ class Trajectory:
     mode: np.ndarray  # mode name per sample
     com: np.ndarray  # total COM (x, y, ẋ, ẏ) [m, m/s], shape (n, 4)
     q_paper: np.ndarray  # the paper's q1..q4, shape (n, 4)
-    gap: np.ndarray  # foot clearance y_C − R [m]
+    gap: np.ndarray  # foot clearance y_C − R − h [m]
+    gap_rate: np.ndarray  # its rate, the foot's normal velocity [m/s]
     hip_deflection: np.ndarray  # φ_hip − φ_hip,rest [rad]
     spring_torque: np.ndarray  # −c·(φ − φ_rest) [N m]
     spring_energy: np.ndarray  # [J]
@@ -94,6 +98,7 @@ def sampled_trajectory(model: CargoModel, t: np.ndarray, x: np.ndarray, mode, qu
         com=com.T,
         q_paper=q_paper.T,
         gap=contact[0],
+        gap_rate=contact[1],
         hip_deflection=hip[model.hip_names.index("angle")] - rest,
         spring_torque=hip[model.hip_names.index("spring_torque")],
         spring_energy=energy[model.energy_names.index("spring")],
@@ -148,6 +153,51 @@ def _range_max(values: np.ndarray, lo: np.ndarray, hi: np.ndarray, where=None, f
     if where is not None:
         valid &= where[indices]
     return np.max(np.where(valid, values[indices], fill), axis=1, initial=fill)
+
+
+def apex_clearance(traj: Trajectory, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Per sample range [lo_k, hi_k): the greatest foot clearance in flight [m], at the apex itself; -inf
+    where the range has no flight sample.
+
+    The sampled maximum is refined on the interval between the two flight
+    samples around it where the clearance's rate changes sign: the cubic
+    Hermite through both samples' clearance and rate (exact values of the
+    flow, so the error is of fourth order in the sample spacing) has its
+    maximum there. A maximum at a range's or a flight's end stays the sample.
+    """
+    flight = traj.mode == "flight"
+    indices, valid = _ranges(lo, hi)
+    valid &= flight[indices]
+    values = np.where(valid, traj.gap[indices], -np.inf)
+    rows = np.arange(lo.size)
+    column = np.argmax(values, axis=1) if values.shape[1] else np.zeros(lo.size, dtype=int)
+    best = values[rows, column] if values.shape[1] else np.full(lo.size, -np.inf)
+    k = indices[rows, column] if values.shape[1] else np.zeros(lo.size, dtype=int)
+    i0 = np.where(traj.gap_rate[k] > 0, k, k - 1)
+    i1 = i0 + 1
+    last = traj.t.size - 1
+    inside = np.isfinite(best) & (i0 >= lo) & (i1 < hi) & (i1 <= last)
+    i0, i1 = np.clip(i0, 0, last), np.clip(i1, 0, last)
+    inside &= flight[i0] & flight[i1] & (traj.t[i1] > traj.t[i0])
+    inside &= (traj.gap_rate[i0] >= 0) & (traj.gap_rate[i1] <= 0)
+    step = traj.t[i1] - traj.t[i0]
+    refined = _hermite_maximum(traj.gap[i0], traj.gap[i1], traj.gap_rate[i0] * step, traj.gap_rate[i1] * step)
+    return np.where(inside, np.maximum(best, refined), best)
+
+
+def _hermite_maximum(g0: np.ndarray, g1: np.ndarray, v0: np.ndarray, v1: np.ndarray) -> np.ndarray:
+    """The maximum over s in [0, 1] of the cubic Hermite with values g0, g1 and derivatives v0, v1 (by s).
+
+    Its critical points are the roots of 3a s² + 2b s + c; the maximum is at
+    one of them (clipped into [0, 1]) or an end, so the largest of the four
+    values is it.
+    """
+    a, b, c = 2 * g0 - 2 * g1 + v0 + v1, -3 * g0 + 3 * g1 - 2 * v0 - v1, v0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = -(b + np.copysign(np.sqrt(np.maximum(b * b - 3 * a * c, 0.0)), b))
+        roots = [np.nan_to_num(q / (3 * a)), np.nan_to_num(c / q)]
+    cubic = [a * s ** 3 + b * s ** 2 + c * s + g0 for s in (np.clip(r, 0.0, 1.0) for r in roots)]
+    return np.maximum(np.maximum(g0, g1), np.maximum(*cubic))
 
 
 def _range_sum(values: np.ndarray, lo: np.ndarray, hi: np.ndarray, where=None) -> np.ndarray:
@@ -228,7 +278,7 @@ def step_metrics(model: CargoModel, result, traj: Trajectory, p: np.ndarray, t_f
     theta_min = -np.maximum(_range_max(-theta2, i0, i1, ~flight),
                             np.maximum(*np.split(_range_max(-ends, theta_lo, theta_hi, ends_stance), 2)))
     has_theta = np.isfinite(theta_max)
-    gap = _range_max(traj.gap, i0, i1, flight)
+    gap = apex_clearance(traj, i0, i1)
     torque = np.maximum(_range_max(np.abs(traj.spring_torque), i0, i1),
                         np.maximum(np.abs(spring_torque[:n]), np.abs(spring_torque[n:2 * n])))
     energy = np.maximum(_range_max(traj.spring_energy, i0, i1), np.maximum(spring_energy[:n], spring_energy[n:2 * n]))

@@ -3,9 +3,9 @@
 Integrals (supply energy, hip work, current charge) are the shooting
 integrators' quadratures over one period, the distance is the orbit's shift
 along x_C (on a periodic orbit the COM travels exactly as far as the
-contact point's reference), and extrema (clearance, motor speed, spring
-torque, hip deflection) are taken over the orbit's samples plus its event
-states.
+contact point's reference), and extrema (motor speed, spring torque, hip
+deflection) are taken over the orbit's samples plus its event states, the
+clearance at the exact apex (:func:`~cargo_opt.models.cargo.paper.metrics.apex_clearance`).
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import numpy as np
 
 from cargo_opt.hybrid.shooting import ShootingResult
 from cargo_opt.models.cargo.model import CargoModel
-from cargo_opt.models.cargo.paper.metrics import sampled_trajectory
+from cargo_opt.models.cargo.paper.metrics import apex_clearance, sampled_trajectory
 
 
 def orbit_metrics(model: CargoModel, orbit: ShootingResult) -> dict:
@@ -47,7 +47,8 @@ def orbit_metrics(model: CargoModel, orbit: ShootingResult) -> dict:
         "supply_energy": quad["supply_energy"],
         "hip_work": quad["hip_work"],
         "mean_abs_current": quad["current_charge"] / period,
-        "hop_height": float(traj.gap[flight].max()) if flight.any() else 0.0,
+        "hop_height": float(apex_clearance(traj, np.array([0]), np.array([samples.t.size]))[0]) if flight.any()
+        else 0.0,
         "duty_factor": stance_time / period,
         "max_motor_speed": float(np.abs(traj.motor_speed).max()),
         "max_hip_deflection": float(np.abs(traj.hip_deflection).max()),

@@ -67,6 +67,12 @@ PROTOCOL_SETTINGS = {
 }
 
 
+#: How far [m] below ``min_clearance`` a step's hop height may be and still clear it: an optimum sits exactly on
+#: the hop bound, which a run on its orbit reproduces only to the integrator's tolerance. Far below anything
+#: physical; far above that round-off.
+CLEARANCE_TOLERANCE = 1e-8
+
+
 @dataclass(frozen=True)
 class Protocol:
     """Settings of the paper's protocol and of the simulator that runs it (each in :data:`PROTOCOL_SETTINGS`)."""
@@ -89,6 +95,10 @@ class Protocol:
             raise ValueError("need 0 < analysed <= cycles")
         if self.min_step > self.step:
             raise ValueError("need 0 < min_step <= step")
+
+    def clears(self, hop_height: float) -> bool:
+        """Whether a step's hop height [m] clears ``min_clearance`` (to :data:`CLEARANCE_TOLERANCE`)."""
+        return hop_height >= self.min_clearance - CLEARANCE_TOLERANCE
 
     def simulator(self, model: CargoModel):
         """The cached simulator of ``model`` with this protocol's method and settings."""
@@ -187,7 +197,7 @@ def failing_condition(model: CargoModel, steps: list[StepMetrics], cycles: list[
         missing = [c.index for c in last if not c.has_flight]
         return "unsteady_running", "flight", float(sum(flight)), (
             f"{len(missing)} analysed cycles without flight (first: cycle {missing[0]})")
-    low = [s for s in steps if s.hop_height < protocol.min_clearance]
+    low = [s for s in steps if not protocol.clears(s.hop_height)]
     if low:
         lowest = min(s.hop_height for s in low)
         return "unsteady_running", "hop height", lowest, (

@@ -10,6 +10,12 @@ MEASURES = ("friction_range", "payload_range", "slope_range", "max_step_down", "
 VERDICTS = ("success", "hopping")
 
 
+def measured_keys(spec: dict) -> list[str]:
+    """The margins a design study's ``robustness:`` section ``spec`` measures: its ranges, and ``mfpt`` (mean hops
+    to failure) with rough ground."""
+    return [*spec["measures"], *(["mfpt"] if spec["rough_ground_sigma"] is not None else [])]
+
+
 def _value(value) -> str:
     if isinstance(value, list):
         return "[" + ", ".join(f"{v:.5g}" for v in value) + "]"

@@ -43,6 +43,7 @@ from collections.abc import Sequence
 from cargo_opt.report.figures import figure_svg, new_figure
 from cargo_opt.report.page.model import Block, Content, Figure, Section, Table, number, pointer, resolve, text
 from cargo_opt.models.cargo.kinds.design_records import CoDesignRecord, DesignStudyRecord
+from cargo_opt.models.cargo.robustness.text import measured_keys
 
 #: Display names and units of the design parameters.
 DESIGN_AXES = {"spring_stiffness": ("spring stiffness", "N m/rad"), "foot_radius": ("foot radius", "m")}
@@ -145,11 +146,55 @@ def design_study_page(result: DesignStudyRecord) -> Content:
               "Pareto front: mean TCOT_min against mean speed"),
         *(_tcot_grid_table(result, j) for j in range(len(payloads)))]
     sections = [Section("Trade-offs over the designs", blocks)]
+    if result.robustness is not None and "compared" in result.robustness:
+        sections.append(Section("Robustness against TCOT_min", _robustness_blocks(result)))
     if result.co_design is not None:
         figure, section = _co_design_parts(result, "/co_design")
         figures.append(figure)
         sections.append(section)
     return Content("Design study", figures, sections)
+
+
+def _margin_columns(result: DesignStudyRecord) -> list[tuple[str, str, str]]:
+    """(flat column, header, format) of each measured margin: a range's success ends, the mean hops to failure."""
+    units = result.quantity_units
+    columns = []
+    for key in measured_keys(result.robustness["settings"]):
+        if key == "mfpt":
+            columns.append(("mfpt", "mean hops to failure", "{:.4g}"))
+            continue
+        unit = units.get(f"{key}_success_lo") or "-"
+        columns += [(f"{key}_success_{end}", f"{key.replace('_', ' ')}, success {end} [{unit}]", "{:.4g}")
+                    for end in ("lo", "hi")]
+    return columns
+
+
+def _robustness_blocks(result: DesignStudyRecord) -> list[Block]:
+    """Per measured payload: the paper's, the cheapest, the most robust and the co-designed robots side by side,
+    then each measure's Pareto front of TCOT_min against its margin (the success range's width, or the hops)."""
+    columns = _margin_columns(result)
+    headers = [*(_axis(n) for n in DESIGN_AXES), "TCOT_min", *(header for _, header, _ in columns)]
+    blocks: list[Block] = []
+    for j, compared in enumerate(result.robustness["compared"]):
+        at = pointer("robustness", "compared", j, "rows")
+        rows = [[text(row["design"]), *(number(result, at + pointer(r, name), "{:g}") for name in DESIGN_AXES),
+                 number(result, at + pointer(r, "tcot"), "{:.4f}"),
+                 *(number(result, at + pointer(r, key), fmt) for key, _, fmt in columns)]
+                for r, row in enumerate(compared["rows"])]
+        blocks.append(Table(["robot", *headers], rows, f"The robots side by side at {compared['payload']:g} kg "
+                                                       "(success margins, the torque held fixed)"))
+    payloads = result.grid["payloads"]
+    for front in result.robustness["fronts"]:
+        j = payloads.index(front["payload"])
+        shown = [column for column in columns if column[0] == front["measure"]
+                 or column[0].startswith(front["measure"] + "_")]
+        rows = [[*(number(result, pointer("designs", i, name), "{:g}") for name in DESIGN_AXES),
+                 number(result, pointer("designs", i, "payloads", j, "tcot"), "{:.4f}"),
+                 *(number(result, pointer("designs", i, "payloads", j, key), fmt) for key, _, fmt in shown)]
+                for i in sorted(front["designs"], key=lambda i: result.designs[i]["payloads"][j]["tcot"])]
+        blocks.append(Table([*headers[:3], *(header for _, header, _ in shown)], rows,
+                            f"Pareto front at {front['payload']:g} kg: TCOT_min against {front['measure']}"))
+    return blocks
 
 
 _PAYLOAD_COLUMNS = (("tcot", "TCOT_min", "{:.4f}"), ("speed", "speed [m/s]", "{:.4f}"), ("amplitude", "A [N m]",
