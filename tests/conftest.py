@@ -139,7 +139,8 @@ def pytest_terminal_summary(terminalreporter):
 
 SHIPPED_PROBLEMS = sorted((Path(__file__).resolve().parents[1] / "problems").glob("*.yaml"))
 #: Shipped problems whose quick form takes longer than the heavy threshold; their tests are marked heavy.
-SLOW_QUICK_FORMS = {"co_design", "design_study", "design_study_robustness", "min_tcot_robust_100kg", "robustness_100kg"}
+SLOW_QUICK_FORMS = {"co_design", "co_design_robust", "design_study", "design_study_robustness", "min_tcot_robust_100kg",
+                    "robustness_100kg"}
 
 
 def shipped_problem_params() -> list:

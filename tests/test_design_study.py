@@ -1,6 +1,7 @@
 """The design study: continuation over a design grid, agreement with the payload sweep, resume, the kind's files."""
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -178,7 +179,7 @@ def test_a_capacity_search_that_stops_below_the_cap_does_not_say_it_reached_it()
 
 
 @pytest.mark.heavy
-def test_the_studys_robustness_measures_each_good_optimum_and_draws_tcot_against_margin(quick_solve):
+def test_the_studys_robustness_measures_each_good_optimum_and_draws_tcot_against_margin(quick_solve, tmp_path):
     """Heavy (about 40 s): the quick form of problems/design_study_robustness.yaml, 2 x 1 designs at 100 kg, each
     good optimum's friction and payload ranges and mean hops to failure, the fronts and the robots compared."""
     code, _, out = quick_solve(REPO / "problems" / "design_study_robustness.yaml")
@@ -220,3 +221,13 @@ def test_the_studys_robustness_measures_each_good_optimum_and_draws_tcot_against
     assert "paper's design" in named and (100.0, "mfpt") in fronts
     page = (out / "report.md").read_text()
     assert "The robots side by side at 100 kg" in page and "Pareto front at 100 kg: TCOT_min against mfpt" in page
+    # the measured optima are logged as they finish: a resumed solve measures none again and gives the same record
+    again = tmp_path / "again"
+    shutil.copytree(out, again)
+    log = again / "robustness.jsonl"
+    assert len(log.read_text().splitlines()) == 1 + record["robustness"]["measured"]  # a header, a line per optimum
+    before = log.read_text()
+    assert main(["solve", str(REPO / "problems" / "design_study_robustness.yaml"), "--quick", "--resume", "--out",
+                 str(again)]) == 0
+    assert log.read_text() == before
+    assert json.loads((again / "result.json").read_text())["record"]["robustness"] == record["robustness"]

@@ -1,6 +1,7 @@
 """Robust minimum-TCOT gaits: one torque shared by the periodic orbits at several conditions, each verified."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ from cargo_opt.optimisation.min_tcot import MinTcotOptions
 from cargo_opt.optimisation.options import ProtocolFilter
 from cargo_opt.optimisation.scenarios import ScenarioOptions, robust_optimum
 
+REPO = Path(__file__).resolve().parents[1]
 NOMINAL = {"friction_coefficient": 0.28, "payload_mass": 100.0}
 #: The re-solved orbit's hop against the NLP's bound [m]: IPOPT meets the row to its tolerance, and the orbit's
 #: Newton re-solve moves the apex by far less than a micrometre.
@@ -148,12 +150,12 @@ def test_bad_scenario_flags_are_one_message_and_exit_2(capsys, argv, message):
 
 
 @pytest.mark.heavy
-def test_the_robust_co_design_holds_each_payloads_torque_at_every_scenario_and_improves_on_the_paper(capsys):
-    """The co-design with scenarios: one design, per payload one torque that holds at both frictions."""
-    code = main(["co-design", "--payloads", "50,100", "--scenarios", "friction_coefficient=0.25,0.31", "--json"])
-    out, err = capsys.readouterr()
-    assert code == ExitCode.OK, err
-    record = json.loads(out)
+def test_the_robust_co_design_holds_each_payloads_torque_at_every_scenario_and_improves_on_the_paper(quick_solve):
+    """The co-design with scenarios (the quick form of problems/co_design_robust.yaml: 50 and 100 kg, friction 0.25
+    and 0.31): one design, per payload one torque that holds at both frictions; its margins against the paper's."""
+    code, _, folder = quick_solve(REPO / "problems" / "co_design_robust.yaml")
+    assert code == ExitCode.OK, (folder / "report.md").read_text()
+    record = json.loads((folder / "result.json").read_text())["record"]
     assert record["verified"] is True
     for rows in (record["payloads"], record["baseline_payloads"]):
         for row in rows:
@@ -166,6 +168,17 @@ def test_the_robust_co_design_holds_each_payloads_torque_at_every_scenario_and_i
     assert record["objective"] <= record["baseline_objective"] * (1 + 1e-6)
     for name, (low, high) in record["design_bounds"].items():
         assert low <= record["design"][name] <= high
+    # both designs' 100 kg gaits measured: the scenarios' frictions inside each success range (the orbit keeps the
+    # success conditions over them with the torque held), its low edge confirmed by runs
+    margins = record["robustness"]
+    for key in ("co_designed", "paper_design"):
+        (row,) = margins[key]
+        friction = row["robustness"]["friction_range"]
+        assert row["payload"] == 100.0
+        assert friction["success"][0] <= 0.25 + 1e-6 and friction["success"][1] >= 0.31
+        assert (row["friction_range_success_lo"], row["friction_range_success_hi"]) == tuple(friction["success"])
+        assert friction["confirmation"]["success"]["lo"]["confirmed"]  # the low-friction edge, next to 0.25
+    assert "Margins of the co-designed robot's gaits against the paper's design's" in (folder / "report.md").read_text()
 
 
 def test_the_co_design_refuses_scenarios_of_its_own_payload_axis(capsys):
@@ -194,9 +207,7 @@ def test_a_problem_files_bad_scenarios_are_one_message_with_the_key(tmp_path, ca
 def test_the_robust_gait_of_a_problem_file_is_the_commands(quick_solve, capsys):
     """The quick form of problems/min_tcot_robust_100kg.yaml (two frictions) and ``min-tcot --scenarios`` with the
     same lists give the same robust gait; the page shows it beside the nominal optimum."""
-    from pathlib import Path
-
-    code, _, folder = quick_solve(Path(__file__).resolve().parents[1] / "problems" / "min_tcot_robust_100kg.yaml")
+    code, _, folder = quick_solve(REPO / "problems" / "min_tcot_robust_100kg.yaml")
     assert code == ExitCode.OK
     record = json.loads((folder / "result.json").read_text())["record"]
     assert main(["min-tcot", "--payload", "100", "--scenarios", "friction_coefficient=0.25,0.31", "--json"]) == 0

@@ -7,7 +7,9 @@ payloads); ``design`` (per design parameter its ``low`` and ``high`` bound;
 default 0.5-2× the model's spring stiffness and 0.25-0.7 m foot radius);
 ``optimisation`` (the per-payload NLP's settings as for ``min_tcot``, with
 the stability margin ``max_spectral_radius`` on by default); ``actuation``
-and ``protocol`` as for ``min_tcot``. Writes ``result.json`` (the keys of
+and ``protocol`` as for ``min_tcot``; ``robustness`` (payloads, measures,
+rough_ground_sigma, as for ``design_study``) measures the co-designed and
+the paper's design's gaits. Writes ``result.json`` (the keys of
 :meth:`~cargo_opt.optimisation.co_design.CoDesignResult.as_dict`, checks,
 provenance), ``table.csv`` and the figure ``co_design_tcot.<format>``; the
 solve adds ``report.md``/``report.html``
@@ -26,6 +28,7 @@ from cargo_opt.models.cargo.robot import FOOT_RADIUS_BOUNDS, STIFFNESS_FACTORS, 
 from cargo_opt.optimisation.co_design import (MAX_SPECTRAL_RADIUS, PAYLOADS as DEFAULT_PAYLOADS, CoDesignOptions,
                                               Objective, co_design, no_higher)
 from cargo_opt.models.cargo.kinds.keys import PAYLOADS, cargo_check, parameter_number
+from cargo_opt.models.cargo.kinds.design_robustness import ROBUSTNESS, check_robustness, measure_gaits
 from cargo_opt.models.cargo.kinds.scenario_keys import SCENARIO_KEYS, check_scenarios, scenario_options
 from cargo_opt.problems.loader import Problem
 from cargo_opt.models.cargo.kinds.min_tcot import COMMON as MIN_TCOT_KEYS, kind_model, optimisation_section, options_of
@@ -87,6 +90,7 @@ def check_design(data: dict[str, Any], root: Cursor) -> None:
     """The kind's check: each design parameter's bounds (a bound given alone against the other's default) in
     order, so that ``validate`` refuses what the co-design would; scenarios that leave the payload alone."""
     check_scenarios(data["optimisation"], root.child("optimisation"), refused=("payload_mass",))
+    check_robustness(data["robustness"], data["payloads"] or list(DEFAULT_PAYLOADS), root.child("robustness"))
     for name, (low, high) in (design_bounds(data) or {}).items():
         if not low < high:
             given = data["design"][name]
@@ -104,11 +108,17 @@ def co_design_options(data: dict[str, Any]) -> CoDesignOptions:
 
 
 def solve(problem: Problem, directory: Path) -> Solved:
-    """The co-design: result.json, table.csv and the TCOT figure (the solve adds the reports)."""
+    """The co-design: result.json, table.csv and the TCOT figure (the solve adds the reports); with a
+    ``robustness:`` section the margins of the co-designed and the paper's design's gaits."""
     data = problem.data
     started = time.perf_counter()
-    result = co_design(kind_model(problem), co_design_options(data), Protocol(**data["protocol"]))
-    record = CoDesignRecord.of(result.as_dict())
+    model = kind_model(problem)
+    result = co_design(model, co_design_options(data), Protocol(**data["protocol"]))
+    spec = data["robustness"]
+    robust = None if not spec["payloads"] or result.status != "optimal" else {
+        "settings": spec, "co_designed": measure_gaits(model, result.gaits, result.design, spec),
+        "paper_design": measure_gaits(model, result.baseline_gaits, {}, spec)}
+    record = CoDesignRecord.of({**result.as_dict(), "robustness": robust})
     computed = time.perf_counter()
     figures = plot_tcot(record, directory, data["outputs"]["formats"]) if record.payloads else ()
     files = [write_table_csv(record, directory / "table.csv"), *figures]
@@ -125,7 +135,10 @@ KIND = register(ProblemKind(
           "design": Key(DESIGN, "bounds of the co-designed parameters", default=None),
           **MIN_TCOT_KEYS,
           "optimisation": Key(CO_DESIGN_OPTIMISATION, "the per-payload NLP's settings (stability margin on)",
-                              default=None)},
+                              default=None),
+          "robustness": Key(ROBUSTNESS, "friction, payload or slope ranges and the mean hops to failure of the "
+                                        "co-designed and the paper's design's verified gaits, torque held fixed",
+                            default=None)},
     solve=solve,
     record=CoDesignRecord,
     page=co_design_page,

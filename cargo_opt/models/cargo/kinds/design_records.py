@@ -42,6 +42,9 @@ class CoDesignRecord(ResultRecord):
     best_grid_design: dict[str, float] | None = None
     best_grid_objective: float | None = quantity("", default=None)
     best_grid_payloads: list[dict[str, Any]] = quantity(PAYLOAD_ROW_UNITS, default_factory=list)
+    #: With a ``robustness:`` section: its settings and the measured gaits, ``co_designed`` and ``paper_design``
+    #: ([{payload, tcot, robustness, flat columns}]; ``design_robustness.measure_gaits``)
+    robustness: dict[str, Any] | None = None
     design_units: dict[str, str] = unit_table()
 
     @classmethod

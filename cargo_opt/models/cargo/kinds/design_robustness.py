@@ -10,32 +10,41 @@ computed (:func:`~cargo_opt.models.cargo.robustness.first_passage.chain_mfpt`,
 the Markov chain alone: no Monte Carlo check here). Each good optimum
 (verified, within the stability margin) at those payloads, and the
 co-design's verified gaits there, is shot again as an orbit from its logged
-one at its design and measured. Its payload row gains ``robustness`` (the
+one at its design and measured; the study's optima are measured as a sweep
+over the study's executor, each logged in ``robustness.jsonl`` as it
+finishes (``--resume`` measures only what the log lacks). Its payload row gains ``robustness`` (the
 ranges' records and the chain's) and the flat columns of
 :func:`flat_columns` (``friction_range_success_lo`` ... [the range's unit],
-``mfpt`` [hops]) that points.csv writes. What the measures say about the
+``mfpt`` [hops]) that points.csv writes. The ``co_design`` kind takes the
+same section for its co-designed and baseline gaits (:func:`measure_gaits`). What the measures say about the
 designs (fronts, the designs side by side, the figure) is
 :mod:`~cargo_opt.models.cargo.kinds.robustness_tradeoffs`'s.
 """
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 from collections.abc import Sequence
 
 from cargo_opt.analysis.gait import solve_gait
+from cargo_opt.analysis.sweep import run_sweep
 from cargo_opt.hybrid.shooting import OrbitGuess
 from cargo_opt.models.cargo.kinds.keys import PAYLOAD_MASS
 from cargo_opt.models.cargo.robustness.first_passage import ChainOptions, RoughGround, chain_mfpt
-from cargo_opt.models.cargo.robustness.ranges import RANGES, parameter_range
+from cargo_opt.models.cargo.robustness.ranges import RANGE_UNITS, RANGES, parameter_range
 from cargo_opt.models.cargo.robustness.text import VERDICTS
 from cargo_opt.optimisation.design_capacity import good
+from cargo_opt.optimisation.options import MinTcotOptions
+from cargo_opt.optimisation.payload_sweep import sweep_context, sweep_robot
 from cargo_opt.problems.schema import Cursor, Key, ListOf, Null, Number, OneOf, Record, Text
 
+#: The study's log of the measured optima (one line per optimum, resumable).
+ROBUSTNESS_LOG = "robustness.jsonl"
+#: What a measured point carries of its logged optimum.
+OPTIMUM_KEYS = ("payload_mass", "actuation", "orbit")
 #: The ranges a study may ask for: record key -> the parameter continued.
 RANGE_PARAMETERS = {key: name for name, (key, _) in RANGES.items()}
-#: The ranges' units as result.json writes them ("" for a ratio).
-RANGE_UNITS = {key: "" if unit == "-" else unit for key, unit in RANGES.values()}
 
 ROBUSTNESS = Record({
     "payloads": Key(ListOf(PAYLOAD_MASS, min_length=0), "payloads [kg] whose good optima are measured, among the "
@@ -86,29 +95,38 @@ def _record_gait(model, design: dict[str, float], record: dict):
     return at, solve_gait(at, OrbitGuess.from_record(record["orbit"]), p)
 
 
-def measure_study(model, study, designs: list[dict], spec: dict[str, Any]) -> int:
-    """Every good optimum of ``study`` at the asked payloads measured into its row of ``designs`` (grid order);
-    the number measured (an optimum whose orbit does not converge again is left without, its row says why)."""
-    measured = 0
-    for index, design in zip(study.grid.indices(), designs):
-        rows = {row["payload"]: row for row in design["payloads"]}
-        for record in study.of_design(index):
-            payload = float(record["payload_mass"])
-            if payload not in spec["payloads"] or not good(record):
-                continue
-            at, gait = _record_gait(model, study.grid.design(index), record)
-            if not gait.success:
-                rows[payload]["robustness"] = {"failure": f"the orbit did not converge again: {gait.message}"}
-                continue
-            rows[payload].update(measure_gait(at, gait, spec))
-            measured += 1
-    return measured
+def robustness_point(context: dict, point: dict) -> dict:
+    """Sweep worker: the asked parts of the robustness record (``point["spec"]``) of the optimum logged in
+    ``point["optimum"]`` (payload, actuation, orbit) at ``point["design"]``, as :func:`measure_gait` gives them;
+    an orbit that does not converge again gives ``{"robustness": {"failure": why}}``."""
+    at, gait = _record_gait(sweep_robot(context), point["design"], point["optimum"])
+    if not gait.success:
+        return {"robustness": {"failure": f"the orbit did not converge again: {gait.message}"}}
+    return measure_gait(at, gait, point["spec"])
 
 
-def measure_co_design(model, result, spec: dict[str, Any]) -> list[dict[str, Any]]:
-    """The co-design's verified gaits at the asked payloads measured at the co-designed robot (``model`` with
-    its design): [{payload, tcot, robustness, flat columns}]."""
+def measure_study(model, study, designs: list[dict], spec: dict[str, Any], log: Path, executor) -> int:
+    """Every good optimum of ``study`` at the asked payloads measured into its row of ``designs`` (grid order) by
+    the sweep ``robustness_point`` over ``executor``, logged in ``log`` as it goes (a resumed solve measures only
+    what the log lacks); the number measured (a row whose orbit did not converge again says why instead)."""
+    jobs = [(rows, {"design": study.grid.design(index), "optimum": {key: record[key] for key in OPTIMUM_KEYS},
+                    "spec": spec})
+            for index, design in zip(study.grid.indices(), designs)
+            for rows in [{row["payload"]: row for row in design["payloads"]}]
+            for record in study.of_design(index)
+            if float(record["payload_mass"]) in spec["payloads"] and good(record)]
+    context = sweep_context(model, MinTcotOptions(), model.run_settings())
+    done = run_sweep(robustness_point, [point for _, point in jobs], context, log, executor,
+                     description="robustness")
+    for (rows, point), raw in zip(jobs, done.records):
+        measured = raw["result"] if raw["status"] == "ok" else {"robustness": {"failure": raw["error"]}}
+        rows[float(point["optimum"]["payload_mass"])].update(measured)
+    return sum(raw["status"] == "ok" and "failure" not in raw["result"]["robustness"] for raw in done.records)
+
+
+def measure_gaits(model, gaits: Sequence, design: dict[str, float], spec: dict[str, Any]) -> list[dict[str, Any]]:
+    """The verified gaits of a co-design (the co-designed ones, or the paper's design's baselines) at the asked
+    payloads measured at ``design`` (``model`` with it): [{payload, tcot, robustness, flat columns}]."""
     return [{"payload": entry.payload, "tcot": entry.tcot,
-             **measure_gait(model.with_parameters(**result.design, payload_mass=entry.payload), entry.gait, spec)}
-            for entry in result.gaits
-            if entry.payload in spec["payloads"] and entry.verified and entry.gait.success]
+             **measure_gait(model.with_parameters(**design, payload_mass=entry.payload), entry.gait, spec)}
+            for entry in gaits if entry.payload in spec["payloads"] and entry.verified and entry.gait.success]

@@ -64,8 +64,8 @@ from cargo_opt.models.cargo.kinds.design_study_report import (plot_capacity_map,
                                                               write_designs_csv,
                                            write_points_csv, write_study_npz)
 from cargo_opt.models.cargo.kinds.design_records import CoDesignRecord, DesignStudyRecord
-from cargo_opt.models.cargo.kinds.design_robustness import (ROBUSTNESS, check_robustness, flat_columns,
-                                                           measure_co_design, measure_study)
+from cargo_opt.models.cargo.kinds.design_robustness import (ROBUSTNESS, ROBUSTNESS_LOG, check_robustness,
+                                                           flat_columns, measure_gaits, measure_study)
 from cargo_opt.models.cargo.kinds.robustness_tradeoffs import plot_tcot_against_margin, tradeoffs
 from cargo_opt.models.cargo.kinds.pages.design import design_study_page
 from cargo_opt.report.markdown import Check
@@ -148,8 +148,10 @@ def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
     robust, robust_spec = None, data["robustness"]
     columns = flat_columns(robust_spec) if robust_spec["payloads"] else {}
     if robust_spec["payloads"]:
-        robust = {"settings": robust_spec, "measured": measure_study(model, study, designs, robust_spec),
-                  "co_design": [] if co_designed is None else measure_co_design(model, co_designed[0], robust_spec)}
+        measured = measure_study(model, study, designs, robust_spec, directory / ROBUSTNESS_LOG, executor)
+        robust = {"settings": robust_spec, "measured": measured,
+                  "co_design": [] if co_designed is None else measure_gaits(model, co_designed[0].gaits,
+                                                                            co_designed[0].design, robust_spec)}
         paper = _paper_design(grid, parameters)
         robust.update(tradeoffs(designs, paper,
                                 None if co_designed is None else co_designed[0].design, robust["co_design"],
@@ -157,7 +159,8 @@ def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
         figures += plot_tcot_against_margin(designs, paper, robust["co_design"],
                                             robust_spec, robust["fronts"], directory / "tcot_against_margin", formats)
     robust_done = time.perf_counter()
-    files = [log, capacity_log, write_points_csv(designs, grid.names, directory / "points.csv", tuple(columns)),
+    files = [log, capacity_log, *([directory / ROBUSTNESS_LOG] if robust is not None else []),
+             write_points_csv(designs, grid.names, directory / "points.csv", tuple(columns)),
              write_designs_csv(designs, grid.names, directory / "designs.csv"),
              write_study_npz(study, designs, directory / "design_study.npz"), *figures]
     points = len(designs) * len(study.payloads)

@@ -62,6 +62,8 @@ RANGES = {
     "payload_mass": ("payload_range", "kg"),
     "ground_slope": ("slope_range", "rad"),
 }
+#: Each range's unit as result.json writes it ("" for a ratio), by record key.
+RANGE_UNITS = {key: "" if unit == "-" else unit for key, unit in RANGES.values()}
 #: Search intervals: friction from 0.02 (above the slope's tan|γ|) to 2; payload 0-400 kg; the slope within the
 #: friction cone (a thousandth inside it).
 FRICTION_SEARCH = (0.02, 2.0)

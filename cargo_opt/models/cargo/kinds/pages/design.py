@@ -43,6 +43,7 @@ from collections.abc import Sequence
 from cargo_opt.report.figures import figure_svg, new_figure
 from cargo_opt.report.page.model import Block, Content, Figure, Section, Table, number, pointer, resolve, text
 from cargo_opt.models.cargo.kinds.design_records import CoDesignRecord, DesignStudyRecord
+from cargo_opt.models.cargo.robustness.ranges import RANGE_UNITS
 from cargo_opt.models.cargo.robustness.text import measured_keys
 
 #: Display names and units of the design parameters.
@@ -155,15 +156,15 @@ def design_study_page(result: DesignStudyRecord) -> Content:
     return Content("Design study", figures, sections)
 
 
-def _margin_columns(result: DesignStudyRecord) -> list[tuple[str, str, str]]:
-    """(flat column, header, format) of each measured margin: a range's success ends, the mean hops to failure."""
-    units = result.quantity_units
+def _margin_columns(settings: dict) -> list[tuple[str, str, str]]:
+    """(flat column, header, format) of each margin a ``robustness:`` section measures: a range's success ends,
+    the mean hops to failure."""
     columns = []
-    for key in measured_keys(result.robustness["settings"]):
+    for key in measured_keys(settings):
         if key == "mfpt":
             columns.append(("mfpt", "mean hops to failure", "{:.4g}"))
             continue
-        unit = units.get(f"{key}_success_lo") or "-"
+        unit = RANGE_UNITS.get(key) or "-"
         columns += [(f"{key}_success_{end}", f"{key.replace('_', ' ')}, success {end} [{unit}]", "{:.4g}")
                     for end in ("lo", "hi")]
     return columns
@@ -172,7 +173,7 @@ def _margin_columns(result: DesignStudyRecord) -> list[tuple[str, str, str]]:
 def _robustness_blocks(result: DesignStudyRecord) -> list[Block]:
     """Per measured payload: the paper's, the cheapest, the most robust and the co-designed robots side by side,
     then each measure's Pareto front of TCOT_min against its margin (the success range's width, or the hops)."""
-    columns = _margin_columns(result)
+    columns = _margin_columns(result.robustness["settings"])
     headers = [*(_axis(n) for n in DESIGN_AXES), "TCOT_min", *(header for _, header, _ in columns)]
     blocks: list[Block] = []
     for j, compared in enumerate(result.robustness["compared"]):
@@ -257,6 +258,8 @@ def _co_design_parts(result: dict, at: str) -> tuple[Figure, Section]:
         Table(["", f"{record.objective_kind} TCOT_min"], objectives, "The objective")]
     blocks += [_payload_table(result, at, key, f"The {name} robot at each payload" if key == "payloads" else
                               f"The {name} at each payload") for key, name, _ in _COMPARED if getattr(record, key)]
+    if record.robustness is not None:
+        blocks.append(_co_design_margins(result, at, record))
     if record.sensitivities:
         blocks.append(Table(["parameter", "d objective / d parameter"], [
             [text(name), number(result, at + pointer("sensitivities", name), "{:.4g}")]
@@ -264,6 +267,22 @@ def _co_design_parts(result: dict, at: str) -> tuple[Figure, Section]:
     figure = Figure("co_design_payloads", "TCOT_min, speed, A, f and spectral radius against payload, the compared "
                                           "designs side by side", _payload_figure(record))
     return figure, Section("The co-designed robot", blocks)
+
+
+def _co_design_margins(result: dict, at: str, record: CoDesignRecord) -> Table:
+    """The co-designed and the paper's design's measured gaits side by side, payload by payload."""
+    columns = _margin_columns(record.robustness["settings"])
+    measured = sorted((row["payload"], k, i) for k, key in enumerate(("co_designed", "paper_design"))
+                      for i, row in enumerate(record.robustness[key]))
+    rows = []
+    for _, k, i in measured:
+        row_at = at + pointer("robustness", ("co_designed", "paper_design")[k], i)
+        rows.append([number(result, row_at + "/payload", "{:g}"), text(("co-designed", "paper's design")[k]),
+                     number(result, row_at + "/tcot", "{:.4f}"),
+                     *(number(result, row_at + pointer(column), fmt) for column, _, fmt in columns)])
+    return Table(["payload [kg]", "design", "TCOT_min", *(header for _, header, _ in columns)], rows,
+                 "Margins of the co-designed robot's gaits against the paper's design's (success, the torque held "
+                 "fixed)")
 
 
 def co_design_page(result: CoDesignRecord) -> Content:
