@@ -231,3 +231,29 @@ def test_the_studys_robustness_measures_each_good_optimum_and_draws_tcot_against
                  str(again)]) == 0
     assert log.read_text() == before
     assert json.loads((again / "result.json").read_text())["record"]["robustness"] == record["robustness"]
+
+
+def test_the_robustness_tradeoffs_are_the_non_dominated_designs_and_the_named_robots():
+    """Four designs at 100 kg with (TCOT_min, friction range): the front leaves out the one beaten in both, the
+    cheapest and the most robust are named, the paper's design and the co-design are put beside them."""
+    from cargo_opt.models.cargo.kinds.robustness_tradeoffs import tradeoffs
+
+    def design(k, tcot, lo, hi):
+        ranges = {"success": [lo, hi], "hopping": [lo - 0.05, hi]}
+        return {"spring_stiffness": k, "foot_radius": 0.42, "payloads": [{
+            "payload": 100.0, "tcot": tcot, "robustness": {"friction_range": ranges},
+            "friction_range_success_lo": lo, "friction_range_success_hi": hi}]}
+
+    designs = [design(1600, 0.15, 0.27, 0.50), design(2276, 0.16, 0.20, 0.90),  # cheapest; most robust
+               design(2850, 0.17, 0.25, 0.60), design(3200, 0.155, 0.26, 0.70)]  # beaten by 2276; on the front
+    co_designed = [{"payload": 100.0, "tcot": 0.149, "robustness": designs[0]["payloads"][0]["robustness"],
+                    "friction_range_success_lo": 0.27, "friction_range_success_hi": 0.50}]
+    spec = {"payloads": [100.0], "measures": ["friction_range"], "rough_ground_sigma": None}
+    found = tradeoffs(designs, {"spring_stiffness": 2276, "foot_radius": 0.42}, {"spring_stiffness": 1700.0},
+                      co_designed, spec, ("friction_range_success_lo", "friction_range_success_hi"))
+    assert found["fronts"] == [{"payload": 100.0, "measure": "friction_range", "designs": [0, 1, 3]}]
+    rows = {row["design"]: row for row in found["compared"][0]["rows"]}
+    assert set(rows) == {"paper's design, most robust by friction_range", "cheapest", "co-designed"}
+    assert rows["cheapest"]["spring_stiffness"] == 1600 and rows["cheapest"]["tcot"] == 0.15
+    assert rows["co-designed"] == {"design": "co-designed", "spring_stiffness": 1700.0, "foot_radius": 0.42,
+                                   "tcot": 0.149, "friction_range_success_lo": 0.27, "friction_range_success_hi": 0.50}
