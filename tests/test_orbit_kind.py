@@ -128,7 +128,8 @@ def test_the_written_orbit_closes_and_its_columns_obey_their_closed_forms(cargo,
     radius = result["parameters"]["foot_radius"]
     np.testing.assert_allclose(column["foot_clearance_m"], column["y_C_m"] - radius, atol=1e-12)
     modes = np.array([r["mode"] for r in rows])
-    assert column["foot_clearance_m"][modes == "flight"].max() == pytest.approx(result["metrics"]["hop_height"])
+    sampled, apex = column["foot_clearance_m"][modes == "flight"].max(), result["metrics"]["hop_height"]
+    assert sampled <= apex + 1e-12 and apex - sampled < 1e-5  # the hop height is the apex between two samples
     assert np.abs(column["foot_clearance_m"][modes != "flight"]).max() < 1e-9
     stiffness = result["parameters"]["spring_stiffness"]
     np.testing.assert_allclose(column["spring_torque_Nm"], -stiffness * column["hip_deflection_rad"], atol=1e-9)
