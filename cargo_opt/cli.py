@@ -83,7 +83,7 @@ def run_orbit(args: argparse.Namespace) -> int:
     """One gait of a robot as a periodic orbit (the ``orbit`` kind's, solved in memory); exit 3 when there is none."""
     from cargo_opt.problems.errors import ProblemError
     from cargo_opt.problems.loader import command_problem, load_parameters
-    from cargo_opt.problems.orbit import find_problem_gait
+    from cargo_opt.problems.orbit_solve import find_problem_gait
     from cargo_opt.report.orbit_summary import cli_record, gait_text
     from cargo_opt.robots.registry import UnknownRobot, plugin
 

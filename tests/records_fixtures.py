@@ -30,7 +30,7 @@ def design_study():
 
 
 def payload_sweep():
-    from cargo_opt.models.cargo.kinds.min_tcot import PayloadSweepRecord
+    from cargo_opt.models.cargo.kinds.min_tcot_solve import PayloadSweepRecord
 
     return PayloadSweepRecord(rows=[{"payload_mass": 0.0, "tcot": 0.14, "hop_height": 0.01, "verified": True}],
                               largest_payload_with_verified_stable_gait=0.0, computed=1, reused=0, log="sweep.jsonl")

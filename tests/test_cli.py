@@ -400,7 +400,7 @@ def test_simulate_prints_the_verdict_and_a_table_with_units(capsys):
 @pytest.mark.parametrize("argv, message", [
     (["--frequency", "0"], "--frequency: expected a number in (0, inf) Hz"),
     (["--frequency", "2.6", "--cycles", "0"], "--cycles: expected an integer in [1, inf)"),
-    (["--frequency", "2.6", "--cycles", "4", "--analysed", "5"], "--analysed 5 exceeds --cycles 4"),
+    (["--frequency", "2.6", "--cycles", "4", "--analysed", "5"], "--analysed: expected at most cycles = 4, got 5"),
 ])
 def test_simulate_rejects_bad_options_in_one_message(argv, message, capsys):
     try:
@@ -504,6 +504,31 @@ def test_the_command_line_imports_only_what_the_command_needs(argv, loaded):
                                 timeout=300)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == loaded
+
+
+BUILT = """
+import sys
+from cargo_opt.models.cargo.commands import OPTION_KEYS
+from cargo_opt.problems.loader import command_problem
+problem = command_problem("cargo-opt simulate", "simulation", {"payload": 100, "amplitude": 18, "frequency": 2.62,
+                          "protocol": {"cycles": 4, "analysed": 2}}, OPTION_KEYS)
+assert problem.data["protocol"]["cycles"] == 4 and problem.kind.name == "simulation"
+ours = [m for m in sys.modules if m.startswith("cargo_opt.")]
+print(" ".join(sorted(m for m in ("scipy", "matplotlib", "yaml", "tqdm") if m in sys.modules)))
+print(" ".join(sorted(m for m in ours if m.endswith("_solve") or "figures" in m or ".pages" in m or "kinds." in m)))
+"""
+
+
+def test_building_a_problem_imports_its_kinds_keys_not_what_solves_or_draws():
+    """``cargo-opt simulate`` builds its ``simulation`` problem in memory: that loads the kind's entry and keys
+    (cargo_opt.models.cargo.kinds.simulation and the shared keys), no other kind, and nothing that solves, writes
+    figures or reads YAML."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
+    result = subprocess.run([sys.executable, "-c", BUILT], env=env, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    libraries, kinds = result.stdout.split("\n")[:2]
+    assert libraries == ""
+    assert kinds.split() == ["cargo_opt.models.cargo.kinds.keys", "cargo_opt.models.cargo.kinds.simulation"]
 
 
 @pytest.mark.parametrize("words, key", [

@@ -36,7 +36,7 @@ from cargo_opt.cli import main
 from cargo_opt.problems import ProblemError, load_problem, registry
 from cargo_opt.problems.json_schema import problem_schema
 from cargo_opt.problems.schema import records_in
-from cargo_opt.problems.source import read_document
+from cargo_opt.problems.yaml_reader import read_document
 
 REPO = Path(__file__).resolve().parents[1]
 SHIPPED = {path.stem: read_document(path).data for path in sorted((REPO / "problems").glob("*.yaml"))}
@@ -296,7 +296,8 @@ REQUIRED = {"simulate": ["--payload", "100", "--amplitude", "18", "--frequency",
             "orbit": ["--payload", "100", "--amplitude", "30", "--frequency", "2.6"],
             "min-tcot": ["--payload", "100"]}
 #: What each command computes with, replaced in these examples: reaching it means the input passed every check.
-COMPUTES = {"simulate": "cargo_opt.models.cargo.paper.protocol.run", "orbit": "cargo_opt.problems.orbit.find_gait",
+COMPUTES = {"simulate": "cargo_opt.models.cargo.paper.protocol.run",
+            "orbit": "cargo_opt.problems.orbit_solve.find_gait",
             "min-tcot": "cargo_opt.optimisation.gait_finder.find_optimum"}
 CLI_FUZZ = {"simulate": 400, "orbit": 300, "min-tcot": 300}
 
@@ -423,14 +424,14 @@ SEEDS = {"natural_frequency": "natural_frequency", "running_map": "fig5_7_runnin
          "design_study": "design_study", "co_design": "co_design", "robustness": "robustness_100kg"}
 #: What each kind's solve computes with, replaced by the stand-in: reaching it means solve could start.
 KIND_COMPUTES = {
-    "natural_frequency": ["cargo_opt.models.cargo.kinds.natural_frequency.payload_sweep"],
+    "natural_frequency": ["cargo_opt.models.cargo.kinds.natural_frequency_solve.payload_sweep"],
     "running_map": ["cargo_opt.models.cargo.kinds.running_map.running_map"],
-    "simulation": ["cargo_opt.models.cargo.kinds.simulation.run"],
-    "orbit": ["cargo_opt.problems.orbit.find_gait"],
-    "floquet": ["cargo_opt.problems.orbit.find_gait"],
-    "continuation": ["cargo_opt.problems.orbit.find_gait"],
-    "min_tcot": ["cargo_opt.models.cargo.kinds.min_tcot.find_optimum"],
-    "payload_sweep": ["cargo_opt.models.cargo.kinds.min_tcot.payload_sweep"],
+    "simulation": ["cargo_opt.models.cargo.paper.protocol.run"],
+    "orbit": ["cargo_opt.problems.orbit_solve.find_gait"],
+    "floquet": ["cargo_opt.problems.orbit_solve.find_gait"],
+    "continuation": ["cargo_opt.problems.orbit_solve.find_gait"],
+    "min_tcot": ["cargo_opt.models.cargo.kinds.min_tcot_solve.find_optimum"],
+    "payload_sweep": ["cargo_opt.models.cargo.kinds.min_tcot_solve.payload_sweep"],
     "design_study": ["cargo_opt.models.cargo.kinds.design_study.design_study"],
     "co_design": ["cargo_opt.models.cargo.kinds.co_design.co_design"],
     "robustness": ["cargo_opt.models.cargo.kinds.robustness.robustness_gait"],

@@ -5,7 +5,7 @@ import pytest
 from cargo_opt.problems import ProblemError, ProblemKind, Solved, load_problem, registry, register, solve
 from cargo_opt.models.cargo.kinds.keys import PAYLOADS
 from cargo_opt.problems.schema import Cursor, Key, Number, Record, describe
-from cargo_opt.problems.source import parse_document
+from cargo_opt.problems.yaml_reader import parse_document
 
 
 def check(spec, text):

@@ -53,14 +53,12 @@ def cli(*argv, prefix=(), **kwargs):
 @pytest.mark.parametrize("command", ["simulate", "orbit"])
 @pytest.mark.parametrize("options, message", [
     (["--frequency", "2.62", "--cycles", "1000000000000"],
-     {"simulate": "--cycles 1000000000000 at --frequency 2.62: 2e+14 output samples",
-      "orbit": "--cycles: 1000000000000 cycles of 200 samples: at most 1000000 output samples are accepted"}),
+     "--cycles: 1000000000000 cycles of 200 samples: at most 1000000 output samples are accepted"),
     (["--frequency", "1e-300"], "the run would last 5e+301 s of simulated time; at most 3600 s are accepted"),
 ])
 def test_a_run_too_large_to_compute_is_refused_before_computing(command, options, message, capsys, monkeypatch):
-    """Once a MemoryError or a ValueError traceback (exit 1) after validation. (``orbit`` validates its in-memory
-    ``orbit`` problem, so its message is the kind's; ``simulate`` keeps its own checks, off the problem layer.)"""
-    message = message[command] if isinstance(message, dict) else message
+    """Once a MemoryError or a ValueError traceback (exit 1) after validation. (Each command validates its kind's
+    in-memory problem, ``simulation`` or ``orbit``, so the message is the kind's, under the option.)"""
     from cargo_opt.models.cargo.paper import protocol
 
     monkeypatch.setattr(protocol, "run", lambda *args, **kwargs: pytest.fail("computed"))
@@ -457,7 +455,7 @@ def test_what_solve_cannot_compute_is_refused_by_validate(text, message, capsys,
 
 def test_a_time_stepping_run_with_a_tiny_step_is_refused_on_the_command_line(capsys):
     err = refused(capsys, "simulate", *OPERATING_POINT, "--method", "time_stepping", "--step", "1e-12")
-    assert "--cycles 50 at --frequency 2.62 with --step 1e-12: 1.91e+13 time steps" in err
+    assert "--cycles: 50 torque cycles at 2.62 Hz: 1.91e+13 time steps of 1e-12 s" in err
 
 
 # --- 5. tracebacks on input ------------------------------------------------------------------------------------

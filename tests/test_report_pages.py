@@ -6,16 +6,21 @@ from __future__ import annotations
 import html as html_text
 import json
 import re
+from dataclasses import dataclass
+from typing import ClassVar
 
 import pytest
 
 from conftest import SHIPPED_PROBLEMS, co_design_result, design_study_result
 from cargo_opt.cli import main
 from cargo_opt.exit_codes import ExitCode
-from cargo_opt.report.page import html as page_html, registry
+from cargo_opt.problems import registry as problem_registry
+from cargo_opt.problems.registry import ProblemKind
+from cargo_opt.report.page import html as page_html
 from cargo_opt.report.page.folder import build_page, write_reports
 from cargo_opt.report.page.html import DATA_ID, Image, PageTooLarge, embedded_json, fit_html
 from cargo_opt.report.page.model import Content, Figure, Page, Section, Table, number, pointer, resolve
+from cargo_opt.report.records import Envelope, ResultRecord, quantity
 
 NATURAL_FREQUENCY = next(p for p in SHIPPED_PROBLEMS if p.stem == "natural_frequency")
 
@@ -108,25 +113,35 @@ def test_no_string_in_the_data_can_close_its_script_element():
     assert json.loads(embedded_json(data)) == data
 
 
-def test_a_new_kinds_page_is_one_function_and_an_unknown_kind_still_gets_one(monkeypatch, synthetic_folder):
-    monkeypatch.setattr(registry, "_BUILDERS", dict(registry._BUILDERS))
+@dataclass(frozen=True)
+class ToyRecord(ResultRecord):
+    KIND: ClassVar[str] = "toy"
 
-    @registry.page_builder("toy")
-    def toy(result):
-        return Content("Toy result", [Figure("toy_plot", "a toy plot")],
-                       [Section("Numbers", [Table(["x"], [[number(result, "/x", "{:.2f}")]])])])
+    x: float = quantity("m", "a length")
 
-    folder = synthetic_folder({"kind": "toy", "x": 1.234, "checks": []})
+
+def toy_page(record: ToyRecord) -> Content:
+    return Content("Toy result", [Figure("toy_plot", "a toy plot")],
+                   [Section("Numbers", [Table(["x"], [[number(record, "/x", "{:.2f}")]])])])
+
+
+def test_a_kinds_page_is_its_registry_entrys_and_a_kind_without_one_still_gets_a_page(monkeypatch, synthetic_folder):
+    """The page comes from the kind's entry (its record read back, its page function); a kind with no page, or a
+    result of no known kind, gets the generic page: its checks and every figure of the folder."""
+    monkeypatch.setattr(problem_registry, "_KINDS", dict(problem_registry._KINDS))
+    unsolved = lambda problem, folder: pytest.fail("not solved here")  # noqa: E731
+    problem_registry.register(ProblemKind("toy", "a toy kind", {}, unsolved, record=ToyRecord, page=toy_page))
+    problem_registry.register(ProblemKind("plain", "a kind without a page", {}, unsolved))
+    folder = synthetic_folder(Envelope("toy", ToyRecord(1.234)).to_json())
     (folder / "toy_plot.svg").write_text('<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"/>')
     markdown, html = write_reports(folder)
     assert "## Numbers" in markdown.read_text() and "| 1.23 |" in markdown.read_text()
-    assert 'data-pointer="/x"' in html.read_text() and "toy_plot" in html.read_text()
-    with pytest.raises(ValueError, match="already registered"):
-        registry.page_builder("toy")(toy)
-    other = synthetic_folder({"kind": "unknown_kind"})
-    (other / "a.png").write_bytes(b"\x89PNG")
-    assert [f.stem for f in build_page(other).figures] == ["a"]
-    assert build_page(other).title.startswith("Result of kind unknown_kind")
+    assert 'data-pointer="/record/x"' in html.read_text() and "toy_plot" in html.read_text()
+    for kind in ("plain", "unknown_kind"):
+        other = synthetic_folder({"kind": kind})
+        (other / "a.png").write_bytes(b"\x89PNG")
+        assert [f.stem for f in build_page(other).figures] == ["a"]
+        assert build_page(other).title.startswith(f"Result of kind {kind}")
 
 
 def test_report_rebuilds_a_folder_and_writes_elsewhere_with_out(quick_solve, tmp_path, capsys):

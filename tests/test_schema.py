@@ -16,7 +16,7 @@ from cargo_opt.problems.docs import DOCS_FILE, reference_markdown
 from cargo_opt.models.cargo.kinds.min_tcot import options_of
 from cargo_opt.problems.json_schema import SHIPPED_SCHEMA, kind_schema, problem_schema, schema_text
 from cargo_opt.problems.schema import Key, Number, Record, Spec, records_in
-from cargo_opt.problems.source import read_document
+from cargo_opt.problems.yaml_reader import read_document
 
 REPO = Path(__file__).resolve().parents[1]
 SHIPPED_PROBLEMS = sorted((REPO / "problems").glob("*.yaml"))

@@ -17,7 +17,7 @@ from cargo_opt.problems.continuation import CONTINUATION
 from cargo_opt.problems.errors import ProblemError
 from cargo_opt.problems.orbit import SHOOTING
 from cargo_opt.problems.schema import Cursor, Number
-from cargo_opt.problems.source import parse_document
+from cargo_opt.problems.yaml_reader import parse_document
 from cargo_opt.settings import Bounds, OutOfBounds, defaults
 
 TABLES = [(OPTION_TABLE, MinTcotOptions), (SHOOTING_SETTINGS, ShootingOptions),

@@ -33,7 +33,7 @@ from cargo_opt.problems.errors import ProblemError
 from cargo_opt.problems.folder_lock import locked
 from cargo_opt.problems.registry import ProblemKind, Solved, get_kind, kind_names, kinds
 from cargo_opt.problems.schema import Cursor, Text, shape
-from cargo_opt.problems.source import CommandLine, Document, KeyPath, read_document
+from cargo_opt.problems.source import CommandLine, Document, KeyPath
 
 
 @dataclass(frozen=True)
@@ -74,6 +74,8 @@ def load_problem(path: str | Path, quick: bool = False) -> Problem:
 
     ``quick``: return the quick form (a :class:`ProblemError` if the file has no ``quick`` section).
     """
+    from cargo_opt.problems.yaml_reader import read_document  # PyYAML only where a file is read
+
     document = read_document(path)
     root = Cursor(document)
     if not isinstance(document.data, dict):
@@ -105,7 +107,7 @@ def _validated(kind: ProblemKind, data: Any, root: Cursor) -> dict[str, Any]:
     payload = next((key for key in ("payload", "payloads") if key in kind.keys), None)
     if payload and "payload_mass" in checked["model"]["parameters"]:
         raise root.child("model").child("parameters").child("payload_mass").error(
-            f"the payload is set by `{payload}:` (line {root.document.line((payload,))}) in a {kind.name} problem; "
+            f"the payload is set by {root.document.origin((payload,))} in a {kind.name} problem; "
             "remove it here")
     payloads = checked.get("payloads") if "payloads" in kind.keys else None
     if isinstance(payloads, list) and len(set(payloads)) != len(payloads):
@@ -139,6 +141,8 @@ def _quick_form(document: Document, kind: ProblemKind) -> dict[str, Any]:
 def load_parameters(path: str | Path, robot: str | None = None) -> dict[str, Any]:
     """Read a YAML mapping of a robot's parameter overrides (default Cargo's; an empty file means none),
     checked by its plugin."""
+    from cargo_opt.problems.yaml_reader import read_document
+
     document = read_document(path)
     return (ParameterOverrides(robot) if robot else ParameterOverrides()).check(document.data, Cursor(document))
 
@@ -166,10 +170,8 @@ def solve(problem: Problem, out: str | Path | None = None, resume: bool = False)
     except OSError as err:
         raise ProblemError(f"cannot create the output folder {directory}: {err.strerror or err}") from None
     with locked(directory):
-        if problem.kind.resumable:
-            solved = problem.kind.solve(problem, directory, resume=resume)
-        else:
-            solved = problem.kind.solve(problem, directory)
+        resuming = {"resume": resume} if problem.kind.resumable else {}
+        solved = problem.kind.part("solve")(problem, directory, **resuming)
         if solved.record is not None:
             solved = _with_result(problem, directory, solved)
         return directory, _with_reports(directory, solved)

@@ -6,25 +6,28 @@ to :data:`~cargo_opt.problems.common.COMMON_KEYS`, its ``solve`` function
 (which computes and writes the kind's tables and figures), the type of its
 result record (:class:`~cargo_opt.report.records.ResultRecord`, what
 result.json holds) and its ``page`` (the record -> the page's content, for
-report.md and report.html). A module defining a kind calls :func:`register`
-at import time, e.g.::
+report.md and report.html). The keys are the kind's own module's; solve,
+record and page are named "module:attribute" and imported when they are
+first used (:meth:`ProblemKind.part`), so that reading, validating or
+building a problem imports the kinds' key specs and nothing that solves or
+draws. A module defining a built-in kind holds its entry at module level::
 
-    KIND = register(ProblemKind(
+    KIND = ProblemKind(
         name="natural_frequency",
         summary="natural frequency against payload (Fig. 8)",
         keys={"payloads": Key(PAYLOADS, "payload masses to analyse")},
-        solve=solve,  # (Problem, output folder) -> Solved, with Solved.record a NaturalFrequencyRecord
-        record=NaturalFrequencyRecord,
-        page=natural_frequency_page,  # (NaturalFrequencyRecord) -> Content
-    ))
+        solve="cargo_opt.models.cargo.kinds.natural_frequency_solve:solve",  # (Problem, folder) -> Solved
+        record="cargo_opt.models.cargo.paper.natural_frequency:NaturalFrequencyRecord",
+        page="cargo_opt.models.cargo.kinds.pages.runs:natural_frequency_page",  # (record) -> Content
+    )
 
-and its module is listed in :data:`GENERIC_KIND_MODULES` (a kind every robot
-has) or in a robot plugin's ``KINDS`` (a kind of that robot), which the registry imports
-the first time a kind is asked for, so that the kind is known to the loader,
-``cargo-opt validate``, ``solve`` and ``kinds`` (and nothing is imported
-before: the command line starts without the kinds' modules). A kind that
-logs its finished work as it goes (a sweep) sets ``resumable=True``; its
-``solve`` then takes ``(problem, folder, resume=...)``, and ``resume=True``
+and is named, with its kind's name, in :data:`GENERIC_KINDS` (a kind every
+robot has) or in a robot plugin's ``KINDS`` (a kind of that robot): the
+registry knows every kind's name without importing anything, and imports a
+kind's module the first time that kind is asked for. A kind defined
+elsewhere (a script, a test) calls :func:`register`. A kind that logs its
+finished work as it goes (a sweep) sets ``resumable=True``; its ``solve``
+then takes ``(problem, folder, resume=...)``, and ``resume=True``
 (``cargo-opt solve --resume``) continues an interrupted run.
 
 ``solve`` returns a :class:`Solved` with the kind's record and pass/fail
@@ -84,14 +87,18 @@ class Solved:
 @dataclass(frozen=True)
 class ProblemKind:
     """One kind of problem, whole: its schema (keys beyond the common ones), its solver, the type of its result
-    record (what result.json holds) and its page (report.md and report.html, built from that record)."""
+    record (what result.json holds) and its page (report.md and report.html, built from that record).
+
+    ``solve``, ``record`` and ``page`` are the objects themselves or "module:attribute" names of them, imported
+    on first use (:meth:`part`).
+    """
 
     name: str
     summary: str
     keys: Mapping[str, Key]
-    solve: Callable[..., Solved]  # (problem, output folder[, resume]) -> Solved
-    record: type | None = None  # a ResultRecord subclass
-    page: Callable[[Any], Any] | None = None  # (record) -> cargo_opt.report.page.model.Content
+    solve: Callable[..., Solved] | str  # (problem, output folder[, resume]) -> Solved
+    record: type | str | None = None  # a ResultRecord subclass
+    page: Callable[[Any], Any] | str | None = None  # (record) -> cargo_opt.report.page.model.Content
     resumable: bool = False
     check: Callable[[dict[str, Any], Cursor], None] | None = None
 
@@ -100,64 +107,64 @@ class ProblemKind:
         kind = Key(Text(kind_names()), "the problem kind")
         return Record({"kind": kind, **COMMON_KEYS, **self.keys})
 
+    def part(self, name: str) -> Any:
+        """The kind's ``solve``, ``record`` or ``page`` itself (None when it has none), imported if named."""
+        target = getattr(self, name)
+        if not isinstance(target, str):
+            return target
+        module, _, attribute = target.partition(":")
+        return getattr(importlib.import_module(module), attribute)
 
-#: The modules of the kinds every robot has, in the order ``cargo-opt kinds`` lists them; the built-in robots'
-#: own kinds follow (their plugins' ``KINDS``, :mod:`cargo_opt.robots.registry`).
-GENERIC_KIND_MODULES = ("cargo_opt.problems.orbit", "cargo_opt.problems.floquet", "cargo_opt.problems.continuation")
+
+#: The kinds every robot has, by name, with the module holding each one's entry, in the order ``cargo-opt kinds``
+#: lists them; the built-in robots' own kinds follow (their plugins' ``KINDS``, :mod:`cargo_opt.robots.registry`).
+GENERIC_KINDS = {"orbit": "cargo_opt.problems.orbit", "floquet": "cargo_opt.problems.floquet",
+                 "continuation": "cargo_opt.problems.continuation"}
 
 
-def kind_modules() -> tuple[str, ...]:
-    """The modules of every built-in kind: the generic ones, then each built-in robot's."""
+def built_in_kinds() -> dict[str, str]:
+    """Every built-in kind's name and the module of its entry: the generic ones, then each built-in robot's."""
     from cargo_opt.robots.registry import BUILT_IN, plugin
 
-    return GENERIC_KIND_MODULES + tuple(module for name in BUILT_IN for module in plugin(name).KINDS)
+    return {**GENERIC_KINDS, **{name: module for robot in BUILT_IN for name, module in plugin(robot).KINDS.items()}}
 
+
+#: The kinds registered with :func:`register` (defined outside the package's modules), in registration order.
 _KINDS: dict[str, ProblemKind] = {}
-#: The built-in kinds with the index of their module in kind_modules() (kept apart from _KINDS so that a
-#: registry copied or replaced, as tests do, still lists them, in the same order).
-_BUILT_IN: dict[str, tuple[int, ProblemKind]] = {}
-_STATE: dict[str, int | None] = {"importing": None}  # index of the module of kind_modules() being imported
+#: The built-in kinds whose modules were imported, by name.
+_LOADED: dict[str, ProblemKind] = {}
 
 
-def _registry() -> dict[str, ProblemKind]:
-    """Every kind, the built-in ones first in the order of kind_modules() (imported on the first call)."""
-    if not _BUILT_IN and _STATE["importing"] is None:
-        try:
-            for index, module in enumerate(kind_modules()):
-                _STATE["importing"] = index
-                importlib.import_module(module)
-        finally:
-            _STATE["importing"] = None
-    built_in = sorted(_BUILT_IN.values(), key=lambda entry: entry[0])  # stable: a module's kinds as registered
-    return {**{kind.name: kind for _, kind in built_in}, **_KINDS}
+def _built_in(name: str) -> ProblemKind:
+    """The built-in kind ``name``, its module imported on the first call: the module-level entry of that name."""
+    if name not in _LOADED:
+        module = importlib.import_module(built_in_kinds()[name])
+        _LOADED[name] = next(value for value in vars(module).values()
+                             if isinstance(value, ProblemKind) and value.name == name)
+    return _LOADED[name]
 
 
 def register(kind: ProblemKind) -> ProblemKind:
     """Make ``kind`` known by its name; returns it (so a module can keep a handle)."""
-    if kind.name in _registry():
+    if kind.name in kind_names():
         raise ValueError(f"problem kind {kind.name!r} is already registered")
     clash = set(kind.keys) & (set(COMMON_KEYS) | {"kind"})
     if clash:
         raise ValueError(f"problem kind {kind.name!r} redefines common keys {sorted(clash)}")
-    module, modules = kind.solve.__module__, kind_modules()
-    index = modules.index(module) if module in modules else _STATE["importing"]
-    if index is None:
-        _KINDS[kind.name] = kind
-    else:
-        _BUILT_IN[kind.name] = (index, kind)
+    _KINDS[kind.name] = kind
     return kind
 
 
 def kinds() -> tuple[ProblemKind, ...]:
-    """Every registered kind, in registration order."""
-    return tuple(_registry().values())
+    """Every kind, the built-in ones first (each one's module imported), then the registered ones."""
+    return tuple(get_kind(name) for name in kind_names())
 
 
 def kind_names() -> tuple[str, ...]:
-    """The accepted values of ``kind:``."""
-    return tuple(_registry())
+    """The accepted values of ``kind:`` (no kind's module is imported)."""
+    return tuple(built_in_kinds()) + tuple(name for name in _KINDS if name not in built_in_kinds())
 
 
 def get_kind(name: str) -> ProblemKind:
     """The kind registered as ``name`` (KeyError if none)."""
-    return _registry()[name]
+    return _KINDS[name] if name in _KINDS else _built_in(name)

@@ -33,8 +33,6 @@ from dataclasses import dataclass
 from typing import Any
 from collections.abc import Callable, Mapping
 
-import yaml
-
 from cargo_opt.problems.errors import ProblemError
 from cargo_opt.problems.source import Document, KeyPath, short_repr
 from cargo_opt.settings import Bounds, OutOfBounds, Setting
@@ -348,6 +346,8 @@ def records_in(spec: Spec) -> list[Record]:
 
 def yaml_text(value: Any) -> str:
     """``value`` as it would be written in a problem file, on one line (``[png, svg]``, ``1.0e-08``)."""
+    import yaml  # only where a file's text is written (docs, descriptions): building a problem does not need it
+
     return yaml.safe_dump(value, default_flow_style=True, width=10_000).removesuffix("\n").removesuffix("\n...")
 
 

@@ -19,7 +19,7 @@ one). Cargo's plugin is written by hand: its hip torque adds parameters
 from __future__ import annotations
 
 import importlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol
 from collections.abc import Callable, Mapping
 
@@ -31,16 +31,17 @@ if TYPE_CHECKING:
 class RobotPlugin(Protocol):
     """The registry's view of a robot (module docs).
 
-    Optional members, read with ``getattr``: ``KINDS`` (modules of problem
-    kinds only this robot has), ``PAGES`` (modules of their report pages),
-    ``COMMANDS`` (command-line commands: name, help line,
+    ``KINDS`` names the problem kinds only this robot has, each with the
+    module holding its entry ({name: module}; none for most robots).
+    Optional members, read with ``getattr``: ``COMMANDS`` (command-line
+    commands: name, help line,
     "module:add_function"), ``ORBIT_OPTIONS`` (options of the generic
     ``orbit`` command) and ``check_start(start, parameters, at)`` (a check
     of the gait-start settings against the parameters that needs no
     computation).
     """
 
-    KINDS: tuple[str, ...]
+    KINDS: Mapping[str, str]
 
     def build(self, parameters: Mapping[str, Any], options: Mapping[str, Any]) -> RobotModel:
         """The robot with these parameter overrides {name: value} and model options."""
@@ -97,7 +98,7 @@ class FieldsPlugin:
     robot: Any
     vector: tuple[str, ...] | str
     start: Callable[[], Record] | None = None
-    KINDS: tuple[str, ...] = ()
+    KINDS: Mapping[str, str] = field(default_factory=dict)
 
     def build(self, parameters: Mapping[str, Any], options: Mapping[str, Any]) -> RobotModel:
         if options:

@@ -63,11 +63,14 @@ def _given(values: dict) -> dict:
 
 #: Where the commands' options go in their kinds' problems (for messages: a mistake names the option).
 OPTION_KEYS = {("payload",): "--payload", ("payloads",): "--payloads", ("objective",): "--objective",
-               ("model", "parameters"): "--parameters", ("optimisation", "min_hop_height"): "--min-hop-height",
+               ("amplitude",): "--amplitude", ("frequency",): "--frequency", ("model", "parameters"): "--parameters",
+               ("optimisation", "min_hop_height"): "--min-hop-height",
                ("optimisation", "max_spectral_radius"): "--max-spectral-radius",
                ("optimisation", "scenarios"): "--scenarios",
                ("optimisation", "scenario_objective"): "--scenario-objective",
-               ("optimisation", "hop_margin"): "--hop-margin"}
+               ("optimisation", "hop_margin"): "--hop-margin",
+               **{("protocol", key): f"--{key}" for key in ("cycles", "analysed", "method", "step")},
+               ("protocol", "min_step"): "--step"}
 
 
 def _problem(command: str, kind: str, args: argparse.Namespace, **data):
@@ -116,42 +119,21 @@ def add_info(info: argparse.ArgumentParser) -> None:
 
 
 def run_simulate(args: argparse.Namespace) -> int:
-    """One protocol run; exit 3 when the simulation itself failed (classification ``failed``).
-
-    Not through the ``simulation`` kind's in-memory problem, as the other computing commands are: that loads every
-    kind's module with its figures (matplotlib, SciPy), about 2 s against this command's start-up budget
-    (benchmarks/bench_startup.py). The options' bounds and defaults are still the protocol's rows and dataclass.
-    """
-    from cargo_opt.models.cargo.cache import cargo_model
-    from cargo_opt.models.cargo.paper.protocol import Protocol, run
-    from cargo_opt.models.cargo.paper.run_summary import run_text
+    """One protocol run: the ``simulation`` kind's run of this command's problem, with its ground and disturbances
+    (which the kind has no keys for); exit 3 when the simulation itself failed (classification ``failed``)."""
+    from cargo_opt.models.cargo.paper.protocol import Protocol
 
     stepped = {} if args.step is None else {"step": args.step, "min_step": min(Protocol.min_step, args.step)}
-    protocol = _protocol(args, args.analysed, **_given({"method": args.method}), **stepped)
-    result = refusing_disturbances(
-        run, cargo_model(_parameters(args).as_dict()), args.payload, args.amplitude, args.frequency, protocol,
-        disturbances=tuple(args.disturbance), **_ground(args))
+    protocol = _protocol_keys(args.cycles, args.analysed, **_given({"method": args.method}), **stepped)
+    problem = _problem("simulate", "simulation", args, payload=args.payload, amplitude=args.amplitude,
+                       frequency=args.frequency, protocol=protocol)
+    from cargo_opt.models.cargo.kinds.simulation import protocol_run
+    from cargo_opt.models.cargo.paper.run_summary import run_text
+
+    _, protocol, result = refusing_disturbances(protocol_run, problem, disturbances=tuple(args.disturbance),
+                                                **_ground(args))
     return answer(args.json, result.as_dict(), lambda: run_text(result, protocol) + _disturbance_lines(result),
                   f"simulate failed: {result.reason}" if result.classification == "failed" else None)
-
-
-def _protocol(args: argparse.Namespace, analysed: int | None, **settings):
-    """The protocol of ``--cycles`` and ``analysed`` cycles (default half of them, the paper's 25 of 50) with
-    ``settings``, refused (exit 2) when the run cannot be computed."""
-    from cargo_opt.models.cargo.paper.protocol import Protocol
-    from cargo_opt.problems.errors import ProblemError
-    from cargo_opt.problems.limits import run_size_problem
-
-    cycles = args.cycles or Protocol.cycles
-    if analysed is not None and analysed > cycles:
-        raise ProblemError(f"--analysed {analysed} exceeds --cycles {cycles}")
-    protocol = Protocol(**_protocol_keys(args.cycles, analysed), **settings)
-    step = protocol.step if protocol.method == "time_stepping" else None
-    problem = run_size_problem(protocol.cycles, args.frequency, protocol.samples_per_cycle, step)
-    if problem:
-        at_step = f" with --step {step:g}" if step is not None and "time steps" in problem else ""
-        raise ProblemError(f"--cycles {protocol.cycles} at --frequency {args.frequency:g}{at_step}: {problem}")
-    return protocol
 
 
 def add_simulate(simulate: argparse.ArgumentParser) -> None:

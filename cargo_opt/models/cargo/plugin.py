@@ -16,9 +16,12 @@ from typing import Any
 from collections.abc import Mapping
 
 
-#: Problem kinds only Cargo has (their modules; the problem registry imports them).
-KINDS = tuple(f"cargo_opt.models.cargo.kinds.{name}" for name in (
-    "natural_frequency", "running_map", "simulation", "min_tcot", "design_study", "co_design", "robustness"))
+#: Problem kinds only Cargo has, by name, with the module of each one's entry (the problem registry imports a
+#: kind's module when the kind is first asked for).
+KINDS = {name: f"cargo_opt.models.cargo.kinds.{module}" for name, module in (
+    ("natural_frequency", "natural_frequency"), ("running_map", "running_map"), ("simulation", "simulation"),
+    ("min_tcot", "min_tcot"), ("payload_sweep", "min_tcot"), ("design_study", "design_study"),
+    ("co_design", "co_design"), ("robustness", "robustness"))}
 #: Cargo's commands of the command line: (name, its line in ``cargo-opt --help``, "module:add_function").
 COMMANDS = (
     ("info", "parameters, static equilibrium and natural frequencies at one payload",
@@ -38,8 +41,6 @@ ORBIT_OPTIONS = {"add": "cargo_opt.models.cargo.commands:add_orbit_options",
                  "read": "cargo_opt.models.cargo.commands:orbit_start",
                  "options": ("payload", "amplitude", "frequency", "cycles"),
                  "keys": {("start", "protocol", "cycles"): "--cycles"}}
-#: Modules of the page builders of those kinds (the report page registry imports them).
-PAGES = ("cargo_opt.models.cargo.kinds.pages",)
 #: Highest Fourier harmonic a parameter name may carry.
 MAX_HARMONIC = 10
 _COEFFICIENT = re.compile(r"(sin|cos)_([1-9][0-9]*)")

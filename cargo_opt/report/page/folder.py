@@ -18,7 +18,6 @@ from cargo_opt.report.atomic import write_text
 from cargo_opt.report.markdown import Check, page_markdown
 from cargo_opt.report.page.html import Image, PageTooLarge, fit_html
 from cargo_opt.report.page.model import Content, Figure, Page
-from cargo_opt.report.page.registry import builder_of
 from cargo_opt.report.records import RecordError
 
 RESULT = "result.json"
@@ -43,12 +42,12 @@ def read_result(folder: Path) -> dict:
 
 
 def check_kind(folder: Path) -> None:
-    """A ProblemError when the folder's result.json names a kind that is neither a problem kind nor has a page
-    builder (``kind: bogus``: a hand-edited file, not a result of ``cargo-opt solve``)."""
+    """A ProblemError when the folder's result.json names a kind that is not a problem kind (``kind: bogus``: a
+    hand-edited file, not a result of ``cargo-opt solve``)."""
     from cargo_opt.problems.registry import kind_names
 
     kind = read_result(folder)["kind"]
-    if kind not in kind_names() and builder_of(kind) is None:
+    if kind not in kind_names():
         raise ProblemError(f"{Path(folder) / RESULT}: kind {kind!r} is not a problem kind "
                            f"({', '.join(kind_names())})")
 
@@ -59,20 +58,20 @@ def _not_json(word: str):
 
 
 def _generic(data: dict, folder: Path) -> Content:
-    """A kind without a builder: every figure of the folder, in name order."""
+    """A kind without a page (or not a problem kind): every figure of the folder, in name order."""
     stems = sorted({p.stem for p in folder.iterdir() if p.suffix in FIGURE_TYPES})
     return Content(f"Result of kind {data['kind']}", [Figure(stem) for stem in stems])
 
 
 def _content(data: dict, folder: Path) -> Content:
-    """The kind's page content, built from its record read back from ``data`` (a generic page without one)."""
+    """The page content of the kind's registry entry, built from its record read back from ``data`` (a generic
+    page for a kind without one)."""
     from cargo_opt.problems.registry import get_kind, kind_names
 
     kind = get_kind(data["kind"]) if data["kind"] in kind_names() else None
-    if kind is not None and kind.page is not None:
-        return kind.page(kind.record.from_json(data))
-    builder = builder_of(data["kind"])
-    return builder(data) if builder is not None else _generic(data, folder)
+    if kind is None or kind.page is None:
+        return _generic(data, folder)
+    return kind.part("page")(kind.part("record").from_json(data))
 
 
 def provenance_lines(record: dict) -> list[str]:

@@ -32,7 +32,7 @@ from cargo_opt.models.cargo.kinds.design_robustness import ROBUSTNESS, check_rob
 from cargo_opt.models.cargo.kinds.scenario_keys import SCENARIO_KEYS, check_scenarios, scenario_options
 from cargo_opt.problems.loader import Problem
 from cargo_opt.models.cargo.kinds.min_tcot import COMMON as MIN_TCOT_KEYS, kind_model, optimisation_section, options_of
-from cargo_opt.problems.registry import ProblemKind, Solved, register
+from cargo_opt.problems.registry import ProblemKind, Solved
 from cargo_opt.problems.schema import Cursor, Key, Record, Text
 from cargo_opt.models.cargo.kinds.co_design_report import plot_tcot, summary_text, write_table_csv
 from cargo_opt.models.cargo.kinds.design_records import CoDesignRecord
@@ -126,7 +126,7 @@ def solve(problem: Problem, directory: Path) -> Solved:
                   record=record, timings={"co_design": computed - started, "files": time.perf_counter() - computed})
 
 
-KIND = register(ProblemKind(
+KIND = ProblemKind(
     name="co_design",
     summary="the spring stiffness and foot radius minimising the mean (or worst) TCOT_min over payloads, one NLP",
     keys={"payloads": Key(PAYLOADS, "payload masses [kg] (default 0, 50, 100, 150)", default=None),
@@ -143,4 +143,4 @@ KIND = register(ProblemKind(
     record=CoDesignRecord,
     page=co_design_page,
     check=cargo_check(check_design),
-))
+)

@@ -57,7 +57,7 @@ from cargo_opt.problems.loader import Problem
 from cargo_opt.optimisation.options import ProtocolFilter
 from cargo_opt.models.cargo.kinds.min_tcot import (COMMON as MIN_TCOT_KEYS, kind_model, optimisation_section,
                                                   options_of)
-from cargo_opt.problems.registry import ProblemKind, Solved, register
+from cargo_opt.problems.registry import ProblemKind, Solved
 from cargo_opt.problems.schema import Cursor, Key, ListOf, Number, OneOf, Record, Text
 from cargo_opt.models.cargo.kinds.co_design_report import headline
 from cargo_opt.models.cargo.kinds.design_study_report import (plot_capacity_map, plot_tcot_maps, summary_text, units,
@@ -246,7 +246,7 @@ def check_study(data: dict[str, Any], root: Cursor) -> None:
             f"expected a cap of at least the largest payload, {max(payloads):g} kg, got {cap:g} kg")
 
 
-KIND = register(ProblemKind(
+KIND = ProblemKind(
     name="design_study",
     summary="minimum-TCOT gaits over a design grid (spring stiffness x foot radius) x payloads, continued along the "
             "grid, verified by simulation, with payload capacity; resumable",
@@ -268,4 +268,4 @@ KIND = register(ProblemKind(
     page=design_study_page,
     resumable=True,
     check=cargo_check(check_study),
-))
+)

@@ -41,7 +41,7 @@ from cargo_opt.models.cargo.robustness.record import robustness_gait, robustness
 from cargo_opt.models.cargo.robustness.sensitivity_norm import INDICATORS
 from cargo_opt.models.cargo.robustness.text import MEASURES, VERDICTS, robustness_text, unconfirmed
 from cargo_opt.problems.loader import Problem
-from cargo_opt.problems.registry import ProblemKind, Solved, register
+from cargo_opt.problems.registry import ProblemKind, Solved
 from cargo_opt.problems.schema import Cursor, Key, ListOf, Number, Record
 from cargo_opt.report.markdown import Check
 from cargo_opt.report.records import ResultRecord, quantity
@@ -194,7 +194,7 @@ ROUGH_GROUND = Record({
     "chain": Key(CHAIN, "the Markov chain on the stride map", default=None),
 })
 
-KIND = register(ProblemKind(
+KIND = ProblemKind(
     name="robustness",
     summary="one gait's friction, payload and slope ranges, largest steps and pushes, sensitivity norm and hops to "
             "failure on rough ground, with its torque held fixed",
@@ -204,4 +204,4 @@ KIND = register(ProblemKind(
     record=RobustnessRecord,
     page=robustness_page,
     check=_check,
-))
+)

@@ -32,7 +32,7 @@ from cargo_opt.models.cargo.kinds.keys import (AMPLITUDE, FREQUENCY, PAYLOAD_MAS
 from cargo_opt.problems.common import EXECUTION, MAX_RANGE_LENGTH, executor_of, number_range, refuse_earlier_log
 from cargo_opt.problems.limits import grid_size_problem
 from cargo_opt.problems.loader import Problem
-from cargo_opt.problems.registry import ProblemKind, Solved, register
+from cargo_opt.problems.registry import ProblemKind, Solved
 from cargo_opt.problems.schema import Cursor, Key, ListOf, Number, OneOf, Record, Spec, Text
 from cargo_opt.report.records import ResultRecord, quantity, unit_table
 from cargo_opt.models.cargo.kinds.pages.runs import running_map_page
@@ -192,7 +192,7 @@ def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
                   timings={"map": computed - started, "files_and_figures": time.perf_counter() - computed})
 
 
-KIND = register(ProblemKind(
+KIND = ProblemKind(
     name="running_map",
     summary="the protocol over hip torque amplitude x frequency at one payload: motion patterns, TCOT, speed "
             "(Figs. 5-7)",
@@ -208,4 +208,4 @@ KIND = register(ProblemKind(
     page=running_map_page,
     resumable=True,
     check=cargo_check(check_grid),
-))
+)

@@ -10,8 +10,8 @@ from cargo_opt.report.page.model import Block, Content, Figure, Items, Section, 
 from cargo_opt.report.records import ResultRecord
 
 if TYPE_CHECKING:
-    from cargo_opt.problems.continuation import ContinuationRecord
-    from cargo_opt.problems.floquet import FloquetRecord
+    from cargo_opt.problems.continuation_solve import ContinuationRecord
+    from cargo_opt.problems.floquet_solve import FloquetRecord
 
 
 def _gait_blocks(record: ResultRecord, gait: GaitRecord, at: str, full: bool) -> list[Block]:

@@ -8,7 +8,7 @@ from cargo_opt.models.cargo.kinds.min_tcot_report import optimum_table
 from cargo_opt.report.page.model import Content, Figure, Section, Table, number, pointer, text
 
 if TYPE_CHECKING:
-    from cargo_opt.models.cargo.kinds.min_tcot import MinTcotRecord, PayloadSweepRecord
+    from cargo_opt.models.cargo.kinds.min_tcot_solve import MinTcotRecord, PayloadSweepRecord
 
 
 def min_tcot_page(record: MinTcotRecord) -> Content:

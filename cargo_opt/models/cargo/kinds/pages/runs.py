@@ -13,7 +13,7 @@ from cargo_opt.models.cargo.paper.running_map_figures import class_table, summar
 
 if TYPE_CHECKING:
     from cargo_opt.models.cargo.kinds.running_map import RunningMapRecord
-    from cargo_opt.models.cargo.kinds.simulation import SimulationRecord
+    from cargo_opt.models.cargo.kinds.simulation_solve import SimulationRecord
 
 #: Summary entries of a run that are words, not numbers (told in the paragraph above the table).
 _WORDS = ("classification", "reason")
