@@ -58,7 +58,7 @@ API: dict[str, tuple[str, str]] = {
     "DesignGrid": ("cargo_opt.optimisation.design_study", "DesignGrid"),
     "Capacity": ("cargo_opt.optimisation.design_study", "Capacity"),
     "design_study": ("cargo_opt.optimisation.design_study", "design_study"),
-    "Executor": ("cargo_opt.analysis.sweep", "Executor"),
+    "Executor": ("cargo_opt.analysis.executor", "Executor"),
     "CoDesignOptions": ("cargo_opt.optimisation.co_design", "CoDesignOptions"),
     "co_design": ("cargo_opt.optimisation.co_design", "co_design"),
     "ScenarioOptions": ("cargo_opt.optimisation.scenarios", "ScenarioOptions"),

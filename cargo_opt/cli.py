@@ -193,7 +193,7 @@ def run_solve(args: argparse.Namespace) -> int:
 
 
 def add_solve(solve_cmd: argparse.ArgumentParser) -> None:
-    from cargo_opt.analysis.sweep import EXECUTORS
+    from cargo_opt.analysis.executor import EXECUTORS
     from cargo_opt.problems.limits import MAX_WORKERS
 
     solve_cmd.description = (

@@ -56,8 +56,9 @@ def signed_number(unit: str):
 
 
 def address(text: str) -> str:
-    """argparse type for ``--address``: a dask scheduler address (:func:`~cargo_opt.analysis.sweep.address_problem`)."""
-    from cargo_opt.analysis.sweep import address_problem
+    """argparse type for ``--address``: a dask scheduler address
+    (:func:`~cargo_opt.analysis.executor.address_problem`)."""
+    from cargo_opt.analysis.executor import address_problem
 
     problem = address_problem(text)
     if problem:

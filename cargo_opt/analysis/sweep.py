@@ -69,8 +69,6 @@ from __future__ import annotations
 import concurrent.futures
 import json
 import multiprocessing
-import os
-import re
 import signal
 import sys
 import threading
@@ -82,9 +80,9 @@ from collections.abc import Iterator, Mapping, Sequence
 
 from cargo_opt import interrupts
 from cargo_opt.analysis.sweep_log import SweepError, Worker, _append, _header, _normalised, point_key, read_log
+from cargo_opt.analysis.executor import Executor
 from cargo_opt.report.jsonfile import json_safe
 
-EXECUTORS = ("local", "dask")
 #: Points a local pool gives one task of a worker with a ``batch`` (see the module docs).
 BATCH = 8
 
@@ -95,48 +93,6 @@ class SweepInterrupted(Exception):
     def __init__(self, done: int, total: int, log: Path):
         self.done, self.total, self.log = done, total, log
         super().__init__(f"interrupted: {done} of {total} points done and saved in {log}")
-
-
-#: The form of a dask scheduler address: ``[protocol://]host:port`` (e.g. ``tcp://10.0.0.5:8786``).
-_ADDRESS = re.compile(r"((tcp|tls|ucx|ws|wss)://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):[0-9]{1,5}")
-
-
-def address_problem(address: str) -> str:
-    """Why ``address`` is not a dask scheduler address ("" when it is one)."""
-    if _ADDRESS.fullmatch(address) and 0 < int(address.rsplit(":", 1)[1]) < 65536:
-        return ""
-    return (f"expected a dask scheduler address [protocol://]host:port with a port in 1..65535, e.g. "
-            f"tcp://10.0.0.5:8786, got {address!r}")
-
-
-@dataclass(frozen=True)
-class Executor:
-    """Where points are evaluated: ``kind`` local or dask; ``workers`` (None: all cores); dask ``address``."""
-
-    kind: str = "local"
-    workers: int | None = None
-    address: str | None = None
-
-    def __post_init__(self):
-        if self.kind not in EXECUTORS:
-            raise ValueError(f"executor must be one of {', '.join(EXECUTORS)}, got {self.kind!r}")
-        if self.workers is not None and self.workers < 1:
-            raise ValueError(f"workers must be at least 1, got {self.workers}")
-        if self.address is not None and self.kind != "dask":
-            raise ValueError("an address is only used by the dask executor")
-        if self.address is not None and address_problem(self.address):
-            raise ValueError(address_problem(self.address))
-
-    @property
-    def worker_count(self) -> int:
-        return self.workers or os.cpu_count() or 1
-
-    def describe(self) -> str:
-        if self.kind == "dask":
-            if self.address:
-                return f"dask scheduler at {self.address}"
-            return f"dask LocalCluster of {self.worker_count} processes"
-        return "this process" if self.worker_count == 1 else f"{self.worker_count} local processes"
 
 
 @dataclass

@@ -16,7 +16,7 @@ from typing import Any
 
 from pathlib import Path
 
-from cargo_opt.analysis.sweep import EXECUTORS, Executor, address_problem
+from cargo_opt.analysis.executor import EXECUTORS, Executor, address_problem
 from cargo_opt.problems.errors import ProblemError
 from cargo_opt.problems.limits import MAX_WORKERS
 from cargo_opt.robots.registry import DEFAULT_ROBOT, UnknownRobot, plugin

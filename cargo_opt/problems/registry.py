@@ -50,12 +50,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 import importlib
-from typing import Any
+from typing import TYPE_CHECKING, Any
 from collections.abc import Callable, Mapping
 
 from cargo_opt.problems.common import COMMON_KEYS
 from cargo_opt.problems.schema import Cursor, Key, Record, Text
-from cargo_opt.report.markdown import Check
+
+if TYPE_CHECKING:
+    from cargo_opt.report.markdown import Check
 
 
 @dataclass(frozen=True)
