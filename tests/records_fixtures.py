@@ -39,7 +39,7 @@ def payload_sweep():
 def robustness():
     """A record with every key the kind writes, numbers made up (no computation): ranges around the gait's value,
     success inside hopping, one range end unconfirmed."""
-    from cargo_opt.models.cargo.kinds.robustness import RobustnessRecord
+    from cargo_opt.models.cargo.kinds.robustness_solve import RobustnessRecord
 
     def edge(condition: str, value) -> dict:
         return {"condition": condition, "value": value, "text": f"{condition} ends it"}

@@ -425,7 +425,7 @@ SEEDS = {"natural_frequency": "natural_frequency", "running_map": "fig5_7_runnin
 #: What each kind's solve computes with, replaced by the stand-in: reaching it means solve could start.
 KIND_COMPUTES = {
     "natural_frequency": ["cargo_opt.models.cargo.kinds.natural_frequency_solve.payload_sweep"],
-    "running_map": ["cargo_opt.models.cargo.kinds.running_map.running_map"],
+    "running_map": ["cargo_opt.models.cargo.kinds.running_map_solve.running_map"],
     "simulation": ["cargo_opt.models.cargo.paper.protocol.run"],
     "orbit": ["cargo_opt.problems.orbit_solve.find_gait"],
     "floquet": ["cargo_opt.problems.orbit_solve.find_gait"],
@@ -434,7 +434,7 @@ KIND_COMPUTES = {
     "payload_sweep": ["cargo_opt.models.cargo.kinds.min_tcot_solve.payload_sweep"],
     "design_study": ["cargo_opt.models.cargo.kinds.design_study.design_study"],
     "co_design": ["cargo_opt.models.cargo.kinds.co_design.co_design"],
-    "robustness": ["cargo_opt.models.cargo.kinds.robustness.robustness_gait"],
+    "robustness": ["cargo_opt.models.cargo.kinds.robustness_solve.robustness_gait"],
 }
 #: Numbers at the edges: zero, negatives, tiny and huge values, the shipped ones' neighbours.
 EDGE_NUMBERS = st.sampled_from([0, -1, 1, 2, 3, 0.5, 0.1, 1e-12, 1e-300, 1e12, 1e300, 25, 100, 150, 200, 1000,

@@ -112,7 +112,7 @@ def test_the_quick_form_holds_the_record_of_its_gait_and_its_invariants(quick_so
 
 
 def test_without_a_gait_the_record_and_page_say_why(tmp_path):
-    from cargo_opt.models.cargo.kinds.robustness import RobustnessRecord
+    from cargo_opt.models.cargo.kinds.robustness_solve import RobustnessRecord
 
     record = RobustnessRecord(failure="no gait to measure (the minimum-TCOT gait at 400 kg): infeasible")
     Envelope(record.KIND, record).write(tmp_path / "result.json")

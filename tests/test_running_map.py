@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from cargo_opt.models.cargo.kinds.running_map import RunningMapRecord
+from cargo_opt.models.cargo.kinds.running_map_solve import RunningMapRecord
 from cargo_opt.models.cargo.paper import protocol
 from cargo_opt.models.cargo.paper.protocol import CLASSES, Protocol
 from cargo_opt.models.cargo.paper.running_map import (MapGrid, RunningMap, centred_frequencies, paper_grid, run_point,
@@ -20,7 +20,7 @@ from cargo_opt.analysis.sweep import Executor, SweepResult
 from cargo_opt.cli import main
 from cargo_opt.models.cargo import CargoParameters
 from cargo_opt.problems import ProblemError, load_problem
-from cargo_opt.models.cargo.kinds.running_map import map_grid
+from cargo_opt.models.cargo.kinds.running_map_solve import map_grid
 
 QUICK = Protocol(cycles=8, analysed=4)
 NATURAL = {"eq17": 2.6325, "eq17_with_motor": 2.572, "linearised": 2.601}

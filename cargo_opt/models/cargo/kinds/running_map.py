@@ -13,36 +13,23 @@ run), ``map.csv``, ``map.npz``, ``patterns``/``tcot``/``speed`` figures,
 An existing ``map.jsonl`` is never overwritten: ``cargo-opt solve --resume``
 continues it (computing only the missing runs, then writing every output
 anew), and without ``--resume`` the solve stops and says so.
+
+This module holds the kind's entry and keys; the map is run and written by
+:mod:`~cargo_opt.models.cargo.kinds.running_map_solve`.
 """
 
 from __future__ import annotations
 
 import copy
-import time
-from dataclasses import dataclass
-from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any
 
-from cargo_opt.models.cargo.paper.protocol import Protocol
-from cargo_opt.models.cargo.paper.running_map import (CENTRES, PAPER_AMPLITUDES, PAPER_FREQUENCY_STEP, PAPER_HALF_WIDTH,
-                                            MapGrid, centred_frequencies, frequency_centre, running_map)
-from cargo_opt.models.cargo.kinds.keys import (AMPLITUDE, FREQUENCY, PAYLOAD_MASS, PROTOCOL, cargo_check,
-                                               cargo_parameters,
-                                              check_run_size)
-from cargo_opt.problems.common import EXECUTION, MAX_RANGE_LENGTH, executor_of, number_range, refuse_earlier_log
+from cargo_opt.models.cargo.paper.running_map import (CENTRES, PAPER_AMPLITUDES, PAPER_FREQUENCY_STEP,
+                                                      PAPER_HALF_WIDTH, centred_frequencies, frequency_centre)
+from cargo_opt.models.cargo.kinds.keys import AMPLITUDE, FREQUENCY, PAYLOAD_MASS, PROTOCOL, cargo_check, check_run_size
+from cargo_opt.problems.common import EXECUTION, MAX_RANGE_LENGTH, number_range
 from cargo_opt.problems.limits import grid_size_problem
-from cargo_opt.problems.loader import Problem
-from cargo_opt.problems.registry import ProblemKind, Solved
+from cargo_opt.problems.registry import ProblemKind
 from cargo_opt.problems.schema import Cursor, Key, ListOf, Number, OneOf, Record, Spec, Text
-from cargo_opt.report.records import ResultRecord, quantity, unit_table
-from cargo_opt.models.cargo.kinds.pages.runs import running_map_page
-from cargo_opt.models.cargo.paper.maps import plot_running_map
-from cargo_opt.models.cargo.paper.run_summary import units_of
-from cargo_opt.report.markdown import Check
-from cargo_opt.models.cargo.paper.running_map_figures import summary_text, write_map_csv, write_map_npz
-
-#: The resumable log in the output folder.
-LOG_NAME = "map.jsonl"
 
 PAPER_FREQUENCIES = {"centre": "eq17", "half_width": PAPER_HALF_WIDTH, "step": PAPER_FREQUENCY_STEP}
 PAPER_GRID = {"amplitudes": list(PAPER_AMPLITUDES), "frequencies": PAPER_FREQUENCIES}
@@ -99,30 +86,6 @@ GRID = OneOf((_PaperGrid(), Record({
 })))
 
 
-@dataclass(frozen=True)
-class MapGridRecord(ResultRecord):
-    """The map's grid of hip torque amplitudes and frequencies (sorted, without repeats)."""
-
-    amplitudes: list[float] = quantity("N m")
-    frequencies: list[float] = quantity("Hz")
-    centre: float | None = quantity("Hz", "the frequency a centred grid is centred on (None: listed)")
-
-
-@dataclass(frozen=True)
-class RunningMapRecord(ResultRecord):
-    """The ``running_map`` kind's result: the grid, the protocol, the runs per motion pattern and the paper's
-    numbers (:meth:`~cargo_opt.models.cargo.paper.running_map.RunningMap.summary`), the sweep's bookkeeping."""
-
-    KIND: ClassVar[str] = "running_map"
-
-    payload_mass: float = quantity("kg")
-    grid: MapGridRecord
-    protocol: dict[str, Any]  # the problem's validated protocol section
-    summary: dict[str, Any] = quantity(units_from="run_units")
-    sweep: dict[str, Any]  # runs, computed, reused, failed points, executor, log file
-    run_units: dict[str, str] = unit_table()
-
-
 def check_grid(data: dict[str, Any], root: Cursor) -> None:
     """The kind's check: the grid's size, and the run at its lowest frequency (listed, or of a centred grid, whose
     centre is Eq. 17 in closed form) must be computable (a frequency > 0, its duration)."""
@@ -144,54 +107,6 @@ def check_grid(data: dict[str, Any], root: Cursor) -> None:
     check_run_size(protocol["cycles"], min(frequencies), protocol["samples_per_cycle"], at, protocol)
 
 
-def map_grid(problem: Problem) -> tuple[MapGrid, float | None]:
-    """The grid of the problem (sorted, without repeats) and the frequency it is centred on [Hz], if any."""
-    spec = problem.data["grid"] or PAPER_GRID
-    frequencies, centre = spec["frequencies"], None
-    if isinstance(frequencies, dict):
-        centre = frequency_centre(cargo_parameters(problem), problem.data["payload"], frequencies["centre"])
-        frequencies = centred_frequencies(centre, frequencies["half_width"], frequencies["step"])
-    return MapGrid(tuple(sorted(set(spec["amplitudes"]))), tuple(sorted(set(frequencies)))), centre
-
-
-def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
-    """Run (or resume) the map and write every output file into ``directory``."""
-    data = problem.data
-    log = directory / LOG_NAME
-    refuse_earlier_log(log, resume, "runs")
-    grid, centre = map_grid(problem)
-    protocol = Protocol(**data["protocol"])
-    executor = executor_of(data["execution"])
-    started = time.perf_counter()
-    result = running_map(cargo_parameters(problem), data["payload"], grid, protocol, log, executor, centre=centre)
-    computed = time.perf_counter()
-    formats = data["outputs"]["formats"]
-    figures = plot_running_map(result, directory, formats)
-    files = [log, write_map_csv(result, directory / "map.csv"), write_map_npz(result, directory / "map.npz"),
-             *figures]
-    sweep = result.sweep
-    failed_runs = [r["result"] for r in sweep.records
-                   if r["status"] == "ok" and r["result"]["classification"] == "failed"]
-    first = failed_runs[0] if failed_runs else None
-    checks = [Check("every grid point was computed", not sweep.failed,
-                    f"{len(sweep.failed)} of {len(sweep.records)} points failed" if sweep.failed
-                    else f"{len(sweep.records)} points"),
-              # as `simulate` exits 3 for a failed run: an integrator that gave up is no point of the map
-              Check("every run ran to the end (no simulation failed)", not failed_runs,
-                    f"{len(failed_runs)} runs failed, the first at A = {first['amplitude']:g} N m, f = "
-                    f"{first['frequency']:g} Hz: {first['reason']}" if first else "no run failed")]
-    record = RunningMapRecord(
-        payload_mass=result.payload_mass, grid=MapGridRecord(list(grid.amplitudes), list(grid.frequencies),
-                                                             result.centre),
-        protocol=dict(data["protocol"]), summary=result.summary(),
-        sweep={"runs": len(sweep.records), "computed": sweep.computed, "reused": sweep.reused,
-               "failed": [{"point": r["point"], "error": r["error"]} for r in sweep.failed],
-               "executor": executor.describe(), "log": LOG_NAME},
-        run_units=units_of(("payload_mass", "amplitude", "frequency", *result.metric_names)))
-    return Solved(summary=summary_text(result), files=tuple(files), checks=tuple(checks), record=record,
-                  timings={"map": computed - started, "files_and_figures": time.perf_counter() - computed})
-
-
 KIND = ProblemKind(
     name="running_map",
     summary="the protocol over hip torque amplitude x frequency at one payload: motion patterns, TCOT, speed "
@@ -203,9 +118,9 @@ KIND = ProblemKind(
         "protocol": Key(PROTOCOL, "the paper's running protocol (Section III-D), for every run", default=None),
         "execution": Key(EXECUTION, "where the runs are computed", default=None),
     },
-    solve=solve,
-    record=RunningMapRecord,
-    page=running_map_page,
+    solve="cargo_opt.models.cargo.kinds.running_map_solve:solve",
+    record="cargo_opt.models.cargo.kinds.running_map_solve:RunningMapRecord",
+    page="cargo_opt.models.cargo.kinds.pages.runs:running_map_page",
     resumable=True,
     check=cargo_check(check_grid),
 )

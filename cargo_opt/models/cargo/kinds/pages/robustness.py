@@ -1,6 +1,6 @@
 """Page of the ``robustness`` kind: the gait, its margins with their limiting conditions, its sensitivity norm and
 its hops to failure on rough ground (the record:
-:class:`~cargo_opt.models.cargo.kinds.robustness.RobustnessRecord`)."""
+:class:`~cargo_opt.models.cargo.kinds.robustness_solve.RobustnessRecord`)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from cargo_opt.models.cargo.robustness.text import MEASURES, confirmed_text, lim
 from cargo_opt.report.page.model import Content, Figure, Section, Table, number, pointer, text
 
 if TYPE_CHECKING:
-    from cargo_opt.models.cargo.kinds.robustness import RobustnessRecord
+    from cargo_opt.models.cargo.kinds.robustness_solve import RobustnessRecord
 
 #: The measures that are ranges (an interval per verdict); the others are largest disturbances (a size).
 RANGE_KEYS = tuple(key for key, _ in RANGES.values())

@@ -12,7 +12,7 @@ from cargo_opt.report.page.model import Content, Figure, Items, Section, Table, 
 from cargo_opt.models.cargo.paper.running_map_figures import class_table, summary_lines
 
 if TYPE_CHECKING:
-    from cargo_opt.models.cargo.kinds.running_map import RunningMapRecord
+    from cargo_opt.models.cargo.kinds.running_map_solve import RunningMapRecord
     from cargo_opt.models.cargo.kinds.simulation_solve import SimulationRecord
 
 #: Summary entries of a run that are words, not numbers (told in the paragraph above the table).
