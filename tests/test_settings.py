@@ -6,6 +6,7 @@ import dataclasses
 
 import pytest
 
+from cargo_opt.analysis.gait_checks import LONG_SIMULATION_SETTINGS, LongSimulation
 from cargo_opt.cli_options import bounded, count, number
 from cargo_opt.hybrid.continuation_options import CONTINUATION_SETTINGS, ContinuationOptions
 from cargo_opt.hybrid.shooting import SHOOTING_SETTINGS, ShootingOptions
@@ -15,13 +16,16 @@ from cargo_opt.models.cargo.paper.protocol import PROTOCOL_SETTINGS, Protocol
 from cargo_opt.optimisation.options import OPTION_TABLE, MinTcotOptions
 from cargo_opt.problems.continuation import CONTINUATION
 from cargo_opt.problems.errors import ProblemError
+from cargo_opt.problems.floquet import LONG_SIMULATION
+from cargo_opt.problems.limits import MAX_LONG_SIMULATION_CYCLES
 from cargo_opt.problems.orbit import SHOOTING
 from cargo_opt.problems.schema import Cursor, Number
 from cargo_opt.problems.yaml_reader import parse_document
 from cargo_opt.settings import Bounds, OutOfBounds, defaults
 
 TABLES = [(OPTION_TABLE, MinTcotOptions), (SHOOTING_SETTINGS, ShootingOptions),
-          (CONTINUATION_SETTINGS, ContinuationOptions), (PROTOCOL_SETTINGS, Protocol)]
+          (CONTINUATION_SETTINGS, ContinuationOptions), (PROTOCOL_SETTINGS, Protocol),
+          (LONG_SIMULATION_SETTINGS, LongSimulation)]
 SECTIONS = [(OPTIMISATION, OPTION_TABLE, MinTcotOptions), (SHOOTING, SHOOTING_SETTINGS, ShootingOptions),
             (CONTINUATION, CONTINUATION_SETTINGS, ContinuationOptions), (PROTOCOL, PROTOCOL_SETTINGS, Protocol)]
 
@@ -70,6 +74,18 @@ def test_problem_file_keys_take_the_rows_and_the_dataclass_defaults(section, tab
         assert spec.doc == table[name].description
         assert spec.default == fields[name]
     assert options(**{by_key[key]: value for key, value in section.check({}, None).items()}) == options()
+
+
+def test_the_long_simulation_keys_are_its_switch_and_the_rows_of_its_settings():
+    """The floquet kind's ``long_simulation:`` section: ``enabled``, then every setting of LongSimulation with its
+    row's meaning, the dataclass's default, the periods capped by the input limit."""
+    keys = dict(LONG_SIMULATION.keys)
+    assert keys.pop("enabled").default is True
+    assert list(keys) == list(LONG_SIMULATION_SETTINGS)
+    assert all(keys[name].doc == row.description for name, row in LONG_SIMULATION_SETTINGS.items())
+    values = LONG_SIMULATION.check({}, None)
+    assert LongSimulation(**{name: values[name] for name in keys}) == LongSimulation()
+    assert keys["cycles"].spec.high == MAX_LONG_SIMULATION_CYCLES
 
 
 def test_a_commands_problem_is_validated_as_a_file_and_names_the_option(tmp_path):

@@ -31,10 +31,38 @@ from tqdm import tqdm
 from cargo_opt.analysis.gait import Gait
 from cargo_opt.hybrid.simulation import simulate
 from cargo_opt.robots.interface import RobotModel
+from cargo_opt.settings import POSITIVE, Bounds, Setting, check_settings
 
 
 #: Distances below this (relative to the orbit state's size) are the integrator's rounding, not a contraction.
 ROUNDING = 1e-11
+
+#: The settings of a long simulation and of its check (:class:`LongSimulation`): their meanings and bounds.
+LONG_SIMULATION_SETTINGS = {
+    "cycles": Setting("periods simulated (from the rest state of a forced orbit's robot, from near an autonomous "
+                      "orbit)", Bounds(low=2, integer=True)),
+    "rtol": Setting("the simulator's relative tolerance", POSITIVE),
+    "atol": Setting("the simulator's absolute tolerance", POSITIVE),
+    "distance": Setting("largest accepted distance to the orbit at the last section return (SI units, x_C removed)",
+                        POSITIVE),
+    "tcot": Setting("largest accepted relative TCOT difference of the last period", POSITIVE),
+}
+
+
+@dataclass(frozen=True)
+class LongSimulation:
+    """How long [periods] and how tightly a gait is simulated (:func:`long_simulation`), and the largest distance
+    to the orbit [SI units] and relative TCOT difference its check accepts; each setting checked against its row
+    of :data:`LONG_SIMULATION_SETTINGS`."""
+
+    cycles: int = 100
+    rtol: float = 1e-11
+    atol: float = 1e-12
+    distance: float = 1e-6
+    tcot: float = 1e-6
+
+    def __post_init__(self):
+        check_settings(self, LONG_SIMULATION_SETTINGS)
 
 
 @dataclass(frozen=True)
@@ -77,9 +105,10 @@ class Convergence:
         return abs(self.tcot - self.tcot_orbit) / abs(self.tcot_orbit)
 
 
-def long_simulation(model: RobotModel, gait: Gait, cycles: int = 100, rtol: float = 1e-11, atol: float = 1e-12,
+def long_simulation(model: RobotModel, gait: Gait, settings: LongSimulation = LongSimulation(),
                     progress: bool | None = None, displacement: float = 1e-3) -> Convergence:
-    """Simulate ``gait`` for about ``cycles`` periods (module docs) and compare it with the orbit at each return.
+    """Simulate ``gait`` for about ``settings.cycles`` periods at the settings' tolerances (module docs) and compare
+    it with the orbit at each return.
 
     A forced orbit's run starts at the robot's rest state; an autonomous
     one's at the section state displaced by ``displacement`` (times the
@@ -105,6 +134,7 @@ def long_simulation(model: RobotModel, gait: Gait, cycles: int = 100, rtol: floa
     events = len(orbit.sequence.transitions)
     returns, distances, tcot, message = [], [], np.nan, ""
     disable = (not sys.stderr.isatty()) if progress is None else not progress
+    cycles, rtol, atol = settings.cycles, settings.rtol, settings.atol
     for n in tqdm(range(cycles), desc="long simulation", unit="period", file=sys.stderr, disable=disable):
         horizon = t0 + 2.0 * orbit.period if autonomous else t_end
         run = simulate(system, x, mode, horizon, p, t0=t0, rtol=rtol, atol=atol)

@@ -37,10 +37,11 @@ from __future__ import annotations
 
 from typing import Any
 
+from cargo_opt.analysis.gait_checks import LONG_SIMULATION_SETTINGS, LongSimulation
 from cargo_opt.problems.limits import MAX_LONG_SIMULATION_CYCLES
 from cargo_opt.problems.orbit import GAIT_KEYS, check_gait
 from cargo_opt.problems.registry import ProblemKind
-from cargo_opt.problems.schema import Cursor, Key, ListOf, Number, Record, Spec, shape
+from cargo_opt.problems.schema import Cursor, Key, ListOf, Number, Record, Spec, settings_section, shape
 
 
 class Flag(Spec):
@@ -73,16 +74,11 @@ SECTIONS = Record({
     "bound": Key(_POSITIVE, "largest accepted change of a non-trivial multiplier", default=1e-8),
 })
 
+#: ``long_simulation:``: the check's switch, then every setting of :class:`LongSimulation` from its row (periods
+#: capped by the input limits).
 LONG_SIMULATION = Record({
     "enabled": Key(Flag(), "run the check (stable gaits only)", default=True),
-    "cycles": Key(Number(low=2, high=MAX_LONG_SIMULATION_CYCLES, integer=True),
-                  "periods simulated (from the rest state of a forced orbit's robot, from near an autonomous "
-                  "orbit)", default=100),
-    "rtol": Key(_POSITIVE, "the simulator's relative tolerance", default=1e-11),
-    "atol": Key(_POSITIVE, "the simulator's absolute tolerance", default=1e-12),
-    "distance": Key(_POSITIVE, "largest accepted distance to the orbit at the last section return (SI units, "
-                    "x_C removed)", default=1e-6),
-    "tcot": Key(_POSITIVE, "largest accepted relative TCOT difference of the last period", default=1e-6),
+    **settings_section(LONG_SIMULATION_SETTINGS, LongSimulation, highs={"cycles": MAX_LONG_SIMULATION_CYCLES}).keys,
 })
 
 

@@ -11,7 +11,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from cargo_opt.analysis.gait import Gait
-from cargo_opt.analysis.gait_checks import Convergence, long_simulation
+from cargo_opt.analysis.gait_checks import LONG_SIMULATION_SETTINGS, Convergence, LongSimulation, long_simulation
 from cargo_opt.hybrid.return_map import return_map_finite_differences, return_map_jacobian
 from cargo_opt.hybrid.floquet import (FiniteDifferenceMap, SectionMultipliers, multiplier_distance,
                                       multipliers_at_sections, poincare_map_finite_differences)
@@ -19,6 +19,7 @@ from cargo_opt.problems.loader import Problem
 from cargo_opt.problems.orbit_solve import (find_problem_gait, gait_title, operating_point, orbit_checks,
                                             write_orbit_files)
 from cargo_opt.problems.registry import Solved
+from cargo_opt.problems.schema import settings_values
 from cargo_opt.report.arrays import write_npz
 from cargo_opt.report.markdown import Check
 from cargo_opt.report.orbit_figures import MultiplierSet, plot_convergence, plot_multipliers
@@ -74,11 +75,10 @@ def section_check(gait: Gait, settings: dict[str, Any]) -> tuple[list[SectionMul
     return moved, checks, record
 
 
-def convergence_check(model, gait: Gait, settings: dict[str, Any]) -> tuple[Convergence, list[Check],
-                                                                                      dict]:
+def convergence_check(model, gait: Gait, settings: LongSimulation) -> tuple[Convergence, list[Check], dict]:
     """The long simulation, its checks (distance; TCOT where the gait has one) and its record."""
-    run = long_simulation(model, gait, settings["cycles"], settings["rtol"], settings["atol"])
-    bound, tcot_bound = settings["distance"], settings["tcot"]
+    run = long_simulation(model, gait, settings)
+    bound, tcot_bound = settings.distance, settings.tcot
     hint = "" if run.distance <= bound else (f" (contraction {run.rate:.4g} per period: more cycles would get "
                                              f"closer)")
     periods = "torque cycles" if not gait.orbit.sequence.autonomous else "returns to the section"
@@ -94,7 +94,7 @@ def convergence_check(model, gait: Gait, settings: dict[str, Any]) -> tuple[Conv
                             run.ok and run.tcot_error <= tcot_bound,
                             f"simulated {run.tcot:.9f}, orbit {run.tcot_orbit:.9f}: relative difference "
                             f"{run.tcot_error:.1e}"))
-    record = {"cycles": settings["cycles"], "start": run.start, "rtol": run.rtol, "atol": run.atol,
+    record = {"cycles": settings.cycles, "start": run.start, "rtol": run.rtol, "atol": run.atol,
               "distance": run.distance,
               "distance_bound": bound, "tcot": run.tcot, "tcot_orbit": run.tcot_orbit, "tcot_error": run.tcot_error,
               "tcot_bound": tcot_bound, "rate": run.rate, "message": run.message,
@@ -175,7 +175,8 @@ def solve(problem: Problem, directory: Path) -> Solved:
         elif not gait.stability.stable:
             records["skipped"]["long_simulation"] = "the orbit is unstable, so a simulation does not approach it"
         else:
-            run, more, records["long_simulation"] = convergence_check(model, gait, data["long_simulation"])
+            settings = LongSimulation(**settings_values(data["long_simulation"], LONG_SIMULATION_SETTINGS))
+            run, more, records["long_simulation"] = convergence_check(model, gait, settings)
             checks += more
     computed = time.perf_counter()
     title, formats = gait_title(problem, gait), data["outputs"]["formats"]
