@@ -80,6 +80,7 @@ API: dict[str, tuple[str, str]] = {
     # problem files
     "load_problem": ("cargo_opt.problems", "load_problem"),
     "solve_problem": ("cargo_opt.problems", "solve"),
+    "read_result": ("cargo_opt.problems.registry", "read_result"),
 }
 
 __all__ = ["API", "__version__", *API]

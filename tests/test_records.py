@@ -1,4 +1,5 @@
-"""Typed results: every kind's record survives result.json (write -> read -> equal), units written once."""
+"""Typed results: every kind's record survives result.json (write -> read -> equal, also read by its kind alone),
+units written once."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import pytest
 from dataclasses import dataclass
 from typing import ClassVar
 
+from cargo_opt import read_result
 from cargo_opt.report.jsonfile import json_safe
 from cargo_opt.report.records import Envelope, RecordError, ResultRecord, quantity
 from cargo_opt.report.markdown import Check
@@ -27,6 +29,8 @@ def test_a_record_reads_back_equal_to_what_was_written(name, tmp_path):
     assert (data["kind"], data["schema_version"]) == (record.KIND, type(record).SCHEMA_VERSION)
     again = type(record).from_json(path)
     assert json_safe(again.to_json()) == json_safe(record.to_json())
+    typed = read_result(path)  # the record type of the kind's registry entry, found from the file alone
+    assert type(typed) is type(record) and json_safe(typed.to_json()) == json_safe(record.to_json())
     if not _has_nan(record.to_json()):
         assert again == record
 

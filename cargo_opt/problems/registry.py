@@ -170,3 +170,14 @@ def kind_names() -> tuple[str, ...]:
 def get_kind(name: str) -> ProblemKind:
     """The kind registered as ``name`` (KeyError if none)."""
     return _KINDS[name] if name in _KINDS else _built_in(name)
+
+
+def read_result(source: str | Path | Mapping[str, Any]):
+    """The typed record of a result.json (its path, or the parsed envelope ``{kind, schema_version, record, checks,
+    provenance}``): the record type of its kind's entry, read back by
+    :meth:`~cargo_opt.report.records.ResultRecord.from_json` (a RecordError for another schema version or a
+    record of another shape; KeyError for a kind this installation does not know)."""
+    import json
+
+    data = json.loads(Path(source).read_text(encoding="utf-8")) if isinstance(source, (str, Path)) else source
+    return get_kind(data["kind"]).part("record").from_json(data)
