@@ -108,7 +108,7 @@ def _validated(kind: ProblemKind, data: Any, root: Cursor) -> dict[str, Any]:
     if payload and "payload_mass" in checked["model"]["parameters"]:
         raise root.child("model").child("parameters").child("payload_mass").error(
             f"the payload is set by {root.document.origin((payload,))} in a {kind.name} problem; "
-            "remove it here")
+            "remove payload_mass from the model's parameters")
     payloads = checked.get("payloads") if "payloads" in kind.keys else None
     if isinstance(payloads, list) and len(set(payloads)) != len(payloads):
         repeated = next(m for m in payloads if payloads.count(m) > 1)
