@@ -7,8 +7,9 @@ Public API: :func:`load_problem` (a validated :class:`Problem`),
 
 The names are imported on first use (PEP 562 ``__getattr__``), so that
 importing :class:`ProblemError` costs nothing: the command line's start-up
-depends on it. The built-in kinds are imported by the registry the first
-time a kind is asked for (:func:`~cargo_opt.problems.registry.kind_modules`).
+depends on it. The built-in kinds are named in the registry
+(:data:`~cargo_opt.problems.registry.GENERIC_KINDS` and the robot plugins'
+``KINDS``) and each kind's module is imported the first time it is asked for.
 """
 
 import importlib
