@@ -141,19 +141,24 @@ def _built_in(name: str) -> ProblemKind:
     """The built-in kind ``name``, its module imported on the first call: the module-level entry of that name."""
     if name not in _LOADED:
         module = importlib.import_module(built_in_kinds()[name])
-        _LOADED[name] = next(value for value in vars(module).values()
-                             if isinstance(value, ProblemKind) and value.name == name)
+        _LOADED[name] = _own_keys(next(value for value in vars(module).values()
+                                       if isinstance(value, ProblemKind) and value.name == name))
     return _LOADED[name]
+
+
+def _own_keys(kind: ProblemKind) -> ProblemKind:
+    """``kind``, unless its keys redefine a common one (ValueError)."""
+    clash = set(kind.keys) & (set(COMMON_KEYS) | {"kind"})
+    if clash:
+        raise ValueError(f"problem kind {kind.name!r} redefines common keys {sorted(clash)}")
+    return kind
 
 
 def register(kind: ProblemKind) -> ProblemKind:
     """Make ``kind`` known by its name; returns it (so a module can keep a handle)."""
     if kind.name in kind_names():
         raise ValueError(f"problem kind {kind.name!r} is already registered")
-    clash = set(kind.keys) & (set(COMMON_KEYS) | {"kind"})
-    if clash:
-        raise ValueError(f"problem kind {kind.name!r} redefines common keys {sorted(clash)}")
-    _KINDS[kind.name] = kind
+    _KINDS[kind.name] = _own_keys(kind)
     return kind
 
 
@@ -164,7 +169,8 @@ def kinds() -> tuple[ProblemKind, ...]:
 
 def kind_names() -> tuple[str, ...]:
     """The accepted values of ``kind:`` (no kind's module is imported)."""
-    return tuple(built_in_kinds()) + tuple(name for name in _KINDS if name not in built_in_kinds())
+    built_in = built_in_kinds()
+    return tuple(built_in) + tuple(name for name in _KINDS if name not in built_in)
 
 
 def get_kind(name: str) -> ProblemKind:

@@ -121,15 +121,14 @@ def add_info(info: argparse.ArgumentParser) -> None:
 def run_simulate(args: argparse.Namespace) -> int:
     """One protocol run: the ``simulation`` kind's run of this command's problem, with its ground and disturbances
     (which the kind has no keys for); exit 3 when the simulation itself failed (classification ``failed``)."""
-    from cargo_opt.models.cargo.paper.protocol import Protocol
-
-    stepped = {} if args.step is None else {"step": args.step, "min_step": min(Protocol.min_step, args.step)}
-    protocol = _protocol_keys(args.cycles, args.analysed, **_given({"method": args.method}), **stepped)
-    problem = _problem("simulate", "simulation", args, payload=args.payload, amplitude=args.amplitude,
-                       frequency=args.frequency, protocol=protocol)
     from cargo_opt.models.cargo.kinds.simulation import protocol_run
+    from cargo_opt.models.cargo.paper.protocol import Protocol
     from cargo_opt.models.cargo.paper.run_summary import run_text
 
+    stepped = {} if args.step is None else {"step": args.step, "min_step": min(Protocol.min_step, args.step)}
+    section = _protocol_keys(args.cycles, args.analysed, **_given({"method": args.method}), **stepped)
+    problem = _problem("simulate", "simulation", args, payload=args.payload, amplitude=args.amplitude,
+                       frequency=args.frequency, protocol=section)
     _, protocol, result = refusing_disturbances(protocol_run, problem, disturbances=tuple(args.disturbance),
                                                 **_ground(args))
     return answer(args.json, result.as_dict(), lambda: run_text(result, protocol) + _disturbance_lines(result),
