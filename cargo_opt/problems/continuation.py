@@ -65,8 +65,6 @@ def parameter_unit(data: dict[str, Any]) -> str:
     return "" if unit == "-" else unit
 
 
-
-
 class Targets(Spec):
     """``to``: one number, or a list of two different numbers; normalised to a list."""
 

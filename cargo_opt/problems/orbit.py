@@ -84,7 +84,6 @@ def check_gait(data: dict[str, Any], root: Cursor) -> None:
         robot.check_start(data["start"], data["model"]["parameters"], root.child("start"))
 
 
-
 KIND = ProblemKind(
     name="orbit",
     summary="one gait as an exact periodic orbit by multiple shooting: residual, mode sequence, exact metrics, "
