@@ -30,7 +30,7 @@ def design_study():
 
 
 def payload_sweep():
-    from cargo_opt.models.cargo.kinds.min_tcot import PayloadSweepRecord
+    from cargo_opt.models.cargo.kinds.min_tcot_solve import PayloadSweepRecord
 
     return PayloadSweepRecord(rows=[{"payload_mass": 0.0, "tcot": 0.14, "hop_height": 0.01, "verified": True}],
                               largest_payload_with_verified_stable_gait=0.0, computed=1, reused=0, log="sweep.jsonl")
@@ -39,7 +39,7 @@ def payload_sweep():
 def robustness():
     """A record with every key the kind writes, numbers made up (no computation): ranges around the gait's value,
     success inside hopping, one range end unconfirmed."""
-    from cargo_opt.models.cargo.kinds.robustness import RobustnessRecord
+    from cargo_opt.models.cargo.kinds.robustness_solve import RobustnessRecord
 
     def edge(condition: str, value) -> dict:
         return {"condition": condition, "value": value, "text": f"{condition} ends it"}
