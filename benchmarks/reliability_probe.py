@@ -59,7 +59,7 @@ CASES = [
     ("time stepping --step 1e-12", None, ["simulate", "--payload", "100", "--amplitude", "18", "--frequency", "2.62",
                                           "--method", "time_stepping", "--step", "1e-12"], 2),
     ("info --payload 100000", None, ["info", "--payload", "100000"], 3),
-    ("min-tcot --payload 1e9", None, ["min-tcot", "--payload", "1e9"], 3),
+    ("min-tcot --payload 1e9", None, ["min-tcot", "--payload", "1e9"], 2),
     ("non-UTF-8 --out", MAP, ["solve", "{file}", "--out", b"{dir}/out\xff"], 2),
     ("a symlink loop as map.jsonl", MAP, ["solve", "{file}", "--out", "{dir}/loop"], 2),
     ("a failed map point (A = 1e300)", MAP.replace("[16, 18]", "[18, 1.0e+300]"),

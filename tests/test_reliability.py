@@ -469,6 +469,14 @@ def test_a_payload_far_outside_the_model_is_a_failed_computation_not_a_traceback
     assert code == ExitCode.SOLVE_FAILED and err.startswith(message) and len(err.splitlines()) == 1, err
 
 
+def test_a_payload_whose_runs_cannot_be_computed_is_refused_before_the_optimiser_starts(capsys):
+    """``min-tcot --payload 1e9``: Eq. 17 puts the start scan's and the verification's runs near 0.001 Hz, 13 h of
+    simulated time; refused (exit 2) with the payload named instead of an integrator's traceback."""
+    code, _, err = run(capsys, "min-tcot", "--payload", "1e9")
+    assert code == ExitCode.INVALID_INPUT and len(err.splitlines()) == 1, err
+    assert "--payload: 1e+09 kg: the protocol runs of the start scan and the verification near Eq. 17's" in err
+
+
 def test_a_compiled_and_casadi_outcome_disagreement_is_a_failed_run(cargo):
     """Issue 23, 5: ``min-tcot --payload 1e9`` ended in "AssertionError: compiled and CasADi outcome choices
     disagree"; such a run is now a failed run (its protocol start search reports it)."""

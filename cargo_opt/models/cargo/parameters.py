@@ -93,3 +93,13 @@ class CargoParameters(ValidatedParameters):
     def motor_current_per_torque(self) -> float:
         """I / T_mot [A/(N m)], with T_mot on the hip side: 1/(i_gear·k_m)."""
         return 1.0 / (self.gear_ratio * self.motor_torque_constant)
+
+
+def eq17_frequency(parameters: CargoParameters, payload_mass: float | None = None,
+                   with_motor_inertia: bool = False) -> float:
+    """Eq. 17, f = √(c/J)/(2π) [Hz], J = J_1,hj + m_pl·|r_pl|² (+ J_mot,hj)."""
+    payload = parameters.payload_mass if payload_mass is None else payload_mass
+    inertia = parameters.upper_body_inertia_hip + payload * sum(r * r for r in parameters.payload_point)
+    if with_motor_inertia:
+        inertia += parameters.motor_inertia_hip
+    return math.sqrt(parameters.spring_stiffness / inertia) / (2 * math.pi)

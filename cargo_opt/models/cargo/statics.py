@@ -22,7 +22,7 @@ import casadi as ca
 import numpy as np
 
 from cargo_opt.models.cargo.model import CargoModel
-from cargo_opt.models.cargo.parameters import CargoParameters
+from cargo_opt.models.cargo.parameters import CargoParameters, eq17_frequency  # noqa: F401  (Eq. 17 beside the statics)
 
 
 @dataclass
@@ -159,16 +159,6 @@ def calibrate_hip_angle_offset(parameters: CargoParameters | None = None, payloa
                                         xtol=1e-15).root
     hip_angle = parameters.spring_rest_angle - gravity_gradient(theta2)[1] / parameters.spring_stiffness
     return hip_angle - theta1 + theta2
-
-
-def eq17_frequency(parameters: CargoParameters, payload_mass: float | None = None,
-                   with_motor_inertia: bool = False) -> float:
-    """Eq. 17, f = √(c/J)/(2π) [Hz], J = J_1,hj + m_pl·|r_pl|² (+ J_mot,hj)."""
-    payload = parameters.payload_mass if payload_mass is None else payload_mass
-    inertia = parameters.upper_body_inertia_hip + payload * float(np.sum(np.square(parameters.payload_point)))
-    if with_motor_inertia:
-        inertia += parameters.motor_inertia_hip
-    return math.sqrt(parameters.spring_stiffness / inertia) / (2 * math.pi)
 
 
 @dataclass

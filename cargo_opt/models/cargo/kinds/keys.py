@@ -14,7 +14,7 @@ from typing import Any
 from collections.abc import Callable
 
 from cargo_opt.models.cargo.paper.protocol import PROTOCOL_SETTINGS, Protocol
-from cargo_opt.models.cargo.parameters import CargoParameters
+from cargo_opt.models.cargo.parameters import CargoParameters, eq17_frequency
 from cargo_opt.problems.common import number_range
 from cargo_opt.problems.limits import MAX_SAMPLES, run_size_problem
 from cargo_opt.problems.schema import Cursor, ListOf, Number, OneOf, settings_section
@@ -44,6 +44,25 @@ def check_run_size(cycles: int, frequency: float, samples_per_cycle: int, at: Cu
     problem = run_size_problem(cycles, frequency, samples_per_cycle, step)
     if problem:
         raise at.error(f"{cycles} torque cycles at {frequency:g} Hz: {problem}")
+
+
+def check_verifiable(data: dict[str, Any], root: Cursor) -> None:
+    """Raise at the payload (``payload`` or an entry of ``payloads``) whose protocol runs near Eq. 17's natural
+    frequency cannot be computed (:func:`run_size_problem`): the optimiser's start scan and its verification run
+    there, so an optimum at that payload could be neither started nor verified."""
+    key = "payload" if "payload" in data else "payloads"
+    payloads = data.get(key)
+    if payloads is None:
+        return
+    parameters, protocol = CargoParameters.from_mapping(data["model"]["parameters"]), data["protocol"]
+    step = protocol["step"] if protocol.get("method") == "time_stepping" else None
+    for i, payload in enumerate(payloads if isinstance(payloads, list) else [payloads]):
+        frequency = eq17_frequency(parameters, payload)
+        problem = run_size_problem(protocol["cycles"], frequency, protocol["samples_per_cycle"], step)
+        if problem:
+            at = root.child(key) if key == "payload" else root.child(key).child(i)
+            raise at.error(f"{payload:g} kg: the protocol runs of the start scan and the verification near Eq. 17's "
+                           f"natural frequency {frequency:.3g} Hz cannot be computed: {problem}")
 
 
 def _protocol(values: dict[str, Any], at: Cursor) -> dict[str, Any]:

@@ -28,7 +28,8 @@ files are :mod:`~cargo_opt.models.cargo.kinds.min_tcot_solve`.
 from __future__ import annotations
 
 from cargo_opt.models.cargo.actuation import PROFILES
-from cargo_opt.models.cargo.kinds.keys import PAYLOAD_MASS, PAYLOADS, PROTOCOL, cargo_check, cargo_parameters
+from cargo_opt.models.cargo.kinds.keys import (PAYLOAD_MASS, PAYLOADS, PROTOCOL, cargo_check, cargo_parameters,
+                                             check_verifiable)
 from cargo_opt.models.cargo.kinds.scenario_keys import SCENARIO_KEYS, check_scenarios
 from cargo_opt.optimisation.options import OPTION_TABLE, MinTcotOptions
 from cargo_opt.problems.registry import ProblemKind
@@ -90,7 +91,8 @@ KIND = ProblemKind(
     solve="cargo_opt.models.cargo.kinds.min_tcot_solve:solve_one",
     record="cargo_opt.models.cargo.kinds.min_tcot_solve:MinTcotRecord",
     page="cargo_opt.models.cargo.kinds.pages.optimum:min_tcot_page",
-    check=cargo_check(lambda data, root: check_scenarios(data["optimisation"], root.child("optimisation"))),
+    check=cargo_check(lambda data, root: (check_verifiable(data, root),
+                                          check_scenarios(data["optimisation"], root.child("optimisation")))),
 )
 
 SWEEP_KIND = ProblemKind(
@@ -100,6 +102,6 @@ SWEEP_KIND = ProblemKind(
     solve="cargo_opt.models.cargo.kinds.min_tcot_solve:solve_sweep",
     record="cargo_opt.models.cargo.kinds.min_tcot_solve:PayloadSweepRecord",
     page="cargo_opt.models.cargo.kinds.pages.optimum:payload_sweep_page",
-    check=cargo_check(),
+    check=cargo_check(check_verifiable),
     resumable=True,
 )
