@@ -21,3 +21,15 @@ def test_ruff_finds_nothing():
     checked = subprocess.run([sys.executable, "-m", "ruff", "check", "--no-cache", "cargo_opt", "tests", "benchmarks",
                               "docs", "notebooks"], cwd=REPO, capture_output=True, text=True, timeout=120)
     assert checked.returncode == 0, checked.stdout + checked.stderr
+
+
+def test_every_benchmark_and_probe_imports():
+    """A benchmark is run by hand, not by the tests, so nothing else notices when the package renames a name it
+    imports (bench_design_study.py did): each is imported (its main not run) in a fresh interpreter."""
+    script = ("import importlib.util, pathlib, sys\n"
+              "for path in sorted(pathlib.Path('benchmarks').glob('*.py')):\n"
+              "    sys.path.insert(0, str(path.parent))\n"
+              "    spec = importlib.util.spec_from_file_location(path.stem, path)\n"
+              "    spec.loader.exec_module(importlib.util.module_from_spec(spec))\n")
+    done = subprocess.run([sys.executable, "-c", script], cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
