@@ -165,6 +165,7 @@ class MinTcotResult:
     w: np.ndarray | None = field(default=None, repr=False)
     lam_g: np.ndarray | None = field(default=None, repr=False)
     lam_x: np.ndarray | None = field(default=None, repr=False)
+    problem: MinTcotProblem | None = field(default=None, repr=False)
 
     @property
     def success(self) -> bool:
@@ -197,11 +198,34 @@ class MinTcotProblem:
         self.shooting, self.free, self.free_index = self.gait.shooting, self.gait.free, self.gait.free_index
         self.nz, self.hop_scale, self.stability = self.gait.nz, self.gait.hop_scale, self.gait.stability
         self.w, self.objective, self.g = layout.w, self.gait.tcot, layout.g()
-        self.lbg, self.ubg = layout.lbg, layout.ubg
         self.w0, self.lbw, self.ubw = layout.w0, layout.lbw, layout.ubw
+        #: IPOPT Functions of this NLP by their options (a re-solve at another hop bound builds none)
+        self.solvers: dict = {}
         self.functions = ca.Function("min_tcot", [self.w, layout.theta],
                                      [self.objective, self.g, self.gait.period, self.gait.shift],
                                      ["w", "theta"], ["tcot", "g", "period", "shift"])
+
+    @property
+    def lbg(self) -> np.ndarray:
+        return self.layout.lbg
+
+    @property
+    def ubg(self) -> np.ndarray:
+        return self.layout.ubg
+
+    def serves(self, model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options: MinTcotOptions) -> bool:
+        """Whether this is the NLP that (model, guess, p0, options) would build but for the hop bound and the start:
+        the same model, mode sequence and options but ``min_hop_height``, p0 the same outside the free actuation."""
+        fixed = np.ones(self.p0.size, bool)
+        fixed[self.free_index] = False
+        return (model is self.model and guess.sequence.describe() == self.shooting.sequence.describe()
+                and dataclasses.replace(options, min_hop_height=self.options.min_hop_height) == self.options
+                and np.array_equal(np.asarray(p0, float)[fixed], self.p0[fixed]))
+
+    def at_hop_bound(self, min_hop_height: float) -> None:
+        """Hold the hop rows, built as (clearance − h_built)/hop_scale ≥ 0, at clearance ≥ ``min_hop_height``."""
+        built = self.options.min_hop_height
+        self.layout.set_lower(ConstraintKind.HOP_HEIGHT, (min_hop_height - built) / self.hop_scale)
 
     def values(self, w: np.ndarray) -> dict[str, np.ndarray]:
         """TCOT, the constraint rows g, the period [s] and the shift [m] at w (and θ at its value)."""
@@ -223,7 +247,7 @@ class MinTcotProblem:
         if self.fits(warm):
             options.update(warm_start_options())
             start = {"x0": warm.w, "lam_g0": warm.lam_g, "lam_x0": warm.lam_x}
-        return solve_layout(self.layout, self.objective, self.g, options, start)
+        return solve_layout(self.layout, self.objective, self.g, options, start, self.solvers)
 
     def fits(self, warm: MinTcotResult | None) -> bool:
         """Whether ``warm`` is an optimum of this layout (same unknowns and rows) that a solve can start from."""
@@ -340,7 +364,11 @@ def minimise_tcot(model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options:
     The guess need not be an exact orbit (a settled simulation's cycle will
     do): IPOPT restores feasibility and optimises at once. ``warm``, an
     earlier optimum of the same sequence and layout (e.g. at a nearby bound),
-    starts IPOPT at its point and multipliers.
+    starts IPOPT at its point and multipliers; where it was solved on the
+    very NLP these arguments describe but for the hop bound (the hop-bound
+    re-solve of :func:`~cargo_opt.optimisation.optimum.optimum_from_start`),
+    that NLP is solved again, its hop rows' bound moved
+    (:meth:`MinTcotProblem.serves`), instead of being built anew.
 
     With a stability margin (unless ``warm`` was solved with it), the NLP is
     first solved without it (from ``warm`` if given); an optimum within the
@@ -368,7 +396,12 @@ def minimise_tcot(model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options:
         if not free.success and free.status != "inconsistent_orbit":
             return free
     started = time.perf_counter()
-    problem = MinTcotProblem(model, guess, p0, options)
+    reused = warm is not None and warm.problem is not None and warm.problem.serves(model, guess, p0, options)
+    if reused:
+        problem = warm.problem
+        problem.at_hop_bound(options.min_hop_height)
+    else:
+        problem = MinTcotProblem(model, guess, p0, options)
     built = time.perf_counter()
     phase1 = None
     if not problem.fits(warm):  # e.g. the optimum without the margin row: no start for the NLP with it
@@ -384,7 +417,7 @@ def minimise_tcot(model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options:
         # IPOPT's path is sensitive to round-off (as the co-design's): a second L-BFGS memory from the start
         # (not warm), before the NLP is reported as not converged
         retried = f"{raw['return_status']} after {raw['iterations']} iterations"
-        raw = problem.solve(None, x0, SECOND_MEMORY)
+        raw = problem.solve(None, warm.w if reused else x0, SECOND_MEMORY)
     solved = time.perf_counter()
     w, lam_g, lam_x = raw["w"], raw["lam_g"], raw["lam_x"]
     ipopt = {key: raw[key] for key in IPOPT_KEYS}
@@ -400,7 +433,8 @@ def minimise_tcot(model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options:
     message = f"IPOPT: {raw['return_status']} after {raw['iterations']} iterations{attempt}"
     result = MinTcotResult(payload, status, message,
                            raw["f"], problem.gait.actuation_at(w), p, ipopt, problem.shooting.sequence.describe(),
-                           active, boundary, problem.multipliers(lam_g), w=w, lam_g=lam_g, lam_x=lam_x)
+                           active, boundary, problem.multipliers(lam_g), w=w, lam_g=lam_g, lam_x=lam_x,
+                           problem=problem)
     checked = time.perf_counter()
     if status == OPTIMAL:
         gait, how = checked_gait(model, problem.gait, w, p, raw, options)

@@ -23,6 +23,7 @@ optimal value's derivative in the bound b of a row g ≤ b is −λ.
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 from dataclasses import dataclass
 
@@ -148,6 +149,12 @@ class NlpLayout:
         self.constraints.append(block)
         self._rows.append(expr)
         return block
+
+    def set_lower(self, kind: ConstraintKind, lower, **tags) -> None:
+        """Move the lower bound of every constraint block of ``kind`` with the given tags to ``lower`` (the rows stay:
+        a re-solve of the same NLP at another bound)."""
+        self.constraints = [dataclasses.replace(b, lower=_filled(lower, b.size)) if b.matches(kind, tags) else b
+                            for b in self.constraints]
 
     def add_parameter(self, name: str, value: float) -> ca.MX:
         """A named NLP parameter θ (the NLP is solved at its value; its sensitivities are ∂/∂θ)."""

@@ -55,9 +55,13 @@ def warm_start_options() -> dict:
             "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.mu_init": 1e-6}
 
 
-def run_ipopt(nlp: dict, options: dict, start: dict, lbx, ubx, lbg, ubg, p=None) -> dict:
-    """One IPOPT solve: point, multipliers, IPOPT's status and its own final infeasibilities, the Functions it used."""
-    solver = ca.nlpsol("min_tcot", "ipopt", nlp, options)
+def run_ipopt(nlp: dict, options: dict, start: dict, lbx, ubx, lbg, ubg, p=None, solver: ca.Function | None = None
+              ) -> dict:
+    """One IPOPT solve: point, multipliers, IPOPT's status and its own final infeasibilities, the Functions it used.
+
+    ``solver``: the IPOPT Function of ``nlp`` with ``options`` when one was built before (see :func:`solve_layout`).
+    """
+    solver = solver or ca.nlpsol("min_tcot", "ipopt", nlp, options)
     started = time.perf_counter()
     extra = {} if p is None else {"p": p}
     sol = solver(**start, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **extra)
@@ -73,13 +77,24 @@ def run_ipopt(nlp: dict, options: dict, start: dict, lbx, ubx, lbg, ubg, p=None)
             "jacobian": solver.get_function("nlp_jac_g"), "gradient": solver.get_function("nlp_grad_f")}
 
 
-def solve_layout(layout: NlpLayout, objective: ca.MX, g: ca.MX, options: dict, start: dict) -> dict:
-    """IPOPT on min objective s.t. the layout's rows g and bounds, at the layout's parameter values θ0."""
+def solve_layout(layout: NlpLayout, objective: ca.MX, g: ca.MX, options: dict, start: dict,
+                 solvers: dict | None = None) -> dict:
+    """IPOPT on min objective s.t. the layout's rows g and bounds, at the layout's parameter values θ0.
+
+    ``solvers``: a dict in which the IPOPT Functions of this NLP are kept by their options, so that a
+    re-solve of the same rows (at other bounds, from another start) does not build IPOPT's Functions again.
+    """
     nlp = {"x": layout.w, "f": objective, "g": g}
     if layout.parameter_names:
         nlp["p"] = layout.theta
+    solver = None
+    if solvers is not None:
+        key = tuple(sorted(options.items()))
+        if key not in solvers:
+            solvers[key] = ca.nlpsol("min_tcot", "ipopt", nlp, options)
+        solver = solvers[key]
     return run_ipopt(nlp, options, start, layout.lbw, layout.ubw, layout.lbg, layout.ubg,
-                     np.array(layout.theta0) if layout.parameter_names else None)
+                     np.array(layout.theta0) if layout.parameter_names else None, solver)
 
 
 def unscaled_measures(layout: NlpLayout, raw: dict) -> dict:
