@@ -16,11 +16,12 @@ Default: the paper's design at 100 kg. ``--design C,R`` (spring stiffness
 benchmark a design away from Table I (issue 19: seconds, not minutes).
 
 Targets: the optimiser's TCOT_min at most the best successful grid point's,
-in at least 20× less wall time. The optimiser runs twice: the first call of
+in at least 60× less wall time (issue 22; issues 5 and 19 asked for 20×). The optimiser runs twice: the first call of
 the process also builds the model's CasADi Functions and loads (or, on a new
 machine, compiles) the simulator's and the node flows' libraries, the second
 is what every further payload of a sweep costs; both ratios are printed. Printed: both TCOTs and their (A, f), both
-wall times and their ratio, the optimiser's time split into its stages.
+wall times and their ratio (the optimiser's CPU time beside its wall time), the optimiser's time split into
+its stages.
 Run: ``python benchmarks/bench_min_tcot.py [--nodes N] [--design C,R] [--payload KG]
 [--max-spectral-radius RHO] [--filter refine|report] [--json FILE]``
 (a few minutes: the map dominates).
@@ -45,7 +46,7 @@ from cargo_opt.optimisation.gait_finder import find_optimum
 from cargo_opt.optimisation.min_tcot import MinTcotOptions
 
 PAYLOAD = 100.0  # [kg]
-TARGET_RATIO = 20.0
+TARGET_RATIO = 60.0  # issue 22 (issues 5 and 19: 20)
 
 
 def brute_force(parameters: CargoParameters, payload: float, protocol: Protocol) -> tuple[float, dict]:
@@ -62,17 +63,17 @@ def brute_force(parameters: CargoParameters, payload: float, protocol: Protocol)
 
 
 def optimiser(parameters: CargoParameters, payload: float, options: MinTcotOptions,
-              protocol: Protocol) -> tuple[float, dict]:
-    """Wall time [s] of one verified optimum at ``payload`` (model build included) and its record.
+              protocol: Protocol) -> tuple[float, float, dict]:
+    """Wall and CPU time [s] of one verified optimum at ``payload`` (model build included) and its record.
 
     The node flows' kept values and Jacobians are cleared first, so that a
     repeated call integrates as much as the first (as a sweep's next payload does).
     """
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     model = cargo_model(parameters.as_dict())
     clear_flow_caches(model.system)
     record = find_optimum(model, payload, options, protocol).as_dict()
-    return time.perf_counter() - started, record
+    return time.perf_counter() - started, time.process_time() - cpu, record
 
 
 def main(argv=None) -> int:
@@ -96,8 +97,8 @@ def main(argv=None) -> int:
     payload = args.payload
     options = MinTcotOptions(nodes_per_segment=args.nodes, max_spectral_radius=args.max_spectral_radius,
                              protocol_filter=args.filter)
-    cold_s, record = optimiser(parameters, payload, options, protocol)
-    ours_s, record = optimiser(parameters, payload, options, protocol)
+    cold_s, _, record = optimiser(parameters, payload, options, protocol)
+    ours_s, ours_cpu, record = optimiser(parameters, payload, options, protocol)
     grid_s, grid = brute_force(parameters, payload, protocol)
     best = grid["tcot_min"] or {"value": float("nan"), "amplitude": float("nan"), "frequency": float("nan")}
     ratio, cold_ratio = grid_s / ours_s, grid_s / cold_s
@@ -107,9 +108,10 @@ def main(argv=None) -> int:
           f"f = {best['frequency']:.4f} Hz   ({grid['successful']} of {grid['runs']} runs successful, "
           f"{grid_s:.1f} s on {os.cpu_count()} cores)")
     print(f"  optimiser              TCOT {record['tcot']:.5f} at A = {record['amplitude']:.3f} N m, "
-          f"f = {record['frequency']:.4f} Hz   ({ours_s:.2f} s on 1 core; {record['status']}; the first call "
+          f"f = {record['frequency']:.4f} Hz   ({ours_s:.2f} s on 1 core, CPU {ours_cpu:.2f} s; {record['status']}; "
+          f"the first call "
           f"of the process {cold_s:.2f} s)")
-    stages = ", ".join(f"{name} {seconds:.1f} s" for name, seconds in record["timings"].items())
+    stages = ", ".join(f"{name} {seconds:.2f} s" for name, seconds in record["timings"].items())
     starts = "; ".join(f"{s.get('label') or s['kind']}: {s['status']}" for s in record["search"]["starts"])
     print(f"    the answer's stages: {stages}; NLP solves: "
           + ", ".join(f"h_min {r['min_hop_height'] * 1e3:.4f} mm: {r['iterations']} iterations"
@@ -122,7 +124,8 @@ def main(argv=None) -> int:
               f"{'met' if value >= TARGET_RATIO else 'NOT met'})")
     if args.json:
         args.json.write_text(json.dumps({"grid_s": grid_s, "grid": grid, "optimiser_s": ours_s,
-                                         "optimiser_first_call_s": cold_s, "first_call_ratio": cold_ratio,
+                                         "optimiser_first_call_s": cold_s, "optimiser_cpu_s": ours_cpu,
+                                         "first_call_ratio": cold_ratio,
                                          "optimum": {k: record[k] for k in ("tcot", "amplitude", "frequency",
                                                                              "status", "timings", "refinements")},
                                          "ratio": ratio}, indent=2))

@@ -195,6 +195,8 @@ class _Search:
         self.scan: ScanResult | None = None
         self.backward: list[dict] = []
         self.anchor_done = False
+        #: time [s] in the start scan's runs and in shooting its groups' runs as orbits
+        self.timings = {"start_scan": 0.0, "start_shots": 0.0}
 
     # -- the starts
 
@@ -281,8 +283,10 @@ class _Search:
         if self.finder.scan is None or (self.first and self._good_found()):
             return
         first = (float(hint["amplitude"]), float(hint["frequency"])) if hint else None
+        started = time.perf_counter()
         self.scan = scan = scan_starts(self.model, self.payload, self.protocol, self.finder.scan, first,
                                        stop_at_first=self.first)
+        self.timings["start_scan"] += time.perf_counter() - started
         held = {c.result.sequence for i, c in enumerate(self.candidates) if c.result.success and self._verify(i).good}
         if not scan.forward():
             self._tried({"kind": "scan", "label": "the start scan"}, "no_start",
@@ -292,17 +296,24 @@ class _Search:
                 self.starts.append({"kind": "scan", "sequence": group.sequence, "status": "skipped",
                                     "message": "a good optimum of this mode sequence was found already"})
                 continue
-            gait, start = shoot_group(self.model, [group], self.options, self.finder.shots_per_group)
+            gait, start = self._shoot(group)
             if gait is None:
                 self._tried({"kind": "scan", "sequence": group.sequence}, "no_start",
                             f"no run of the group shoots to an orbit with flight ({start})")
                 continue
             self._add(start, minimise_tcot(self.model, gait.orbit.as_guess(), gait.p, self.options))
         for group in scan.backward():
-            gait, start = shoot_group(self.model, [group], self.options, self.finder.shots_per_group)
+            gait, start = self._shoot(group)
             if gait is not None:
                 self.backward.append({**start, "tcot": abs(gait.metrics["tcot"]), "speed": gait.metrics["speed"],
                                       "spectral_radius": gait.stability.spectral_radius})
+
+    def _shoot(self, group: StartGroup) -> tuple[Gait | None, dict | str]:
+        started = time.perf_counter()
+        try:
+            return shoot_group(self.model, [group], self.options, self.finder.shots_per_group)
+        finally:
+            self.timings["start_shots"] += time.perf_counter() - started
 
     # -- candidates and the answer
 
@@ -354,6 +365,7 @@ class _Search:
             chosen = self._failure(branches)
         chosen.branches = [self._branch(group) for group in branches] + [
             {**b, "direction": BACKWARDS, "optimised": False} for b in self.backward]
+        chosen.timings = {**self.timings, **chosen.timings}
         chosen.search = {"effort": self.finder.effort, "starts": self.starts, "paths": self.paths,
                          "scan": None if self.scan is None else {"tries": self.scan.tries}}
         chosen.wall_time = time.perf_counter() - self.started
