@@ -21,7 +21,9 @@ unsteady although it converges to the optimum. Such an optimum is not the
 answer to the paper's question (the cheapest gait that *passes the filter
 from standstill*), so the NLP is re-solved, warm-started at the last optimum,
 with the hop bound raised by twice the shortfall the run showed, at most
-``MAX_REFINEMENTS`` times. Every bound tried, with its TCOT and why it was
+``MAX_REFINEMENTS`` times (the same NLP, its hop rows' bound moved: its rows
+and IPOPT's Functions are not built again, see
+:func:`~cargo_opt.optimisation.min_tcot.minimise_tcot`). Every bound tried, with its TCOT and why it was
 raised, is recorded (``refinements``); the record's ``min_hop_height`` is
 the bound of the reported optimum. The refinement serves the paper's filter
 (a), and only where (a)'s run has settled onto the orbit (state and TCOT
