@@ -77,6 +77,13 @@ def test_raising_the_hop_bound_cannot_lower_tcot_and_the_multiplier_predicts_it(
     assert higher.tcot >= optimum.tcot
     # first-order prediction from the multiplier, to within the curvature over 0.2 mm
     assert (higher.tcot - optimum.tcot) / 2e-4 == pytest.approx(slope, rel=0.1)
+    # the same NLP solved again at the moved bound, as a NLP built for that bound (a warm start from elsewhere) does
+    assert higher.problem is optimum.problem
+    fresh = minimise_tcot(model, optimum.gait.orbit.as_guess(), optimum.p, raised)
+    assert fresh.problem is not optimum.problem
+    assert higher.tcot == pytest.approx(fresh.tcot, rel=1e-7)
+    assert not optimum.problem.serves(model, optimum.gait.orbit.as_guess(), optimum.p,
+                                      dataclasses.replace(raised, min_speed=1e-3))
 
 
 def test_the_nlp_jacobian_matches_finite_differences(model, start):

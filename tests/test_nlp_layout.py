@@ -54,6 +54,19 @@ def test_blocks_are_found_by_kind_and_tag_and_their_multipliers_satisfy_the_kkt_
         layout.one(VariableKind.ACTUATION)  # two gaits: the tag is needed
 
 
+def test_a_moved_bound_re_solves_the_same_rows_with_the_kept_ipopt_function():
+    layout, objective = _two_gaits(1.0)
+    g, solvers = layout.g(), {}
+    solve_layout(layout, objective, g, IPOPT, {"x0": layout.w0}, solvers)
+    layout.set_lower(ConstraintKind.HOP_HEIGHT, 1.5, gait="heavy")
+    assert [b.lower[0] for b in layout.find(ConstraintKind.HOP_HEIGHT)] == [1.0, 1.5]
+    moved = solve_layout(layout, objective, g, IPOPT, {"x0": layout.w0}, solvers)
+    assert len(solvers) == 1  # the same options: IPOPT's Function built once
+    # by hand: a_light = 1, a_heavy = 1.5, d = (1 + 1.5)/3
+    assert layout.of(moved["w"], VariableKind.ACTUATION, gait="heavy") == pytest.approx([1.5])
+    assert layout.of(moved["w"], VariableKind.DESIGN) == pytest.approx([2.5 / 3])
+
+
 def test_every_setting_is_checked_against_its_table_row():
     for name, row in OPTION_TABLE.items():
         bad = "no such choice" if row.choices else (row.bounds.low - 1 if row.bounds.low is not None else None)

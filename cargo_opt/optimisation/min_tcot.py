@@ -144,7 +144,9 @@ class MinTcotResult:
     constraints' multipliers (df*/db = −λ for a row ≤ b in CasADi's sign
     convention), ``sensitivities`` the derivatives of the optimum in the
     model parameters of ``MinTcotOptions.sensitivities``
-    (:func:`cargo_opt.optimisation.sensitivities.optimum_sensitivities`).
+    (:func:`cargo_opt.optimisation.sensitivities.optimum_sensitivities`),
+    ``problem`` the :class:`MinTcotProblem` it was solved on (a re-solve of it
+    at another hop bound moves that problem's bound, not this result's numbers).
     """
 
     payload_mass: float
