@@ -82,8 +82,9 @@ def test_raising_the_hop_bound_cannot_lower_tcot_and_the_multiplier_predicts_it(
     fresh = minimise_tcot(model, optimum.gait.orbit.as_guess(), optimum.p, raised)
     assert fresh.problem is not optimum.problem
     assert higher.tcot == pytest.approx(fresh.tcot, rel=1e-7)
-    assert not optimum.problem.serves(model, optimum.gait.orbit.as_guess(), optimum.p,
-                                      dataclasses.replace(raised, min_speed=1e-3))
+    guess = optimum.gait.orbit.as_guess()
+    assert optimum.problem.serves(model, guess, optimum.p, dataclasses.replace(raised, max_iterations=50))
+    assert not optimum.problem.serves(model, guess, optimum.p, dataclasses.replace(raised, min_speed=1e-3))
 
 
 def test_the_nlp_jacobian_matches_finite_differences(model, start):

@@ -120,6 +120,9 @@ __all__ = ["MinTcotOptions", "MinTcotProblem", "MinTcotResult", "minimise_tcot",
 INFEASIBLE_VIOLATION = 1e-6
 #: Names of the constraint kinds that keep the mode sequence (an active one: the optimum is on its boundary).
 BOUNDARY_KINDS = frozenset(kind.name for kind in ConstraintKind if kind.boundary)
+#: Settings a solve of a built NLP may change without building it again: the hop rows' bound and IPOPT's
+#: iteration limit (a path step's NLP, capped at the path's iterations, is re-solved at the target's).
+RESOLVE_SETTINGS = ("min_hop_height", "max_iterations")
 
 
 @dataclass
@@ -187,6 +190,8 @@ class MinTcotProblem:
 
     def __init__(self, model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options: MinTcotOptions):
         self.model, self.options = model, options
+        #: the hop bound the hop rows were built with, (clearance − h_built)/hop_scale ≥ 0 (:meth:`solve_as`)
+        self.built_hop_height = options.min_hop_height
         self.p0 = np.asarray(p0, float)
         names = model.parameter_names
         self.layout = layout = NlpLayout()
@@ -216,18 +221,21 @@ class MinTcotProblem:
         return self.layout.ubg
 
     def serves(self, model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options: MinTcotOptions) -> bool:
-        """Whether this is the NLP that (model, guess, p0, options) would build but for the hop bound and the start:
-        the same model, mode sequence and options but ``min_hop_height``, p0 the same outside the free actuation."""
+        """Whether this is the NLP that (model, guess, p0, options) would build but for the start and the
+        :data:`RESOLVE_SETTINGS`: the same model, mode sequence and other options, p0 the same outside the free
+        actuation."""
         fixed = np.ones(self.p0.size, bool)
         fixed[self.free_index] = False
+        same = dataclasses.replace(options, **{name: getattr(self.options, name) for name in RESOLVE_SETTINGS})
         return (model is self.model and guess.sequence.describe() == self.shooting.sequence.describe()
-                and dataclasses.replace(options, min_hop_height=self.options.min_hop_height) == self.options
-                and np.array_equal(np.asarray(p0, float)[fixed], self.p0[fixed]))
+                and same == self.options and np.array_equal(np.asarray(p0, float)[fixed], self.p0[fixed]))
 
-    def at_hop_bound(self, min_hop_height: float) -> None:
-        """Hold the hop rows, built as (clearance − h_built)/hop_scale ≥ 0, at clearance ≥ ``min_hop_height``."""
-        built = self.options.min_hop_height
-        self.layout.set_lower(ConstraintKind.HOP_HEIGHT, (min_hop_height - built) / self.hop_scale)
+    def solve_as(self, options: MinTcotOptions) -> None:
+        """Solve from now on with ``options`` (which it :meth:`serves`): IPOPT's settings, the hop rows held at
+        clearance ≥ ``options.min_hop_height``."""
+        self.options = options
+        self.layout.set_lower(ConstraintKind.HOP_HEIGHT,
+                              (options.min_hop_height - self.built_hop_height) / self.hop_scale)
 
     def values(self, w: np.ndarray) -> dict[str, np.ndarray]:
         """TCOT, the constraint rows g, the period [s] and the shift [m] at w (and θ at its value)."""
@@ -367,10 +375,11 @@ def minimise_tcot(model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options:
     do): IPOPT restores feasibility and optimises at once. ``warm``, an
     earlier optimum of the same sequence and layout (e.g. at a nearby bound),
     starts IPOPT at its point and multipliers; where it was solved on the
-    very NLP these arguments describe but for the hop bound (the hop-bound
-    re-solve of :func:`~cargo_opt.optimisation.optimum.optimum_from_start`),
-    that NLP is solved again, its hop rows' bound moved
-    (:meth:`MinTcotProblem.serves`), instead of being built anew.
+    very NLP these arguments describe but for the hop bound or IPOPT's
+    iteration limit (the hop-bound re-solve of
+    :func:`~cargo_opt.optimisation.optimum.optimum_from_start`, from a
+    path's last step too), that NLP is solved again, its hop rows' bound
+    moved (:meth:`MinTcotProblem.serves`), instead of being built anew.
 
     With a stability margin (unless ``warm`` was solved with it), the NLP is
     first solved without it (from ``warm`` if given); an optimum within the
@@ -401,7 +410,7 @@ def minimise_tcot(model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options:
     reused = warm is not None and warm.problem is not None and warm.problem.serves(model, guess, p0, options)
     if reused:
         problem = warm.problem
-        problem.at_hop_bound(options.min_hop_height)
+        problem.solve_as(options)
     else:
         problem = MinTcotProblem(model, guess, p0, options)
     built = time.perf_counter()
