@@ -60,6 +60,7 @@ CASES = [
                                           "--method", "time_stepping", "--step", "1e-12"], 2),
     ("info --payload 100000", None, ["info", "--payload", "100000"], 3),
     ("min-tcot --payload 1e9", None, ["min-tcot", "--payload", "1e9"], 2),
+    ("min-tcot --payload 1e5 (a node interval the integrator cannot take)", None, ["min-tcot", "--payload", "1e5"], 3),
     ("non-UTF-8 --out", MAP, ["solve", "{file}", "--out", b"{dir}/out\xff"], 2),
     ("a symlink loop as map.jsonl", MAP, ["solve", "{file}", "--out", "{dir}/loop"], 2),
     ("a failed map point (A = 1e300)", MAP.replace("[16, 18]", "[18, 1.0e+300]"),

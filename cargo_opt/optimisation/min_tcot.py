@@ -105,6 +105,7 @@ import numpy as np
 
 from cargo_opt.analysis.gait import Gait, gait_of, solve_gait
 from cargo_opt.hybrid.shooting import OrbitGuess, orbit_at
+from cargo_opt.hybrid.node_flows.compiled import INTEGRATION_FAILED
 from cargo_opt.robots.interface import LimitKind, RobotModel
 from cargo_opt.optimisation.gait_nlp import GaitBlocks
 from cargo_opt.optimisation.nlp_layout import ConstraintKind, NlpLayout, VariableKind
@@ -369,6 +370,24 @@ def checked_gait(model: RobotModel, gait: GaitBlocks, w: np.ndarray, p: np.ndarr
 
 def minimise_tcot(model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options: MinTcotOptions | None = None,
                   warm: MinTcotResult | None = None) -> MinTcotResult:
+    """:func:`_minimise_tcot`, a node interval the integrator cannot take (a start far outside the model's
+    range, e.g. a payload of 10⁵ kg) reported as a failed solve (``"integration_failed"``) instead of raised."""
+    started = time.perf_counter()
+    try:
+        return _minimise_tcot(model, guess, p0, options, warm)
+    except RuntimeError as err:
+        if INTEGRATION_FAILED not in str(err):
+            raise
+        reason = str(err).strip().splitlines()[-1].split(": ", 1)[-1] if ": " in str(err) else str(err)
+        payload = float(p0[model.parameter_names.index("payload_mass")])
+        result = MinTcotResult(payload, "integration_failed", f"a node interval could not be integrated: {reason}",
+                               math.nan, {}, np.asarray(p0, float), {}, guess.sequence.describe())
+        result.wall_time = time.perf_counter() - started
+        return result
+
+
+def _minimise_tcot(model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options: MinTcotOptions | None = None,
+                   warm: MinTcotResult | None = None) -> MinTcotResult:
     """The minimum-TCOT gait of ``guess``'s mode sequence, from ``guess`` at parameters p0 (see the module docs).
 
     The guess need not be an exact orbit (a settled simulation's cycle will

@@ -93,9 +93,14 @@ class _Integrator:
         c.n_out = c.n_log = c.n_events = 0
         status = s.run(mode, tau, y0)
         if status != REACHED:
-            raise RuntimeError(f"{mode} interval from t = {tau:.9g} s over {h:.3g} s: the compiled integrator "
-                               f"stopped ({FAILURES.get(status, status)})")
+            raise RuntimeError(f"{mode} interval from t = {tau:.9g} s over {h:.3g} s: {INTEGRATION_FAILED} "
+                               f"({FAILURES.get(status, status)})")
         return s.y.copy()
+
+
+#: The words of a node interval the compiled driver could not integrate: CasADi passes an error raised in a
+#: Callback on as a RuntimeError whose message ends in them, which the optimiser reports as a failed solve.
+INTEGRATION_FAILED = "the compiled integrator stopped"
 
 
 class CompiledFlows:
