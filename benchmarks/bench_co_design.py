@@ -36,7 +36,7 @@ from cargo_opt.analysis.sweep import Executor
 from cargo_opt.optimisation.co_design import no_higher
 from cargo_opt.optimisation.design_study import Capacity, DesignGrid, best_design, design_study, grid_co_design
 from cargo_opt.problems import load_problem
-from cargo_opt.models.cargo.kinds.design_study import study_grid
+from cargo_opt.models.cargo.kinds.design_study_solve import study_grid
 from cargo_opt.models.cargo.kinds.min_tcot import actuation_of, options_of
 
 REPO = Path(__file__).resolve().parents[1]

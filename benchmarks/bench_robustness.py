@@ -38,7 +38,7 @@ from cargo_opt.analysis.gait import find_gait
 from cargo_opt.models.cargo.cache import cargo_model
 from cargo_opt.models.cargo.paper.protocol import Protocol
 from cargo_opt.models.cargo.robustness.margins import MEASURES, DisturbanceTrials, MarginOptions
-from cargo_opt.models.cargo.robustness.ranges import RANGES
+from cargo_opt.models.cargo.robustness.range_parameters import RANGES
 from cargo_opt.models.cargo.robustness.record import robustness_record
 from cargo_opt.models.cargo.robustness.runs import gait_run, gait_start
 from cargo_opt.models.cargo.robustness.verdicts import VERDICTS, run_verdicts

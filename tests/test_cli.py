@@ -507,28 +507,45 @@ def test_the_command_line_imports_only_what_the_command_needs(argv, loaded):
 
 
 BUILT = """
-import sys
+import json, sys
 from cargo_opt.models.cargo.commands import OPTION_KEYS
 from cargo_opt.problems.loader import command_problem
-problem = command_problem("cargo-opt simulate", "simulation", {"payload": 100, "amplitude": 18, "frequency": 2.62,
-                          "protocol": {"cycles": 4, "analysed": 2}}, OPTION_KEYS)
-assert problem.data["protocol"]["cycles"] == 4 and problem.kind.name == "simulation"
+kind, data = sys.argv[1], json.loads(sys.argv[2])
+problem = command_problem(f"cargo-opt {kind}", kind, data, OPTION_KEYS)
+holds = lambda validated, given: (all(holds(validated[k], v) for k, v in given.items()) if isinstance(given, dict)
+                                  else validated == given)
+assert problem.kind.name == kind and holds(problem.data, data)
 ours = [m for m in sys.modules if m.startswith("cargo_opt.")]
 print(" ".join(sorted(m for m in ("scipy", "matplotlib", "yaml", "tqdm") if m in sys.modules)))
 print(" ".join(sorted(m for m in ours if m.endswith("_solve") or "figures" in m or ".pages" in m or "kinds." in m)))
 """
+KINDS = "cargo_opt.models.cargo.kinds."
+#: The keys every minimum-TCOT kind (and the design kinds, which take its sections) loads.
+MIN_TCOT_KEYS = [KINDS + "keys", KINDS + "min_tcot", KINDS + "scenario_keys"]
 
 
-def test_building_a_problem_imports_its_kinds_keys_not_what_solves_or_draws():
-    """``cargo-opt simulate`` builds its ``simulation`` problem in memory: that loads the kind's entry and keys
-    (cargo_opt.models.cargo.kinds.simulation and the shared keys), no other kind, and nothing that solves, writes
-    figures or reads YAML."""
+@pytest.mark.parametrize("kind, data, loaded", [
+    ("simulation", {"payload": 100, "amplitude": 18, "frequency": 2.62, "protocol": {"cycles": 4, "analysed": 2}},
+     [KINDS + "keys", KINDS + "simulation"]),
+    ("min_tcot", {"payload": 100, "optimisation": {"scenarios": {"friction_coefficient": [0.25, 0.31]}}},
+     MIN_TCOT_KEYS),
+    ("co_design", {"payloads": [50, 100], "objective": "max", "robustness": {"payloads": [100]},
+                   "optimisation": {"scenarios": {"friction_coefficient": [0.25, 0.31]}}},
+     [KINDS + "co_design", KINDS + "design_robustness_keys", *MIN_TCOT_KEYS]),
+    ("design_study", {"payloads": [0, 100], "grid": {"foot_radius": [0.3, 0.4]}, "robustness": {"payloads": [100]}},
+     [KINDS + "design_robustness_keys", KINDS + "design_study", *MIN_TCOT_KEYS]),
+])
+def test_building_a_problem_imports_its_kinds_keys_not_what_solves_or_draws(kind, data, loaded):
+    """A problem built in memory (as ``cargo-opt simulate`` builds its ``simulation`` problem) and validated by its
+    kind's schema and checks loads the kind's entry and keys and the shared keys they take, no other kind, and
+    nothing that solves (no ``<kind>_solve`` module, no optimiser needing SciPy), writes figures or reads YAML."""
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
-    result = subprocess.run([sys.executable, "-c", BUILT], env=env, capture_output=True, text=True, timeout=300)
+    result = subprocess.run([sys.executable, "-c", BUILT, kind, json.dumps(data)], env=env, capture_output=True,
+                            text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     libraries, kinds = result.stdout.split("\n")[:2]
     assert libraries == ""
-    assert kinds.split() == ["cargo_opt.models.cargo.kinds.keys", "cargo_opt.models.cargo.kinds.simulation"]
+    assert kinds.split() == sorted(loaded)
 
 
 @pytest.mark.parametrize("words, key", [

@@ -432,8 +432,8 @@ KIND_COMPUTES = {
     "continuation": ["cargo_opt.problems.orbit_solve.find_gait"],
     "min_tcot": ["cargo_opt.models.cargo.kinds.min_tcot_solve.find_optimum"],
     "payload_sweep": ["cargo_opt.models.cargo.kinds.min_tcot_solve.payload_sweep"],
-    "design_study": ["cargo_opt.models.cargo.kinds.design_study.design_study"],
-    "co_design": ["cargo_opt.models.cargo.kinds.co_design.co_design"],
+    "design_study": ["cargo_opt.models.cargo.kinds.design_study_solve.design_study"],
+    "co_design": ["cargo_opt.models.cargo.kinds.co_design_solve.co_design"],
     "robustness": ["cargo_opt.models.cargo.kinds.robustness_solve.robustness_gait"],
 }
 #: Numbers at the edges: zero, negatives, tiny and huge values, the shipped ones' neighbours.

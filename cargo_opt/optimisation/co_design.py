@@ -49,7 +49,6 @@ Proof
 from __future__ import annotations
 
 import dataclasses
-import enum
 import math
 import time
 from dataclasses import dataclass, field
@@ -59,6 +58,7 @@ import casadi as ca
 import numpy as np
 
 from cargo_opt.hybrid.shooting import OrbitGuess
+from cargo_opt.optimisation.design_options import MAX_SPECTRAL_RADIUS, PAYLOADS, Objective
 from cargo_opt.optimisation.gait_nlp import GaitBlocks
 from cargo_opt.optimisation.gait_finder import find_optimum
 from cargo_opt.optimisation.min_tcot import BOUNDARY_KINDS, MinTcotOptions, checked_gait
@@ -71,10 +71,6 @@ from cargo_opt.optimisation.scenarios import ScenarioOptions, robust_optimum, sc
 from cargo_opt.optimisation.verification import ProvenGait, verify_optimum
 from cargo_opt.robots.interface import RunningRobot
 
-#: Payloads [kg] of the default co-design.
-PAYLOADS = (0.0, 50.0, 100.0, 150.0)
-#: Default stability margin ρ_max of every payload's gait.
-MAX_SPECTRAL_RADIUS = 0.95
 #: Relative slack of "no higher than" between two optima: they agree to about IPOPT's tolerance, not to the
 #: last digit (a co-design that stays at its start design returns the start's objective to round-off).
 OBJECTIVE_TOLERANCE = 1e-6
@@ -91,13 +87,6 @@ def no_higher(objective: float, reference: float) -> bool:
 #: round on another path (docs/optimisation.md). A second memory from the same start is tried
 #: before the co-design is reported as not converged (or infeasible).
 JOINT_NLP_SETTINGS = ({}, SECOND_MEMORY)
-
-
-class Objective(str, enum.Enum):
-    """What the co-design minimises over the payloads."""
-
-    MEAN = "mean"  # the mean TCOT_min
-    MAX = "max"  # the worst TCOT_min, through an epigraph variable
 
 
 @dataclass(frozen=True)

@@ -61,7 +61,8 @@ import numpy as np
 
 from cargo_opt.analysis.sweep import Executor, SweepResult, run_sweep
 from cargo_opt.hybrid.shooting import OrbitGuess
-from cargo_opt.optimisation.co_design import CoDesignOptions, CoDesignResult, Objective, co_design
+from cargo_opt.optimisation.co_design import CoDesignOptions, CoDesignResult, co_design
+from cargo_opt.optimisation.design_options import Objective
 from cargo_opt.optimisation.design_capacity import Capacity, capacity_search, good
 from cargo_opt.optimisation.design_grid import DesignGrid
 from cargo_opt.optimisation.design_repair import (axis_neighbours, better, flagged, merged_branches, next_source,
@@ -74,8 +75,6 @@ from cargo_opt.optimisation.payload_sweep import (WARM_AMPLITUDE_MARGIN, carried
 from cargo_opt.robots.interface import RunningRobot
 from cargo_opt.optimisation.start_scan import ScanGrid
 
-#: Default payloads [kg].
-PAYLOADS = (0.0, 50.0, 100.0, 150.0)
 #: Passes of the one-answer-per-cell rule at most, before and after the capacity searches each.
 MAX_REPAIR_PASSES = 6
 #: Solves a neighbour's optimum may take on its path into a cell of a wave: the whole step, half of it, the rest

@@ -27,6 +27,13 @@ class ProtocolFilter(str, enum.Enum):
     REPORT = "report"  # keep the optimum at min_hop_height; the filter's verdict is reported beside it
 
 
+class ScenarioObjective(str, enum.Enum):
+    """What the robust NLP minimises (the scenarios of :mod:`cargo_opt.optimisation.scenarios`)."""
+
+    NOMINAL = "nominal"  # the nominal gait's TCOT
+    WORST = "worst"  # the worst TCOT over the scenarios
+
+
 class Hessian(str, enum.Enum):
     """IPOPT's Hessian of the Lagrangian."""
 

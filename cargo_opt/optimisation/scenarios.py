@@ -49,7 +49,6 @@ Proof
 from __future__ import annotations
 
 import dataclasses
-import enum
 import itertools
 import math
 import time
@@ -68,16 +67,9 @@ from cargo_opt.optimisation.nlp_layout import NlpLayout, share_actuation, worst_
 from cargo_opt.optimisation.nlp_solve import IPOPT_KEYS, OPTIMAL, ipopt_options, solve_layout, status_of, \
     unscaled_measures
 from cargo_opt.optimisation.optimum import MARGIN_TOLERANCE, PayloadOptimum
-from cargo_opt.optimisation.options import ProtocolFilter
+from cargo_opt.optimisation.options import ProtocolFilter, ScenarioObjective
 from cargo_opt.optimisation.verification import ProvenGait, verify_optimum
 from cargo_opt.robots.interface import RunningRobot
-
-
-class ScenarioObjective(str, enum.Enum):
-    """What the robust NLP minimises."""
-
-    NOMINAL = "nominal"  # the nominal gait's TCOT
-    WORST = "worst"  # the worst TCOT over the scenarios
 
 
 @dataclass(frozen=True)

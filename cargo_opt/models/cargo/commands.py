@@ -341,7 +341,7 @@ def run_co_design(args: argparse.Namespace) -> int:
     problem = _problem("co-design", "co_design", args, **_given({"payloads": args.payloads and list(args.payloads),
                                                                  "objective": args.objective}),
                        optimisation=_given({"max_spectral_radius": args.max_spectral_radius, **_scenario_keys(args)}))
-    from cargo_opt.models.cargo.kinds.co_design import co_design_options  # after the kinds' registry has loaded
+    from cargo_opt.models.cargo.kinds.co_design_solve import co_design_options  # after the kinds' registry has loaded
     from cargo_opt.models.cargo.kinds.co_design_report import summary_text
     from cargo_opt.models.cargo.kinds.design_records import CoDesignRecord
     from cargo_opt.models.cargo.kinds.min_tcot import kind_model
@@ -363,7 +363,7 @@ def add_co_design(co: argparse.ArgumentParser) -> None:
     co.epilog = ("examples:\n  cargo-opt co-design --payloads 0,50,100,150\n"
                  "  cargo-opt co-design --payloads 100,150 --objective max --json\n"
                  "  cargo-opt co-design --payloads 50,100 --scenarios friction_coefficient=0.25,0.31")
-    from cargo_opt.optimisation.co_design import MAX_SPECTRAL_RADIUS, PAYLOADS, Objective
+    from cargo_opt.optimisation.design_options import MAX_SPECTRAL_RADIUS, PAYLOADS, Objective
     from cargo_opt.optimisation.options import OPTION_TABLE
 
     co.add_argument("--payloads", type=_payload_list, metavar="KG,KG,...",

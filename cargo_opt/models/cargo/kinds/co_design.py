@@ -14,30 +14,24 @@ the paper's design's gaits. Writes ``result.json`` (the keys of
 provenance), ``table.csv`` and the figure ``co_design_tcot.<format>``; the
 solve adds ``report.md``/``report.html``
 (:mod:`cargo_opt.models.cargo.kinds.pages.design`). See :mod:`cargo_opt.optimisation.co_design`.
+
+This module holds the kind's entry, keys and check; the co-design is solved
+and written by :mod:`~cargo_opt.models.cargo.kinds.co_design_solve`.
 """
 
 from __future__ import annotations
 
-import time
-from pathlib import Path
 from typing import Any
 
-from cargo_opt.models.cargo.paper.protocol import Protocol
 from cargo_opt.models.cargo.parameters import CargoParameters
 from cargo_opt.models.cargo.robot import FOOT_RADIUS_BOUNDS, STIFFNESS_FACTORS, design_bounds as default_design_bounds
-from cargo_opt.optimisation.co_design import (MAX_SPECTRAL_RADIUS, PAYLOADS as DEFAULT_PAYLOADS, CoDesignOptions,
-                                              Objective, co_design, no_higher)
+from cargo_opt.optimisation.design_options import MAX_SPECTRAL_RADIUS, PAYLOADS as DEFAULT_PAYLOADS, Objective
 from cargo_opt.models.cargo.kinds.keys import PAYLOADS, cargo_check, parameter_number
-from cargo_opt.models.cargo.kinds.design_robustness import ROBUSTNESS, check_robustness, measure_gaits
-from cargo_opt.models.cargo.kinds.scenario_keys import SCENARIO_KEYS, check_scenarios, scenario_options
-from cargo_opt.problems.loader import Problem
-from cargo_opt.models.cargo.kinds.min_tcot import COMMON as MIN_TCOT_KEYS, kind_model, optimisation_section, options_of
-from cargo_opt.problems.registry import ProblemKind, Solved
+from cargo_opt.models.cargo.kinds.design_robustness_keys import ROBUSTNESS, check_robustness
+from cargo_opt.models.cargo.kinds.scenario_keys import SCENARIO_KEYS, check_scenarios
+from cargo_opt.models.cargo.kinds.min_tcot import COMMON as MIN_TCOT_KEYS, optimisation_section
+from cargo_opt.problems.registry import ProblemKind
 from cargo_opt.problems.schema import Cursor, Key, Record, Text
-from cargo_opt.models.cargo.kinds.co_design_report import plot_tcot, summary_text, write_table_csv
-from cargo_opt.models.cargo.kinds.design_records import CoDesignRecord
-from cargo_opt.models.cargo.kinds.pages.design import co_design_page
-from cargo_opt.report.markdown import Check
 
 
 def _bounds(name: str, default: str) -> Key:
@@ -57,22 +51,6 @@ DESIGN = Record({
 #: gaits are its optima at the asked hop bound, each verified as ``protocol_filter: report`` does.
 CO_DESIGN_OPTIMISATION = Record({**optimisation_section({"max_spectral_radius": MAX_SPECTRAL_RADIUS},
                                                        without=("protocol_filter",)).keys, **SCENARIO_KEYS})
-
-
-def co_design_checks(record: CoDesignRecord) -> list[Check]:
-    """The joint NLP solved, its objective no higher than the baseline's, and every gait verified."""
-    optimal = record.status == "optimal"
-    checks = [Check("co-design NLP solved (IPOPT optimal, every gait re-solved as a consistent orbit)", optimal,
-                    record.message)]
-    if optimal:
-        checks.append(Check("co-designed objective no higher than at the paper's design",
-                            no_higher(record.objective, record.baseline_objective),
-                            f"{record.objective:.6g} against {record.baseline_objective:.6g}"))
-        for row in record.payloads:
-            reasons = "; ".join((row["verification"] or {}).get("reasons") or [])
-            checks.append(Check(f"{row['payload']:g} kg: the co-designed gait is verified by simulation",
-                                row["verified"], reasons or "settles onto the orbit, TCOT agrees"))
-    return checks
 
 
 def design_bounds(data: dict[str, Any]) -> dict[str, tuple[float, float]] | None:
@@ -100,32 +78,6 @@ def check_design(data: dict[str, Any], root: Cursor) -> None:
                 + ("" if given["low"] is not None and given["high"] is not None else " (the other bound's default)"))
 
 
-def co_design_options(data: dict[str, Any]) -> CoDesignOptions:
-    """The :class:`CoDesignOptions` of a validated co-design problem (with scenarios: robust gaits)."""
-    return CoDesignOptions(payloads=tuple(data["payloads"] or DEFAULT_PAYLOADS), objective=data["objective"],
-                           bounds=design_bounds(data), nlp=options_of(data),
-                           scenarios=scenario_options(data["optimisation"]))
-
-
-def solve(problem: Problem, directory: Path) -> Solved:
-    """The co-design: result.json, table.csv and the TCOT figure (the solve adds the reports); with a
-    ``robustness:`` section the margins of the co-designed and the paper's design's gaits."""
-    data = problem.data
-    started = time.perf_counter()
-    model = kind_model(problem)
-    result = co_design(model, co_design_options(data), Protocol(**data["protocol"]))
-    spec = data["robustness"]
-    robust = None if not spec["payloads"] or result.status != "optimal" else {
-        "settings": spec, "co_designed": measure_gaits(model, result.gaits, result.design, spec),
-        "paper_design": measure_gaits(model, result.baseline_gaits, {}, spec)}
-    record = CoDesignRecord.of({**result.as_dict(), "robustness": robust})
-    computed = time.perf_counter()
-    figures = plot_tcot(record, directory, data["outputs"]["formats"]) if record.payloads else ()
-    files = [write_table_csv(record, directory / "table.csv"), *figures]
-    return Solved(summary=summary_text(record), files=tuple(files), checks=tuple(co_design_checks(record)),
-                  record=record, timings={"co_design": computed - started, "files": time.perf_counter() - computed})
-
-
 KIND = ProblemKind(
     name="co_design",
     summary="the spring stiffness and foot radius minimising the mean (or worst) TCOT_min over payloads, one NLP",
@@ -139,8 +91,8 @@ KIND = ProblemKind(
           "robustness": Key(ROBUSTNESS, "friction, payload or slope ranges and the mean hops to failure of the "
                                         "co-designed and the paper's design's verified gaits, torque held fixed",
                             default=None)},
-    solve=solve,
-    record=CoDesignRecord,
-    page=co_design_page,
+    solve="cargo_opt.models.cargo.kinds.co_design_solve:solve",
+    record="cargo_opt.models.cargo.kinds.design_records:CoDesignRecord",
+    page="cargo_opt.models.cargo.kinds.pages.design:co_design_page",
     check=cargo_check(check_design),
 )

@@ -1,7 +1,8 @@
 """Robustness in the design study: parts of each good optimum's robustness record, and TCOT against margin.
 
-The ``robustness:`` section of a ``design_study`` (off unless ``payloads``
-lists some) names the payloads [kg] (among the study's), the ranges
+The ``robustness:`` section of a ``design_study`` (its keys:
+:mod:`~cargo_opt.models.cargo.kinds.design_robustness_keys`; off unless
+``payloads`` lists some) names the payloads [kg] (among the study's), the ranges
 (``measures``: friction_range, payload_range, slope_range; each by
 :func:`~cargo_opt.models.cargo.robustness.ranges.parameter_range`, the
 torque held fixed) and optionally ``rough_ground_sigma`` [m], the σ of the
@@ -30,39 +31,18 @@ from collections.abc import Sequence
 from cargo_opt.analysis.gait import solve_gait
 from cargo_opt.analysis.sweep import run_sweep
 from cargo_opt.hybrid.shooting import OrbitGuess
-from cargo_opt.models.cargo.kinds.keys import PAYLOAD_MASS
 from cargo_opt.models.cargo.robustness.first_passage import ChainOptions, RoughGround, chain_mfpt
-from cargo_opt.models.cargo.robustness.ranges import RANGE_UNITS, RANGES, parameter_range
+from cargo_opt.models.cargo.robustness.range_parameters import RANGE_PARAMETERS, RANGE_UNITS
+from cargo_opt.models.cargo.robustness.ranges import parameter_range
 from cargo_opt.models.cargo.robustness.text import VERDICTS
 from cargo_opt.optimisation.design_capacity import good
 from cargo_opt.optimisation.options import MinTcotOptions
 from cargo_opt.optimisation.payload_sweep import sweep_context, sweep_robot
-from cargo_opt.problems.schema import Cursor, Key, ListOf, Null, Number, OneOf, Record, Text
 
 #: The study's log of the measured optima (one line per optimum, resumable).
 ROBUSTNESS_LOG = "robustness.jsonl"
 #: What a measured point carries of its logged optimum.
 OPTIMUM_KEYS = ("payload_mass", "actuation", "orbit")
-#: The ranges a study may ask for: record key -> the parameter continued.
-RANGE_PARAMETERS = {key: name for name, (key, _) in RANGES.items()}
-
-ROBUSTNESS = Record({
-    "payloads": Key(ListOf(PAYLOAD_MASS, min_length=0), "payloads [kg] whose good optima are measured, among the "
-                    "study's (none: no robustness)", default=[]),
-    "measures": Key(ListOf(Text(tuple(RANGE_PARAMETERS))), "the ranges measured, the torque held fixed",
-                    default=["friction_range", "payload_range"]),
-    "rough_ground_sigma": Key(OneOf((Null(), Number(low=0.0, low_open=True, unit="m"))),
-                              "σ of the ground's height change per hop for the mean hops to failure (null: none)",
-                              default=None),
-})
-
-
-def check_robustness(data: dict[str, Any], payloads: Sequence[float], at: Cursor) -> None:
-    """The measured payloads must be among the study's."""
-    for i, payload in enumerate(data["payloads"]):
-        if payload not in payloads:
-            raise at.child("payloads").child(i).error(
-                f"expected one of the study's payloads ({', '.join(f'{m:g}' for m in payloads)}), got {payload:g}")
 
 
 def flat_columns(spec: dict[str, Any]) -> dict[str, str]:

@@ -15,7 +15,7 @@ from cargo_opt.models.cargo.plugin import torque_values
 from cargo_opt.models.cargo.robustness.first_passage import (KINDS as ROUGH_KINDS, ChainOptions, RoughGround,
                                                              rough_ground)
 from cargo_opt.models.cargo.robustness.margins import MEASURES as DISTURBANCES
-from cargo_opt.models.cargo.robustness.ranges import RANGES
+from cargo_opt.models.cargo.robustness.range_parameters import RANGES
 from cargo_opt.models.cargo.robustness.record import robustness_gait, robustness_record
 from cargo_opt.models.cargo.robustness.sensitivity_norm import INDICATORS
 from cargo_opt.models.cargo.robustness.text import MEASURES, VERDICTS, robustness_text, unconfirmed

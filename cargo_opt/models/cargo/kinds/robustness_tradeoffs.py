@@ -19,8 +19,7 @@ from pathlib import Path
 from typing import Any
 from collections.abc import Iterable, Sequence
 
-from cargo_opt.models.cargo.kinds.design_robustness import RANGE_PARAMETERS
-from cargo_opt.models.cargo.robustness.ranges import RANGE_UNITS
+from cargo_opt.models.cargo.robustness.range_parameters import RANGE_PARAMETERS, RANGE_UNITS
 from cargo_opt.models.cargo.robustness.text import VERDICTS, measured_keys
 from cargo_opt.optimisation.design_tables import non_dominated
 from cargo_opt.report.figures import new_figure, save_figure

@@ -11,12 +11,15 @@ are refused without scenarios.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from cargo_opt.models.cargo.kinds.keys import parameter_number
 from cargo_opt.models.cargo.model import DESIGN_PARAMETERS
-from cargo_opt.optimisation.scenarios import ScenarioObjective, ScenarioOptions
+from cargo_opt.optimisation.options import ScenarioObjective
 from cargo_opt.problems.schema import Cursor, Key, ListOf, Null, Number, OneOf, Record, Text
+
+if TYPE_CHECKING:
+    from cargo_opt.optimisation.scenarios import ScenarioOptions
 
 #: The parameters a scenario may vary: those of the model's parameter vector with a Table I entry, but the torque.
 SCENARIO_PARAMETERS = DESIGN_PARAMETERS
@@ -53,7 +56,10 @@ def check_scenarios(optimisation: dict[str, Any], at: Cursor, refused: tuple[str
 
 
 def scenario_options(optimisation: dict[str, Any]) -> ScenarioOptions | None:
-    """The :class:`ScenarioOptions` of a validated ``optimisation`` section (None without scenarios)."""
+    """The :class:`ScenarioOptions` of a validated ``optimisation`` section (None without scenarios), imported here:
+    the keys need no optimiser, a solve does."""
+    from cargo_opt.optimisation.scenarios import ScenarioOptions
+
     given = scenario_values(optimisation)
     if not given:
         return None

@@ -48,6 +48,7 @@ from cargo_opt.models.cargo.disturbances import DisturbanceError
 from cargo_opt.models.cargo.model import CargoModel
 from cargo_opt.models.cargo.paper.orbit_metrics import orbit_metrics
 from cargo_opt.models.cargo.paper.protocol import Protocol, RunResult
+from cargo_opt.models.cargo.robustness.range_parameters import RANGES
 from cargo_opt.models.cargo.robustness.runs import gait_run, gait_start
 from cargo_opt.models.cargo.robustness.verdicts import (
     VERDICTS,
@@ -56,14 +57,6 @@ from cargo_opt.models.cargo.robustness.verdicts import (
     run_verdicts,
 )
 
-#: The parameters whose ranges the record holds: record key, unit, and the search interval at parameters p.
-RANGES = {
-    "friction_coefficient": ("friction_range", "-"),
-    "payload_mass": ("payload_range", "kg"),
-    "ground_slope": ("slope_range", "rad"),
-}
-#: Each range's unit as result.json writes it ("" for a ratio), by record key.
-RANGE_UNITS = {key: "" if unit == "-" else unit for key, unit in RANGES.values()}
 #: Search intervals: friction from 0.02 (above the slope's tan|γ|) to 2; payload 0-400 kg; the slope within the
 #: friction cone (a thousandth inside it).
 FRICTION_SEARCH = (0.02, 2.0)

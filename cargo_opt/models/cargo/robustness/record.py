@@ -26,11 +26,8 @@ from dataclasses import dataclass, field
 from cargo_opt.analysis.gait import Gait, find_gait
 from cargo_opt.models.cargo.model import CargoModel
 from cargo_opt.models.cargo.robustness.margins import MarginOptions, disturbance_margins
-from cargo_opt.models.cargo.robustness.ranges import (
-    RANGES,
-    RangeOptions,
-    parameter_range,
-)
+from cargo_opt.models.cargo.robustness.range_parameters import RANGES
+from cargo_opt.models.cargo.robustness.ranges import RangeOptions, parameter_range
 from cargo_opt.models.cargo.robustness.sensitivity_norm import gait_sensitivity_norm
 from cargo_opt.models.cargo.robustness.stride_map import stride_map
 

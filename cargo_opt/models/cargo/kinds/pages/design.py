@@ -43,7 +43,7 @@ from collections.abc import Sequence
 from cargo_opt.report.figures import figure_svg, new_figure
 from cargo_opt.report.page.model import Block, Content, Figure, Section, Table, number, pointer, resolve, text
 from cargo_opt.models.cargo.kinds.design_records import CoDesignRecord, DesignStudyRecord
-from cargo_opt.models.cargo.robustness.ranges import RANGE_UNITS
+from cargo_opt.models.cargo.robustness.range_parameters import RANGE_UNITS
 from cargo_opt.models.cargo.robustness.text import measured_keys
 
 #: Display names and units of the design parameters.

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from cargo_opt.models.cargo.robustness.ranges import RANGES
+from cargo_opt.models.cargo.robustness.range_parameters import RANGES
 from cargo_opt.models.cargo.robustness.text import MEASURES, confirmed_text, limits_text
 from cargo_opt.report.page.model import Content, Figure, Section, Table, number, pointer, text
 
