@@ -26,7 +26,7 @@ from typing import Any
 from cargo_opt.models.cargo.parameters import CargoParameters
 from cargo_opt.models.cargo.robot import FOOT_RADIUS_BOUNDS, STIFFNESS_FACTORS, design_bounds as default_design_bounds
 from cargo_opt.optimisation.design_options import MAX_SPECTRAL_RADIUS, PAYLOADS as DEFAULT_PAYLOADS, Objective
-from cargo_opt.models.cargo.kinds.keys import PAYLOADS, cargo_check, parameter_number
+from cargo_opt.models.cargo.kinds.keys import PAYLOADS, cargo_check, check_verifiable, parameter_number
 from cargo_opt.models.cargo.kinds.design_robustness_keys import ROBUSTNESS, check_robustness
 from cargo_opt.models.cargo.kinds.scenario_keys import SCENARIO_KEYS, check_scenarios
 from cargo_opt.models.cargo.kinds.min_tcot import COMMON as MIN_TCOT_KEYS, optimisation_section
@@ -65,8 +65,10 @@ def design_bounds(data: dict[str, Any]) -> dict[str, tuple[float, float]] | None
 
 
 def check_design(data: dict[str, Any], root: Cursor) -> None:
-    """The kind's check: each design parameter's bounds (a bound given alone against the other's default) in
-    order, so that ``validate`` refuses what the co-design would; scenarios that leave the payload alone."""
+    """The kind's check: payloads whose runs can be computed, each design parameter's bounds (a bound given alone
+    against the other's default) in order, so that ``validate`` refuses what the co-design would; scenarios that
+    leave the payload alone."""
+    check_verifiable(data, root)
     check_scenarios(data["optimisation"], root.child("optimisation"), refused=("payload_mass",))
     check_robustness(data["robustness"], data["payloads"] or list(DEFAULT_PAYLOADS), root.child("robustness"))
     for name, (low, high) in (design_bounds(data) or {}).items():

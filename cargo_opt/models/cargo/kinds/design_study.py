@@ -45,7 +45,7 @@ from typing import Any
 from cargo_opt.models.cargo.model import DESIGN_PARAMETERS
 from cargo_opt.optimisation.design_capacity import Capacity
 from cargo_opt.optimisation.design_options import PAYLOADS as DEFAULT_PAYLOADS, Objective
-from cargo_opt.models.cargo.kinds.keys import PAYLOAD_MASS, PAYLOADS, cargo_check, parameter_number
+from cargo_opt.models.cargo.kinds.keys import PAYLOAD_MASS, PAYLOADS, cargo_check, check_verifiable, parameter_number
 from cargo_opt.models.cargo.kinds.design_robustness_keys import ROBUSTNESS, check_robustness
 from cargo_opt.models.cargo.kinds.min_tcot import COMMON as MIN_TCOT_KEYS, optimisation_section
 from cargo_opt.optimisation.options import ProtocolFilter
@@ -92,8 +92,10 @@ STUDY_OPTIMISATION = optimisation_section({"protocol_filter": ProtocolFilter.REP
 
 
 def check_study(data: dict[str, Any], root: Cursor) -> None:
-    """The kind's check: the study's size (designs × payloads) and a capacity cap no lower than a listed payload
-    (the search starts above the largest one: a lower cap would be reported as reached by a larger capacity)."""
+    """The kind's check: payloads whose runs can be computed, the study's size (designs × payloads) and a capacity
+    cap no lower than a listed payload (the search starts above the largest one: a lower cap would be reported as
+    reached by a larger capacity)."""
+    check_verifiable(data, root)
     payloads = data["payloads"] or list(DEFAULT_PAYLOADS)
     designs = math.prod(len(axis) for axis in (data["grid"] or DEFAULT_FACTORS).values())
     problem = grid_size_problem(designs * len(payloads), f"points ({designs} designs x {len(payloads)} payloads)")
