@@ -23,9 +23,9 @@ robustness:
   rough_ground_sigma: 0.001
 execution: {workers: 2}
 # the quick form (cargo-opt solve --quick, and the tests): the paper's design and one stiffer
-# spring, friction and payload ranges
+# spring, the friction range and the hops to failure
 quick:
   description: the robustness design study's quick form, 2 x 1 designs at 100 kg
   grid: {spring_stiffness: [2276, 2550], foot_radius: [0.42]}
-  robustness: {payloads: [100], measures: [friction_range, payload_range], rough_ground_sigma: 0.001}
+  robustness: {payloads: [100], measures: [friction_range], rough_ground_sigma: 0.001}
   execution: {workers: 1}

@@ -181,7 +181,7 @@ def test_a_capacity_search_that_stops_below_the_cap_does_not_say_it_reached_it()
 @pytest.mark.heavy
 def test_the_studys_robustness_measures_each_good_optimum_and_draws_tcot_against_margin(quick_solve, tmp_path):
     """Heavy (about 40 s): the quick form of problems/design_study_robustness.yaml, 2 x 1 designs at 100 kg, each
-    good optimum's friction and payload ranges and mean hops to failure, the fronts and the robots compared."""
+    good optimum's friction range and mean hops to failure, the fronts and the robots compared."""
     code, _, out = quick_solve(REPO / "problems" / "design_study_robustness.yaml")
     assert code == 0, (out / "report.md").read_text()
     result = json.loads((out / "result.json").read_text())

@@ -114,20 +114,6 @@ def test_a_hop_margin_raises_every_scenarios_hop(robust_100kg):
     assert margin.tcot >= robust_100kg.tcot * (1 - 1e-6)
 
 
-@pytest.mark.heavy
-def test_min_tcot_scenarios_from_the_command_line(capsys):
-    code = main(["min-tcot", "--payload", "100", "--scenarios", "friction_coefficient=0.25,0.31", "--json"])
-    out, err = capsys.readouterr()
-    assert code == ExitCode.OK, err
-    assert err == ""
-    record = json.loads(out)
-    assert record["verified"] is True
-    assert {"amplitude", "frequency", "tcot", "nominal_tcot", "price_of_robustness"} <= record.keys()
-    assert [s["conditions"]["friction_coefficient"] for s in record["scenarios"]] == [0.28, 0.25, 0.31]
-    assert all(s["verified"] for s in record["scenarios"])
-    assert np.isclose(record["tcot"], record["scenarios"][0]["tcot"])
-
-
 @pytest.mark.parametrize("argv, message", [
     (["--scenarios", "friction_coefficient"], "expected NAME=V1,V2"),
     (["--scenarios", "amplitude=10,20"], "not a Cargo parameter a scenario may vary"),
@@ -205,13 +191,21 @@ def test_a_problem_files_bad_scenarios_are_one_message_with_the_key(tmp_path, ca
 
 @pytest.mark.heavy
 def test_the_robust_gait_of_a_problem_file_is_the_commands(quick_solve, capsys):
-    """The quick form of problems/min_tcot_robust_100kg.yaml (two frictions) and ``min-tcot --scenarios`` with the
-    same lists give the same robust gait; the page shows it beside the nominal optimum."""
+    """``min-tcot --scenarios`` (its JSON: the shared torque, each scenario verified) and the quick form of
+    problems/min_tcot_robust_100kg.yaml with the same lists give the same robust gait; the page shows it beside the
+    nominal optimum."""
     code, _, folder = quick_solve(REPO / "problems" / "min_tcot_robust_100kg.yaml")
     assert code == ExitCode.OK
     record = json.loads((folder / "result.json").read_text())["record"]
     assert main(["min-tcot", "--payload", "100", "--scenarios", "friction_coefficient=0.25,0.31", "--json"]) == 0
-    command = json.loads(capsys.readouterr().out)
+    out, err = capsys.readouterr()
+    assert err == ""
+    command = json.loads(out)
+    assert command["verified"] is True
+    assert {"amplitude", "frequency", "tcot", "nominal_tcot", "price_of_robustness"} <= command.keys()
+    assert [s["conditions"]["friction_coefficient"] for s in command["scenarios"]] == [0.28, 0.25, 0.31]
+    assert all(s["verified"] for s in command["scenarios"])
+    assert np.isclose(command["tcot"], command["scenarios"][0]["tcot"])
     assert record["robust"]["amplitude"] == pytest.approx(command["amplitude"], rel=1e-9)
     assert record["robust"]["tcot"] == pytest.approx(command["tcot"], rel=1e-9)
     assert record["optimum"]["tcot"] == pytest.approx(command["nominal"]["tcot"], rel=1e-9)
