@@ -97,6 +97,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import time
 from dataclasses import dataclass, field
 
@@ -375,13 +376,14 @@ def minimise_tcot(model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options:
     started = time.perf_counter()
     try:
         return _minimise_tcot(model, guess, p0, options, warm)
-    except RuntimeError as err:
-        if INTEGRATION_FAILED not in str(err):
+    except RuntimeError as err:  # CasADi prefixes the node flow's own message with where it passed it on
+        reason = re.search(rf"\S+ interval from t = [^\n]*{INTEGRATION_FAILED}[^\n]*", str(err))
+        if reason is None:
             raise
-        reason = str(err).strip().splitlines()[-1].split(": ", 1)[-1] if ": " in str(err) else str(err)
         payload = float(p0[model.parameter_names.index("payload_mass")])
-        result = MinTcotResult(payload, "integration_failed", f"a node interval could not be integrated: {reason}",
-                               math.nan, {}, np.asarray(p0, float), {}, guess.sequence.describe())
+        result = MinTcotResult(payload, "integration_failed",
+                               f"a node interval could not be integrated: {reason.group(0)}", math.nan, {},
+                               np.asarray(p0, float), {}, guess.sequence.describe())
         result.wall_time = time.perf_counter() - started
         return result
 

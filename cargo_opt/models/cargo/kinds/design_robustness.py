@@ -31,6 +31,7 @@ from collections.abc import Sequence
 from cargo_opt.analysis.gait import solve_gait
 from cargo_opt.analysis.sweep import run_sweep
 from cargo_opt.hybrid.shooting import OrbitGuess
+from cargo_opt.models.cargo.kinds.design_robustness_keys import ENDS, flat_column
 from cargo_opt.models.cargo.robustness.first_passage import ChainOptions, RoughGround, chain_mfpt
 from cargo_opt.models.cargo.robustness.range_parameters import RANGE_PARAMETERS, RANGE_UNITS
 from cargo_opt.models.cargo.robustness.ranges import parameter_range
@@ -48,8 +49,8 @@ OPTIMUM_KEYS = ("payload_mass", "actuation", "orbit")
 def flat_columns(spec: dict[str, Any]) -> dict[str, str]:
     """The flat quantities a measured payload row gains, with their units: each range's ends per verdict, and
     ``mfpt`` [hops] with rough ground."""
-    columns = {f"{key}_{verdict}_{end}": RANGE_UNITS[key] for key in spec["measures"] for verdict in VERDICTS
-               for end in ("lo", "hi")}
+    columns = {flat_column(key, verdict, end): RANGE_UNITS[key] for key in spec["measures"] for verdict in VERDICTS
+               for end in ENDS}
     if spec["rough_ground_sigma"] is not None:
         columns["mfpt"] = ""
     return columns
@@ -60,8 +61,8 @@ def measure_gait(model, gait, spec: dict[str, Any]) -> dict[str, Any]:
     the flat columns."""
     measured: dict[str, Any] = {key: parameter_range(model, gait.orbit, RANGE_PARAMETERS[key])
                                 for key in spec["measures"]}
-    flat = {f"{key}_{verdict}_{end}": measured[key][verdict][k] for key in spec["measures"] for verdict in VERDICTS
-            for k, end in enumerate(("lo", "hi"))}
+    flat = {flat_column(key, verdict, end): measured[key][verdict][k] for key in spec["measures"]
+            for verdict in VERDICTS for k, end in enumerate(ENDS)}
     if spec["rough_ground_sigma"] is not None:
         chain = chain_mfpt(model, gait.orbit, RoughGround("height", spec["rough_ground_sigma"]), ChainOptions())
         measured["mfpt"], flat["mfpt"] = chain, chain["mfpt"]
@@ -89,19 +90,22 @@ def measure_study(model, study, designs: list[dict], spec: dict[str, Any], log: 
     """Every good optimum of ``study`` at the asked payloads measured into its row of ``designs`` (grid order) by
     the sweep ``robustness_point`` over ``executor``, logged in ``log`` as it goes (a resumed solve measures only
     what the log lacks); the number measured (a row whose orbit did not converge again says why instead)."""
-    jobs = [(rows, {"design": study.grid.design(index), "optimum": {key: record[key] for key in OPTIMUM_KEYS},
-                    "spec": spec})
-            for index, design in zip(study.grid.indices(), designs)
-            for rows in [{row["payload"]: row for row in design["payloads"]}]
-            for record in study.of_design(index)
-            if float(record["payload_mass"]) in spec["payloads"] and good(record)]
+    targets, points = [], []  # the payload row each point's measures go into, and the points
+    for index, design in zip(study.grid.indices(), designs):
+        rows = {row["payload"]: row for row in design["payloads"]}
+        for record in study.of_design(index):
+            payload = float(record["payload_mass"])
+            if payload in spec["payloads"] and good(record):
+                targets.append(rows[payload])
+                points.append({"design": study.grid.design(index),
+                               "optimum": {key: record[key] for key in OPTIMUM_KEYS}, "spec": spec})
     context = sweep_context(model, MinTcotOptions(), model.run_settings())
-    done = run_sweep(robustness_point, [point for _, point in jobs], context, log, executor,
-                     description="robustness")
-    for (rows, point), raw in zip(jobs, done.records):
-        measured = raw["result"] if raw["status"] == "ok" else {"robustness": {"failure": raw["error"]}}
-        rows[float(point["optimum"]["payload_mass"])].update(measured)
-    return sum(raw["status"] == "ok" and "failure" not in raw["result"]["robustness"] for raw in done.records)
+    done = run_sweep(robustness_point, points, context, log, executor, description="robustness")
+    measured = 0
+    for row, raw in zip(targets, done.records):
+        row.update(raw["result"] if raw["status"] == "ok" else {"robustness": {"failure": raw["error"]}})
+        measured += "failure" not in row["robustness"]
+    return measured
 
 
 def measure_gaits(model, gaits: Sequence, design: dict[str, float], spec: dict[str, Any]) -> list[dict[str, Any]]:

@@ -34,3 +34,13 @@ def check_robustness(data: dict[str, Any], payloads: Sequence[float], at: Cursor
         if payload not in payloads:
             raise at.child("payloads").child(i).error(
                 f"expected one of the study's payloads ({', '.join(f'{m:g}' for m in payloads)}), got {payload:g}")
+
+
+#: A range's two ends, in the order of its [lo, hi].
+ENDS = ("lo", "hi")
+
+
+def flat_column(key: str, verdict: str, end: str) -> str:
+    """The flat column (points.csv, a measured payload row) of one end of one verdict's range, e.g.
+    ``friction_range_success_lo``."""
+    return f"{key}_{verdict}_{end}"

@@ -70,17 +70,13 @@ def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
     formats = data["outputs"]["formats"]
     figures = (*plot_tcot_maps(study, parameters, directory, formats),
                *plot_capacity_map(study, designs, parameters, directory, formats))
-    robust, robust_spec = None, data["robustness"]
+    robust_spec = data["robustness"]
     columns = flat_columns(robust_spec) if robust_spec["payloads"] else {}
+    robust = None
     if robust_spec["payloads"]:
-        measured = measure_study(model, study, designs, robust_spec, directory / ROBUSTNESS_LOG, executor)
-        robust = {"settings": robust_spec, "measured": measured,
-                  "co_design": [] if co_designed is None else measure_gaits(model, co_designed[0].gaits,
-                                                                            co_designed[0].design, robust_spec)}
         paper = _paper_design(grid, parameters)
-        robust.update(tradeoffs(designs, paper,
-                                None if co_designed is None else co_designed[0].design, robust["co_design"],
-                                robust_spec, tuple(columns)))
+        robust = _robustness(model, study, designs, None if co_designed is None else co_designed[0], robust_spec,
+                             paper, directory, executor, tuple(columns))
         figures += plot_tcot_against_margin(designs, paper, robust["co_design"],
                                             robust_spec, robust["fronts"], directory / "tcot_against_margin", formats)
     robust_done = time.perf_counter()
@@ -126,6 +122,16 @@ def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
                   timings={**{f"study_{k}": v for k, v in study.timings.items()}, "co_design": computed - grid_done,
                            "robustness": robust_done - computed,
                            "files_and_figures": time.perf_counter() - robust_done})
+
+
+def _robustness(model, study: DesignStudy, designs: list[dict], co_designed, spec: dict[str, Any],
+                paper: dict[str, float], directory: Path, executor, columns: tuple[str, ...]) -> dict[str, Any]:
+    """result.json's ``robustness``: the study's good optima measured into ``designs`` (logged), the co-design's
+    verified gaits (``co_designed``: its result, or None), and the trade-off's fronts and compared robots."""
+    measured = measure_study(model, study, designs, spec, directory / ROBUSTNESS_LOG, executor)
+    gaits = [] if co_designed is None else measure_gaits(model, co_designed.gaits, co_designed.design, spec)
+    return {"settings": spec, "measured": measured, "co_design": gaits,
+            **tradeoffs(designs, paper, None if co_designed is None else co_designed.design, gaits, spec, columns)}
 
 
 def _co_design_entry(result, best: tuple[int, ...] | None, study: DesignStudy, designs: list[dict],

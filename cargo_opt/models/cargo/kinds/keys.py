@@ -40,10 +40,14 @@ def check_run_size(cycles: int, frequency: float, samples_per_cycle: int, at: Cu
                    protocol: dict[str, Any] | None = None) -> None:
     """Raise ``at.error`` when the protocol run cannot be computed (see :func:`run_size_problem`); with the
     run's ``protocol`` section, a time-stepping run's count of steps is bounded too."""
-    step = protocol["step"] if protocol is not None and protocol.get("method") == "time_stepping" else None
-    problem = run_size_problem(cycles, frequency, samples_per_cycle, step)
+    problem = run_size_problem(cycles, frequency, samples_per_cycle, _time_step(protocol))
     if problem:
         raise at.error(f"{cycles} torque cycles at {frequency:g} Hz: {problem}")
+
+
+def _time_step(protocol: dict[str, Any] | None) -> float | None:
+    """The nominal step [s] of a ``protocol:`` section's run by time stepping (None: event-driven, or no section)."""
+    return protocol["step"] if protocol is not None and protocol.get("method") == "time_stepping" else None
 
 
 def check_verifiable(data: dict[str, Any], root: Cursor) -> None:
@@ -55,10 +59,9 @@ def check_verifiable(data: dict[str, Any], root: Cursor) -> None:
     if payloads is None:
         return
     parameters, protocol = CargoParameters.from_mapping(data["model"]["parameters"]), data["protocol"]
-    step = protocol["step"] if protocol.get("method") == "time_stepping" else None
     for i, payload in enumerate(payloads if isinstance(payloads, list) else [payloads]):
         frequency = eq17_frequency(parameters, payload)
-        problem = run_size_problem(protocol["cycles"], frequency, protocol["samples_per_cycle"], step)
+        problem = run_size_problem(protocol["cycles"], frequency, protocol["samples_per_cycle"], _time_step(protocol))
         if problem:
             at = root.child(key) if key == "payload" else root.child(key).child(i)
             raise at.error(f"{payload:g} kg: the protocol runs of the start scan and the verification near Eq. 17's "

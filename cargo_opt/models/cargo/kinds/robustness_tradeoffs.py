@@ -53,27 +53,33 @@ def tradeoffs(designs: Sequence[dict], paper: dict[str, float], co_design: dict[
     fronts, compared = [], []
     for payload in spec["payloads"]:
         points = measured_rows(designs, payload)
+        width = {i: margins(row) for i, row in points}
         for key in measured_keys(spec):
-            scored = [(i, row["tcot"], margins(row)[key]["success"]) for i, row in points if key in margins(row)]
+            scored = [(i, row["tcot"], width[i][key]["success"]) for i, row in points if key in width[i]]
             fronts.append({"payload": payload, "measure": key, "designs": non_dominated(scored)})
         names: dict[int, list[str]] = {}
-        paper_index = next((i for i, _ in points if all(designs[i][n] == v for n, v in paper.items())), None)
+        paper_index = next((i for i, _ in points if _is(designs[i], paper)), None)
         if paper_index is not None:
             names.setdefault(paper_index, []).append("paper's design")
         if points:
             names.setdefault(min(points, key=lambda point: point[1]["tcot"])[0], []).append("cheapest")
         for key in measured_keys(spec):
-            scored = [(i, row) for i, row in points if key in margins(row)]
+            scored = [(i, row) for i, row in points if key in width[i]]
             if scored:
-                best = max(scored, key=lambda point: (margins(point[1])[key]["success"], -point[1]["tcot"]))[0]
+                best = max(scored, key=lambda point: (width[point[0]][key]["success"], -point[1]["tcot"]))[0]
                 names.setdefault(best, []).append(f"most robust by {key}")
-        rows = {i: row for i, row in points}
+        rows = dict(points)
         table = [_compared_row(", ".join(label), {n: designs[i][n] for n in paper}, rows[i], columns)
                  for i, label in names.items()]
         table += [_compared_row("co-designed", {n: co_design.get(n, v) for n, v in paper.items()}, row, columns)
                   for row in co_designed if co_design is not None and row["payload"] == payload]
         compared.append({"payload": payload, "rows": table})
     return {"fronts": fronts, "compared": compared}
+
+
+def _is(design: dict, parameters: dict[str, float]) -> bool:
+    """Whether ``design`` has these parameter values (the paper's design, say)."""
+    return all(design.get(name) == value for name, value in parameters.items())
 
 
 def _compared_row(name: str, design: dict[str, float], row: dict, columns: Sequence[str]) -> dict[str, Any]:
@@ -104,8 +110,7 @@ def plot_tcot_against_margin(designs: Sequence[dict], paper: dict[str, float], c
                        if i in front_of.get((payload, key), ()))
         ax.plot([m for m, _ in front], [c for _, c in front], "-", color="tab:blue", alpha=0.6,
                 label="Pareto front" + ("" if key == "mfpt" else " (success)"))
-        marked = [(row, "*", "red", 13, "paper's design") for i, row in points
-                  if all(designs[i].get(n) == v for n, v in paper.items())]
+        marked = [(row, "*", "red", 13, "paper's design") for i, row in points if _is(designs[i], paper)]
         marked += [(row, "D", "white", 9, "co-designed") for row in co_designed
                    if row["payload"] == payload and key in margins(row)]
         for row, marker, colour, size, label in marked:  # at each verdict's width the row has

@@ -169,15 +169,14 @@ def apex_clearance(traj: Trajectory, lo: np.ndarray, hi: np.ndarray) -> np.ndarr
     indices, valid = _ranges(lo, hi)
     valid &= flight[indices]
     values = np.where(valid, traj.gap[indices], -np.inf)
-    rows = np.arange(lo.size)
-    column = np.argmax(values, axis=1) if values.shape[1] else np.zeros(lo.size, dtype=int)
-    best = values[rows, column] if values.shape[1] else np.full(lo.size, -np.inf)
-    k = indices[rows, column] if values.shape[1] else np.zeros(lo.size, dtype=int)
+    if values.shape[1] == 0:  # every range empty
+        return np.full(lo.size, -np.inf)
+    rows, column = np.arange(lo.size), np.argmax(values, axis=1)
+    best, k = values[rows, column], indices[rows, column]
     i0 = np.where(traj.gap_rate[k] > 0, k, k - 1)
     i1 = i0 + 1
-    last = traj.t.size - 1
-    inside = np.isfinite(best) & (i0 >= lo) & (i1 < hi) & (i1 <= last)
-    i0, i1 = np.clip(i0, 0, last), np.clip(i1, 0, last)
+    inside = np.isfinite(best) & (i0 >= lo) & (i1 < hi)
+    i0, i1 = np.clip(i0, 0, traj.t.size - 1), np.clip(i1, 0, traj.t.size - 1)
     inside &= flight[i0] & flight[i1] & (traj.t[i1] > traj.t[i0])
     inside &= (traj.gap_rate[i0] >= 0) & (traj.gap_rate[i1] <= 0)
     step = traj.t[i1] - traj.t[i0]

@@ -96,9 +96,14 @@ class Protocol:
         if self.min_step > self.step:
             raise ValueError("need 0 < min_step <= step")
 
+    def clearance_margin(self, hop_height: float) -> float:
+        """How far [m] a hop height is above the least that clears ``min_clearance`` (to
+        :data:`CLEARANCE_TOLERANCE`): at least 0 where it clears."""
+        return hop_height - (self.min_clearance - CLEARANCE_TOLERANCE)
+
     def clears(self, hop_height: float) -> bool:
         """Whether a step's hop height [m] clears ``min_clearance`` (to :data:`CLEARANCE_TOLERANCE`)."""
-        return hop_height >= self.min_clearance - CLEARANCE_TOLERANCE
+        return self.clearance_margin(hop_height) >= 0
 
     def simulator(self, model: CargoModel):
         """The cached simulator of ``model`` with this protocol's method and settings."""

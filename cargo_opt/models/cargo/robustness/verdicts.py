@@ -32,7 +32,7 @@ import math
 from dataclasses import dataclass
 
 from cargo_opt.models.cargo.model import CargoModel
-from cargo_opt.models.cargo.paper.protocol import CLEARANCE_TOLERANCE, Protocol, RunResult, failing_condition
+from cargo_opt.models.cargo.paper.protocol import Protocol, RunResult, failing_condition
 
 #: A flight whose apex clearance is below this [m] counts as gone: the branch stops there and the edge is the
 #: secant root of √(hop height) (module docs).
@@ -70,8 +70,7 @@ def orbit_conditions(model: CargoModel, metrics: dict, spectral_radius: float, p
     hip = _condition("hip deflection", metrics["max_hip_deflection"], "rad", f"<= {par.max_hip_deflection:g} rad",
                      par.max_hip_deflection - metrics["max_hip_deflection"])
     success = [stability, forward,
-               _condition("hop height", hop, "m", f">= {protocol.min_clearance:g} m",
-                          hop - protocol.min_clearance + CLEARANCE_TOLERANCE),
+               _condition("hop height", hop, "m", f">= {protocol.min_clearance:g} m", protocol.clearance_margin(hop)),
                _condition("cycle-mean |current|", metrics["mean_abs_current"], "A",
                           f"<= {par.max_continuous_current:g} A",
                           par.max_continuous_current - metrics["mean_abs_current"]),

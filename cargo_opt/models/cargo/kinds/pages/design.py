@@ -43,6 +43,7 @@ from collections.abc import Sequence
 from cargo_opt.report.figures import figure_svg, new_figure
 from cargo_opt.report.page.model import Block, Content, Figure, Section, Table, number, pointer, resolve, text
 from cargo_opt.models.cargo.kinds.design_records import CoDesignRecord, DesignStudyRecord
+from cargo_opt.models.cargo.kinds.design_robustness_keys import ENDS, flat_column
 from cargo_opt.models.cargo.robustness.range_parameters import RANGE_UNITS
 from cargo_opt.models.cargo.robustness.text import measured_keys
 
@@ -165,8 +166,8 @@ def _margin_columns(settings: dict) -> list[tuple[str, str, str]]:
             columns.append(("mfpt", "mean hops to failure", "{:.4g}"))
             continue
         unit = RANGE_UNITS.get(key) or "-"
-        columns += [(f"{key}_success_{end}", f"{key.replace('_', ' ')}, success {end} [{unit}]", "{:.4g}")
-                    for end in ("lo", "hi")]
+        columns += [(flat_column(key, "success", end), f"{key.replace('_', ' ')}, success {end} [{unit}]", "{:.4g}")
+                    for end in ENDS]
     return columns
 
 
@@ -272,12 +273,14 @@ def _co_design_parts(result: dict, at: str) -> tuple[Figure, Section]:
 def _co_design_margins(result: dict, at: str, record: CoDesignRecord) -> Table:
     """The co-designed and the paper's design's measured gaits side by side, payload by payload."""
     columns = _margin_columns(record.robustness["settings"])
-    measured = sorted((row["payload"], k, i) for k, key in enumerate(("co_designed", "paper_design"))
+    sides = (("co_designed", "co-designed"), ("paper_design", "paper's design"))  # result.json's key, the name
+    measured = sorted((row["payload"], k, i) for k, (key, _) in enumerate(sides)
                       for i, row in enumerate(record.robustness[key]))
     rows = []
     for _, k, i in measured:
-        row_at = at + pointer("robustness", ("co_designed", "paper_design")[k], i)
-        rows.append([number(result, row_at + "/payload", "{:g}"), text(("co-designed", "paper's design")[k]),
+        key, name = sides[k]
+        row_at = at + pointer("robustness", key, i)
+        rows.append([number(result, row_at + "/payload", "{:g}"), text(name),
                      number(result, row_at + "/tcot", "{:.4f}"),
                      *(number(result, row_at + pointer(column), fmt) for column, _, fmt in columns)])
     return Table(["payload [kg]", "design", "TCOT_min", *(header for _, header, _ in columns)], rows,
