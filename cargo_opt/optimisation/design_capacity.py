@@ -4,10 +4,15 @@ From the design's largest payload of the study's list with a good optimum
 (verified by simulation and within the stability margin), the payload is
 raised in ``step`` kg steps, then bisected between the last good and the
 first failed payload down to ``resolution`` kg, up to ``cap`` kg: the
-search's own step control in the payload. Each trial is the gait finder's
-(:func:`cargo_opt.optimisation.gait_finder.find_optimum`): the last good
-optimum carried to the trial's payload in one solve, and where that gives
-no good gait the start scan at the trial's payload. The capacity
+search's own step control in the payload. The trials follow the branch of
+the design's optimum in the payload (the study's
+:class:`~cargo_opt.optimisation.payload_branch.PayloadBranch`: one NLP with the
+payload as its parameter, re-solved warm from a secant predictor, the
+stability margin's onset located); where the bisection has closed in on
+the first failed payload, the gait finder
+(:func:`cargo_opt.optimisation.gait_finder.find_optimum`: the last good
+optimum carried there, and the start scan) is asked there once more, and a
+good gait it finds continues the search. The capacity
 is the last good payload; the first failed one is recorded with its status
 and reason (a phase-1 certificate naming the violated constraint blocks,
 an unstable or unverified optimum, or a branch that could not be carried
@@ -35,9 +40,13 @@ def good(record: dict | None) -> bool:
     return bool(record) and bool(record.get("verified")) and bool(record.get("within_margin"))
 
 
-def capacity_search(capacity: Capacity, start: dict, solve) -> dict:
+def capacity_search(capacity: Capacity, start: dict, solve, confirm=None) -> dict:
     """The capacity search from ``start`` (a good record) with ``solve(payload, last_good_record) -> record``.
 
+    ``confirm(payload, last_good_record) -> record``, when given, is asked
+    once more at the first failed payload when the bisection has closed in
+    on it (the gait finder's every start there, where ``solve`` follows one
+    branch): a good gait it finds there continues the search from it.
     Returns {capacity [kg], cap, reached_cap, limited_by (the first failed
     trial in brief), active_at_capacity, trials (each in brief), records
     (every trial's full record, for the study to adopt)}.
@@ -51,17 +60,22 @@ def capacity_search(capacity: Capacity, start: dict, solve) -> dict:
             if good_record["payload_mass"] >= capacity.cap:
                 break
             payload = min(good_record["payload_mass"] + capacity.step, capacity.cap)
+            record = solve(payload, good_record)
         else:
             gap = bad["payload_mass"] - good_record["payload_mass"]
-            if gap <= capacity.resolution * (1 + 1e-9):
+            if gap > capacity.resolution * (1 + 1e-9):
+                steps = max(1, round(gap / capacity.resolution / 2))
+                record = solve(good_record["payload_mass"] + steps * capacity.resolution, good_record)
+            elif confirm is not None and not bad.get("confirmed"):
+                record = {**confirm(bad["payload_mass"], good_record), "confirmed": True}
+            else:
                 break
-            steps = max(1, round(gap / capacity.resolution / 2))
-            payload = good_record["payload_mass"] + steps * capacity.resolution
-        record = solve(payload, good_record)
         records.append(record)
         trials.append(trial(record))
         if good(record):
             good_record = record
+            if record.get("confirmed"):
+                bad = None  # another branch at the payload the first one ended short of: on from there
         else:
             bad = record
     return _summary(capacity, good_record, bad, trials, records)

@@ -70,6 +70,7 @@ from cargo_opt.optimisation.design_repair import (axis_neighbours, better, flagg
 from cargo_opt.optimisation.design_path import PathOptions
 from cargo_opt.optimisation.gait_finder import PAYLOAD, Effort, FinderOptions, carried_from, find_optimum
 from cargo_opt.optimisation.min_tcot import MinTcotOptions
+from cargo_opt.optimisation.payload_branch import PayloadBranch
 from cargo_opt.optimisation.payload_sweep import (WARM_AMPLITUDE_MARGIN, carried_record, sweep_context, sweep_robot,
                                                  warm_start)
 from cargo_opt.robots.interface import RunningRobot
@@ -128,15 +129,36 @@ def _label(item: dict) -> str:
 
 
 def capacity_point(context: dict, point: dict) -> dict:
-    """Sweep worker: the payload capacity of ``point["design"]`` from ``point["from"]`` (a good record)."""
-    design = point["design"]
+    """Sweep worker: the payload capacity of ``point["design"]`` from ``point["from"]`` (a good record).
 
-    def solve(payload: float, last: dict) -> dict:
+    The trials follow the start's branch in the payload
+    (:class:`~cargo_opt.optimisation.payload_branch.PayloadBranch`); the
+    finder confirms the first failed payload (:func:`capacity_search`).
+    """
+    design = point["design"]
+    model = _design_model(context, design)
+    options, protocol = _settings(context, model)
+    followed: dict[str, PayloadBranch] = {}
+
+    def finder(payload: float, last: dict) -> dict:
         return design_point(context, {"design": design, "payload_mass": payload, "stage": "capacity",
                                       "effort": Effort.FIRST.value, "carried": [source_item(last)], "scan": True,
                                       "path_solves": 1, "hint": _hint(sweep_robot(context), last, design, payload)})
 
-    return {"design": dict(design), **capacity_search(Capacity(**context["capacity"]), point["from"], solve)}
+    def solve(payload: float, last: dict) -> dict:
+        branch = followed.get("branch")
+        if branch is None or last["payload_mass"] not in branch.optima:  # the search's start, or a confirmed gait
+            branch = followed["branch"] = PayloadBranch(model, options, protocol)
+            if not branch.start(last["payload_mass"], OrbitGuess.from_record(last["orbit"]),
+                                last["actuation"]).good:
+                return finder(payload, last)
+        record = branch.solve(payload).as_dict()
+        record.update(design=dict(design), stage="capacity", sources=[], continued_from=record["start"].get("from"))
+        return record
+
+    search = capacity_search(Capacity(**context["capacity"]), point["from"], solve, finder)
+    events = followed["branch"].events if "branch" in followed else []
+    return {"design": dict(design), **search, "events": events}
 
 
 def _hint(model: RunningRobot, record: dict, design: dict, payload: float) -> dict | None:

@@ -233,6 +233,18 @@ class GaitBlocks:
             [self.p0, [taus0[j, i], h0[j]]]))["qf"]).ravel()[picked]
             for j, mode in enumerate(sh.sequence.modes) for i in range(lay.nodes)])
 
+    def move_to(self, p0: np.ndarray) -> None:
+        """Solve from now on at p0's values of the shared entries that are NLP parameters θ (e.g. the payload of a
+        continuation), the free actuation's default bounds following them (the frequency window around f_nat)."""
+        names = self.model.parameter_names
+        theta = {name: float(p0[names.index(name)]) for name in self.layout.parameter_names if name in self.shared}
+        for name, value in theta.items():
+            self.p0[names.index(name)] = value
+        self.layout.set_parameters(theta)
+        defaults = self.default_bounds()
+        bounds = [defaults.get(name, (-np.inf, np.inf)) for name in self.free]
+        self.layout.set_variable_bounds(V.ACTUATION, [b[0] for b in bounds], [b[1] for b in bounds], **self.tags())
+
     def default_bounds(self) -> dict[str, tuple[float, float]]:
         """Bounds of the free actuation: an amplitude ≥ 0, the frequency within the robot's natural frequency (at
         p0) ± the half width, the options' own."""

@@ -190,18 +190,20 @@ class MinTcotResult:
 class MinTcotProblem:
     """The NLP of one mode sequence near one converged orbit (see the module docs): one gait's blocks and its TCOT."""
 
-    def __init__(self, model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options: MinTcotOptions):
-        self.model, self.options = model, options
+    def __init__(self, model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options: MinTcotOptions,
+                 parametric: tuple[str, ...] = ()):
+        self.model, self.options, self.parametric = model, options, tuple(parametric)
         #: the hop bound the hop rows were built with, (clearance − h_built)/hop_scale ≥ 0 (:meth:`solve_as`)
         self.built_hop_height = options.min_hop_height
         self.p0 = np.asarray(p0, float)
         names = model.parameter_names
         self.layout = layout = NlpLayout()
-        unknown = [n for n in options.sensitivities if n not in names]
+        unknown = [n for n in options.sensitivities + self.parametric if n not in names]
         if unknown:
-            raise ValueError(f"sensitivities asked for {unknown}, which are not model parameters "
+            raise ValueError(f"sensitivities or parameters asked for {unknown}, which are not model parameters "
                              f"({', '.join(names)})")
-        theta = {name: layout.add_parameter(name, self.p0[names.index(name)]) for name in options.sensitivities}
+        theta = {name: layout.add_parameter(name, self.p0[names.index(name)])
+                 for name in dict.fromkeys(options.sensitivities + self.parametric)}
         payload = float(self.p0[names.index("payload_mass")])
         self.gait = GaitBlocks(layout, model, guess, self.p0, options, f"{payload:g} kg", theta)
         self.shooting, self.free, self.free_index = self.gait.shooting, self.gait.free, self.gait.free_index
@@ -222,22 +224,27 @@ class MinTcotProblem:
     def ubg(self) -> np.ndarray:
         return self.layout.ubg
 
-    def serves(self, model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options: MinTcotOptions) -> bool:
-        """Whether this is the NLP that (model, guess, p0, options) would build but for the start and the
-        :data:`RESOLVE_SETTINGS`: the same model, mode sequence and other options, p0 the same outside the free
-        actuation."""
+    def serves(self, model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options: MinTcotOptions,
+               parametric: tuple[str, ...] = ()) -> bool:
+        """Whether this is the NLP that (model, guess, p0, options, parametric) would build but for the start, the
+        :data:`RESOLVE_SETTINGS` and the values of the ``parametric`` parameters: the same model, mode sequence and
+        other options, p0 the same outside the free actuation and those parameters."""
         fixed = np.ones(self.p0.size, bool)
         fixed[self.free_index] = False
+        fixed[[self.model.parameter_names.index(name) for name in self.parametric]] = False
         same = dataclasses.replace(options, **{name: getattr(self.options, name) for name in RESOLVE_SETTINGS})
-        return (model is self.model and guess.sequence.describe() == self.shooting.sequence.describe()
+        return (model is self.model and tuple(parametric) == self.parametric
+                and guess.sequence.describe() == self.shooting.sequence.describe()
                 and same == self.options and np.array_equal(np.asarray(p0, float)[fixed], self.p0[fixed]))
 
-    def solve_as(self, options: MinTcotOptions) -> None:
-        """Solve from now on with ``options`` (which it :meth:`serves`): IPOPT's settings, the hop rows held at
-        clearance ≥ ``options.min_hop_height``."""
+    def solve_as(self, options: MinTcotOptions, p0: np.ndarray) -> None:
+        """Solve from now on with ``options`` (which it :meth:`serves`) at p0: IPOPT's settings, the hop rows held
+        at clearance ≥ ``options.min_hop_height``, the parametric parameters at p0's values."""
         self.options = options
         self.layout.set_lower(ConstraintKind.HOP_HEIGHT,
                               (options.min_hop_height - self.built_hop_height) / self.hop_scale)
+        self.gait.move_to(p0)
+        self.p0 = self.gait.p0.copy()
 
     def values(self, w: np.ndarray) -> dict[str, np.ndarray]:
         """TCOT, the constraint rows g, the period [s] and the shift [m] at w (and θ at its value)."""
@@ -370,12 +377,12 @@ def checked_gait(model: RobotModel, gait: GaitBlocks, w: np.ndarray, p: np.ndarr
 
 
 def minimise_tcot(model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options: MinTcotOptions | None = None,
-                  warm: MinTcotResult | None = None) -> MinTcotResult:
+                  warm: MinTcotResult | None = None, parametric: tuple[str, ...] = ()) -> MinTcotResult:
     """:func:`_minimise_tcot`, a node interval the integrator cannot take (a start far outside the model's
     range, e.g. a payload of 10⁵ kg) reported as a failed solve (``"integration_failed"``) instead of raised."""
     started = time.perf_counter()
     try:
-        return _minimise_tcot(model, guess, p0, options, warm)
+        return _minimise_tcot(model, guess, p0, options, warm, parametric)
     except RuntimeError as err:  # CasADi prefixes the node flow's own message with where it passed it on
         reason = re.search(rf"\S+ interval from t = [^\n]*{INTEGRATION_FAILED}[^\n]*", str(err))
         if reason is None:
@@ -389,7 +396,7 @@ def minimise_tcot(model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options:
 
 
 def _minimise_tcot(model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options: MinTcotOptions | None = None,
-                   warm: MinTcotResult | None = None) -> MinTcotResult:
+                   warm: MinTcotResult | None = None, parametric: tuple[str, ...] = ()) -> MinTcotResult:
     """The minimum-TCOT gait of ``guess``'s mode sequence, from ``guess`` at parameters p0 (see the module docs).
 
     The guess need not be an exact orbit (a settled simulation's cycle will
@@ -415,25 +422,34 @@ def _minimise_tcot(model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options
     is not the NLP with the margin's start either, so that NLP is solved
     from ``guess`` as well; its optimum is checked the same way.
 
+    ``parametric``: model parameters that enter the NLP as parameters θ
+    (as ``options.sensitivities`` do, without the sensitivities computed),
+    so that a solve at other values of them, from ``warm`` solved on this
+    NLP, solves it again instead of building it anew: a continuation in the
+    payload (:mod:`cargo_opt.optimisation.design_capacity`).
+
     With ``options.sensitivities``, an optimal result carries the optimum's
     derivatives in those parameters
     (:func:`cargo_opt.optimisation.sensitivities.optimum_sensitivities`).
     """
     options = options or MinTcotOptions()
+    free = None
     if options.max_spectral_radius is not None and not (warm is not None and warm.ipopt.get("margin_row")):
-        free = minimise_tcot(model, guess, p0, dataclasses.replace(options, max_spectral_radius=None), warm)
+        free = minimise_tcot(model, guess, p0, dataclasses.replace(options, max_spectral_radius=None), warm,
+                             parametric)
         if free.success and free.spectral_radius <= options.max_spectral_radius:
             free.message += f"; within the stability margin {options.max_spectral_radius:g} unconstrained"
             return free
         if not free.success and free.status != "inconsistent_orbit":
             return free
     started = time.perf_counter()
-    reused = warm is not None and warm.problem is not None and warm.problem.serves(model, guess, p0, options)
+    reused = warm is not None and warm.problem is not None and warm.problem.serves(model, guess, p0, options,
+                                                                                    parametric)
     if reused:
         problem = warm.problem
-        problem.solve_as(options)
+        problem.solve_as(options, p0)
     else:
-        problem = MinTcotProblem(model, guess, p0, options)
+        problem = MinTcotProblem(model, guess, p0, options, parametric)
     built = time.perf_counter()
     phase1 = None
     if not problem.fits(warm):  # e.g. the optimum without the margin row: no start for the NLP with it
@@ -456,6 +472,8 @@ def _minimise_tcot(model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options
     ipopt.update(unscaled_measures(problem.layout, raw))
     ipopt.update(hessian=options.hessian, margin_row=options.max_spectral_radius is not None,
                  unknowns=int(w.size), constraints=int(problem.lbg.size))
+    if free is not None and free.success:
+        ipopt["free_spectral_radius"] = free.spectral_radius  # the optimum without the row, outside the margin
     p = problem.gait.parameters_at(w)
     payload = float(p[model.parameter_names.index("payload_mass")])
     status = status_of(raw["return_status"])

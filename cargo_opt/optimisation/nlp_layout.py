@@ -156,6 +156,15 @@ class NlpLayout:
         self.constraints = [dataclasses.replace(b, lower=_filled(lower, b.size)) if b.matches(kind, tags) else b
                             for b in self.constraints]
 
+    def set_variable_bounds(self, kind: VariableKind, lower, upper, **tags) -> None:
+        """Move the bounds of every unknown block of ``kind`` with the given tags (a re-solve at other bounds)."""
+        self.variables = [dataclasses.replace(b, lower=_filled(lower, b.size), upper=_filled(upper, b.size))
+                          if b.matches(kind, tags) else b for b in self.variables]
+
+    def set_parameters(self, values: dict[str, float]) -> None:
+        """Solve from now on at these values of named parameters θ (the others keep theirs)."""
+        self.theta0 = [float(values.get(name, value)) for name, value in zip(self.parameter_names, self.theta0)]
+
     def add_parameter(self, name: str, value: float) -> ca.MX:
         """A named NLP parameter θ (the NLP is solved at its value; its sensitivities are ∂/∂θ)."""
         symbol = ca.MX.sym(name)
