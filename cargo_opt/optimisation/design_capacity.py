@@ -48,8 +48,10 @@ def capacity_search(capacity: Capacity, start: dict, solve, confirm=None) -> dic
     on it (the gait finder's every start there, where ``solve`` follows one
     branch): a good gait it finds there continues the search from it.
     Returns {capacity [kg], cap, reached_cap, limited_by (the first failed
-    trial in brief), active_at_capacity, trials (each in brief), records
-    (every trial's full record, for the study to adopt)}.
+    trial in brief), active_at_capacity (names), multipliers_at_capacity
+    {name: the NLP's multiplier of that row at the capacity's optimum},
+    trials (each in brief), records (every trial's full record, for the
+    study to adopt)}.
     """
     good_record, bad = start, None
     trials, records = [], []
@@ -86,6 +88,8 @@ def _summary(capacity: Capacity, good_record: dict, bad: dict | None, trials: li
     return {"capacity": good_record["payload_mass"], "cap": capacity.cap, "reached_cap": reached,
             "limited_by": None if bad is None else trial(bad),
             "active_at_capacity": [a["name"] for a in good_record.get("active_constraints") or []],
+            "multipliers_at_capacity": {a["name"]: a.get("multiplier") for a in good_record.get("active_constraints")
+                                        or []},
             "trials": trials, "records": records}
 
 

@@ -83,6 +83,8 @@ def design_row(study: DesignStudy, index: tuple[int, ...], limits) -> dict:
             "verified_payloads": [r["payload"] for r in verified],
             "capacity_reached_cap": cap.get("reached_cap"), "capacity_limited_by": cap.get("limited_by"),
             "active_at_capacity": cap.get("active_at_capacity"), "capacity_trials": cap.get("trials"),
+            "multipliers_at_capacity": cap.get("multipliers_at_capacity") or {},
+            "capacity_events": cap.get("events") or [],
             "payloads": rows}
 
 
