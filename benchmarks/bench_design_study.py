@@ -12,6 +12,10 @@ Speed targets (ratios printed, nothing asserted):
   capacity of every design and the co-design step), on the file's workers,
   against 5 min (issue 22): the stages as the solve times them.
 
+For both, the largest peak resident memory of a process that computed a
+point (result.json's ``record.sweep.worker_peak_rss_mb``, from the logs)
+against issue 22's 1 GB per worker.
+
 Both run ``cargo-opt solve`` in a fresh temporary folder (no log to
 resume), so what is timed is the product's own path. Run from the
 repository root: ``python benchmarks/bench_design_study.py [--small 3]
@@ -34,6 +38,7 @@ SHIPPED = REPO / "problems" / "design_study.yaml"
 PAYLOAD = 100.0  # [kg]
 SOLVE_TARGET = 0.5  # [s]
 STUDY_TARGET = 300.0  # [s]
+MEMORY_TARGET = 1024.0  # [MB] peak resident memory of one worker process (1 GB)
 
 
 def _solve(problem: Path, out: Path) -> float:
@@ -58,6 +63,7 @@ def warm_solves(size: int) -> dict:
                            "execution: {workers: 1}\n")
         _solve(problem, Path(folder) / "out")
         lines = (Path(folder) / "out" / "design_study.jsonl").read_text().splitlines()[1:]
+        sweep = json.loads((Path(folder) / "out" / "result.json").read_text())["record"]["sweep"]
     entries = [json.loads(line) for line in lines]
     continued = [e for e in entries if e["status"] == "ok" and e["result"].get("stage") != "seed"]
     wall = [e["wall_time"] for e in continued]
@@ -65,7 +71,8 @@ def warm_solves(size: int) -> dict:
               for stage in ("nlp", "verification")}
     return {"continued": len(continued), "median_s": statistics.median(wall), "min_s": min(wall),
             "max_s": max(wall), "median_stages_s": stages,
-            "verified": sum(bool(e["result"].get("verified")) for e in continued)}
+            "verified": sum(bool(e["result"].get("verified")) for e in continued),
+            "worker_peak_rss_mb": sweep["worker_peak_rss_mb"]}
 
 
 def shipped_study() -> dict:
@@ -75,8 +82,18 @@ def shipped_study() -> dict:
         result = json.loads((Path(folder) / "out" / "result.json").read_text())
     record = result["record"]
     return {"designs": len(record["designs"]), "payloads": len(record["grid"]["payloads"]), "wall_s": wall,
+            "worker_peak_rss_mb": record["sweep"]["worker_peak_rss_mb"],
             "stages_s": result["provenance"]["timings_s"],
             "checks_failed": [c["name"] for c in result["checks"] if not c["passed"]]}
+
+
+def memory_line(numbers: dict) -> str:
+    """The printed line of a study's largest worker peak memory against MEMORY_TARGET."""
+    peak = numbers["worker_peak_rss_mb"]
+    if peak is None:
+        return "  peak resident memory of a worker: not in the logs"
+    return (f"  peak resident memory of a worker: {peak:.0f} MB, {peak / MEMORY_TARGET:.2f}x the "
+            f"{MEMORY_TARGET:g} MB (1 GB) target")
 
 
 def main() -> None:
@@ -92,6 +109,7 @@ def main() -> None:
           f"{warm['max_s']:.3f}); {warm['verified']} verified; median stages "
           + ", ".join(f"{k} {v:.3f} s" for k, v in warm["median_stages_s"].items())
           + f"; {warm['median_s'] / SOLVE_TARGET:.2f}x the {SOLVE_TARGET} s target")
+    print(memory_line(warm))
     if not args.skip_full:
         numbers["shipped_study"] = full = shipped_study()
         print(f"shipped study, {full['designs']} designs x {full['payloads']} payloads end to end: "
@@ -99,6 +117,7 @@ def main() -> None:
               "(" + ", ".join(f"{k} {v:.1f} s" for k, v in full["stages_s"].items()) + "); "
               f"{full['wall_s'] / STUDY_TARGET:.2f}x the {STUDY_TARGET:g} s target"
               + (f"; failed checks: {', '.join(full['checks_failed'])}" if full["checks_failed"] else ""))
+        print(memory_line(full))
     if args.json:
         args.json.write_text(json.dumps(numbers, indent=2) + "\n")
 

@@ -83,6 +83,7 @@ def test_the_study_resumes_from_its_logs(study):
                          executor=Executor(workers=1), capacity=Capacity(cap=100.0), progress=False)
     assert again.computed == 0 and again.reused == result.computed + result.reused
     assert again.records == result.records
+    assert again.worker_peak_rss_mb == result.worker_peak_rss_mb > 0  # [MB] from the logged points, reused or not
 
 
 def test_an_orbit_survives_its_log_form(study):

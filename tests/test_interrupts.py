@@ -184,9 +184,11 @@ def interrupted(process: subprocess.Popen, signum: int = signal.SIGINT, group: b
 
 
 def untimed(value):
-    """``value`` without its timings (``wall_time``, ``solve_time``, ``timings``): what a rerun reproduces."""
+    """``value`` without its timings (``wall_time``, ``solve_time``, ``timings``) and its process's peak memory
+    (``peak_rss_mb``): what a rerun reproduces."""
     if isinstance(value, dict):
-        return {k: untimed(v) for k, v in value.items() if not (k.endswith("_time") or k == "timings")}
+        return {k: untimed(v) for k, v in value.items()
+                if not (k.endswith("_time") or k in ("timings", "peak_rss_mb"))}
     return [untimed(v) for v in value] if isinstance(value, list) else value
 
 

@@ -34,7 +34,8 @@ def square(context, point):
 
 
 def without_times(records):
-    return [{k: v for k, v in r.items() if k != "wall_time"} for r in records]
+    """The records without what a rerun does not reproduce: their wall times and their processes' peak memory."""
+    return [{k: v for k, v in r.items() if k not in ("wall_time", "peak_rss_mb")} for r in records]
 
 
 @pytest.fixture(autouse=True)
@@ -56,6 +57,19 @@ def test_records_come_in_point_order_with_results_failures_and_one_log_line_each
     lines = log.read_text().splitlines()
     assert json.loads(lines[0]) == {"sweep": "test_sweep:square", "context": CONTEXT, "backend": "compiled"}
     assert len(lines) == 1 + len(POINTS)
+
+
+def test_each_record_carries_its_process_peak_memory_and_a_log_of_before_it_resumes(tmp_path):
+    log = tmp_path / "sweep.jsonl"
+    first = run_sweep(square, POINTS[:2], CONTEXT, log, Executor(workers=1))
+    assert all(r["peak_rss_mb"] > 0 for r in first.records)  # this process ran them: its peak [MB]
+    header, *lines = log.read_text().splitlines()
+    older = [{k: v for k, v in json.loads(line).items() if k != "peak_rss_mb"} for line in lines]
+    log.write_text("\n".join([header, *map(json.dumps, older)]) + "\n")  # as written before the key existed
+    CALLS.clear()
+    resumed = run_sweep(square, POINTS[:3], CONTEXT, log, Executor(workers=1))
+    assert CALLS == [2] and (resumed.computed, resumed.reused) == (1, 2)
+    assert resumed.records[:2] == older and resumed.records[2]["peak_rss_mb"] > 0
 
 
 def test_an_interrupted_sweep_resumes_with_only_the_missing_points_and_the_same_result(tmp_path, monkeypatch):

@@ -13,11 +13,13 @@ Functions pickle only partly and only within one CasADi version.
 (write, flush, ``os.fsync``), one record per line::
 
     {"sweep": "pkg.module:worker", "context": {...}, "backend": "compiled"}   <- first line, the header
-    {"key": "...", "point": {...}, "status": "ok", "result": {...}, "error": null, "wall_time": 0.93}
-    {"key": "...", "point": {...}, "status": "failed", "result": null, "error": "ValueError: ...", "wall_time": 0.01}
+    {"key": "...", "point": {...}, "status": "ok", "result": {...}, "error": null, "wall_time": 0.93, ...}
+    {"key": "...", "point": {...}, "status": "failed", "result": null, "error": "ValueError: ...", ...}
 
-so a sweep stopped in any way (Ctrl-C, a kill, a crash, a lost machine) loses
-at most the points that were running. **Resume**: :func:`run_sweep` reads the
+(``wall_time``: the point's wall time [s]; ``peak_rss_mb``: the peak resident memory so far of the process
+that computed it, :func:`peak_rss_mb`, absent from logs written before it was recorded; ``stderr_dropped``
+when the point kept messages off stderr), so a sweep stopped in any way (Ctrl-C, a kill, a crash, a lost
+machine) loses at most the points that were running. **Resume**: :func:`run_sweep` reads the
 log, drops a torn last line (a write cut off by a kill), checks that the
 header matches this sweep (same worker, same context: mixing results of
 different settings would be silent corruption), and evaluates only the
@@ -32,7 +34,7 @@ stderr as ``FILE:LINE: ...`` and skipped, so its point is computed again and eve
 Records are stored and returned in their JSON form (NaN and infinities as null, see
 :mod:`cargo_opt.report.jsonfile`), for fresh
 and reused points alike, so the assembled result of a resumed sweep equals
-an uninterrupted one's, except for ``wall_time``. Records of points that are
+an uninterrupted one's, except for ``wall_time`` and ``peak_rss_mb``. Records of points that are
 not in the current list (e.g. after the grid was changed) stay in the log
 and are ignored. A point whose worker raised an exception is recorded as
 ``failed`` with the message and counts as done (it is deterministic, so
@@ -69,6 +71,7 @@ from __future__ import annotations
 import concurrent.futures
 import json
 import multiprocessing
+import resource
 import signal
 import sys
 import threading
@@ -124,7 +127,7 @@ def evaluate(worker: Worker, context: dict, point: dict) -> dict:
         result, error, status = None, f"{type(err).__name__}: {err}", "failed"
     interrupts.check()
     record = {"key": point_key(point), "point": point, "status": status, "result": result, "error": error,
-              "wall_time": time.perf_counter() - started}
+              "wall_time": time.perf_counter() - started, "peak_rss_mb": peak_rss_mb()}
     quiet = {name: count - noise.get(name, 0) for name, count in _noise().items() if count > noise.get(name, 0)}
     if quiet:  # what this point kept off stderr, wherever it ran (see noise_of)
         record["stderr_dropped"] = quiet
@@ -146,12 +149,21 @@ def evaluate_batch(worker: Worker, context: dict, points: Sequence[dict]) -> lis
         return [evaluate(worker, context, point) for point in points]
     interrupts.check()
     share = (time.perf_counter() - started) / max(1, len(points))
+    peak = peak_rss_mb()
     records = [{"key": point_key(point), "point": point, "status": "ok", "result": result, "error": None,
-                "wall_time": share} for point, result in zip(points, results)]
+                "wall_time": share, "peak_rss_mb": peak} for point, result in zip(points, results)]
     quiet = {name: count - noise.get(name, 0) for name, count in _noise().items() if count > noise.get(name, 0)}
     if quiet and records:
         records[0]["stderr_dropped"] = quiet
     return records
+
+
+def peak_rss_mb() -> float:
+    """This process's peak resident memory so far [MB of 2**20 bytes] (``getrusage``'s ``ru_maxrss``: KiB on Linux,
+    bytes on macOS). Each point's record carries it from the process that computed it: the parent of a pool cannot
+    see its workers' peaks, which are children of the forkserver, not its own."""
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return peak / 2**20 if sys.platform == "darwin" else peak / 1024
 
 
 def _noise() -> dict[str, int]:

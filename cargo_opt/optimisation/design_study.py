@@ -175,6 +175,9 @@ class DesignStudy:
     failed: list[dict]
     passes: list[dict] = dataclasses.field(default_factory=list)
     timings: dict = dataclasses.field(default_factory=dict)  # wall time [s] of each stage
+    #: [MB] the largest peak resident memory of a process that computed one of the study's points (the grid's
+    #: and the capacity's logs, reused points included; None when no record carries it: logs of before it was kept)
+    worker_peak_rss_mb: float | None = None
 
     def of_design(self, index: tuple[int, ...]) -> list[dict]:
         return [self.records[(index, m)] for m in self.payloads]
@@ -210,12 +213,16 @@ class _Run:
         self.computed = self.reused = 0
         self.failed: list[dict] = []
         self.passes: list[dict] = []
+        self.peak_rss_mb: float | None = None
 
     def evaluate(self, worker, points: list[dict], executor, description: str) -> list[dict]:
         done: SweepResult = run_sweep(worker, points, self.context,
                                       self.log if worker is design_point else self.capacity_log, executor,
                                       progress=self.progress, description=description)
         self.computed, self.reused = self.computed + done.computed, self.reused + done.reused
+        peaks = [r["peak_rss_mb"] for r in done.records if r.get("peak_rss_mb") is not None]
+        if peaks:
+            self.peak_rss_mb = max(peaks + [self.peak_rss_mb or 0.0])
         self.failed.extend({"point": {k: v for k, v in r["point"].items() if k not in ("carried", "from")},
                             "error": r["error"]} for r in done.failed)
         return done.records
@@ -395,7 +402,7 @@ def design_study(model: RunningRobot, grid: DesignGrid, payloads: Sequence[float
         run.capacity(stale, "design study: payload capacity from a higher payload")
     timings["capacity"] = time.perf_counter() - started - timings["grid"] - timings["repair"]
     return DesignStudy(grid, payloads, seed, run.records, run.capacities, len(grid.waves(seed)), run.computed,
-                       run.reused, run.failed, run.passes, timings)
+                       run.reused, run.failed, run.passes, timings, run.peak_rss_mb)
 
 
 # --- the co-design over the grid's box ---------------------------------------------------------------

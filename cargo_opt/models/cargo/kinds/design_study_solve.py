@@ -115,7 +115,8 @@ def solve(problem: Problem, directory: Path, resume: bool = False) -> Solved:
         best=best,
         robustness=robust,
         sweep={"points": points, "computed": study.computed, "reused": study.reused, "waves": study.waves,
-               "failed": study.failed, "executor": executor.describe(), "logs": [LOG_NAME, CAPACITY_LOG_NAME]},
+               "failed": study.failed, "executor": executor.describe(), "logs": [LOG_NAME, CAPACITY_LOG_NAME],
+               "worker_peak_rss_mb": study.worker_peak_rss_mb},
         quantity_units={**units(), **columns})
     summary = summary_text(designs, grid.names, best) + ("" if entry is None else "\n  " + headline(entry))
     return Solved(summary=summary, files=tuple(files), checks=tuple(checks), record=record,
