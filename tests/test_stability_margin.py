@@ -18,7 +18,7 @@ from cargo_opt.models.cargo.paper.protocol import Protocol
 from cargo_opt.hybrid import HybridSystem, Mode
 from cargo_opt.hybrid.floquet import floquet
 from cargo_opt.hybrid.monodromy_derivative import MonodromyDerivative
-from cargo_opt.hybrid.node_flows import SecondOrderFlows, flows_for, second_order_flows_for
+from cargo_opt.hybrid.node_flows import SecondOrderFlows, clear_flow_caches, flows_for, second_order_flows_for
 from cargo_opt.hybrid.shooting import solve_periodic_orbit
 from cargo_opt.optimisation.min_tcot import MinTcotOptions, MinTcotProblem
 from cargo_opt.optimisation.gait_finder import find_optimum, first_gait
@@ -67,6 +67,8 @@ def test_second_order_flows_equal_differences_of_first_order_jacobians(sine, sta
                               [:system.nx, :system.nx],
                               3e-4)
         assert np.max(np.abs(central - d_stm)) <= 1e-6 * np.max(np.abs(d_stm)), mode
+    clear_flow_caches(system)  # the first-order flows forget their values; the second-order ones keep none
+    assert not any(first.cache.values()) and not any(first.jacobians.values())
 
 
 def test_second_order_flows_by_cvodes_where_compilation_is_off(sine, start, monkeypatch):

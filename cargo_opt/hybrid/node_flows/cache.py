@@ -17,9 +17,11 @@ _FLOWS = PerSystemCache()
 
 
 def clear_flow_caches(system: HybridSystem) -> None:
-    """Forget the values and Jacobians the node flows of ``system`` keep (see ``NodeFlows.clear``)."""
+    """Forget the values and Jacobians the node flows of ``system`` keep (see ``NodeFlows.clear``); its
+    :class:`SecondOrderFlows` (built once a stability margin is differentiated) keep none, only their integrators."""
     for flows in _FLOWS.entries(system):
-        flows.clear()
+        if not isinstance(flows, SecondOrderFlows):
+            flows.clear()
 
 
 def flows_for(system: HybridSystem, *, integrator: str, rtol: float, atol: float, method: str = "adams",
