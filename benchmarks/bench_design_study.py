@@ -41,7 +41,7 @@ STUDY_TARGET = 300.0  # [s]
 MEMORY_TARGET = 1024.0  # [MB] peak resident memory of one worker process (1 GB)
 
 
-def _solve(problem: Path, out: Path) -> float:
+def solve_problem(problem: Path, out: Path) -> float:
     """Wall time [s] of ``cargo-opt solve problem --out out`` (its failure raised with its stderr)."""
     started = time.perf_counter()
     done = subprocess.run([sys.executable, "-m", "cargo_opt", "solve", str(problem), "--out", str(out)],
@@ -61,7 +61,7 @@ def warm_solves(size: int) -> dict:
                            f"foot_radius: {[round(0.42 * f, 6) for f in factors]}}}\n"
                            f"payloads: [{PAYLOAD:g}]\ncapacity: {{cap: {PAYLOAD:g}}}\nco_design: {{objective: none}}\n"
                            "execution: {workers: 1}\n")
-        _solve(problem, Path(folder) / "out")
+        solve_problem(problem, Path(folder) / "out")
         lines = (Path(folder) / "out" / "design_study.jsonl").read_text().splitlines()[1:]
         sweep = json.loads((Path(folder) / "out" / "result.json").read_text())["record"]["sweep"]
     entries = [json.loads(line) for line in lines]
@@ -78,7 +78,7 @@ def warm_solves(size: int) -> dict:
 def shipped_study() -> dict:
     """Wall time [s] of the shipped study end to end, with the stages its result.json times."""
     with tempfile.TemporaryDirectory() as folder:
-        wall = _solve(SHIPPED, Path(folder) / "out")
+        wall = solve_problem(SHIPPED, Path(folder) / "out")
         result = json.loads((Path(folder) / "out" / "result.json").read_text())
     record = result["record"]
     return {"designs": len(record["designs"]), "payloads": len(record["grid"]["payloads"]), "wall_s": wall,
