@@ -16,7 +16,8 @@ time to the smallest case's (1.00: the cost grows linearly in the units):
   in a fresh folder, one process: ``execution: {workers: 1}``, capacity capped
   at the largest payload, no co-design step, ρ ≤ 0.95, ``protocol_filter:
   report``) for 1 × 1, 2 × 2 and 3 × 3 designs around Table I at 100 kg and
-  2 × 2 designs at 1, 2 and 4 payloads; the unit is a point (design ×
+  2 × 2 designs at 1, 2 and 4 payloads (``--full-grid``: also the shipped
+  study's 7 × 7 designs at 100 kg); the unit is a point (design ×
   payload), its time the study's stages as result.json times them (grid,
   repairs, capacity; not the process start, the figures, the reports). Beside
   it: the points' worker time from the logs and the largest peak resident
@@ -34,7 +35,7 @@ time to the smallest case's (1.00: the cost grows linearly in the units):
 
 Nothing is asserted. Pin it to one core: ``taskset -c 1 python
 benchmarks/bench_scaling.py [--runs 24 96 384] [--skip-map] [--skip-study]
-[--skip-co-design] [--json FILE]``.
+[--skip-co-design] [--full-grid] [--json FILE]``.
 """
 
 from __future__ import annotations
@@ -69,11 +70,11 @@ PAYLOAD = 100.0  # [kg]
 MAP_RUNS = (24, 96, 384)
 #: (amplitudes, frequencies) of a sub-grid of ``runs`` runs.
 MAP_SHAPES = {24: (8, 3), 96: (16, 6), 384: (32, 12), 1176: (56, 21)}
-#: Design axes around Table I (c = 2276 N m/rad, R = 0.42 m) by designs per axis.
-STUDY_AXES = {1: ([2276.0], [0.42]), 2: ([2276.0, 2550.0], [0.42, 0.49]),
-              3: ([2050.0, 2276.0, 2550.0], [0.35, 0.42, 0.49])}
-#: (designs per axis, payloads [kg]) of the design-study cases.
-STUDY_CASES = ((1, (100.0,)), (2, (100.0,)), (3, (100.0,)), (2, (50.0, 100.0)), (2, (0.0, 50.0, 100.0, 150.0)))
+#: Design axes around Table I (c = 2276 N m/rad, R = 0.42 m): spring stiffnesses [N m/rad], foot radii [m].
+ONE, TWO, THREE = ([2276.0], [0.42]), ([2276.0, 2550.0], [0.42, 0.49]), ([2050.0, 2276.0, 2550.0], [0.35, 0.42, 0.49])
+#: (axes, payloads [kg]) of the design-study cases.
+STUDY_CASES = ((ONE, (100.0,)), (TWO, (100.0,)), (THREE, (100.0,)), (TWO, (50.0, 100.0)),
+               (TWO, (0.0, 50.0, 100.0, 150.0)))
 #: Payloads [kg] of the co-design cases.
 CO_DESIGN_PAYLOADS = ((100.0,), (50.0, 100.0), (0.0, 50.0, 100.0, 150.0))
 
@@ -113,29 +114,35 @@ def map_cases(runs: tuple[int, ...]) -> list[dict]:
     return cases
 
 
-def study_problem(size: int, payloads: tuple[float, ...]) -> str:
-    """The design_study problem of a ``size`` × ``size`` case at ``payloads`` [kg] (module docs)."""
-    stiffness, radius = STUDY_AXES[size]
+def shipped_axes() -> tuple[list[float], list[float]]:
+    """The spring stiffnesses [N m/rad] and foot radii [m] of the shipped ``problems/design_study.yaml`` (7 × 7)."""
+    grid = load_problem(REPO / "problems" / "design_study.yaml").data["grid"]
+    return grid["spring_stiffness"], grid["foot_radius"]
+
+
+def study_problem(axes: tuple[list[float], list[float]], payloads: tuple[float, ...]) -> str:
+    """The design_study problem of a case: its spring stiffness and foot radius axes, ``payloads`` [kg]."""
+    stiffness, radius = axes
     return (f"kind: design_study\ngrid: {{spring_stiffness: {stiffness}, foot_radius: {radius}}}\n"
             f"payloads: {list(payloads)}\ncapacity: {{cap: {max(payloads):g}}}\nco_design: {{objective: none}}\n"
             "optimisation: {max_spectral_radius: 0.95, protocol_filter: report}\nexecution: {workers: 1}\n"
             "outputs: {formats: [png]}\n")
 
 
-def study_cases() -> list[dict]:
+def study_cases(studies) -> list[dict]:
     """Per design-study case: the study's stage times [s], its points, worker time and worker peak memory [MB]."""
     cases = []
-    for size, payloads in STUDY_CASES:
+    for axes, payloads in studies:
         with tempfile.TemporaryDirectory() as folder:
             problem, out = Path(folder) / "study.yaml", Path(folder) / "out"
-            problem.write_text(study_problem(size, payloads))
+            problem.write_text(study_problem(axes, payloads))
             wall = solve_problem(problem, out)
             result = json.loads((out / "result.json").read_text())
             logged = [json.loads(line) for name in ("design_study.jsonl", "capacity.jsonl")
                       for line in (out / name).read_text().splitlines()[1:]]
         stages = {k: v for k, v in result["provenance"]["timings_s"].items() if k.startswith("study_")}
         sweep = result["record"]["sweep"]
-        cases.append({"designs": size * size, "payloads": list(payloads), "points": sweep["points"],
+        cases.append({"designs": len(axes[0]) * len(axes[1]), "payloads": list(payloads), "points": sweep["points"],
                       "solve_wall_s": wall, "study_s": sum(stages.values()), "stages_s": stages,
                       "worker_s": sum(r.get("wall_time", 0.0) for r in logged), "logged_points": len(logged),
                       "worker_peak_rss_mb": sweep["worker_peak_rss_mb"],
@@ -191,6 +198,8 @@ def main(argv=None) -> int:
     parser.add_argument("--skip-map", action="store_true")
     parser.add_argument("--skip-study", action="store_true")
     parser.add_argument("--skip-co-design", action="store_true")
+    parser.add_argument("--full-grid", action="store_true",
+                        help="also the shipped study's 7 x 7 designs at 100 kg (its worker's memory after 49 designs)")
     parser.add_argument("--json", type=Path, help="write the numbers to this file")
     args = parser.parse_args(argv)
     numbers = {}
@@ -204,7 +213,8 @@ def main(argv=None) -> int:
               ("runs", "time [s]", "per run [ms]"),
               [(c["runs"], c["batched_s"], 1e3 * c["batched_s"] / c["runs"]) for c in cases], 2)
     if not args.skip_study:
-        numbers["design_study"] = cases = study_cases()
+        studies = STUDY_CASES + (((shipped_axes(), (PAYLOAD,)),) if args.full_grid else ())
+        numbers["design_study"] = cases = study_cases(studies)
         table("design study, one process (the study's stages: grid, repairs, capacity)",
               ("designs", "payloads", "points", "time [s]", "per point [s]", "worker per point [s]",
                "peak worker memory [MB]", "verified"),
