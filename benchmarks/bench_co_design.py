@@ -37,7 +37,7 @@ from cargo_opt.optimisation.co_design import no_higher
 from cargo_opt.optimisation.design_study import Capacity, DesignGrid, best_design, design_study, grid_co_design
 from cargo_opt.problems import load_problem
 from cargo_opt.models.cargo.kinds.design_study_solve import study_grid
-from cargo_opt.models.cargo.kinds.min_tcot import actuation_of, options_of
+from cargo_opt.models.cargo.kinds.min_tcot import kind_model, options_of
 
 REPO = Path(__file__).resolve().parents[1]
 SHIPPED = REPO / "problems" / "design_study.yaml"
@@ -56,13 +56,13 @@ def central(grid: DesignGrid, points: int) -> DesignGrid:
 def measure(points: int, workers: int) -> dict:
     """Wall times [s] and objectives of the grid study and both co-designs (module docs)."""
     problem = load_problem(SHIPPED)
-    data, parameters = problem.data, problem.parameters
+    data, model = problem.data, kind_model(problem)
     grid = central(study_grid(problem), points)
     payloads = data["payloads"]
-    options, protocol, actuation = options_of(data), Protocol(**data["protocol"]), actuation_of(data)
+    options, protocol = options_of(data), Protocol(**data["protocol"])
     with tempfile.TemporaryDirectory() as folder:
-        study = design_study(parameters, grid, payloads, options, protocol, Path(folder) / "d.jsonl",
-                             Path(folder) / "c.jsonl", actuation, Executor(workers=workers),
+        study = design_study(model, grid, payloads, options, protocol, Path(folder) / "d.jsonl",
+                             Path(folder) / "c.jsonl", Executor(workers=workers),
                              Capacity(cap=max(payloads)), progress=False)
     best = best_design(study)
     numbers = {"grid": {"shape": list(grid.shape), "values": [list(v) for v in grid.values], "payloads": payloads,
@@ -73,7 +73,8 @@ def measure(points: int, workers: int) -> dict:
                         sum(r["tcot"] for r in study.of_design(best)) / len(payloads)}}
     for name, from_best in (("co_design_alone", False), ("co_design_from_best", True)):
         started = time.perf_counter()
-        result, _ = grid_co_design(study, parameters, options, protocol, actuation, from_best=from_best)
+        result, _ = grid_co_design(study, model, options, protocol, data["co_design"]["objective"],
+                                   from_best=from_best)
         numbers[name] = {"wall_s": time.perf_counter() - started, "status": result.status, "design": result.design,
                          "objective": result.objective, "baseline_objective": result.baseline_objective,
                          "verified": result.verified, "timings_s": result.timings, "message": result.message}
