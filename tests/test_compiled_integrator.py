@@ -128,6 +128,30 @@ def test_outputs_do_not_change_the_computed_trajectory(cargo):
     np.testing.assert_array_equal(coarse.x_final, fine.x_final)
 
 
+def test_runs_through_the_shared_workspace_equal_runs_with_buffers_of_their_own(cargo, monkeypatch):
+    """The simulator's runs reuse one set of buffers: a short run, a long one that grows them (with its event rows),
+    then the short one again give the very numbers of runs that each make their own."""
+    from cargo_opt.hybrid.compiled.session import Workspace
+    from cargo_opt.hybrid.simulation import compiled_loop
+
+    sim = simulator_for(cargo.system, rtol=1e-10, atol=1e-12)
+    p = cargo.parameter_vector(payload_mass=100.0, amplitude=30.0, frequency=2.6)
+    x0 = equilibrium(cargo, p).state
+    cases = [(0.3, 0.05), (2.0, 1 / 5200), (0.3, 0.05)]
+    shared = [sim.run(x0, "roll", t, p, output_step=step) for t, step in cases]
+    assert compiled_loop.shared_workspace(sim.compiled_modes(), 50) is compiled_loop.shared_workspace(
+        sim.compiled_modes(), 50)
+    monkeypatch.setattr(compiled_loop, "shared_workspace", Workspace)  # a new workspace for every run
+    alone = [sim.run(x0, "roll", t, p, output_step=step) for t, step in cases]
+    for a, b in zip(shared, alone):
+        assert a.quadratures == b.quadratures and a.mode_final == b.mode_final and len(a.events) == len(b.events)
+        np.testing.assert_array_equal(a.x, b.x)
+        np.testing.assert_array_equal(a.t, b.t)
+        np.testing.assert_array_equal(a.event_times(), b.event_times())
+    assert len(shared[1].events) > 0 and len(shared[1].t) > len(shared[0].t)  # the long run grew the buffers
+    np.testing.assert_array_equal(shared[0].x, shared[2].x)
+
+
 def test_a_run_whose_outputs_once_broke_matches_cvodes(cargo):
     # 52 N m, 2.4325 Hz: a jumping switching function once let a step restart 6 ms late, and an output
     # sample before that step was extrapolated (motor speed 6.8e7 rad/s, "limits exceeded")

@@ -62,7 +62,8 @@ system's code and builds or loads its library (:class:`CompiledModes`),
 :mod:`~cargo_opt.hybrid.compiled.interface` is the ctypes side of
 ``rk_driver.h`` (status codes, the call structure, checked against the
 library's own layout on load), :mod:`~cargo_opt.hybrid.compiled.session`
-runs one simulation through a library (:class:`Session`).
+runs one simulation through a library (:class:`Session`; the simulator's runs share one
+:class:`~cargo_opt.hybrid.compiled.session.Workspace` of buffers per library).
 
 Floating-point results are not the CVODES path's (a different integrator);
 both are checked against the same closed forms in the tests, and against

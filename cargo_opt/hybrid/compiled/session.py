@@ -3,12 +3,85 @@
 from __future__ import annotations
 
 import ctypes
+import threading
+import weakref
 
 import numpy as np
 
-from cargo_opt.hybrid.compiled.interface import INT_P, LOG_FULL, RkCall, pointer
+from cargo_opt.hybrid.compiled.interface import DOUBLE_P, INT_P, LOG_FULL, RkCall, pointer
 from cargo_opt.hybrid.compiled.library import CompiledModes
 from cargo_opt.hybrid.system import OUTCOME_TOLERANCE
+
+
+class Workspace:
+    """The buffers of a run that do not depend on its lattice (the state, the guards' flags, the zeno ring, the
+    event log) with their C pointers, made once and handed to the runs of one library one after another.
+
+    Setting up these twenty-odd numpy arrays and ctypes pointers costs a few tenths of a millisecond a run, which
+    is much of a short run's cost (a hop of a rough-ground chain, a run of the start scan); the buffers are
+    zeroed or overwritten by every run, so reusing them changes no number. :func:`shared_workspace` keeps one per
+    library, zeno size and thread.
+    """
+
+    DOUBLES = ("y", "q_offset", "orient", "offset", "zeno_ring", "ev_t", "ev_q", "ev_x_before", "ev_x_after")
+    INTS = ("armed", "grazing", "two_sided", "ev_guard", "ev_before", "ev_after", "ev_outcome")
+    ARRAYS = DOUBLES + INTS
+    #: the rk_call field of each per-run buffer (by the buffer's name where it differs) and its pointer type
+    POINTER_OF = {"output_flags": "output", "t": "out_t", "x": "out_x", "q": "out_q", "mode": "out_mode"}
+    KIND = {"p": DOUBLE_P, "lattice": DOUBLE_P, "t": DOUBLE_P, "x": DOUBLE_P, "q": DOUBLE_P, "mode": INT_P,
+            "output_flags": ctypes.POINTER(ctypes.c_ubyte)}
+
+    def __init__(self, modes: CompiledModes, zeno_events: int):
+        nx, nq, g, log = modes.nx, modes.nq, max(1, modes.max_guards) + 1, Session.LOG_CAPACITY
+        self.y, self.q_offset = np.zeros(nx + nq), np.zeros(nq)
+        self.orient, self.offset = np.zeros(g), np.zeros(g)
+        self.armed, self.grazing, self.two_sided = (np.zeros(g, dtype=np.intc) for _ in range(3))
+        self.zeno_ring = np.zeros(max(1, zeno_events))
+        self.ev_t, self.ev_q = np.zeros(log), np.zeros((log, nq))
+        self.ev_x_before, self.ev_x_after = np.zeros((log, nx)), np.zeros((log, nx))
+        self.ev_guard, self.ev_before, self.ev_after, self.ev_outcome = (np.zeros(log, dtype=np.intc) for _ in range(4))
+        self.nx, self.nq = nx, nq
+        self.p, self.lattice, self.t = np.zeros(0), np.zeros(0), np.zeros(0)
+        self.output_flags, self.mode = np.zeros(0, dtype=np.uint8), np.zeros(0, dtype=np.intc)
+        self.x, self.q = np.zeros((0, nx)), np.zeros((0, nq))
+        self.pointers = {**{name: pointer(getattr(self, name)) for name in self.DOUBLES},
+                         **{name: pointer(getattr(self, name), INT_P) for name in self.INTS}}
+
+    def fit(self, p_size: int, lattice_size: int, capacity: int) -> None:
+        """Grow the per-run buffers (parameters, lattice and its output flags, output rows) to these sizes at least
+        (a run writes only the first ``capacity`` rows, the pointers follow a buffer that grows)."""
+        nx, nq = self.nx, self.nq
+        for name, size, make in (
+                ("p", p_size, lambda n: np.zeros(n)), ("lattice", lattice_size, lambda n: np.zeros(n)),
+                ("output_flags", lattice_size, lambda n: np.zeros(n, dtype=np.uint8)),
+                ("t", capacity, lambda n: np.zeros(n)), ("x", capacity, lambda n: np.zeros((n, nx))),
+                ("q", capacity, lambda n: np.zeros((n, nq))), ("mode", capacity, lambda n: np.zeros(n, dtype=np.intc))):
+            if getattr(self, name).shape[0] < size:
+                setattr(self, name, make(max(size, 2 * getattr(self, name).shape[0])))
+                self.pointers[self.POINTER_OF.get(name, name)] = pointer(getattr(self, name), self.KIND[name])
+
+    def reset(self) -> None:
+        """Zero what a run reads before it writes: the state, the completed segments' quadratures, the guard flags."""
+        for name in ("y", "q_offset", "orient", "offset", "armed", "grazing", "two_sided", "zeno_ring"):
+            getattr(self, name).fill(0)
+
+
+_WORKSPACES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def shared_workspace(modes: CompiledModes, zeno_events: int) -> Workspace:
+    """The :class:`Workspace` of ``modes`` for runs with ``zeno_events`` in this thread (made on first use).
+
+    For runs made and finished one after another (a run's outputs are copied out of the buffers before the
+    next starts), as the simulator's are; a caller that keeps a session between calls owns its own.
+    """
+    per_thread = _WORKSPACES.setdefault(modes, threading.local())
+    found = getattr(per_thread, "by_zeno", None)
+    if found is None:
+        found = per_thread.by_zeno = {}
+    if zeno_events not in found:
+        found[zeno_events] = Workspace(modes, zeno_events)
+    return found[zeno_events]
 
 
 class Session:
@@ -24,32 +97,23 @@ class Session:
 
     def __init__(self, modes: CompiledModes, p, lattice, output, *, record_events: bool, rtol: float, atol: float,
                  event_tol: float, hmax: float, eps: float, max_steps: int, max_events: int, zeno_events: int,
-                 zeno_window: float):
+                 zeno_window: float, workspace: Workspace | None = None):
         self.modes = modes
-        nx, nq, g = modes.nx, modes.nq, max(1, modes.max_guards) + 1
-        self.p = np.ascontiguousarray(p, dtype=float)
-        self.lattice = np.ascontiguousarray(lattice, dtype=float)
-        self.output_flags = np.ascontiguousarray(output, dtype=np.uint8)
+        work = self.workspace = workspace or Workspace(modes, zeno_events)
+        work.reset()
+        lattice = np.asarray(lattice, dtype=float)
+        output = np.asarray(output, dtype=np.uint8)
         log = self.LOG_CAPACITY
-        capacity = int(self.output_flags.sum()) + (2 * log + 1 if record_events else 0)
-        self.t, self.x, self.q = np.zeros(capacity), np.zeros((capacity, nx)), np.zeros((capacity, nq))
-        self.mode = np.zeros(capacity, dtype=np.intc)
-        self.y, self.q_offset = np.zeros(nx + nq), np.zeros(nq)
-        self.orient, self.offset = np.zeros(g), np.zeros(g)
-        self.armed, self.grazing, self.two_sided = (np.zeros(g, dtype=np.intc) for _ in range(3))
-        self.zeno_ring = np.zeros(max(1, zeno_events))
-        self.ev_t, self.ev_q = np.zeros(log), np.zeros((log, nq))
-        self.ev_x_before, self.ev_x_after = np.zeros((log, nx)), np.zeros((log, nx))
-        self.ev_guard, self.ev_before, self.ev_after, self.ev_outcome = (np.zeros(log, dtype=np.intc) for _ in range(4))
+        capacity = int(output.sum()) + (2 * log + 1 if record_events else 0)
+        work.fit(p_size=np.size(p), lattice_size=lattice.size, capacity=capacity)
+        self.p, self.lattice, self.output_flags = (work.p[:np.size(p)], work.lattice[:lattice.size],
+                                                   work.output_flags[:lattice.size])
+        self.p[:], self.lattice[:], self.output_flags[:] = np.ravel(p), lattice, output
+        for name in Workspace.ARRAYS + ("t", "x", "q", "mode"):
+            setattr(self, name, getattr(work, name))
         c = self.call = RkCall()
-        for name in ("p", "lattice", "y", "q_offset", "orient", "offset", "zeno_ring", "ev_t", "ev_q",
-                     "ev_x_before", "ev_x_after"):
-            setattr(c, name, pointer(getattr(self, name)))
-        for name in ("armed", "grazing", "two_sided", "ev_guard", "ev_before", "ev_after", "ev_outcome"):
-            setattr(c, name, pointer(getattr(self, name), INT_P))
-        c.output = pointer(self.output_flags, ctypes.POINTER(ctypes.c_ubyte))
-        c.out_t, c.out_x, c.out_q, c.out_mode = (pointer(self.t), pointer(self.x), pointer(self.q),
-                                                 pointer(self.mode, INT_P))
+        for name, value in work.pointers.items():
+            setattr(c, name, value)
         c.n_lattice, c.capacity, c.log_capacity = self.lattice.size, capacity, log
         c.rtol, c.atol, c.event_tol, c.hmax, c.eps, c.outcome_tol = rtol, atol, event_tol, hmax, eps, OUTCOME_TOLERANCE
         c.t_final, c.max_steps, c.record_events = self.lattice[-1], max_steps, int(record_events)

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from cargo_opt.hybrid.compiled import FAILURES, MAX_EVENTS, NO_OUTCOME, REACHED, ZENO, CompiledModes, Session
+from cargo_opt.hybrid.compiled.session import shared_workspace
 from cargo_opt.hybrid.simulation.results import COMPLETED, Event, LoggedRun, RunLog, Segment, SimulationResult
 from cargo_opt.hybrid.simulation.rules import RunSettings, Stop, choose_outcome, zeno_message
 
@@ -38,7 +39,8 @@ def _session(sim: Simulator, modes: CompiledModes, grid, settings: RunSettings, 
     return Session(modes, p, lattice, output, record_events=grid.records_events, rtol=sim.rtol, atol=sim.atol,
                    event_tol=settings.event_time_tol, hmax=settings.window, eps=settings.guard_zero_tol,
                    max_steps=sim.max_num_steps, max_events=settings.max_events,
-                   zeno_events=settings.zeno_events, zeno_window=settings.zeno_window)
+                   zeno_events=settings.zeno_events, zeno_window=settings.zeno_window,
+                   workspace=shared_workspace(modes, settings.zeno_events))
 
 
 def _result(sim: Simulator, session: Session, code: int, settings: RunSettings, p: np.ndarray, t0: float,

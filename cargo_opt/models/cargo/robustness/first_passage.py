@@ -165,8 +165,16 @@ class Hops:
         """The foot's clearance [m] at the end of the first leg."""
         return float(leg.x_final[self.state_index["y_C"]] - self.ground_level)
 
-    def finish(self, x: np.ndarray, leg, draw: float) -> tuple[tuple[np.ndarray, str] | None, str | None]:
-        """The second leg with one draw (Δh [m] or μ): ((next state, its mode), None) or (None, the failure)."""
+    def com(self, x: np.ndarray) -> float:
+        """The forward position [m] of the robot's centre of mass at state x."""
+        return float(self.model.evaluate(self.model.total_com, x, self.p)[0])
+
+    def finish(self, x: np.ndarray, leg, draw: float, com_start: float | None = None
+               ) -> tuple[tuple[np.ndarray, str] | None, str | None]:
+        """The second leg with one draw (Δh [m] or μ): ((next state, its mode), None) or (None, the failure).
+
+        ``com_start``: :meth:`com` at x where the caller has it (the draws from one state share it).
+        """
         p = self.p.copy()
         if self.ground.kind == "height":
             if draw >= self.clearance(leg):
@@ -181,8 +189,7 @@ class Hops:
         if self.ground.kind == "height":
             x_next[self.state_index["y_C"]] -= draw
         deflection = max(self._deflection(leg.x), self._deflection(run.x))
-        com = self.model.total_com
-        travel = float(self.model.evaluate(com, x_next, self.p)[0] - self.model.evaluate(com, x, self.p)[0])
+        travel = self.com(x_next) - (self.com(x) if com_start is None else com_start)
         x_next[self.state_index["x_C"]] = 0.0
         if travel <= 0:
             return None, "forward speed"
@@ -276,8 +283,9 @@ def chain_mfpt(model: CargoModel, orbit: ShootingResult, ground: RoughGround, op
         limit = hops.clearance(leg) / ground.sigma if ground.kind == "height" else math.inf
         draws, probability = _draw_cells(limit, options.nodes, ground.sigma, hops.nominal * (ground.kind == "friction"))
         failure[i] += 1.0 - probability.sum()
+        start = hops.com(x)
         for draw, chance in zip(draws, probability):
-            end, reason = hops.finish(x, leg, float(draw))
+            end, reason = hops.finish(x, leg, float(draw), start)
             if reason is not None:
                 failure[i] += chance
                 met[reason] = met.get(reason, 0) + 1
