@@ -65,21 +65,24 @@ def test_the_stability_margins_onset_is_located_between_two_payloads(start):
 
 
 def test_the_finder_confirms_the_first_failed_payload_and_a_good_gait_there_continues_the_search():
-    """One branch ends above 137 kg; the finder's other branch at 138 kg holds up to 150 kg: capacity 150 kg."""
-    def record(payload, good, confirmed_branch=False):
+    """One branch ends above 137 kg; the finder finds another at 138 kg that holds up to 150 kg: the search goes on
+    from it towards the first branch's failures above (each confirmed again), and ends at 150 kg."""
+    def record(payload, good, other=False):
         return {"payload_mass": payload, "status": "verified" if good else "unverified", "verified": good,
                 "within_margin": good, "stable": good, "optimal": True, "spectral_radius": 0.9, "tcot": 0.1,
-                "active_constraints": [], "branch": "other" if confirmed_branch else "first"}
+                "active_constraints": [], "branch": "other" if other else "first"}
 
     def solve(payload, last):
-        return record(payload, payload <= (150.0 if last["branch"] == "other" else 137.0), last["branch"] == "other")
+        other = last["branch"] == "other"
+        return record(payload, payload <= (150.0 if other else 137.0), other)
 
     confirmed = []
 
-    def confirm(payload, last):
+    def confirm(payload, last):  # every start: the other branch from 138 kg on, carried from its optima
         confirmed.append(payload)
-        return record(payload, payload == 138.0, confirmed_branch=True)
+        return record(payload, payload <= 150.0 and (payload == 138.0 or last["branch"] == "other"), True)
 
     found = capacity_search(Capacity(cap=300.0, step=25.0, resolution=1.0), record(100.0, True), solve, confirm)
-    assert confirmed[0] == 138.0 and found["capacity"] == 150.0 and found["limited_by"]["payload_mass"] == 151.0
-    assert confirmed == [138.0, 151.0]  # the second branch's end is confirmed too, and fails there
+    assert found["capacity"] == 150.0 and found["limited_by"]["payload_mass"] == 151.0
+    assert confirmed[0] == 138.0 and confirmed[-1] == 151.0 and 150.0 in confirmed
+    assert len(found["trials"]) < 30

@@ -46,7 +46,9 @@ def capacity_search(capacity: Capacity, start: dict, solve, confirm=None) -> dic
     ``confirm(payload, last_good_record) -> record``, when given, is asked
     once more at the first failed payload when the bisection has closed in
     on it (the gait finder's every start there, where ``solve`` follows one
-    branch): a good gait it finds there continues the search from it.
+    branch): a good gait it finds there continues the search from it,
+    towards the nearest failed trial above (bisected and confirmed the same
+    way) or, with none, in steps again.
     Returns {capacity [kg], cap, reached_cap, limited_by (the first failed
     trial in brief), active_at_capacity (names), multipliers_at_capacity
     {name: the NLP's multiplier of that row at the capacity's optimum},
@@ -76,8 +78,9 @@ def capacity_search(capacity: Capacity, start: dict, solve, confirm=None) -> dic
         trials.append(trial(record))
         if good(record):
             good_record = record
-            if record.get("confirmed"):
-                bad = None  # another branch at the payload the first one ended short of: on from there
+            if record.get("confirmed"):  # another branch where the first ended: on towards the next failure above
+                above = [r for r in records if not good(r) and r["payload_mass"] > record["payload_mass"]]
+                bad = min(above, key=lambda r: r["payload_mass"], default=None)
         else:
             bad = record
     return _summary(capacity, good_record, bad, trials, records)

@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from cargo_opt.optimisation.gait_finder import design_of
 from cargo_opt.optimisation.min_tcot import MinTcotOptions, MinTcotResult, minimise_tcot
 from cargo_opt.optimisation.nlp_layout import ConstraintKind
 from cargo_opt.optimisation.optimum import PayloadOptimum, optimum_from_start
@@ -42,6 +43,10 @@ from cargo_opt.robots.interface import RunningRobot
 
 #: The parameter the branch is followed in.
 PAYLOAD = "payload_mass"
+#: IPOPT iterations a step of the branch may take (a predicted step converges in a few tens; past the branch's end
+#: IPOPT spends hundreds proving infeasibility, each with the margin row's cost): more ends the step as failed, and
+#: the caller's step control shortens it.
+STEP_ITERATIONS = 50
 
 
 class PayloadBranch:
@@ -76,9 +81,10 @@ class PayloadBranch:
             slope = (last.w - self.optima[m0].w) / (m1 - m0)
             warm = dataclasses.replace(last, w=last.w + (payload - m1) * slope)
         p0 = self.model.parameter_vector(payload_mass=payload, **last.actuation)
-        result = minimise_tcot(self.model, last.gait.orbit.as_guess(), p0, self.options, warm=warm,
-                               parametric=(PAYLOAD,))
-        optimum = self._verified(payload, result, {"kind": "branch", "from": {"payload_mass": m1},
+        step = dataclasses.replace(self.options, max_iterations=min(self.options.max_iterations, STEP_ITERATIONS))
+        result = minimise_tcot(self.model, last.gait.orbit.as_guess(), p0, step, warm=warm, parametric=(PAYLOAD,))
+        origin = {"design": design_of(self.model), "payload_mass": m1}
+        optimum = self._verified(payload, result, {"kind": "branch", "from": origin,
                                                    "predictor": "secant" if warm is not last else "last optimum"})
         if result.success:
             self._locate_margin(m1, last, result)
