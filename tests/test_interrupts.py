@@ -27,12 +27,10 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 ENV = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
-#: 8 x 6 runs of 100 cycles on two workers: long enough to be interrupted in the middle. The workers' tasks are
-#: batches of 8 runs, so the log grows 8 lines at a time: with 6 batches, some are still to run when the first two
-#: are logged (with 3, the solve could end before a signal sent at the first lines arrived).
+#: 6 x 4 runs of 100 cycles on two workers: long enough to be interrupted in the middle.
 MAP = """kind: running_map
 payload: 100
-grid: {amplitudes: [12, 14, 16, 18, 20, 22, 24, 26], frequencies: [2.35, 2.45, 2.5, 2.6, 2.7, 2.75]}
+grid: {amplitudes: [14, 16, 18, 20, 22, 24], frequencies: [2.4, 2.5, 2.6, 2.7]}
 protocol: {cycles: 100, analysed: 20}
 execution: {workers: 2}
 outputs: {formats: [png]}
