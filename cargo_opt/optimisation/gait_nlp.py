@@ -108,13 +108,11 @@ class GaitBlocks:
         picked = [qnames.index(name) for name in
                   (model.cost_of_transport.energy, *(lim.quadrature for lim in mean_limits))]
         width = len(picked)
-        defaults = self.default_bounds()
-        bounds = [defaults.get(name, (-np.inf, np.inf)) for name in self.free]
         lower_z = np.full(self.nz, -np.inf)
         lower_z[lay.durations] = 0.0
         z = layout.add_variable(V.SHOOTING, sh.z0, lower_z, np.inf, **self.tags())
-        a = layout.add_variable(V.ACTUATION, self.p0[self.free_index], [b[0] for b in bounds], [b[1] for b in bounds],
-                                entries=self.free, **self.tags())
+        a = layout.add_variable(V.ACTUATION, self.p0[self.free_index], *self.actuation_bounds(), entries=self.free,
+                                **self.tags())
         apex = layout.add_variable(V.APEX_OFFSET, [self._apex_guess(j) for j in self.flights], 0.0, np.inf,
                                    **self.tags())
         aux = layout.add_variable(V.NODE_QUADRATURE, self._quadrature_guess(picked), **self.tags())
@@ -238,12 +236,19 @@ class GaitBlocks:
         continuation), the free actuation's default bounds following them (the frequency window around f_nat)."""
         names = self.model.parameter_names
         theta = {name: float(p0[names.index(name)]) for name in self.layout.parameter_names if name in self.shared}
+        moved = self.p0.copy()  # not in place: p0 may be the caller's array
         for name, value in theta.items():
-            self.p0[names.index(name)] = value
+            moved[names.index(name)] = value
+        self.p0 = moved
         self.layout.set_parameters(theta)
+        self.layout.set_variable_bounds(V.ACTUATION, *self.actuation_bounds(), **self.tags())
+
+    def actuation_bounds(self) -> tuple[list[float], list[float]]:
+        """The free actuation's lower and upper bounds in ``free``'s order (:meth:`default_bounds`; none where it
+        names none)."""
         defaults = self.default_bounds()
         bounds = [defaults.get(name, (-np.inf, np.inf)) for name in self.free]
-        self.layout.set_variable_bounds(V.ACTUATION, [b[0] for b in bounds], [b[1] for b in bounds], **self.tags())
+        return [b[0] for b in bounds], [b[1] for b in bounds]
 
     def default_bounds(self) -> dict[str, tuple[float, float]]:
         """Bounds of the free actuation: an amplitude ≥ 0, the frequency within the robot's natural frequency (at

@@ -195,17 +195,17 @@ class MinTcotProblem:
         self.model, self.options, self.parametric = model, options, tuple(parametric)
         #: the hop bound the hop rows were built with, (clearance − h_built)/hop_scale ≥ 0 (:meth:`solve_as`)
         self.built_hop_height = options.min_hop_height
-        self.p0 = np.asarray(p0, float)
+        p0 = np.asarray(p0, float)
         names = model.parameter_names
         self.layout = layout = NlpLayout()
         unknown = [n for n in options.sensitivities + self.parametric if n not in names]
         if unknown:
             raise ValueError(f"sensitivities or parameters asked for {unknown}, which are not model parameters "
                              f"({', '.join(names)})")
-        theta = {name: layout.add_parameter(name, self.p0[names.index(name)])
+        theta = {name: layout.add_parameter(name, p0[names.index(name)])
                  for name in dict.fromkeys(options.sensitivities + self.parametric)}
-        payload = float(self.p0[names.index("payload_mass")])
-        self.gait = GaitBlocks(layout, model, guess, self.p0, options, f"{payload:g} kg", theta)
+        payload = float(p0[names.index("payload_mass")])
+        self.gait = GaitBlocks(layout, model, guess, p0, options, f"{payload:g} kg", theta)
         self.shooting, self.free, self.free_index = self.gait.shooting, self.gait.free, self.gait.free_index
         self.nz, self.hop_scale, self.stability = self.gait.nz, self.gait.hop_scale, self.gait.stability
         self.w, self.objective, self.g = layout.w, self.gait.tcot, layout.g()
@@ -215,6 +215,11 @@ class MinTcotProblem:
         self.functions = ca.Function("min_tcot", [self.w, layout.theta],
                                      [self.objective, self.g, self.gait.period, self.gait.shift],
                                      ["w", "theta"], ["tcot", "g", "period", "shift"])
+
+    @property
+    def p0(self) -> np.ndarray:
+        """The parameter vector the NLP is solved at (its free actuation entries the start's)."""
+        return self.gait.p0
 
     @property
     def lbg(self) -> np.ndarray:
@@ -244,7 +249,6 @@ class MinTcotProblem:
         self.layout.set_lower(ConstraintKind.HOP_HEIGHT,
                               (options.min_hop_height - self.built_hop_height) / self.hop_scale)
         self.gait.move_to(p0)
-        self.p0 = self.gait.p0.copy()
 
     def values(self, w: np.ndarray) -> dict[str, np.ndarray]:
         """TCOT, the constraint rows g, the period [s] and the shift [m] at w (and θ at its value)."""

@@ -35,14 +35,12 @@ from typing import Any
 
 import numpy as np
 
-from cargo_opt.optimisation.gait_finder import design_of
+from cargo_opt.optimisation.gait_finder import PAYLOAD, design_of
 from cargo_opt.optimisation.min_tcot import MinTcotOptions, MinTcotResult, minimise_tcot
 from cargo_opt.optimisation.nlp_layout import ConstraintKind
 from cargo_opt.optimisation.optimum import PayloadOptimum, optimum_from_start
 from cargo_opt.robots.interface import RunningRobot
 
-#: The parameter the branch is followed in.
-PAYLOAD = "payload_mass"
 #: IPOPT iterations a step of the branch may take (a predicted step converges in a few tens; past the branch's end
 #: IPOPT spends hundreds proving infeasibility, each with the margin row's cost): more ends the step as failed, and
 #: the caller's step control shortens it.
@@ -66,7 +64,7 @@ class PayloadBranch:
         """The branch's first optimum at ``payload`` [kg] from a known optimum's orbit and actuation (a record's)."""
         p0 = self.model.parameter_vector(payload_mass=payload, **actuation)
         result = minimise_tcot(self.model, orbit_guess, p0, self.options, parametric=(PAYLOAD,))
-        return self._verified(payload, result, {"kind": "branch start", "payload_mass": payload})
+        return self._verified(payload, orbit_guess, result, {"kind": "branch start", "payload_mass": payload})
 
     def solve(self, payload: float) -> PayloadOptimum:
         """The optimum at ``payload`` [kg], continued from the nearest good optima of the branch (module docs)."""
@@ -82,26 +80,24 @@ class PayloadBranch:
             warm = dataclasses.replace(last, w=last.w + (payload - m1) * slope)
         p0 = self.model.parameter_vector(payload_mass=payload, **last.actuation)
         step = dataclasses.replace(self.options, max_iterations=min(self.options.max_iterations, STEP_ITERATIONS))
-        result = minimise_tcot(self.model, last.gait.orbit.as_guess(), p0, step, warm=warm, parametric=(PAYLOAD,))
+        guess = last.gait.orbit.as_guess()
+        result = minimise_tcot(self.model, guess, p0, step, warm=warm, parametric=(PAYLOAD,))
         origin = {"design": design_of(self.model), "payload_mass": m1}
-        optimum = self._verified(payload, result, {"kind": "branch", "from": origin,
-                                                   "predictor": "secant" if warm is not last else "last optimum"})
+        optimum = self._verified(payload, guess, result, {"kind": "branch", "from": origin,
+                                                          "predictor": "secant" if warm is not last else
+                                                          "last optimum"})
         if result.success:
             self._locate_margin(m1, last, result)
         return optimum
 
-    def _verified(self, payload: float, result: MinTcotResult, start: dict) -> PayloadOptimum:
+    def _verified(self, payload: float, guess, result: MinTcotResult, start: dict) -> PayloadOptimum:
+        """``result`` (solved from ``guess``) verified as the finder's optima are, kept as a predictor point when
+        good; its search in brief."""
         started = time.perf_counter()
-        if result.success:
-            optimum = optimum_from_start(self.model, payload, result.gait.orbit.as_guess(), result.p, self.options,
-                                         self.protocol, start, solved=result)
-            if optimum.good:
-                self.optima[payload] = result
-        else:
-            f_nat = self.model.natural_frequency(self.model.parameter_vector(payload_mass=payload))
-            optimum = PayloadOptimum(payload, result.status, result.message, f_nat, result, None, start,
-                                     max_spectral_radius=self.options.max_spectral_radius)
-            optimum.timings = {"nlp": result.wall_time}
+        optimum = optimum_from_start(self.model, payload, result.gait.orbit.as_guess() if result.success else guess,
+                                     result.p, self.options, self.protocol, start, solved=result)
+        if optimum.good:
+            self.optima[payload] = optimum.result
         optimum.search = {"effort": "payload branch", "starts": [{**start, "status": result.status,
                                                                   "message": result.message}],
                           "paths": [], "scan": None}

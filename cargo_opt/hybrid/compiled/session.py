@@ -14,22 +14,24 @@ from cargo_opt.hybrid.system import OUTCOME_TOLERANCE
 
 
 class Workspace:
-    """The buffers of a run that do not depend on its lattice (the state, the guards' flags, the zeno ring, the
-    event log) with their C pointers, made once and handed to the runs of one library one after another.
+    """The buffers of a run with their C pointers, made once and handed to the runs of one library one after another.
 
     Setting up these twenty-odd numpy arrays and ctypes pointers costs a few tenths of a millisecond a run, which
-    is much of a short run's cost (a hop of a rough-ground chain, a run of the start scan); the buffers are
-    zeroed or overwritten by every run, so reusing them changes no number. :func:`shared_workspace` keeps one per
-    library, zeno size and thread.
+    is much of a short run's cost (a hop of a rough-ground chain, a run of the start scan). The state, guard-flag,
+    zeno and event-log buffers have fixed sizes; the per-run ones (parameters, lattice and its output flags,
+    output rows) grow to the largest run seen. Every run zeroes or overwrites what it reads, so reusing them
+    changes no number. :func:`shared_workspace` keeps one per library, zeno size and thread.
     """
 
-    DOUBLES = ("y", "q_offset", "orient", "offset", "zeno_ring", "ev_t", "ev_q", "ev_x_before", "ev_x_after")
-    INTS = ("armed", "grazing", "two_sided", "ev_guard", "ev_before", "ev_after", "ev_outcome")
-    ARRAYS = DOUBLES + INTS
-    #: the rk_call field of each per-run buffer (by the buffer's name where it differs) and its pointer type
-    POINTER_OF = {"output_flags": "output", "t": "out_t", "x": "out_x", "q": "out_q", "mode": "out_mode"}
-    KIND = {"p": DOUBLE_P, "lattice": DOUBLE_P, "t": DOUBLE_P, "x": DOUBLE_P, "q": DOUBLE_P, "mode": INT_P,
-            "output_flags": ctypes.POINTER(ctypes.c_ubyte)}
+    #: the rk_call field of each buffer whose name differs from it
+    FIELD = {"output_flags": "output", "t": "out_t", "x": "out_x", "q": "out_q", "mode": "out_mode"}
+    #: the buffers a run reads before it writes them (:meth:`reset`)
+    READ_FIRST = ("y", "q_offset", "orient", "offset", "armed", "grazing", "two_sided", "zeno_ring")
+    #: the fixed-size buffers, which a :class:`Session` exposes under their names
+    FIXED = READ_FIRST + ("ev_t", "ev_q", "ev_x_before", "ev_x_after", "ev_guard", "ev_before", "ev_after",
+                          "ev_outcome")
+    #: the buffers sized by the run (:meth:`fit`)
+    PER_RUN = ("p", "lattice", "output_flags", "t", "x", "q", "mode")
 
     def __init__(self, modes: CompiledModes, zeno_events: int):
         nx, nq, g, log = modes.nx, modes.nq, max(1, modes.max_guards) + 1, Session.LOG_CAPACITY
@@ -40,32 +42,36 @@ class Workspace:
         self.ev_t, self.ev_q = np.zeros(log), np.zeros((log, nq))
         self.ev_x_before, self.ev_x_after = np.zeros((log, nx)), np.zeros((log, nx))
         self.ev_guard, self.ev_before, self.ev_after, self.ev_outcome = (np.zeros(log, dtype=np.intc) for _ in range(4))
-        self.nx, self.nq = nx, nq
         self.p, self.lattice, self.t = np.zeros(0), np.zeros(0), np.zeros(0)
         self.output_flags, self.mode = np.zeros(0, dtype=np.uint8), np.zeros(0, dtype=np.intc)
         self.x, self.q = np.zeros((0, nx)), np.zeros((0, nq))
-        self.pointers = {**{name: pointer(getattr(self, name)) for name in self.DOUBLES},
-                         **{name: pointer(getattr(self, name), INT_P) for name in self.INTS}}
+        self.pointers = {}
+        for name in self.FIXED:
+            self._point(name)
+
+    def _point(self, name: str) -> None:
+        """The C pointer of buffer ``name``, of the type its dtype asks for, under its rk_call field."""
+        buffer = getattr(self, name)
+        self.pointers[self.FIELD.get(name, name)] = pointer(buffer, _POINTER_TYPES[buffer.dtype])
 
     def fit(self, p_size: int, lattice_size: int, capacity: int) -> None:
-        """Grow the per-run buffers (parameters, lattice and its output flags, output rows) to these sizes at least
-        (a run writes only the first ``capacity`` rows, the pointers follow a buffer that grows)."""
-        nx, nq = self.nx, self.nq
-        for name, size, make in (
-                ("p", p_size, lambda n: np.zeros(n)), ("lattice", lattice_size, lambda n: np.zeros(n)),
-                ("output_flags", lattice_size, lambda n: np.zeros(n, dtype=np.uint8)),
-                ("t", capacity, lambda n: np.zeros(n)), ("x", capacity, lambda n: np.zeros((n, nx))),
-                ("q", capacity, lambda n: np.zeros((n, nq))), ("mode", capacity, lambda n: np.zeros(n, dtype=np.intc))):
-            if getattr(self, name).shape[0] < size:
-                setattr(self, name, make(max(size, 2 * getattr(self, name).shape[0])))
-                self.pointers[self.POINTER_OF.get(name, name)] = pointer(getattr(self, name), self.KIND[name])
+        """Grow the per-run buffers to these sizes at least (at least doubling; a run uses only the first rows)."""
+        for name, size in zip(self.PER_RUN, (p_size, lattice_size, lattice_size, *(capacity,) * 4)):
+            buffer = getattr(self, name)
+            if buffer.shape[0] < size:
+                setattr(self, name, np.zeros((max(size, 2 * buffer.shape[0]), *buffer.shape[1:]), buffer.dtype))
+                self._point(name)
 
     def reset(self) -> None:
-        """Zero what a run reads before it writes: the state, the completed segments' quadratures, the guard flags."""
-        for name in ("y", "q_offset", "orient", "offset", "armed", "grazing", "two_sided", "zeno_ring"):
+        """Zero what a run reads before it writes: the state, the completed segments' quadratures, the guard flags,
+        the zeno ring."""
+        for name in self.READ_FIRST:
             getattr(self, name).fill(0)
 
 
+#: the ctypes pointer type of each buffer dtype
+_POINTER_TYPES = {np.dtype(float): DOUBLE_P, np.dtype(np.intc): INT_P,
+                  np.dtype(np.uint8): ctypes.POINTER(ctypes.c_ubyte)}
 _WORKSPACES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
@@ -75,10 +81,10 @@ def shared_workspace(modes: CompiledModes, zeno_events: int) -> Workspace:
     For runs made and finished one after another (a run's outputs are copied out of the buffers before the
     next starts), as the simulator's are; a caller that keeps a session between calls owns its own.
     """
-    per_thread = _WORKSPACES.setdefault(modes, threading.local())
-    found = getattr(per_thread, "by_zeno", None)
-    if found is None:
-        found = per_thread.by_zeno = {}
+    per_thread = _WORKSPACES.get(modes)
+    if per_thread is None:
+        per_thread = _WORKSPACES[modes] = threading.local()
+    found = per_thread.__dict__.setdefault("by_zeno", {})
     if zeno_events not in found:
         found[zeno_events] = Workspace(modes, zeno_events)
     return found[zeno_events]
@@ -109,7 +115,7 @@ class Session:
         self.p, self.lattice, self.output_flags = (work.p[:np.size(p)], work.lattice[:lattice.size],
                                                    work.output_flags[:lattice.size])
         self.p[:], self.lattice[:], self.output_flags[:] = np.ravel(p), lattice, output
-        for name in Workspace.ARRAYS + ("t", "x", "q", "mode"):
+        for name in Workspace.FIXED + ("t", "x", "q", "mode"):
             setattr(self, name, getattr(work, name))
         c = self.call = RkCall()
         for name, value in work.pointers.items():

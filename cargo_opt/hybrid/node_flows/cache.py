@@ -17,11 +17,9 @@ _FLOWS = PerSystemCache()
 
 
 def clear_flow_caches(system: HybridSystem) -> None:
-    """Forget the values and Jacobians the node flows of ``system`` keep (see ``NodeFlows.clear``); its
-    :class:`SecondOrderFlows` (built once a stability margin is differentiated) keep none, only their integrators."""
+    """Forget the values and Jacobians the node flows of ``system`` keep (see ``NodeFlows.clear``)."""
     for flows in _FLOWS.entries(system):
-        if not isinstance(flows, SecondOrderFlows):
-            flows.clear()
+        flows.clear()
 
 
 def flows_for(system: HybridSystem, *, integrator: str, rtol: float, atol: float, method: str = "adams",

@@ -103,6 +103,10 @@ class SecondOrderFlows:
                                                {"t": sigma, "x": state, "p": p_aug, **parts}, 0.0, 1.0, self.opts)
         return np.asarray(self._cvodes[mode](x0=y0, p=np.concatenate([p, [tau, h]]))["xf"]).ravel()
 
+    def clear(self) -> None:
+        """Nothing to forget: these flows keep no values between evaluations, only their integrators (the node
+        flows' cache clears every entry it holds, :func:`~cargo_opt.hybrid.node_flows.cache.clear_flow_caches`)."""
+
     def directional(self, mode: str, x0: np.ndarray, p_aug: np.ndarray, direction: np.ndarray
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(x_f, S, δx_f, δS) of the node interval (τ, h) = p_aug[-2:] from x0 along direction (δx0, δp, δτ, δh).
