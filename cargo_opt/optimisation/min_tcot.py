@@ -110,8 +110,9 @@ from cargo_opt.hybrid.node_flows.compiled import INTEGRATION_FAILED
 from cargo_opt.robots.interface import LimitKind, RobotModel
 from cargo_opt.optimisation.gait_nlp import GaitBlocks
 from cargo_opt.optimisation.nlp_layout import ConstraintKind, NlpLayout, VariableKind
-from cargo_opt.optimisation.nlp_solve import (IPOPT_KEYS, OPTIMAL, SECOND_MEMORY, ipopt_options, run_ipopt,
-                                              solve_layout, status_of, unscaled_measures, warm_start_options)
+from cargo_opt.optimisation.nlp_solve import (IPOPT_KEYS, OPTIMAL, PHASE1_SETTINGS, SECOND_MEMORY, ipopt_options,
+                                              run_ipopt, solve_layout, status_of, unscaled_measures,
+                                              warm_start_options)
 from cargo_opt.optimisation.options import Hessian, MinTcotOptions
 from cargo_opt.optimisation.sensitivities import optimum_sensitivities
 
@@ -316,7 +317,7 @@ class MinTcotProblem:
             nlp["p"] = layout.theta
         excess = self.block_violations(x0)
         start = {"x0": np.concatenate([x0, [excess[b.label] + 1e-3 for b in design]])}
-        raw = run_ipopt(nlp, ipopt_options(self.options), start,
+        raw = run_ipopt(nlp, {**ipopt_options(self.options), **PHASE1_SETTINGS}, start,
                         np.concatenate([self.lbw, np.zeros(len(design))]),
                         np.concatenate([self.ubw, np.full(len(design), np.inf)]),
                         np.concatenate(lower), np.concatenate(upper),
