@@ -466,9 +466,11 @@ def _minimise_tcot(model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options
     x0 = None if phase1 is None else phase1["w"]
     raw = problem.solve(warm, x0)
     retried = None
-    if status_of(raw["return_status"]) == "not_converged":
-        # IPOPT's path is sensitive to round-off (as the co-design's): a second L-BFGS memory from the start
-        # (not warm), before the NLP is reported as not converged
+    if warm is not None and status_of(raw["return_status"]) == "not_converged":
+        # a warm start that stalls (the earlier optimum's multipliers can lead IPOPT astray, and its path is
+        # sensitive to round-off, as the co-design's) is solved once more cold with a second L-BFGS memory before
+        # the NLP is reported as not converged; a cold solve that stalls is reported as it is (a second memory from
+        # the same cold start hardly ever ends elsewhere: docs/optimisation.md)
         retried = f"{raw['return_status']} after {raw['iterations']} iterations"
         raw = problem.solve(None, warm.w if reused else x0, SECOND_MEMORY)
     solved = time.perf_counter()
