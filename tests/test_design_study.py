@@ -16,7 +16,7 @@ from cargo_opt.models.cargo.cache import cargo_model
 from cargo_opt.hybrid.shooting import OrbitGuess
 from cargo_opt.optimisation.design_capacity import Capacity, capacity_search
 from cargo_opt.optimisation.design_grid import DesignGrid
-from cargo_opt.optimisation.design_study import best_design, design_study, grid_co_design
+from cargo_opt.optimisation.design_study import _Run, best_design, design_study, grid_co_design
 from cargo_opt.optimisation.design_tables import design_row, point_row
 from cargo_opt.optimisation.co_design import no_higher
 from cargo_opt.optimisation.min_tcot import MinTcotOptions
@@ -170,6 +170,30 @@ def test_the_capacity_search_steps_up_then_bisects_to_the_resolution():
     assert len(tried) <= 2 + 5  # the bisection halves the 25 kg gap down to 1 kg
     assert found["active_at_capacity"] == ["hop height"]
     assert [r["payload_mass"] for r in found["records"]] == tried  # every trial kept whole, for the study to adopt
+
+
+def test_a_capacity_trial_is_a_repair_source_only_within_the_span_its_search_passed():
+    """A search from 100 kg with good trials up to 175 kg (capacity 175 kg): the failed 150 kg cell gets the
+    nearest trial (the search's own at 150 kg); the failed 0 kg cell gets none (the search never passed it: a
+    light payload may have no gait where heavy ones do), nor does a cell above the capacity."""
+    design = {"spring_stiffness": TABLE_I.spring_stiffness, "foot_radius": TABLE_I.foot_radius}
+
+    def record(payload, ok):
+        return {"payload_mass": payload, "verified": ok, "within_margin": ok, "active_constraints": [],
+                "status": "verified" if ok else "infeasible", "design": design}
+
+    found = capacity_search(Capacity(step=25.0, resolution=25.0), record(100.0, True),
+                            lambda payload, last: record(payload, payload <= 175.0))
+    assert found["start_payload"] == 100.0 and found["capacity"] == 175.0
+    run = _Run(None, None, (0.0, 100.0, 150.0, 250.0), {}, "grid.jsonl", "capacity.jsonl", None, False)
+    index = (0, 0)
+    run.records = {(index, 0.0): record(0.0, False), (index, 100.0): record(100.0, True),
+                   (index, 150.0): record(150.0, False), (index, 250.0): record(250.0, False)}
+    run.capacities = {index: found}
+    assert run._capacity_trial_near(index, 150.0)["payload_mass"] == 150.0
+    assert run._capacity_trial_near(index, 0.0) is None
+    assert run._capacity_trial_near(index, 100.0) is None  # a good cell
+    assert run._capacity_trial_near(index, 250.0) is None
 
 
 def test_a_capacity_search_that_stops_below_the_cap_does_not_say_it_reached_it():

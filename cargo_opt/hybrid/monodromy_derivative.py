@@ -74,10 +74,12 @@ class MonodromyDerivative:
         section = ca.MX(problem.section_time(p))  # a constant where the system names no forcing frequency
         self.section = ca.Function("section_time", [p], [section, ca.jacobian(section, p)])
         t, x, p = system.symbols()  # SX: these small Functions are called once per factor, their call time matters
-        self.saltations = []
+        #: per event, Ξ alone (for M) and (Ξ, ∂vec Ξ/∂(t, x⁻, p)) (for the gradient: several times dearer to call)
+        self.saltations, self.saltation_derivatives = [], []
         for j, transition in enumerate(seq.transitions):
             value = saltation_function(system, seq.modes[j], transition.guard_index, problem.outcomes[j])(t, x, p)
-            self.saltations.append(ca.Function(f"saltation_derivative_{j}", [t, x, p], [
+            self.saltations.append(ca.Function(f"saltation_{j}", [t, x, p], [value]))
+            self.saltation_derivatives.append(ca.Function(f"saltation_derivative_{j}", [t, x, p], [
                 value, ca.jacobian(ca.vec(value), ca.vertcat(t, x, p))]))
         self.rates = {}
         for name, mode in system.modes.items():
@@ -112,9 +114,10 @@ class MonodromyDerivative:
         xf, jac = self._by_cvodes[mode](x0, p_aug)
         return np.asarray(xf).ravel(), np.asarray(jac)
 
-    def _factors(self, z: np.ndarray, p: np.ndarray, parameters=()):
+    def factors(self, z: np.ndarray, p: np.ndarray, parameters=(), derivatives: bool = True) -> list[tuple]:
         """Every factor of M in order, as ("node", mode, x0, p_aug, x_f, ∂x_f/∂(x0, p, τ, h)) or ("event", j, t, x⁻, Ξ,
-        ∂vec Ξ/∂(t, x⁻, p)); the node flows' Jacobians hold the sensitivities of ``parameters``."""
+        ∂vec Ξ/∂(t, x⁻, p)); the node flows' Jacobians hold the sensitivities of ``parameters``. Without
+        ``derivatives`` (M alone) the events' ∂vec Ξ are None."""
         problem = self.problem
         lay, seq = problem.layout, problem.sequence
         flows = self._first_order_flows(parameters)
@@ -129,7 +132,10 @@ class MonodromyDerivative:
                 factors.append(("node", mode, x0, p_aug, x_end, jac))
             start += durations[j]
             if j < len(seq.transitions):
-                xi, d_xi = (np.asarray(v) for v in self.saltations[j](start, x_end, p))
+                if derivatives:
+                    xi, d_xi = (np.asarray(v) for v in self.saltation_derivatives[j](start, x_end, p))
+                else:
+                    xi, d_xi = np.asarray(self.saltations[j](start, x_end, p)), None
                 factors.append(("event", j, start, x_end, xi, d_xi))
         return factors
 
@@ -137,26 +143,38 @@ class MonodromyDerivative:
     def _matrix(factor) -> np.ndarray:
         return factor[5][:, :factor[2].size] if factor[0] == "node" else factor[4]
 
-    def __call__(self, z: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """M (nx × nx) at the unknowns z and parameters p (first-order node flows only)."""
-        m = np.eye(self.problem.system.nx)
-        for factor in self._factors(z, p):
-            m = self._matrix(factor) @ m
+    @classmethod
+    def product(cls, factors: list[tuple]) -> np.ndarray:
+        """M, the product of :meth:`factors` (the last one leftmost)."""
+        m = np.eye(factors[0][2].size)
+        for factor in factors:
+            m = cls._matrix(factor) @ m
         return m
 
+    def __call__(self, z: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """M (nx × nx) at the unknowns z and parameters p (first-order node flows only)."""
+        return self.product(self.factors(z, p, derivatives=False))
+
+    @staticmethod
+    def moved(directions: np.ndarray, nz: int) -> np.ndarray:
+        """The indices of the parameters that directions ((nz + np) × K) move."""
+        return np.flatnonzero(np.any(np.asarray(directions)[nz:] != 0, axis=1))
+
     def gradient(self, z: np.ndarray, p: np.ndarray, left: np.ndarray, right: np.ndarray,
-                 directions: np.ndarray) -> np.ndarray:
+                 directions: np.ndarray, factors: list[tuple] | None = None) -> np.ndarray:
         """δ(l·M·r) along each column (δz, δp) of ``directions`` ((nz + np) × K), l = ``left``, r = ``right``.
 
         l and r are fixed vectors of length nx (complex allowed); the result
         is the complex vector of the K derivatives (see the class docs).
+        ``factors``: this point's :meth:`factors` for the parameters
+        :meth:`moved` by the directions, where the caller has them already.
         """
         problem = self.problem
         lay, npar = problem.layout, p.size
         directions = np.asarray(directions, float).reshape(lay.size + npar, -1)
         d_z, d_p = directions[:lay.size], directions[lay.size:]
-        moved = np.flatnonzero(np.any(d_p != 0, axis=1))
-        factors = self._factors(z, p, moved)
+        moved = self.moved(directions, lay.size)
+        factors = factors if factors is not None else self.factors(z, p, moved)
         matrices = [self._matrix(factor) for factor in factors]
         rights = [np.asarray(right, complex)]
         for matrix in matrices:

@@ -49,16 +49,17 @@ def capacity_search(capacity: Capacity, start: dict, solve, confirm=None) -> dic
     branch): a good gait it finds there continues the search from it,
     towards the nearest failed trial above (bisected and confirmed the same
     way) or, with none, in steps again.
-    Returns {capacity [kg], cap, reached_cap, limited_by (the first failed
-    trial in brief), active_at_capacity (names), multipliers_at_capacity
-    {name: the NLP's multiplier of that row at the capacity's optimum},
+    Returns {capacity [kg], start_payload (the start's [kg]: the trials lie
+    above it), cap, reached_cap, limited_by (the first failed trial in
+    brief), active_at_capacity (names), multipliers_at_capacity {name: the
+    NLP's multiplier of that row at the capacity's optimum},
     trials (each in brief), records (every trial's full record, for the
     study to adopt)}.
     """
     good_record, bad = start, None
     trials, records = [], []
     if start["payload_mass"] >= capacity.cap:
-        return _summary(capacity, good_record, None, trials, records)
+        return _summary(capacity, start, good_record, None, trials, records)
     while True:
         if bad is None:
             if good_record["payload_mass"] >= capacity.cap:
@@ -83,12 +84,14 @@ def capacity_search(capacity: Capacity, start: dict, solve, confirm=None) -> dic
                 bad = min(above, key=lambda r: r["payload_mass"], default=None)
         else:
             bad = record
-    return _summary(capacity, good_record, bad, trials, records)
+    return _summary(capacity, start, good_record, bad, trials, records)
 
 
-def _summary(capacity: Capacity, good_record: dict, bad: dict | None, trials: list, records: list) -> dict:
+def _summary(capacity: Capacity, start: dict, good_record: dict, bad: dict | None, trials: list, records: list
+             ) -> dict:
     reached = bad is None and good_record["payload_mass"] >= capacity.cap * (1 - 1e-12)
-    return {"capacity": good_record["payload_mass"], "cap": capacity.cap, "reached_cap": reached,
+    return {"capacity": good_record["payload_mass"], "start_payload": start["payload_mass"], "cap": capacity.cap,
+            "reached_cap": reached,
             "limited_by": None if bad is None else trial(bad),
             "active_at_capacity": [a["name"] for a in good_record.get("active_constraints") or []],
             "multipliers_at_capacity": {a["name"]: a.get("multiplier") for a in good_record.get("active_constraints")

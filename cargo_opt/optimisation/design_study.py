@@ -51,6 +51,7 @@ computed it and the sources carried into it.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -326,9 +327,15 @@ class _Run:
         return sources + ([trial] if trial is not None else [])
 
     def _capacity_trial_near(self, index, payload) -> dict | None:
-        """Where the cell has no good gait but its design's capacity reaches its payload: the nearest good trial."""
+        """Where the cell has no good gait but lies in the span of its design's capacity search (above the payload
+        the search started from, up to the capacity): the nearest good trial.
+
+        Below the search's start the design's own optimum there is nearer than any trial (and is not carried
+        across payloads either), and a design that carries a heavy payload need not have a gait at a light one
+        (the margin can exclude light payloads: docs/stability_margin.md)."""
         search = self.capacities.get(index) or {}
-        if good(self.records[(index, payload)]) or search.get("capacity") is None or search["capacity"] < payload:
+        if good(self.records[(index, payload)]) or search.get("capacity") is None or search["capacity"] < payload \
+                or payload <= search.get("start_payload", -math.inf):
             return None
         trials = [r for r in search.get("records") or [] if good(r)]
         return min(trials, key=lambda r: abs(r["payload_mass"] - payload), default=None)

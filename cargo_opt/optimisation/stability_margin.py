@@ -81,7 +81,12 @@ class StabilityMargin:
 
         Without the gradient the second array is empty.
         """
-        m = self.monodromy(z, p)
+        factors = None
+        if gradient:  # the factors with the events' derivatives, for M and its gradient both
+            factors = self.monodromy.factors(z, p, self.monodromy.moved(self.units, z.size))
+            m = self.monodromy.product(factors)
+        else:
+            m = self.monodromy(z, p)
         keep = np.ix_(self.keep, self.keep)
         values, left, right = scipy.linalg.eig(m[keep], left=True, right=True)
         k = int(np.argmax(np.abs(values)))
@@ -91,7 +96,7 @@ class StabilityMargin:
         nx = m.shape[0]
         row, column = np.zeros(nx, complex), np.zeros(nx, complex)  # wᴴ and v, zero in the translation indices
         row[self.keep], column[self.keep] = w.conj(), v
-        d_mu = self.monodromy.gradient(z, p, row, column, self.units) / (w.conj() @ v)
+        d_mu = self.monodromy.gradient(z, p, row, column, self.units, factors) / (w.conj() @ v)
         return float(abs(mu)), np.real(np.conj(mu) / abs(mu) * d_mu)
 
     def evaluate(self, w: np.ndarray, gradient: bool = True) -> tuple[float, np.ndarray]:
