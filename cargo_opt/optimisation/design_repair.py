@@ -26,8 +26,8 @@ same payload) whose optimum was never carried into it before, cheaper
 than the cell or the cell having none; where the cell has none but lies in
 the span of its design's capacity search (above the payload the search
 started from, up to the capacity), the search's nearest good trial is a
-source too. A capacity trial at exactly c's design
-and payload is itself a solution of c and is adopted when good and cheaper.
+source too. A capacity trial at exactly c's design and payload is itself a
+solution of c and is adopted when good and cheaper.
 A re-solve replaces the cell's answer when it is good and cheaper (or the
 cell had none). Passes repeat until no flagged cell has an untried source,
 so the answer is a fixed point: no neighbour's branch carried over gives a

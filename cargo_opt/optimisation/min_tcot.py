@@ -292,7 +292,9 @@ class MinTcotProblem:
         An L1 elastic problem: the σ_b are relative (the limits are
         normalised to ±1, the hop row by ``hop_scale``, the speed row in m);
         Σσ* > 0 at a solution is a local certificate that the design
-        constraints cannot all hold on this mode sequence. Returns the raw
+        constraints cannot all hold on this mode sequence. Solved with
+        :data:`~cargo_opt.optimisation.nlp_solve.PHASE1_SETTINGS` (the SR1
+        update: BFGS creeps on this linear objective). Returns the raw
         IPOPT result with ``sigma`` (the largest σ_b) and ``violations``
         {block label: σ_b}.
         """
