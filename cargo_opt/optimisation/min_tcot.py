@@ -292,9 +292,9 @@ class MinTcotProblem:
         An L1 elastic problem: the σ_b are relative (the limits are
         normalised to ±1, the hop row by ``hop_scale``, the speed row in m);
         Σσ* > 0 at a solution is a local certificate that the design
-        constraints cannot all hold on this mode sequence. Solved with
-        :data:`~cargo_opt.optimisation.nlp_solve.PHASE1_SETTINGS` (the SR1
-        update: BFGS creeps on this linear objective). Returns the raw
+        constraints cannot all hold on this mode sequence. With the margin
+        row, solved with :data:`~cargo_opt.optimisation.nlp_solve.PHASE1_SETTINGS`
+        (the SR1 update: BFGS creeps there). Returns the raw
         IPOPT result with ``sigma`` (the largest σ_b) and ``violations``
         {block label: σ_b}.
         """
@@ -319,7 +319,8 @@ class MinTcotProblem:
             nlp["p"] = layout.theta
         excess = self.block_violations(x0)
         start = {"x0": np.concatenate([x0, [excess[b.label] + 1e-3 for b in design]])}
-        raw = run_ipopt(nlp, {**ipopt_options(self.options), **PHASE1_SETTINGS}, start,
+        settings = PHASE1_SETTINGS if self.stability is not None else {}
+        raw = run_ipopt(nlp, {**ipopt_options(self.options), **settings}, start,
                         np.concatenate([self.lbw, np.zeros(len(design))]),
                         np.concatenate([self.ubw, np.full(len(design), np.inf)]),
                         np.concatenate(lower), np.concatenate(upper),
