@@ -8,9 +8,6 @@ truncation error is far below the tolerance); the constrained optima at
 simulator.
 """
 
-import json
-from pathlib import Path
-
 import casadi as ca
 import numpy as np
 import pytest
@@ -22,8 +19,8 @@ from cargo_opt.hybrid import HybridSystem, Mode
 from cargo_opt.hybrid.floquet import floquet
 from cargo_opt.hybrid.monodromy_derivative import MonodromyDerivative
 from cargo_opt.hybrid.node_flows import SecondOrderFlows, clear_flow_caches, flows_for, second_order_flows_for
-from cargo_opt.hybrid.shooting import OrbitGuess, solve_periodic_orbit
-from cargo_opt.optimisation.min_tcot import MinTcotOptions, MinTcotProblem, minimise_tcot
+from cargo_opt.hybrid.shooting import solve_periodic_orbit
+from cargo_opt.optimisation.min_tcot import MinTcotOptions, MinTcotProblem
 from cargo_opt.optimisation.gait_finder import find_optimum, first_gait
 
 #: Tight integrator tolerances for the difference checks (their noise enters divided by the step).
@@ -229,25 +226,3 @@ def test_a_fourier_torque_under_a_margin_of_0_9_at_100_kg_solves_and_is_verified
     assert optimum.status == "verified", optimum.message
     assert result.ipopt["return_status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
     assert result.spectral_radius <= 0.9 + 1e-6
-
-
-def test_phase_1_certifies_that_a_neighbours_sequence_cannot_meet_the_margin():
-    """Carried from its neighbour at R = 0.55 m, the 150 kg gait at R = 0.62 m (k = 2050 N m/rad) has a free
-    optimum with ρ ≈ 1.5 (a period-doubling multiplier near −1.5). Phase 1 from the neighbour's orbit converges to
-    the least violation of ρ ≤ 0.95 alone (ρ about 1.32 at best): a local certificate that no gait of this sequence
-    meets the margin. Its objective is linear and ρ nearly so along the orbits, where BFGS crept to the iteration
-    limit at a constant short step (and the NLP then spent two more iteration limits before it gave up)."""
-    start = json.loads((Path(__file__).parent / "data" / "neighbour_optimum_150kg.json").read_text())
-    model = cargo_model({}).with_parameters(foot_radius=0.62, spring_stiffness=2050.0)
-    options = MinTcotOptions(nodes_per_segment=2, max_spectral_radius=0.95)
-    result = minimise_tcot(model, OrbitGuess.from_record(start["orbit"]),
-                           model.parameter_vector(payload_mass=150.0, **start["actuation"]), options)
-    assert result.status == "infeasible", result.message
-    assert result.ipopt["return_status"] == "Solve_Succeeded" and result.ipopt["iterations"] < 100
-    violated = result.ipopt["phase1"]["violated"]
-    assert len(violated) == 1 and violated[0].startswith("stability margin"), violated
-    sigma = result.ipopt["phase1"]["sigma"]
-    assert sigma > 0.1
-    # the least violation is the spectral radius of the Floquet monodromy at phase 1's point, over the margin
-    problem = MinTcotProblem(model, OrbitGuess.from_record(start["orbit"]), result.p, options)
-    assert problem.stability.evaluate(result.w, gradient=False)[0] == pytest.approx(0.95 + sigma, abs=1e-6)

@@ -110,9 +110,8 @@ from cargo_opt.hybrid.node_flows.compiled import INTEGRATION_FAILED
 from cargo_opt.robots.interface import LimitKind, RobotModel
 from cargo_opt.optimisation.gait_nlp import GaitBlocks
 from cargo_opt.optimisation.nlp_layout import ConstraintKind, NlpLayout, VariableKind
-from cargo_opt.optimisation.nlp_solve import (IPOPT_KEYS, OPTIMAL, PHASE1_SETTINGS, SECOND_MEMORY, ipopt_options,
-                                              run_ipopt, solve_layout, status_of, unscaled_measures,
-                                              warm_start_options)
+from cargo_opt.optimisation.nlp_solve import (IPOPT_KEYS, OPTIMAL, SECOND_MEMORY, ipopt_options, run_ipopt,
+                                              solve_layout, status_of, unscaled_measures, warm_start_options)
 from cargo_opt.optimisation.options import Hessian, MinTcotOptions
 from cargo_opt.optimisation.sensitivities import optimum_sensitivities
 
@@ -292,9 +291,7 @@ class MinTcotProblem:
         An L1 elastic problem: the σ_b are relative (the limits are
         normalised to ±1, the hop row by ``hop_scale``, the speed row in m);
         Σσ* > 0 at a solution is a local certificate that the design
-        constraints cannot all hold on this mode sequence. With the margin
-        row, solved with :data:`~cargo_opt.optimisation.nlp_solve.PHASE1_SETTINGS`
-        (the SR1 update: BFGS creeps there). Returns the raw
+        constraints cannot all hold on this mode sequence. Returns the raw
         IPOPT result with ``sigma`` (the largest σ_b) and ``violations``
         {block label: σ_b}.
         """
@@ -319,8 +316,7 @@ class MinTcotProblem:
             nlp["p"] = layout.theta
         excess = self.block_violations(x0)
         start = {"x0": np.concatenate([x0, [excess[b.label] + 1e-3 for b in design]])}
-        settings = PHASE1_SETTINGS if self.stability is not None else {}
-        raw = run_ipopt(nlp, {**ipopt_options(self.options), **settings}, start,
+        raw = run_ipopt(nlp, ipopt_options(self.options), start,
                         np.concatenate([self.lbw, np.zeros(len(design))]),
                         np.concatenate([self.ubw, np.full(len(design), np.inf)]),
                         np.concatenate(lower), np.concatenate(upper),

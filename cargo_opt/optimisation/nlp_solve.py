@@ -49,15 +49,6 @@ def ipopt_options(options: MinTcotOptions) -> dict:
 SECOND_MEMORY = {"ipopt.limited_memory_max_history": 20}
 
 
-#: IPOPT settings for phase 1 (the least violation of the design rows) of an NLP with the stability margin row: a
-#: symmetric-rank-one quasi-Newton Hessian. Phase 1's objective is linear (the sum of the relaxations) and the
-#: spectral radius is nearly so along the orbit manifold; BFGS, whose update it skips where the curvature is not
-#: positive, then takes the same short step every iteration and creeps up to the iteration limit without a
-#: certificate, where SR1 (which IPOPT's documentation calls less tested) converges. Without the margin row phase
-#: 1 keeps BFGS: there SR1 stopped at stationary points of the violation that BFGS passes (docs/optimisation.md).
-PHASE1_SETTINGS = {"ipopt.limited_memory_update_type": "sr1"}
-
-
 def warm_start_options() -> dict:
     """IPOPT's settings for a start at an earlier optimum's point and multipliers."""
     return {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
