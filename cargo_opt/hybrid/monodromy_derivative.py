@@ -143,12 +143,11 @@ class MonodromyDerivative:
     def _matrix(factor) -> np.ndarray:
         return factor[5][:, :factor[2].size] if factor[0] == "node" else factor[4]
 
-    @classmethod
-    def product(cls, factors: list[tuple]) -> np.ndarray:
+    def product(self, factors: list[tuple]) -> np.ndarray:
         """M, the product of :meth:`factors` (the last one leftmost)."""
-        m = np.eye(factors[0][2].size)
+        m = np.eye(self.problem.system.nx)
         for factor in factors:
-            m = cls._matrix(factor) @ m
+            m = self._matrix(factor) @ m
         return m
 
     def __call__(self, z: np.ndarray, p: np.ndarray) -> np.ndarray:

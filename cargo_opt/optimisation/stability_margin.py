@@ -67,6 +67,8 @@ class StabilityMargin:
         self.units = np.zeros((nz + p0.size, nz + na))
         self.units[:nz, :nz] = np.eye(nz)
         self.units[nz + np.asarray(free_index, int), nz + np.arange(na)] = 1.0
+        #: the parameters those directions move (the free ones), whose sensitivities the gradient's factors need
+        self.moved = self.monodromy.moved(self.units, nz)
         self.columns = list(range(nz)) + list(range(nw))[a_slice]
         self.cache: dict[tuple[bytes, bool], tuple[float, np.ndarray]] = {}
         self.function = _Radius(self, name)
@@ -83,7 +85,7 @@ class StabilityMargin:
         """
         factors = None
         if gradient:  # the factors with the events' derivatives, for M and its gradient both
-            factors = self.monodromy.factors(z, p, self.monodromy.moved(self.units, z.size))
+            factors = self.monodromy.factors(z, p, self.moved)
             m = self.monodromy.product(factors)
         else:
             m = self.monodromy(z, p)
