@@ -61,6 +61,8 @@ from collections.abc import Callable
 
 import casadi as ca
 
+from cargo_opt.hybrid.casadi_errors import last_line
+
 log = logging.getLogger(__name__)
 
 #: Compiler flags for Functions evaluated tens of thousands of times per run
@@ -225,8 +227,7 @@ def _compile(arguments: list[str], what: str) -> None:
 def fallback(what: str, instead: str, err: Exception) -> None:
     """Count a failed compilation and warn once per process that ``what`` failed and ``instead`` is used."""
     stats["failed"] += 1
-    detail = str(err).strip().splitlines()[-1] if str(err) else ""
-    _warn(f"{what} failed, using {instead} instead ({type(err).__name__}: {detail})")
+    _warn(f"{what} failed, using {instead} instead ({type(err).__name__}: {last_line(err)})")
 
 
 def _warn(message: str):

@@ -12,6 +12,7 @@ from typing import Any, ClassVar
 from tqdm import tqdm
 
 from cargo_opt.analysis.gait import Gait
+from cargo_opt.hybrid.casadi_errors import last_line
 from cargo_opt.hybrid.continuation import Branch, BranchPoint, continue_orbit
 from cargo_opt.hybrid.continuation_options import CONTINUATION_SETTINGS, ContinuationOptions
 from cargo_opt.problems.continuation import parameter_spec, parameter_unit
@@ -65,8 +66,7 @@ def run_direction(model: RobotModel, gait: Gait, problem: Problem, target: float
     try:
         branch = continue_orbit(model.system, gait.orbit, name, target, options, progress=progress)
     except RuntimeError as err:
-        cause = str(err).strip().splitlines()[-1] if str(err).strip() else type(err).__name__  # CasADi's last line
-        branch = Branch(name, points, [], "failed", f"the continuation stopped on an error: {cause}")
+        branch = Branch(name, points, [], "failed", f"the continuation stopped on an error: {last_line(err)}")
     finally:
         bar.close()
     return BranchRun(target, branch, [model.orbit_metrics(p.orbit) for p in branch.points])

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from cargo_opt.hybrid.casadi_errors import last_line
 from cargo_opt.hybrid.shooting.checks import check_guards, check_outcomes
 from cargo_opt.hybrid.shooting.problem import ShootingOptions, ShootingProblem
 from cargo_opt.hybrid.shooting.sequence import ModeSequence, OrbitGuess
@@ -180,7 +181,7 @@ def _solve_newton(problem: ShootingProblem, p: np.ndarray) -> _SolverRun:
     try:
         z = np.asarray(solver(problem.z0, p)).ravel()
     except RuntimeError as err:
-        return _SolverRun(problem.z0, f"error: {err}", 0)
+        return _SolverRun(problem.z0, f"error: {last_line(err)}", 0)
     stats = solver.stats()
     return _SolverRun(z, stats["return_status"] or "line_search_stalled", int(stats["iter_count"]))
 
@@ -199,7 +200,7 @@ def _solve_ipopt(problem: ShootingProblem, p: np.ndarray) -> _SolverRun:
     try:
         sol = solver(x0=problem.z0, p=p, lbx=lower, ubx=np.inf, lbg=np.zeros(n_c), ubg=np.zeros(n_c))
     except RuntimeError as err:
-        return _SolverRun(problem.z0, f"error: {err}", 0)
+        return _SolverRun(problem.z0, f"error: {last_line(err)}", 0)
     stats = solver.stats()
     return _SolverRun(np.asarray(sol["x"]).ravel(), stats["return_status"], int(stats["iter_count"]))
 

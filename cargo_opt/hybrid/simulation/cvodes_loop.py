@@ -60,6 +60,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from cargo_opt.hybrid.casadi_errors import last_line
 from cargo_opt.hybrid.simulation.hermite import dip_suspects, hermite_dip, hermite_root
 from cargo_opt.hybrid.simulation.results import COMPLETED, Event, Segment, SimulationResult
 from cargo_opt.hybrid.simulation.rules import RunSettings, Stop, choose_outcome, entry_rule, is_zeno, zeno_message
@@ -185,7 +186,7 @@ class CvodesRun:
         try:
             X, Q = self.functions.evaluator("flow", self.mode, n)(start.x, self.pz)
         except RuntimeError as err:
-            reason = str(err).strip().splitlines()[-1]
+            reason = last_line(err)
             hint = " (if the flow is stiff, try method='bdf')" if self.sim.method == "adams" else ""
             end = start.t + n * h
             raise Stop("integrator_failure", f"integrator failed in mode {self.mode!r} on [{start.t:.12g}, "
