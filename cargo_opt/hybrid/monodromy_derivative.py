@@ -14,6 +14,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from cargo_opt.hybrid.buffers import Evaluator
 from cargo_opt.hybrid.node_flows import CompiledFlows, flows_for, second_order_flows_for
 from cargo_opt.hybrid.shooting import ShootingProblem
 from cargo_opt.hybrid.system import saltation_function
@@ -72,19 +73,20 @@ class MonodromyDerivative:
                                              max_num_steps=opts.max_num_steps)
         p = ca.MX.sym("p", system.np)
         section = ca.MX(problem.section_time(p))  # a constant where the system names no forcing frequency
-        self.section = ca.Function("section_time", [p], [section, ca.jacobian(section, p)])
-        t, x, p = system.symbols()  # SX: these small Functions are called once per factor, their call time matters
+        self.section = _evaluator("section_time", [p], [section, ca.jacobian(section, p)])
+        # SX, called through buffers: these small Functions are called once per factor, their call time matters
+        t, x, p = system.symbols()
         #: per event, Ξ alone (for M) and (Ξ, ∂vec Ξ/∂(t, x⁻, p)) (for the gradient: several times dearer to call)
         self.saltations, self.saltation_derivatives = [], []
         for j, transition in enumerate(seq.transitions):
             value = saltation_function(system, seq.modes[j], transition.guard_index, problem.outcomes[j])(t, x, p)
-            self.saltations.append(ca.Function(f"saltation_{j}", [t, x, p], [value]))
-            self.saltation_derivatives.append(ca.Function(f"saltation_derivative_{j}", [t, x, p], [
+            self.saltations.append(_evaluator(f"saltation_{j}", [t, x, p], [value]))
+            self.saltation_derivatives.append(_evaluator(f"saltation_derivative_{j}", [t, x, p], [
                 value, ca.jacobian(ca.vec(value), ca.vertcat(t, x, p))]))
         self.rates = {}
         for name, mode in system.modes.items():
             f = mode.flow(t, x, p)
-            self.rates[name] = ca.Function(f"flow_and_jacobian_{name}", [t, x, p], [f, ca.jacobian(f, x)])
+            self.rates[name] = _evaluator(f"flow_and_jacobian_{name}", [t, x, p], [f, ca.jacobian(f, x)])
         self._by_cvodes: dict[str, ca.Function] = {}
 
     def _first_order_flows(self, parameters) -> object:
@@ -122,7 +124,7 @@ class MonodromyDerivative:
         lay, seq = problem.layout, problem.sequence
         flows = self._first_order_flows(parameters)
         durations = z[lay.durations]
-        start = float(np.asarray(self.section(p)[0]).item())
+        start = float(self.section(p)[0].item())
         factors = []
         for j, mode in enumerate(seq.modes):
             h = durations[j] / lay.nodes
@@ -133,9 +135,9 @@ class MonodromyDerivative:
             start += durations[j]
             if j < len(seq.transitions):
                 if derivatives:
-                    xi, d_xi = (np.asarray(v) for v in self.saltation_derivatives[j](start, x_end, p))
+                    xi, d_xi = self.saltation_derivatives[j](start, x_end, p)
                 else:
-                    xi, d_xi = np.asarray(self.saltations[j](start, x_end, p)), None
+                    xi, d_xi = self.saltations[j](start, x_end, p)[0], None
                 factors.append(("event", j, start, x_end, xi, d_xi))
         return factors
 
@@ -182,7 +184,7 @@ class MonodromyDerivative:
         for matrix in reversed(matrices):
             lefts.append(lefts[-1] @ matrix)
         lefts.reverse()  # lefts[k + 1] multiplies factor k from the left, rights[k] from the right
-        _, d_section = (np.asarray(v) for v in self.section(p))
+        _, d_section = self.section(p)
         d_durations = d_z[lay.durations]
         d_start = (d_section @ d_p).ravel()
         result = np.zeros(directions.shape[1], complex)
@@ -224,8 +226,14 @@ class MonodromyDerivative:
             unit = np.zeros(nx + p_aug.size)
             unit[nx + k] = 1.0
             local[nx + k] = left @ second(unit) @ r
-        f_start, fx_start = (np.asarray(v) for v in self.rates[mode](tau, x0, p))
-        fx_end = np.asarray(self.rates[mode](tau + h, x_end, p)[1])
+        f_start, fx_start = self.rates[mode](tau, x0, p)
+        fx_end = self.rates[mode](tau + h, x_end, p)[1]
         local[-1] = left @ fx_end @ (stm @ r)
         local[-2] = local[-1] - local[:nx] @ f_start.ravel() - left @ stm @ (fx_start @ r)
         return local
+
+
+def _evaluator(name: str, inputs: list, outputs: list) -> Evaluator:
+    """The Function ``name`` of ``inputs`` → ``outputs`` (made dense), evaluated through buffers."""
+    function = ca.Function(name, inputs, [ca.densify(output) for output in outputs])
+    return Evaluator(function, tuple(function.name_in()), tuple(function.name_out()))

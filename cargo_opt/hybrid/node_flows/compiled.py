@@ -51,6 +51,7 @@ from collections import OrderedDict
 import casadi as ca
 import numpy as np
 
+from cargo_opt.hybrid.buffers import Evaluator
 from cargo_opt.hybrid.compiled import FAILURES, REACHED, CompiledModes, Session, switching_functions, system_identity
 from cargo_opt.hybrid.node_flows.callbacks import NumericFunction, Step
 from cargo_opt.hybrid.node_flows.cvodes import CvodesFlows
@@ -133,8 +134,10 @@ class CompiledFlows:
             _guardless(system, "variational", self.ny * (1 + nx + npar), self._variational_rates), rtol, atol,
             max_steps, self._switch_jumps, self._switches, f"variational {self.sensitive}" + identity)
         t, x, p = system.symbols()
-        self._end_rates = {
-            mode: ca.Function(f"rates_{mode}", [t, x, p], [self._rates(mode, t, ca.vertcat(x, ca.SX.zeros(nq)), p)])
+        self._end_rates = {  # called twice per Jacobian: through buffers, not Function.call's conversions
+            mode: Evaluator(ca.Function(f"rates_{mode}", [t, x, p],
+                                        [ca.densify(self._rates(mode, t, ca.vertcat(x, ca.SX.zeros(nq)), p))],
+                                        ["t", "x", "p"], ["rates"]), ("t", "x", "p"), ("rates",))
             for mode in system.modes}
         self._functions: dict[tuple, ca.Function] = {}
         self._cvodes_flows = None
@@ -248,8 +251,7 @@ class CompiledFlows:
         end, sens = y[:ny], np.zeros((ny, nx + self.np))
         sens[:, list(range(nx)) + [nx + k for k in self.sensitive]] = y[ny:].reshape((ny, nx + ns), order="F")
         rates = self._end_rates[mode]
-        rate_end = np.asarray(rates(tau + h, end[:nx], p)).ravel()
-        rate_start = np.asarray(rates(tau, x0, p)).ravel()
+        rate_end, rate_start = rates(tau + h, end[:nx], p)[0].ravel(), rates(tau, x0, p)[0].ravel()
         d_tau = rate_end - sens[:, :nx] @ rate_start[:nx]
         d_tau[nx:] -= rate_start[nx:]
         return np.column_stack([sens, d_tau, rate_end])
