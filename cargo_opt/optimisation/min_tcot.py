@@ -113,6 +113,7 @@ from cargo_opt.optimisation.nlp_layout import ConstraintKind, NlpLayout, Variabl
 from cargo_opt.optimisation.nlp_solve import (IPOPT_KEYS, OPTIMAL, SECOND_MEMORY, ipopt_options, run_ipopt,
                                               solve_layout, status_of, unscaled_measures, warm_start_options)
 from cargo_opt.optimisation.options import Hessian, MinTcotOptions
+from cargo_opt.optimisation.phase_one import PhaseOneStop
 from cargo_opt.optimisation.sensitivities import optimum_sensitivities
 
 __all__ = ["MinTcotOptions", "MinTcotProblem", "MinTcotResult", "minimise_tcot", "Hessian",
@@ -291,9 +292,10 @@ class MinTcotProblem:
         An L1 elastic problem: the σ_b are relative (the limits are
         normalised to ±1, the hop row by ``hop_scale``, the speed row in m);
         Σσ* > 0 at a solution is a local certificate that the design
-        constraints cannot all hold on this mode sequence. Returns the raw
-        IPOPT result with ``sigma`` (the largest σ_b) and ``violations``
-        {block label: σ_b}.
+        constraints cannot all hold on this mode sequence. It ends sooner
+        where Σσ stalls (:class:`~cargo_opt.optimisation.phase_one.PhaseOneStop`).
+        Returns the raw IPOPT result with ``sigma`` (the largest σ_b),
+        ``violations`` {block label: σ_b} and ``stalled``.
         """
         layout = self.layout
         design = [b for b in layout.constraints if b.kind.design]
@@ -316,14 +318,16 @@ class MinTcotProblem:
             nlp["p"] = layout.theta
         excess = self.block_violations(x0)
         start = {"x0": np.concatenate([x0, [excess[b.label] + 1e-3 for b in design]])}
-        raw = run_ipopt(nlp, ipopt_options(self.options), start,
+        lbg, ubg = np.concatenate(lower), np.concatenate(upper)
+        stop = PhaseOneStop(layout.nw + len(design), lbg.size)
+        raw = run_ipopt(nlp, {**ipopt_options(self.options), "iteration_callback": stop}, start,
                         np.concatenate([self.lbw, np.zeros(len(design))]),
-                        np.concatenate([self.ubw, np.full(len(design), np.inf)]),
-                        np.concatenate(lower), np.concatenate(upper),
+                        np.concatenate([self.ubw, np.full(len(design), np.inf)]), lbg, ubg,
                         np.array(layout.theta0) if layout.parameter_names else None)
         values = raw["w"][layout.nw:]
         raw["violations"] = {b.label: float(v) for b, v in zip(design, values)}
         raw["sigma"], raw["w"] = float(np.max(values)), raw["w"][:layout.nw]
+        raw["stalled"] = stop.stalled
         return raw
 
     def active_constraints(self, w: np.ndarray, lam_g: np.ndarray, lam_x: np.ndarray,
@@ -504,8 +508,8 @@ def _minimise_tcot(model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options
             if boundary:
                 result.message += "; the optimum lies on a boundary of the mode sequence"
     if phase1 is not None:
-        result.ipopt["phase1"] = {"sigma": phase1["sigma"], "return_status": phase1["return_status"],
-                                  "iterations": phase1["iterations"], "solve_time": phase1["solve_time"]}
+        result.ipopt["phase1"] = {key: phase1[key] for key in ("sigma", "return_status", "stalled", "iterations",
+                                                               "solve_time")}
     result.timings = {"build": built - started, "ipopt": raw["solve_time"], "measures": checked - solved,
                       "orbit_checks": time.perf_counter() - checked}
     if options.sensitivities and result.success:
