@@ -314,18 +314,18 @@ def test_an_ipopt_solve_interrupted_in_a_callback_raises_keyboard_interrupt(monk
     import casadi as ca
 
     from cargo_opt import interrupts
-    from cargo_opt.hybrid.node_flows.callbacks import guarded
+    from cargo_opt.hybrid.node_flows.callbacks import guarded, vector, write
     from cargo_opt.optimisation.nlp_solve import run_ipopt
 
     monkeypatch.setattr(interrupts, "_state", {"signal": None})
     calls = []
 
-    def square(args):
+    def square(args, res):
         calls.append(1)
         if len(calls) == 3:
             interrupts.note(2)  # the handler's flag; its KeyboardInterrupt is what CasADi swallows
             raise KeyboardInterrupt
-        return [args[0] ** 2]
+        write(res[0], vector(args[0]) ** 2)
 
     class Square(ca.Callback):
         def __init__(self):
@@ -338,8 +338,11 @@ def test_an_ipopt_solve_interrupted_in_a_callback_raises_keyboard_interrupt(monk
         def get_n_out(self):
             return 1
 
-        def eval(self, args):
-            return guarded(self, square, args)
+        def has_eval_buffer(self):
+            return True
+
+        def eval_buffer(self, args, res):
+            return guarded(self, square, args, res)
 
     f = Square()
     x = ca.MX.sym("x")

@@ -37,9 +37,15 @@ if TYPE_CHECKING:
     from cargo_opt.hybrid.node_flows.compiled import CompiledFlows
 
 
-def vector(value: ca.DM) -> np.ndarray:
-    """A dense Callback input as a flat array (its nonzeros: faster than ``np.asarray`` of a DM)."""
-    return np.array(value.nonzeros())
+def vector(buffer: memoryview) -> np.ndarray:
+    """A dense Callback input, its buffer's nonzeros as a flat array (a copy: CasADi reuses its buffers)."""
+    return np.frombuffer(buffer, dtype=float).copy()
+
+
+def write(buffer: memoryview | None, values: np.ndarray) -> None:
+    """Put ``values`` (a Callback output's nonzeros, column-major) into its buffer; None: the output is not asked for."""
+    if buffer is not None:
+        np.frombuffer(buffer, dtype=float)[:] = np.ravel(values, order="F")
 
 
 #: Callback evaluations that raised in this process, by exception type (see the module docstring).
@@ -47,11 +53,14 @@ failures: collections.Counter = collections.Counter()
 _MARK = "_cargo_opt_callback_inputs"
 
 
-def guarded(callback: ca.Callback, evaluate: Callable[[list], list], args: list) -> list:
-    """``evaluate(args)`` for ``callback``'s ``eval``: an exception is counted, marked quiet and raised as it is."""
+def guarded(callback: ca.Callback, evaluate: Callable[[list, list], None], args: list, res: list) -> int:
+    """``evaluate(args, res)`` for ``callback``'s ``eval_buffer``: an exception is counted, marked quiet and raised
+    as it is. The buffer interface (inputs and outputs as memoryviews of CasADi's own arrays) spares each
+    evaluation the conversion of every argument and result to and from a DM."""
     try:
         interrupts.check()
-        return evaluate(args)
+        evaluate(args, res)
+        return 0
     except BaseException as err:
         if not isinstance(err, KeyboardInterrupt):
             failures[type(err).__name__] += 1
@@ -107,12 +116,16 @@ class Step(ca.Callback):
     def get_sparsity_out(self, i):
         return ca.Sparsity.dense(self.flows.nx if i == 0 else self.flows.nq, 1)
 
-    def eval(self, args):
-        return guarded(self, self._eval, args)
+    def has_eval_buffer(self):
+        return True
 
-    def _eval(self, args):
+    def eval_buffer(self, args, res):
+        return guarded(self, self._eval, args, res)
+
+    def _eval(self, args, res):
         y = self.flows.values(self.mode, vector(args[0]), vector(args[1]))
-        return [y[:self.flows.nx], y[self.flows.nx:]]
+        write(res[0], y[:self.flows.nx])
+        write(res[1], y[self.flows.nx:])
 
     def has_jacobian(self):
         return True
@@ -148,15 +161,18 @@ class StepJacobian(ca.Callback):
         return ca.Sparsity.triplet(rows, self.flows.np + 2, [r for _ in columns for r in range(rows)],
                                    [c for c in columns for _ in range(rows)])
 
-    def eval(self, args):
-        return guarded(self, self._eval, args)
+    def has_eval_buffer(self):
+        return True
 
-    def _eval(self, args):
+    def eval_buffer(self, args, res):
+        return guarded(self, self._eval, args, res)
+
+    def _eval(self, args, res):
         nx, flows = self.flows.nx, self.flows
         jac = flows.jacobian(self.mode, vector(args[0]), vector(args[1]))
-        columns = [nx + k for k in flows.sensitive] + [nx + flows.np, nx + flows.np + 1]
-        return [jac[:nx, :nx], ca.DM(self.sparsity_out(1), jac[:nx, columns].ravel(order="F")),
-                jac[nx:, :nx], ca.DM(self.sparsity_out(3), jac[nx:, columns].ravel(order="F"))]
+        columns = [nx + k for k in flows.sensitive] + [nx + flows.np, nx + flows.np + 1]  # the outputs' nonzeros
+        for buffer, block in zip(res, (jac[:nx, :nx], jac[:nx, columns], jac[nx:, :nx], jac[nx:, columns])):
+            write(buffer, block)
 
 
 class NumericFunction(ca.Callback):
@@ -186,5 +202,12 @@ class NumericFunction(ca.Callback):
     def get_sparsity_out(self, i):
         return ca.Sparsity.dense(*self.outputs[i][1])
 
-    def eval(self, args):
-        return guarded(self, lambda values: self.evaluate(*(vector(a) for a in values)), args)
+    def has_eval_buffer(self):
+        return True
+
+    def eval_buffer(self, args, res):
+        return guarded(self, self._eval, args, res)
+
+    def _eval(self, args, res):
+        for buffer, value in zip(res, self.evaluate(*(vector(a) for a in args))):
+            write(buffer, value)
