@@ -49,4 +49,5 @@ def test_ipopt_ends_a_stalled_solve_at_the_window_and_a_converging_one_itself():
         solver(x0=[-1.2, 1.0])
         outcomes[name] = (solver.stats()["return_status"], solver.stats()["iter_count"], stop.stalled)
     assert outcomes["flat"] == ("User_Requested_Stop", STALL_WINDOW, True)  # its Σ falls by < 1 % of itself
-    assert outcomes["steep"][0] == "Solve_Succeeded" and outcomes["steep"][1] > STALL_WINDOW and not outcomes["steep"][2]
+    status, iterations, stalled = outcomes["steep"]
+    assert status == "Solve_Succeeded" and iterations > STALL_WINDOW and not stalled

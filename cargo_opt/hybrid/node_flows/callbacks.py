@@ -43,7 +43,7 @@ def vector(buffer: memoryview) -> np.ndarray:
 
 
 def write(buffer: memoryview | None, values: np.ndarray) -> None:
-    """Put ``values`` (a Callback output's nonzeros, column-major) into its buffer; None: the output is not asked for."""
+    """Put ``values`` (a Callback output's nonzeros, column-major) into its buffer (None: an output not asked for)."""
     if buffer is not None:
         np.frombuffer(buffer, dtype=float)[:] = np.ravel(values, order="F")
 
