@@ -111,3 +111,54 @@ def test_a_batch_gives_one_record_per_point_and_one_that_raises_is_evaluated_poi
     assert [r["result"] for r in records] == [{"y": 2}, {"y": 6}] and {r["status"] for r in records} == {"ok"}
     records = evaluate_batch(_doubled, {}, [{"x": 1}, {"x": 2}])
     assert [r["status"] for r in records] == ["ok", "failed"] and "two is refused" in records[1]["error"]
+
+
+def _same_guess(a, b) -> None:
+    assert a.sequence == b.sequence and a.t_section == b.t_section
+    assert np.array_equal(a.states, b.states) and np.array_equal(a.durations, b.durations)
+
+
+def test_a_kept_batched_run_gives_the_single_runs_gait_guesses(model):
+    """The start scan cuts its guesses from batched runs: a LoggedRun and a SimulationResult are read alike."""
+    settings = protocol.Protocol()
+    p = protocol.operating_vector(model, 100.0, 30.0, 2.6)
+    single = protocol.run_at(model, p, settings, keep_simulation=True)
+    batched = protocol.run_batch(model, [p], settings, keep_simulation=True)[0]
+    assert isinstance(single.simulation, SimulationResult) and isinstance(batched.simulation, LoggedRun)
+    for periods in (1, 2):
+        _same_guess(protocol.gait_guess(single, 2.6, settings, periods),
+                    protocol.gait_guess(batched, 2.6, settings, periods))
+
+
+def test_an_autonomous_orbit_is_cut_alike_from_a_batched_run():
+    from conftest import kicked_hopper
+
+    from cargo_opt.hybrid.shooting import sequence_from_simulation
+    from cargo_opt.hybrid.simulation import Simulator
+
+    system = kicked_hopper()
+    sim = Simulator(system)
+    x0 = np.array([0.3, 0.2, 0.1, 0.5])
+    logged = sim.run_batch([(x0, "flight", 10.0, system.parameters())], output_step=0.01)[0]
+    single = sim.run(x0, "flight", 10.0, system.parameters(), output_step=0.01)
+    assert isinstance(logged, LoggedRun)
+    for periods in (1, 2):
+        _same_guess(sequence_from_simulation(single, 2.0, periods), sequence_from_simulation(logged, 2.0, periods))
+
+
+def test_the_start_scan_by_one_batch_equals_the_scan_run_by_run(model, monkeypatch):
+    from cargo_opt.optimisation.start_scan import scan_starts
+
+    settings = protocol.Protocol()
+    batched = scan_starts(model, 100.0, settings)
+    monkeypatch.setattr(model, "runs_from_rest", lambda ps, s, keep_simulation: [
+        model.run_from_rest(q, s, keep_simulation=keep_simulation) for q in ps])
+    alone = scan_starts(model, 100.0, settings)
+    assert len(batched.tries) == 40 and batched.groups
+    assert json.dumps(batched.tries) == json.dumps(alone.tries)
+    assert [g.key for g in batched.groups] == [g.key for g in alone.groups]
+    for group, other in zip(batched.groups, alone.groups):
+        assert [(s.amplitude, s.frequency, s.tcot) for s in group.starts] == \
+            [(s.amplitude, s.frequency, s.tcot) for s in other.starts]
+        for start, twin in zip(group.starts, other.starts):
+            _same_guess(start.guess, twin.guess)

@@ -142,10 +142,12 @@ def scan_starts(model: RunningRobot, payload_mass: float, protocol: Any, grid: S
     grid = grid or ScanGrid()
     p = model.parameter_vector(payload_mass=payload_mass)
     points = ([first] if first else []) + grid.points(model.natural_frequency(p))
+    ps = [model.actuated(p, float(amplitude), float(frequency)) for amplitude, frequency in points]
+    # one batch of every run, or one run at a time where the scan may end at its first gait
+    runs = (model.run_from_rest(q, protocol, keep_simulation=True) for q in ps) if stop_at_first else \
+        model.runs_from_rest(ps, protocol, keep_simulation=True)
     tries, groups = [], {}
-    for amplitude, frequency in points:
-        result = model.run_from_rest(model.actuated(p, float(amplitude), float(frequency)), protocol,
-                                     keep_simulation=True)
+    for (amplitude, frequency), result in zip(points, runs):
         direction = direction_of(result, protocol)
         guess, why = _guess(model, result, protocol) if direction else (None, "")
         tries.append({"amplitude": float(amplitude), "frequency": float(frequency),

@@ -232,6 +232,10 @@ class RunningRobot(RobotModel, Protocol):
     def run_from_rest(self, p: np.ndarray, settings: Any = None, keep_simulation: bool = False) -> Any:
         """A run from the rest state at p."""
 
+    def runs_from_rest(self, ps: list[np.ndarray], settings: Any = None, keep_simulation: bool = False) -> list:
+        """The runs from rest at every p of ``ps``, as :meth:`run_from_rest` gives them one by one (Cargo: in one
+        batch, with less work per run)."""
+
     def settled_guess(self, run: Any, settings: Any, periods: int = 1) -> OrbitGuess:
         """``periods`` forcing periods of a settled run as an orbit guess (ValueError if they do not close)."""
 

@@ -10,7 +10,7 @@ import numpy as np
 from cargo_opt.hybrid.system import HybridSystem, Outcome
 
 if TYPE_CHECKING:
-    from cargo_opt.hybrid.simulation import SimulationResult
+    from cargo_opt.hybrid.simulation import LoggedRun, RunLog, SimulationResult
 
 
 @dataclass(frozen=True)
@@ -130,10 +130,12 @@ class OrbitGuess:
                    np.asarray(record["durations"], float))
 
 
-def sequence_from_simulation(result: SimulationResult, t_start: float, periods: int = 1,
+def sequence_from_simulation(result: SimulationResult | LoggedRun, t_start: float, periods: int = 1,
                              period: float | None = None) -> OrbitGuess:
     """The mode sequence and guess of ``periods`` periods of a (settled) simulation from ``t_start`` [s].
 
+    ``result``: a SimulationResult or a batch's LoggedRun (its samples and
+    its :class:`~cargo_opt.hybrid.simulation.RunLog`, read alike).
     Forced (``period`` = T [s]): the events in (t_start, t_start + k·T) give
     the transitions, the segments cut at both ends the start states and
     durations. The state at t_start is the simulated one when t_start is on
@@ -146,49 +148,59 @@ def sequence_from_simulation(result: SimulationResult, t_start: float, periods: 
     """
     if periods < 1:
         raise ValueError("periods must be at least 1")
+    log = result.log
     if period is None:
-        return _autonomous_guess(result, t_start, periods)
+        return _autonomous_guess(log, t_start, periods)
     t_end = t_start + periods * period
-    if t_end > result.t_final * (1 + 1e-12) or t_start < result.segments[0].t_start:
-        raise ValueError(f"[{t_start:.9g}, {t_end:.9g}] s is not inside the simulated "
-                         f"[{result.segments[0].t_start:.9g}, {result.t_final:.9g}] s")
+    first, last = float(log.segment_start[0]), float(log.segment_end[-1])
+    if t_end > last * (1 + 1e-12) or t_start < first:
+        raise ValueError(f"[{t_start:.9g}, {t_end:.9g}] s is not inside the simulated [{first:.9g}, {last:.9g}] s")
     close = 1e-9 * max(1.0, abs(t_end))
-    if any(abs(e.time - t) < close for e in result.events for t in (t_start, t_end)):
+    times = log.event_time
+    if np.any(np.abs(times - t_start) < close) or np.any(np.abs(times - t_end) < close):
         raise ValueError(f"the section t = {t_start:.9g} s coincides with an event; choose another phase")
-    events = [e for e in result.events if t_start < e.time < t_end]
-    segments = [s for s in result.segments if s.t_end > t_start and s.t_start < t_end]
+    events = np.flatnonzero((times > t_start) & (times < t_end))
+    segments = np.flatnonzero((log.segment_end > t_start) & (log.segment_start < t_end))
     if len(segments) != len(events) + 1:
         raise ValueError(f"{len(events)} events but {len(segments)} segments in the window: a zero-length "
                          f"segment or an incomplete event log")
-    x0 = _state_at(result, segments[0], t_start)
-    starts = [x0] + [e.x_after for e in events]
-    times = [t_start] + [e.time for e in events] + [t_end]
-    sequence = ModeSequence(tuple(s.mode for s in segments),
-                            tuple(Transition(e.kind, e.guard_index, e.outcome) for e in events), period, periods)
-    return OrbitGuess(sequence, float(t_start), np.array(starts), np.diff(times))
+    x0 = _state_at(result, log, segments[0], t_start)
+    starts = [x0] + [log.event_x_after[e] for e in events]
+    cut = [t_start] + [float(times[e]) for e in events] + [t_end]
+    sequence = ModeSequence(tuple(str(log.segment_mode[k]) for k in segments), _transitions(log, events), period,
+                            periods)
+    return OrbitGuess(sequence, float(t_start), np.array(starts), np.diff(cut))
 
 
-def _autonomous_guess(result: SimulationResult, t_start: float, periods: int) -> OrbitGuess:
-    events = [e for e in result.events if e.time >= t_start]
-    if not events:
+def _transitions(log: RunLog, events) -> tuple[Transition, ...]:
+    """The transitions of the log's ``events`` (indices), in order."""
+    return tuple(Transition(str(log.event_kind[e]), int(log.event_guard[e]), str(log.event_outcome[e]))
+                 for e in events)
+
+
+def _autonomous_guess(log: RunLog, t_start: float, periods: int) -> OrbitGuess:
+    events = np.flatnonzero(log.event_time >= t_start)
+    if not events.size:
         raise ValueError(f"no event after t = {t_start:.9g} s to cut an autonomous orbit at")
-    key = (events[0].mode_before, events[0].guard_index, events[0].outcome)
-    recurrences = [i for i, e in enumerate(events) if (e.mode_before, e.guard_index, e.outcome) == key]
+
+    def key(e):  # an event's mode before it (the segment it ends), guard and outcome
+        return str(log.segment_mode[e]), int(log.event_guard[e]), str(log.event_outcome[e])
+
+    recurrences = [i for i, e in enumerate(events) if key(e) == key(events[0])]
     if len(recurrences) <= periods:
-        raise ValueError(f"the event {events[0].kind!r} recurs only {len(recurrences) - 1} times after "
+        raise ValueError(f"the event {log.event_kind[events[0]]!r} recurs only {len(recurrences) - 1} times after "
                          f"t = {t_start:.9g} s; need {periods}")
     cycle = events[1:recurrences[periods] + 1]
-    starts = [events[0].x_after] + [e.x_after for e in cycle[:-1]]
-    times = [events[0].time] + [e.time for e in cycle]
-    sequence = ModeSequence(tuple(e.mode_before for e in cycle),
-                            tuple(Transition(e.kind, e.guard_index, e.outcome) for e in cycle), None, periods)
-    return OrbitGuess(sequence, float(events[0].time), np.array(starts), np.diff(times))
+    starts = [log.event_x_after[events[0]]] + [log.event_x_after[e] for e in cycle[:-1]]
+    times = [float(log.event_time[events[0]])] + [float(log.event_time[e]) for e in cycle]
+    sequence = ModeSequence(tuple(str(log.segment_mode[e]) for e in cycle), _transitions(log, cycle), None, periods)
+    return OrbitGuess(sequence, float(log.event_time[events[0]]), np.array(starts), np.diff(times))
 
 
-def _state_at(result: SimulationResult, segment, t: float) -> np.ndarray:
-    """State at time t inside ``segment``: a grid sample of its mode if there is one, else interpolated."""
-    inside = np.flatnonzero((result.t > segment.t_start) & (result.t < segment.t_end)
-                            & (np.asarray(result.mode) == segment.mode))
-    times = np.concatenate([[segment.t_start], result.t[inside], [segment.t_end]])
-    states = np.vstack([segment.x_start, result.x[inside], segment.x_end])
+def _state_at(result: SimulationResult | LoggedRun, log: RunLog, segment: int, t: float) -> np.ndarray:
+    """State at time t inside the log's ``segment``: a grid sample of its mode if there is one, else interpolated."""
+    t_start, t_end, mode = log.segment_start[segment], log.segment_end[segment], log.segment_mode[segment]
+    inside = np.flatnonzero((result.t > t_start) & (result.t < t_end) & (np.asarray(result.mode) == mode))
+    times = np.concatenate([[t_start], result.t[inside], [t_end]])
+    states = np.vstack([log.segment_x_start[segment], result.x[inside], log.segment_x_end[segment]])
     return np.array([np.interp(t, times, column) for column in states.T])

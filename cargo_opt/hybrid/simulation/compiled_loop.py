@@ -124,14 +124,15 @@ def _logged(sim: Simulator, session: Session, t0: float, x0: np.ndarray, wall: f
     labels = np.array(names, dtype=object)
     empty = (np.zeros(0), *(np.zeros(0, dtype=np.intc) for _ in range(4)), np.zeros((0, nx)), np.zeros((0, nx)),
              np.zeros((0, nq)))
-    times, guards, before, _after, _chosen, x_before, x_after, quadratures = (
+    times, guards, before, _after, chosen, x_before, x_after, quadratures = (
         [np.concatenate(column) for column in zip(*session.log)] if session.log else empty)
-    kinds = np.array([[g.kind for g in system.modes[name].guards] + [""] * (session.modes.max_guards
-                                                                            - len(system.modes[name].guards))
-                      for name in names], dtype=object)
+    kinds, labels_of = _guard_tables(system, names, session.modes.max_guards)
     c = session.call
     x_final, q_final = session.y[:nx].copy(), session.y[nx:].copy()
-    log = RunLog(event_time=times, event_kind=kinds[before, guards], event_x_before=x_before, event_x_after=x_after,
+    log = RunLog(event_time=times, event_kind=kinds[before, guards], event_guard=guards.astype(int),
+                 event_outcome=np.array([labels_of[m][g][o] for m, g, o in zip(before, guards, chosen)],
+                                        dtype=object).reshape(-1),
+                 event_x_before=x_before, event_x_after=x_after,
                  segment_mode=labels[np.append(before, c.mode)], segment_start=np.append(t0, times),
                  segment_end=np.append(times, float(c.t)), segment_x_start=np.vstack([x0, x_after]),
                  segment_x_end=np.vstack([x_before, x_final]), segment_quadratures=np.vstack([quadratures, q_final]))
@@ -139,3 +140,12 @@ def _logged(sim: Simulator, session: Session, t0: float, x0: np.ndarray, wall: f
     return LoggedRun(t=rows[0], x=rows[1], mode=labels[rows[3]], q=rows[2], log=log,
                      quadrature_names=system.quadrature_names,
                      stats={**session.stats, "events": int(times.size), "wall_time": time.perf_counter() - wall})
+
+
+def _guard_tables(system, names: tuple[str, ...], max_guards: int) -> tuple[np.ndarray, list]:
+    """Per mode index: its guards' kinds (padded to ``max_guards``) and, per guard, its outcomes' labels (an
+    outcome's label, its target mode when unlabelled, as :class:`Event` has it)."""
+    guards = [system.modes[name].guards for name in names]
+    kinds = np.array([[g.kind for g in mode] + [""] * (max_guards - len(mode)) for mode in guards], dtype=object)
+    labels = [[[o.label or o.target for o in g.outcomes] for g in mode] for mode in guards]
+    return kinds, labels

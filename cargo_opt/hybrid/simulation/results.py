@@ -109,13 +109,15 @@ class SimulationResult:
         nx, nq = self.x.shape[1], len(self.quadrature_names)
         return RunLog(
             event_time=np.array([e.time for e in ev]), event_kind=np.array([e.kind for e in ev], dtype=object),
+            event_guard=np.array([e.guard_index for e in ev], dtype=int),
+            event_outcome=np.array([e.outcome for e in ev], dtype=object),
             event_x_before=np.array([e.x_before for e in ev]).reshape(-1, nx),
             event_x_after=np.array([e.x_after for e in ev]).reshape(-1, nx),
             segment_mode=np.array([s.mode for s in seg], dtype=object),
             segment_start=np.array([s.t_start for s in seg]), segment_end=np.array([s.t_end for s in seg]),
             segment_x_start=np.array([s.x_start for s in seg]).reshape(-1, nx),
             segment_x_end=np.array([s.x_end for s in seg]).reshape(-1, nx),
-            segment_quadratures=np.array([s.quadratures for s in seg]).reshape(-1, nq))
+            segment_quadratures=np.array([s.quadratures for s in seg]).reshape(len(seg), nq))  # nq may be 0
 
     def raise_for_status(self) -> SimulationResult:
         """Return self if the run completed; raise ZenoError or SimulationError with the message otherwise."""
@@ -140,6 +142,8 @@ class RunLog:
 
     event_time: np.ndarray
     event_kind: np.ndarray  # guard kind per event (object array of str)
+    event_guard: np.ndarray  # the guard's index among its mode's guards, per event
+    event_outcome: np.ndarray  # the outcome's label per event (object array of str)
     event_x_before: np.ndarray  # events × nx
     event_x_after: np.ndarray
     segment_mode: np.ndarray  # mode name per segment (object array of str)

@@ -184,6 +184,13 @@ class CargoRobot:
 
         return run_at(self, p, settings, keep_simulation=keep_simulation)
 
+    def runs_from_rest(self, ps, settings=None, keep_simulation: bool = False) -> list:
+        """The paper's protocol run at every p of ``ps`` in one batch
+        (:func:`~cargo_opt.models.cargo.paper.protocol.run_batch`)."""
+        from cargo_opt.models.cargo.paper.protocol import run_batch
+
+        return run_batch(self, ps, settings, keep_simulation=keep_simulation)
+
     def settled_guess(self, run, settings, periods: int = 1):
         from cargo_opt.models.cargo.paper.protocol import gait_guess
 

@@ -289,15 +289,19 @@ def run_at(model: CargoModel, p: np.ndarray, protocol: Protocol | None = None, s
     return analyse(model, disturbed, p, protocol, keep_simulation, started)
 
 
-def run_batch(model: CargoModel, ps, protocol: Protocol | None = None, starts=None) -> list[RunResult]:
+def run_batch(model: CargoModel, ps, protocol: Protocol | None = None, starts=None,
+              keep_simulation: bool = False) -> list[RunResult]:
     """The paper's protocol at every parameter vector of ``ps`` (payload, actuation, design and ground in each).
 
-    The same RunResults as :func:`run_at` one p at a time (without the
-    simulations, without disturbances), with less work per run: the runs
-    go through :meth:`~cargo_opt.hybrid.simulation.Simulator.run_batch`,
-    whose completed runs come back as arrays without event objects, and
-    the metrics are computed over whole columns. ``starts``: None (each run
+    The same RunResults as :func:`run_at` one p at a time (without
+    disturbances), with less work per run: the runs go through
+    :meth:`~cargo_opt.hybrid.simulation.Simulator.run_batch`, whose
+    completed runs come back as arrays without event objects, and the
+    metrics are computed over whole columns. ``starts``: None (each run
     from rest in its static equilibrium) or one (state, mode) or None per p.
+    ``keep_simulation``: each result keeps its run, a completed one as its
+    :class:`~cargo_opt.hybrid.simulation.LoggedRun` (:func:`gait_guess`
+    cuts a guess from either).
     """
     protocol = protocol or Protocol()
     ps = [np.asarray(p, float) for p in ps]
@@ -305,7 +309,8 @@ def run_batch(model: CargoModel, ps, protocol: Protocol | None = None, starts=No
     if len(starts) != len(ps):
         raise ValueError(f"{len(ps)} parameter vectors but {len(starts)} starts")
     if protocol.method != "event_driven":  # the time stepping has no batched runs
-        return [run_at(model, p, protocol, start=start) for p, start in zip(ps, starts)]
+        return [run_at(model, p, protocol, keep_simulation=keep_simulation, start=start)
+                for p, start in zip(ps, starts)]
     out: list[RunResult | None] = []
     standing: dict = {}
     pending = []  # (index, p, started, start, duration, output_step) of the runs to simulate
@@ -318,7 +323,8 @@ def run_batch(model: CargoModel, ps, protocol: Protocol | None = None, starts=No
     results = protocol.simulator(model).run_batch([(*start, duration, p) for _, p, _, start, duration, _ in pending],
                                                   output_step=[step for *_, step in pending])
     for (index, p, started, *_), result in zip(pending, results):
-        out[index] = analyse(model, DisturbedRun(result, [(result.t.size, p)], []), p, protocol, False, started)
+        out[index] = analyse(model, DisturbedRun(result, [(result.t.size, p)], []), p, protocol, keep_simulation,
+                             started)
     return out
 
 
