@@ -141,6 +141,11 @@ class CompiledFlows:
             for mode in system.modes}
         self._functions: dict[tuple, ca.Function] = {}
         self._cvodes_flows = None
+        # the variational run's start but for x0: (x0, q = 0, S = ∂y/∂(x0, p_s) = [I; 0 | 0]), S column-major
+        sens0 = np.zeros((self.ny, nx + npar))
+        sens0[:nx, :nx] = np.eye(nx)
+        self._variational_start = np.concatenate([np.zeros(self.ny), sens0.ravel(order="F")])
+        self._sensitive_columns = list(range(nx)) + [nx + k for k in self.sensitive]
         self.cache: dict[str, OrderedDict] = {mode: OrderedDict() for mode in system.modes}
         self.jacobians: dict[str, OrderedDict] = {mode: OrderedDict() for mode in system.modes}
 
@@ -244,17 +249,17 @@ class CompiledFlows:
             fixed = [nx + k for k in range(self.np) if k not in self.sensitive]
             jac[:, fixed] = 0.0
             return jac
-        sens0 = np.zeros((ny, nx + ns))
-        sens0[:nx, :nx] = np.eye(nx)
-        y0 = np.concatenate([x0, np.zeros(self.nq), sens0.ravel(order="F")])
+        y0 = self._variational_start.copy()
+        y0[:nx] = x0
         y = self.variational(mode, y0, p, tau, h)
-        end, sens = y[:ny], np.zeros((ny, nx + self.np))
-        sens[:, list(range(nx)) + [nx + k for k in self.sensitive]] = y[ny:].reshape((ny, nx + ns), order="F")
+        end, jac = y[:ny], np.zeros((ny, nx + self.np + 2))
+        jac[:, self._sensitive_columns] = y[ny:].reshape((ny, nx + ns), order="F")
         rates = self._end_rates[mode]
         rate_end, rate_start = rates(tau + h, end[:nx], p)[0].ravel(), rates(tau, x0, p)[0].ravel()
-        d_tau = rate_end - sens[:, :nx] @ rate_start[:nx]
+        d_tau = rate_end - jac[:, :nx] @ rate_start[:nx]
         d_tau[nx:] -= rate_start[nx:]
-        return np.column_stack([sens, d_tau, rate_end])
+        jac[:, -2], jac[:, -1] = d_tau, rate_end
+        return jac
 
     def samples(self, mode: str, x0: np.ndarray, p_aug: np.ndarray, n: int) -> np.ndarray:
         """States (nx × n) at τ + h·k/n, k = 1 … n, of the node interval (τ, h) = p_aug[-2:] from x0."""

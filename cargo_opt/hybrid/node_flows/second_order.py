@@ -61,6 +61,7 @@ class SecondOrderFlows:
                 raise ValueError(f"the flow of mode {mode_name!r} has {len(kinks)} switch(es); the second-order "
                                  "variational equations without jump terms would be wrong across them")
         self.ny = self.nx * (1 + self.nx)  # Y = (x, vec S)
+        self._identity = np.eye(self.nx).ravel(order="F")  # S at a node interval's start
         self.states = 2 * self.ny + self.np
         y = ca.SX.sym("y", self.ny)
         self._first = {name: ca.Function(f"first_order_{name}", [t, y, p], [self._first_order(name, t, y, p)])
@@ -119,7 +120,7 @@ class SecondOrderFlows:
         if not h >= 0:
             raise ValueError(f"node interval of negative length {h!r} s")
         d_x0, d_p, d_tau, d_h = direction[:nx], direction[nx:nx + npar], direction[-2], direction[-1]
-        start = np.concatenate([x0, np.eye(nx).ravel(order="F")])
+        start = np.concatenate([x0, self._identity])
         tangent = np.zeros(ny)
         if d_tau:  # F is evaluated only where the times move (its call costs about as much as a short run)
             tangent -= np.asarray(self._first[mode](tau, start, p)).ravel() * d_tau
