@@ -108,31 +108,31 @@ def run_batch(sim: Simulator, modes: CompiledModes, runs: Sequence[tuple], setti
     any other as the SimulationResult :func:`run_compiled` gives, with its
     status and message. The numbers are run_compiled's.
     """
-    out = []
+    out, tables = [], _guard_tables(sim.system, modes.mode_names)
     for grid, p, t0, x0, mode, t_end in runs:
         wall = time.perf_counter()
         session = _session(sim, modes, grid, settings, p)
         code = session.run(mode, t0, x0)
-        out.append(_logged(sim, session, t0, x0, wall) if code == REACHED
+        out.append(_logged(sim, session, t0, x0, wall, tables) if code == REACHED
                    else _result(sim, session, code, settings, p, t0, x0, t_end, wall))
     return out
 
 
-def _logged(sim: Simulator, session: Session, t0: float, x0: np.ndarray, wall: float) -> LoggedRun:
-    """A completed session's samples and event log as arrays (the rows :func:`_result` turns into objects)."""
+def _logged(sim: Simulator, session: Session, t0: float, x0: np.ndarray, wall: float,
+            tables: tuple[np.ndarray, np.ndarray]) -> LoggedRun:
+    """A completed session's samples and event log as arrays (the rows :func:`_result` turns into objects);
+    ``tables``: :func:`_guard_tables` of the system."""
     system, names, nx, nq = sim.system, session.modes.mode_names, sim.system.nx, session.modes.nq
     labels = np.array(names, dtype=object)
     empty = (np.zeros(0), *(np.zeros(0, dtype=np.intc) for _ in range(4)), np.zeros((0, nx)), np.zeros((0, nx)),
              np.zeros((0, nq)))
     times, guards, before, _after, chosen, x_before, x_after, quadratures = (
         [np.concatenate(column) for column in zip(*session.log)] if session.log else empty)
-    kinds, labels_of = _guard_tables(system, names, session.modes.max_guards)
+    kinds, outcomes = tables
     c = session.call
     x_final, q_final = session.y[:nx].copy(), session.y[nx:].copy()
     log = RunLog(event_time=times, event_kind=kinds[before, guards], event_guard=guards.astype(int),
-                 event_outcome=np.array([labels_of[m][g][o] for m, g, o in zip(before, guards, chosen)],
-                                        dtype=object).reshape(-1),
-                 event_x_before=x_before, event_x_after=x_after,
+                 event_outcome=outcomes[before, guards, chosen], event_x_before=x_before, event_x_after=x_after,
                  segment_mode=labels[np.append(before, c.mode)], segment_start=np.append(t0, times),
                  segment_end=np.append(times, float(c.t)), segment_x_start=np.vstack([x0, x_after]),
                  segment_x_end=np.vstack([x_before, x_final]), segment_quadratures=np.vstack([quadratures, q_final]))
@@ -142,10 +142,16 @@ def _logged(sim: Simulator, session: Session, t0: float, x0: np.ndarray, wall: f
                      stats={**session.stats, "events": int(times.size), "wall_time": time.perf_counter() - wall})
 
 
-def _guard_tables(system, names: tuple[str, ...], max_guards: int) -> tuple[np.ndarray, list]:
-    """Per mode index: its guards' kinds (padded to ``max_guards``) and, per guard, its outcomes' labels (an
-    outcome's label, its target mode when unlabelled, as :class:`Event` has it)."""
+def _guard_tables(system, names: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """By (mode index, guard index): the guard's kind; by (mode, guard, outcome index): the outcome's label (its
+    target mode when unlabelled, as :class:`Event` has it); padded with "" (object arrays)."""
     guards = [system.modes[name].guards for name in names]
-    kinds = np.array([[g.kind for g in mode] + [""] * (max_guards - len(mode)) for mode in guards], dtype=object)
-    labels = [[[o.label or o.target for o in g.outcomes] for g in mode] for mode in guards]
-    return kinds, labels
+    most = max((len(mode) for mode in guards), default=0) or 1
+    choices = max((len(g.outcomes) for mode in guards for g in mode), default=0) or 1
+    kinds = np.full((len(names), most), "", dtype=object)
+    outcomes = np.full((len(names), most, choices), "", dtype=object)
+    for m, mode in enumerate(guards):
+        for g, guard in enumerate(mode):
+            kinds[m, g] = guard.kind
+            outcomes[m, g, :len(guard.outcomes)] = [o.label or o.target for o in guard.outcomes]
+    return kinds, outcomes
