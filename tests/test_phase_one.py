@@ -4,7 +4,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from cargo_opt.optimisation.phase_one import STALL_FRACTION, STALL_WINDOW, PhaseOneStop
+from cargo_opt.optimisation.phase_one import SIGMA_FLOOR, STALL_FRACTION, STALL_WINDOW, PhaseOneStop
 
 
 def _run(stop: PhaseOneStop, values) -> list[int]:
@@ -33,7 +33,8 @@ def test_a_sum_that_stops_falling_is_stopped_after_the_window(values):
     answers = _run(stop, values)
     first = answers.index(1)
     least = np.minimum.accumulate(values)
-    assert least[first - STALL_WINDOW] - least[first] <= STALL_FRACTION * max(abs(least[first - STALL_WINDOW]), 1e-8)
+    before = least[first - STALL_WINDOW]
+    assert before - least[first] <= STALL_FRACTION * max(abs(before), SIGMA_FLOOR)
     assert first >= STALL_WINDOW and not any(answers[:first]) and stop.stalled
 
 
