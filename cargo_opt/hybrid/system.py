@@ -58,6 +58,11 @@ class Outcome:
     admissible: ca.Function | None = None
     label: str = ""
 
+    @property
+    def name(self) -> str:
+        """How events and transitions name this outcome: its label, or its target mode when unlabelled."""
+        return self.label or self.target
+
 
 @dataclass(frozen=True)
 class Guard:
@@ -225,7 +230,7 @@ def is_admissible(values: np.ndarray | None, tol: float = OUTCOME_TOLERANCE) -> 
 
 def outcome_violations(guard: Guard, admissibility) -> str:
     """The smallest admissibility entry of each of ``guard``'s outcomes that has them, for messages."""
-    return "; ".join(f"{o.label or o.target}: min {values.min():.3e}"
+    return "; ".join(f"{o.name}: min {values.min():.3e}"
                      for o, values in zip(guard.outcomes, admissibility) if values is not None)
 
 

@@ -207,7 +207,7 @@ class GaitBlocks:
                 values0 = np.asarray(outcome.admissible(t_event0, x_end0, self.p0)).ravel()
                 scale = max(1e-6, float(np.max(np.abs(values0))))
                 expr = outcome.admissible(starts[j + 1], x_end, p) / scale
-                label = outcome.label or outcome.target
+                label = outcome.name
                 tags = self.tags(mode=seq.modes[j], segment=j)
                 if index == taken:
                     self.layout.add_constraint(C.OUTCOME_TAKEN, expr, 0.0, np.inf,

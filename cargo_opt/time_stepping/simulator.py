@@ -149,7 +149,7 @@ class TimeSteppingSimulator:
         for name, mode in self.system.modes.items():
             for index, guard in enumerate(mode.guards):
                 for outcome in guard.outcomes:
-                    label = outcome.label or outcome.target
+                    label = outcome.name
                     self._events.setdefault((name, outcome.target), (guard.kind, index, label))
 
     def library(self):

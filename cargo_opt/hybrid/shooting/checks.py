@@ -72,7 +72,7 @@ def check_outcomes(problem: ShootingProblem, ends: np.ndarray, starts: np.ndarra
                 values = np.asarray(outcome.admissible(starts[j + 1], ends[j], p)).ravel()
                 worst, scale = float(values.min()), max(1.0, float(np.max(np.abs(values))))
             ok = is_admissible(values, tol * scale)
-            label = outcome.label or outcome.target
+            label = outcome.name
             if index == taken and not ok:
                 found.append(f"transition {j} ({transition.kind}): outcome {label!r} is not admissible "
                              f"(min {worst:.3e})")

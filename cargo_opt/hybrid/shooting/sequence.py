@@ -69,7 +69,7 @@ class ModeSequence:
         guard = system.modes[self.modes[j]].guards[transition.guard_index]
         target = self.modes[(j + 1) % self.segments]
         for index, outcome in enumerate(guard.outcomes):
-            if (outcome.label or outcome.target) == transition.outcome and outcome.target == target:
+            if outcome.name == transition.outcome and outcome.target == target:
                 return index
         raise ValueError(f"transition {j} ({transition.kind}): guard has no outcome {transition.outcome!r} "
                          f"into {target!r}")

@@ -58,7 +58,7 @@ def _result(sim: Simulator, session: Session, code: int, settings: RunSettings, 
             t = float(times[k])
             segments.append(Segment(mode_before, start_t, t, start_x, x_before[k], quadratures[k]))
             events.append(Event(t, guard.kind, int(guards[k]), mode_before, outcome.target,
-                                outcome.label or outcome.target, x_before[k], x_after[k]))
+                                outcome.name, x_before[k], x_after[k]))
             start_t, start_x = t, x_after[k]
     final_mode, t_final = names[c.mode], float(c.t)
     x_final, q_final = session.y[:nx].copy(), session.y[nx:].copy()
@@ -153,5 +153,5 @@ def _guard_tables(system, names: tuple[str, ...]) -> tuple[np.ndarray, np.ndarra
     for m, mode in enumerate(guards):
         for g, guard in enumerate(mode):
             kinds[m, g] = guard.kind
-            outcomes[m, g, :len(guard.outcomes)] = [o.label or o.target for o in guard.outcomes]
+            outcomes[m, g, :len(guard.outcomes)] = [o.name for o in guard.outcomes]
     return kinds, outcomes

@@ -258,7 +258,7 @@ class CvodesRun:
         outcome, x_plus = self._select_outcome(index, guard, point)
         self._close_segment()
         self.events.append(Event(point.t, guard.kind, index, self.mode, outcome.target,
-                                 outcome.label or outcome.target, point.x, x_plus))
+                                 outcome.name, point.x, x_plus))
         fires = self._begin(outcome.target, point.t, x_plus)
         self._check_event_limits(point.t)
         return fires
