@@ -24,13 +24,16 @@ from cargo_opt.hybrid.simulation import simulator
 from cargo_opt.models.cargo.statics import equilibrium
 
 
-def oscillator(quadratures: bool = False) -> HybridSystem:
-    """x'' = −x; with quadratures ∫ (2 if x > 0 else −1) dt (jumps) and ∫ |ẋ| dt (kinks)."""
+def oscillator(quadratures: bool = False, negative_stiffness: float = 1.0) -> HybridSystem:
+    """x'' = −x (x > 0), −k x (x < 0, k = negative_stiffness); with quadratures ∫ (2 if x > 0 else −1) dt
+    (jumps) and ∫ |ẋ| dt (kinks)."""
     t, x, p = ca.SX.sym("t"), ca.SX.sym("x", 2), ca.SX.sym("p", 1)
-    flow = make_function("flow", t, x, p, ca.vertcat(x[1], -x[0]), "xdot")
+    stiffness = 1.0 if negative_stiffness == 1.0 else ca.if_else(x[0] > 0, 1.0, negative_stiffness)
+    flow = make_function("flow", t, x, p, ca.vertcat(x[1], -stiffness * x[0]), "xdot")
     rates = make_function("rates", t, x, p, ca.vertcat(ca.if_else(x[0] > 0, 2.0, -1.0), ca.fabs(x[1])), "rates")
     mode = Mode("a", flow, quadratures=rates if quadratures else None)
-    return HybridSystem("oscillator_q" if quadratures else "oscillator", ("x", "v"), ("unused",), np.zeros(1),
+    name = f"oscillator{'_q' if quadratures else ''}{'' if negative_stiffness == 1.0 else f'_k{negative_stiffness:g}'}"
+    return HybridSystem(name, ("x", "v"), ("unused",), np.zeros(1),
                         {"a": mode}, quadrature_names=("signed_time", "path") if quadratures else ())
 
 
@@ -67,7 +70,8 @@ def test_switching_functions_are_the_arguments_of_the_non_smooth_operations():
     assert switching_functions(ca.sin(x[0]) * x[1], ca.vertcat(t, x)) == []
 
 
-def test_integrand_jumps_and_kinks_are_integrated_exactly_with_few_rejections():
+@pytest.mark.parametrize("apart", [False, True])
+def test_integrand_jumps_and_kinks_are_integrated_exactly_with_few_rejections(apart):
     system = oscillator(quadratures=True)
     t_end = 20.0
     # cos t > 0 on |t − 2πk| < π/2: the time spent there, and ∫|sin t| dt = 2 per half period plus the rest
@@ -79,14 +83,49 @@ def test_integrand_jumps_and_kinks_are_integrated_exactly_with_few_rejections():
     switches = 6 + 6  # sign changes of x (jumps: π/2 + kπ) and of ẋ (kinks: kπ, k ≥ 1) in 20 s
     errors = []
     for rtol in (1e-10, 1e-12):
-        result = simulate(system, [1.0, 0.0], "a", t_end, rtol=rtol, atol=rtol * 1e-2, output_step=0.1)
+        sim = Simulator(system, rtol=rtol, atol=rtol * 1e-2, quadratures_apart=apart)
+        result = sim.run([1.0, 0.0], "a", t_end, output_step=0.1)
         assert result.ok
         errors.append(max(abs(result.quadratures[name] / value - 1) for name, value in exact.items()))
         # each step's local error may reach rtol·|q|: the global error stays within steps·rtol
         assert errors[-1] <= result.stats["steps"] * rtol
-        assert result.stats["switch_splits"] == switches
-        assert result.stats["rejected_steps"] <= 4 * switches  # the splits included
+        if apart:  # the flow is smooth: steps with kinks take their quadratures from the pieces between them
+            assert result.stats["quadrature_kinks"] == switches and result.stats["switch_splits"] == 0
+            assert result.stats["rejected_steps"] <= 4
+        else:
+            assert result.stats["switch_splits"] == switches and result.stats["quadrature_kinks"] == 0
+            assert result.stats["rejected_steps"] <= 4 * switches  # the splits included
     assert errors[1] < errors[0] / 10
+
+
+def test_a_kinked_flow_is_stepped_to_its_switches():
+    # x'' = −x for x > 0, −4x for x < 0 from (1, 0): a quarter of cos t, then half periods of π/2 (x < 0,
+    # amplitude 1/2) and π (x > 0, amplitude 1); the flow kinks at x = 0, so steps end at its switches
+    # even with the quadratures apart (which apply to smooth flows only)
+    system = oscillator(quadratures=True, negative_stiffness=4.0)
+    t_end = 10.0
+
+    def exact(t: float) -> tuple[float, float]:
+        if t <= math.pi / 2:
+            return math.cos(t), -math.sin(t)
+        t = (t - math.pi / 2) % (1.5 * math.pi)
+        if t <= math.pi / 2:
+            return -0.5 * math.sin(2 * t), -math.cos(2 * t)
+        return math.sin(t - math.pi / 2), math.cos(t - math.pi / 2)
+
+    crossings = [math.pi / 2 + 1.5 * math.pi * k + offset for k in range(3) for offset in (0.0, math.pi / 2)]
+    crossings = [c for c in crossings if c < t_end]
+    negative = sum(min(c + math.pi / 2, t_end) - c for c in crossings[::2])
+    sim = Simulator(system, rtol=1e-11, atol=1e-13, quadratures_apart=True)
+    result = sim.run([1.0, 0.0], "a", t_end, output_step=0.05)
+    assert result.ok
+    np.testing.assert_allclose(result.x, [exact(t) for t in result.t], rtol=0, atol=1e-9)
+    assert result.quadratures["signed_time"] == pytest.approx(2 * (t_end - negative) - negative, rel=1e-10)
+    # every sign change of x (the flow's and the jump integrand's switch) and of v (the |v| kinks, at x's
+    # extremes) ends a step
+    extremes = [c + math.pi / 4 for c in crossings[::2]] + [c + math.pi / 2 for c in crossings[1::2]]
+    assert result.stats["switch_splits"] >= len(crossings) + len([e for e in extremes if e < t_end])
+    assert result.stats["quadrature_kinks"] == 0
 
 
 @pytest.fixture(scope="module")
@@ -116,6 +155,31 @@ def test_cargo_events_states_and_quadratures_agree_with_cvodes(cargo_runs):
     np.testing.assert_allclose(ours.q[:, charge] / scale[charge], cvodes.q[:, charge] / scale[charge], rtol=0,
                                atol=1e-6)
     assert ours.stats["integrator_calls"] == 1 and ours.stats["switch_splits"] > 0
+
+
+def test_quadratures_apart_agree_with_quadratures_under_the_error_control(cargo):
+    # Cargo's flows are smooth, its integrands kinked. With its quadratures apart, a step with a kink
+    # (located on its interpolant) has the state alone under the error control and its quadratures from
+    # their pieces between the kinks; against the default (steps split at every kink), the same events and
+    # states, fewer steps, and quadratures about as accurate at the same tolerance: within ten times it, or
+    # within twice the default's error (∫|I| dt, off by more in both)
+    p = cargo.parameter_vector(payload_mass=100.0, amplitude=30.0, frequency=2.6)
+    x0 = equilibrium(cargo, p).state
+
+    def run(rtol: float, apart: bool = False):
+        sim = Simulator(cargo.system, rtol=rtol, atol=rtol * 1e-2, quadratures_apart=apart)
+        return sim.run(x0, "roll", 6 / 2.6, p, output_step=1 / 520)
+
+    rtol = 1e-10
+    apart, controlled, reference = run(rtol, apart=True), run(rtol), run(1e-13)
+    assert apart.stats["quadrature_kinks"] > 0 and apart.stats["switch_splits"] == 0
+    assert controlled.stats["switch_splits"] > 0 and controlled.stats["quadrature_kinks"] == 0
+    assert apart.stats["steps"] < controlled.stats["steps"]
+    np.testing.assert_allclose(apart.event_times(), controlled.event_times(), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(apart.x, controlled.x, rtol=0, atol=1e-8)
+    scale = np.abs(reference.q).max(axis=0)
+    error_apart, error_controlled = (np.abs(r.q - reference.q).max(axis=0) / scale for r in (apart, controlled))
+    assert np.all(error_apart <= np.maximum(2 * error_controlled, 10 * rtol)), (error_apart, error_controlled)
 
 
 def test_outputs_do_not_change_the_computed_trajectory(cargo):

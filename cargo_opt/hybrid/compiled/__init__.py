@@ -12,20 +12,32 @@ one call, returning to Python only at the end (or every
 
 * **Steps.** Dormand–Prince 8(5,3) (Hairer's DOP853; the tableau from
   scipy's ``dop853_coefficients``), error control on the state and the
-  segment's quadratures (scaled by atol + rtol·|y|, as scipy's DOP853),
+  segment's quadratures (scaled by atol + rtol·|y|, as scipy's DOP853;
+  the state alone on a kinked step, below),
   FSAL, Hairer's automatic first step at every segment start, steps of at
   most ``hmax`` [s] (the simulator's ``window``); a step whose stages are
   not finite (a flow singular past its mode's guards) is retried 4× shorter.
 * **Switches.** The arguments of the non-smooth operations in a mode's
   right-hand side (comparisons of ``if_else``, ``fabs``, ``fmax``, ...;
   :func:`switching_functions`) are checked at 17 points of every attempted
-  step's interpolant; a sign change is located on it, steps then end just
-  before the switch (all stages on one branch) until they reach it, and the
-  next step starts just past it (within 1e-10 s, the state moved by an Euler
-  step). A switch within the minimum step (10 ulps) of t_final is not split
-  off: the last step ends at t_final. Integrand jumps (Cargo's drivetrain efficiency branches) and kinks
-  (|I|) then cost a few steps instead of a cascade of rejections, and the
-  interpolants stay smooth.
+  step's interpolant. Two treatments:
+
+  - *Quadratures apart* (``Simulator(quadratures_apart=True)``, for a
+    mode whose flow is smooth, so that
+    every switch is its quadratures': Cargo's drivetrain efficiency
+    branches, the |I| of the charge): every sign change is located on the
+    interpolant (a *kink*); a step with kinks keeps only the state under
+    the error control and takes its quadratures, at its end and wherever
+    they are read inside it (outputs, events), from 6-point Gauss–Legendre
+    rules over the pieces between its kinks, with the state from the
+    interpolant. A step without kinks keeps its quadratures under the error
+    control (their integrands are smooth on it); a kink costs no rejection.
+  - *Steps split* (the default, and always for a flow that switches and a
+    variational system's): at the first sign change
+    steps end just before the switch (all stages on one branch) until they
+    reach it, and the next step starts just past it (within 1e-10 s, the
+    state moved by an Euler step). A switch within the minimum step (10
+    ulps) of t_final is not split off: the last step ends at t_final.
 * **Detection.** Guard values at every step end and at every point of the
   *detection lattice* (the output grid refined to the detection step), the
   states there from the step's 7th-order dense output (three extra stages).

@@ -65,7 +65,7 @@ class RkCall(ctypes.Structure):
         ("next", _long), ("next_start_output", _long), ("n_out", _long), ("n_events", _long),
         ("t_end", ctypes.c_double), ("guard", ctypes.c_int),
         ("steps", _long), ("rejected", _long), ("rhs_evals", _long), ("guard_evals", _long),
-        ("switch_evals", _long), ("splits", _long),
+        ("switch_evals", _long), ("splits", _long), ("kinks", _long),
     ]
 
 

@@ -23,7 +23,9 @@ from cargo_opt.hybrid.compiled import interface
 from cargo_opt.hybrid.system import HybridSystem
 
 #: Bumped whenever the generated code or the calling convention changes.
-FORMAT = "cargo_opt-rk-4"
+FORMAT = "cargo_opt-rk-5"
+#: Gauss-Legendre nodes per piece of a kinked step's quadratures (exact for polynomials of degree 11).
+GAUSS_NODES = 6
 #: Warning flags of the driver's compilation (the generated code is CasADi's, compiled without them).
 DRIVER_WARNINGS: tuple[str, ...] = ("-Wall", "-Wextra")
 
@@ -127,14 +129,21 @@ class CompiledModes:
     determines that source (the caller's duty), so that a cached library is
     loaded without generating its code. ``defines`` are preprocessor macros
     of the driver (``-D`` flags; see ``RK_SPLIT_AT_T_FINAL`` in rk_driver.c).
+    ``quadratures_apart`` (a simulated system, neither ``switches`` nor
+    ``switch_jumps`` given) lets every mode with a smooth flow integrate its
+    quadratures apart from the steps' splitting (see
+    :mod:`cargo_opt.hybrid.compiled`, "Switches"); off (the default), their
+    switches split the steps as a flow's do.
     The driver is compiled with ``DRIVER_WARNINGS`` (its warnings are
     logged), the generated code without; the loaded library's ``rk_call``
     layout is checked against the ctypes mirror.
     """
 
     def __init__(self, system: HybridSystem, flags: tuple[str, ...] = jit.NATIVE_FLAGS, switch_jumps=None,
-                 switches=None, identity: str | None = None, defines: tuple[str, ...] = ()):
+                 switches=None, identity: str | None = None, defines: tuple[str, ...] = (),
+                 quadratures_apart: bool = False):
         self.system, self.switch_jumps, self.switches = system, switch_jumps, switches
+        self.quadratures_apart = quadratures_apart and switches is None and switch_jumps is None
         self.mode_names = tuple(system.modes)
         self.mode_index = {name: k for k, name in enumerate(self.mode_names)}
         self.nx, self.nq = system.nx, len(system.quadrature_names)
@@ -153,6 +162,7 @@ class CompiledModes:
         code = source() if identity is None else None
         digest = hashlib.sha256()
         for part in (FORMAT, ca.__version__, jit.host(), jit.compiler(), " ".join(flags + DRIVER_WARNINGS),
+                     f"apart={self.quadratures_apart}",
                      " ".join(driver_defines), driver + ("\n".join(code) if identity is None else identity)):
             digest.update(part.encode())
             digest.update(b"\0")
@@ -175,7 +185,7 @@ class CompiledModes:
         """C code of every mode's right-hand side, switching functions, guards, guard rates and outcomes."""
         system = self.system
         t, x, p = system.symbols()
-        functions, self.switch_counts = [], []
+        functions, self.switch_counts, self.apart = [], [], []
         generator = ca.CodeGenerator("modes.c", {"with_header": False})
 
         def add(name: str, outputs: list) -> None:
@@ -190,6 +200,12 @@ class CompiledModes:
             kinks = (switching_functions(rhs, ca.vertcat(t, x)) if self.switches is None
                      else self.switches(name, t, x, p))
             self.switch_counts.append(len(kinks))
+            # quadratures apart from the error control: those of a simulated mode whose flow is smooth
+            apart = (self.quadratures_apart and self.nq > 0
+                     and not switching_functions(mode.flow(t, x, p), ca.vertcat(t, x)))
+            self.apart.append(apart)
+            if apart:
+                add(f"m{k}_qrates", [quad])
             if kinks:
                 add(f"m{k}_switches", [ca.vertcat(*kinks)])
             if kinks and self.switch_jumps is not None:
@@ -228,6 +244,7 @@ class CompiledModes:
 
         outcome_functions = ", ".join(f"m{k}_g{i}_outcomes" if i < len(m.guards) else "0"
                                       for k, m in enumerate(modes) for i in range(g_max))
+        nodes, weights = np.polynomial.legendre.leggauss(GAUSS_NODES)
         admissibility = max((f.numel_out(0) for f in functions if f.name().endswith("_outcomes")), default=1)
         lines = [
             "#include <math.h>", "#include <string.h>",
@@ -242,6 +259,8 @@ class CompiledModes:
             f"static const cfun GUARDS[] = {{{table('guards')}}};",
             f"static const cfun RATES[] = {{{table('rates')}}};",
             f"static const cfun JUMPS[] = {{{table('jumps')}}};",
+            f"static const cfun QRATES[] = {{{table('qrates')}}};",
+            f"static const int APART[] = {{{', '.join(str(int(a)) for a in self.apart)}}};",
             f"static const cfun OUTCOMES[] = {{{outcome_functions}}};",
             f"static const int NG[] = {{{', '.join(str(len(m.guards)) for m in modes)}}};",
             f"static const int NS[] = {{{', '.join(map(str, self.switch_counts))}}};",
@@ -253,5 +272,6 @@ class CompiledModes:
             + per_outcome(lambda o: str(self.mode_index[o.target])) + "};",
             _c_array("RK_C", dop853.C), _c_array("RK_A", dop853.A), _c_array("RK_E3", dop853.E3),
             _c_array("RK_E5", dop853.E5), _c_array("RK_D", dop853.D),
+            f"#define GAUSS {GAUSS_NODES}", _c_array("GAUSS_X", (nodes + 1) / 2), _c_array("GAUSS_W", weights / 2),
         ]
         return "\n".join(lines)

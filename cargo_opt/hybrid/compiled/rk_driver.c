@@ -30,7 +30,7 @@ const rk_field rk_call_fields[] = {
   RK_FIELD(y), RK_FIELD(q_offset), RK_FIELD(orient), RK_FIELD(offset), RK_FIELD(armed), RK_FIELD(grazing),
   RK_FIELD(two_sided), RK_FIELD(next), RK_FIELD(next_start_output), RK_FIELD(n_out), RK_FIELD(n_events),
   RK_FIELD(t_end), RK_FIELD(guard), RK_FIELD(steps), RK_FIELD(rejected), RK_FIELD(rhs_evals),
-  RK_FIELD(guard_evals), RK_FIELD(switch_evals), RK_FIELD(splits)
+  RK_FIELD(guard_evals), RK_FIELD(switch_evals), RK_FIELD(splits), RK_FIELD(kinks)
 };
 const size_t rk_call_field_count = sizeof(rk_call_fields) / sizeof(rk_call_fields[0]);
 const size_t rk_call_size = sizeof(rk_call);
@@ -45,12 +45,16 @@ const size_t rk_call_size = sizeof(rk_call);
 #define FAR_FROM_T_FINAL(c, b, min_step) ((c)->t_final - (b) >= (min_step))
 #endif
 
+#define MAXK (16 * MAXS)  /* kinks of one step: each switch's sign changes between its 17 samples */
+
 typedef struct {
   double t0, h;
   double y0[NY], y1[NY];
   double K[16][NY];
   double F[7][NY];
   int dense;
+  int nk;                             /* apart modes: the quadratures' kinks inside the step */
+  double kink[MAXK];
   long serial;
 } rk_step;
 
@@ -103,10 +107,14 @@ static void switches(rk_work *k, double t, const double *y, double *v) {
   k->c->switch_evals++;
 }
 
-static double rms(const double *v, const double *scale) {
+/* The components under error control (of step s; NULL: at a segment start): the state only on a kinked
+ * step of a mode whose quadratures are integrated apart. */
+static int controlled(const rk_call *c, const rk_step *s) { return APART[c->mode] && s && s->nk ? NX : NY; }
+
+static double rms(const double *v, const double *scale, int n) {
   double s = 0;
-  for (int i = 0; i < NY; i++) s += (v[i] / scale[i]) * (v[i] / scale[i]);
-  return sqrt(s / NY);
+  for (int i = 0; i < n; i++) s += (v[i] / scale[i]) * (v[i] / scale[i]);
+  return sqrt(s / n);
 }
 
 /* Stages 2..12 and the FSAL stage of a step of h from (t0, y0) with K[0] set; returns 1 if not finite. */
@@ -128,16 +136,16 @@ static int stages(rk_work *k, double t0, const double *y0, double h, double K[16
   return rhs(k, t0 + h, y1, K[12]);
 }
 
-static double error_norm(const rk_step *s, double rtol, double atol) {
+static double error_norm(const rk_step *s, double rtol, double atol, int n) {
   double e5 = 0, e3 = 0;
-  for (int i = 0; i < NY; i++) {
+  for (int i = 0; i < n; i++) {
     double scale = atol + fmax(fabs(s->y0[i]), fabs(s->y1[i])) * rtol, a5 = 0, a3 = 0;
     for (int j = 0; j < 13; j++) { a5 += RK_E5[j] * s->K[j][i]; a3 += RK_E3[j] * s->K[j][i]; }
     a5 /= scale; a3 /= scale;
     e5 += a5 * a5; e3 += a3 * a3;
   }
   if (e5 == 0 && e3 == 0) return 0;
-  return fabs(s->h) * e5 / sqrt((e5 + 0.01 * e3) * NY);
+  return fabs(s->h) * e5 / sqrt((e5 + 0.01 * e3) * n);
 }
 
 /* The interpolant's coefficients (three more stages), once per step. */
@@ -166,13 +174,16 @@ static void make_dense(rk_work *k, rk_step *s) {
   s->dense = 1;
 }
 
-/* The state at t in [t0, t0 + h] from the interpolant (the step's ends exactly). */
-static void state_at(rk_work *k, rk_step *s, double t, double *y) {
-  if (t == s->t0) { memcpy(y, s->y0, sizeof(double) * NY); return; }
-  if (t == s->t0 + s->h) { memcpy(y, s->y1, sizeof(double) * NY); return; }
+/* The first n components of the state at t in [t0, t0 + h] from the interpolant (the step's ends
+ * exactly): NX where only the state matters (guards, switching functions and quadrature rates are
+ * functions of t and the state); NY with the quadratures, the interpolant's, which a kinked step's are
+ * not (see state_at). */
+static void interpolate(rk_work *k, rk_step *s, double t, double *y, int n) {
+  if (t == s->t0) { memcpy(y, s->y0, sizeof(double) * n); return; }
+  if (t == s->t0 + s->h) { memcpy(y, s->y1, sizeof(double) * n); return; }
   make_dense(k, s);
   double x = (t - s->t0) / s->h;
-  for (int i = 0; i < NY; i++) {
+  for (int i = 0; i < n; i++) {
     double v = 0;
     for (int j = 6; j >= 0; j--) {
       v += s->F[j][i];
@@ -182,10 +193,40 @@ static void state_at(rk_work *k, rk_step *s, double t, double *y) {
   }
 }
 
+/* Gauss-Legendre quadrature of the mode's quadrature rates over [a, b] of step s (states from its
+ * interpolant), added to q. */
+static void gauss(rk_work *k, rk_step *s, double a, double b, double *q) {
+  double y[NY], r[NQ + 1];
+  for (int n = 0; n < GAUSS; n++) {
+    double t = a + (b - a) * GAUSS_X[n];
+    interpolate(k, s, t, y, NX);
+    k->arg[0] = &t; k->arg[1] = y; k->arg[2] = k->c->p; k->res[0] = r;
+    QRATES[k->c->mode](k->arg, k->res, k->iw, k->w, 0);
+    for (int j = 0; j < NQ; j++) q[j] += (b - a) * GAUSS_W[n] * r[j];
+  }
+}
+
+/* The quadratures at t in [t0, t0 + h] of a kinked step: Gauss-Legendre over its pieces between kinks. */
+static void kinked_quadratures(rk_work *k, rk_step *s, double t, double *q) {
+  memcpy(q, s->y0 + NX, sizeof(double) * NQ);
+  double a = s->t0;
+  for (int j = 0; j < s->nk && s->kink[j] < t; j++) {
+    gauss(k, s, a, s->kink[j], q);
+    a = s->kink[j];
+  }
+  if (t > a) gauss(k, s, a, t, q);
+}
+
+/* The state at t in [t0, t0 + h]: the interpolant's, with a kinked step's quadratures from their pieces. */
+static void state_at(rk_work *k, rk_step *s, double t, double *y) {
+  interpolate(k, s, t, y, NY);
+  if (s->nk && t != s->t0 && t != s->t0 + s->h) kinked_quadratures(k, s, t, y + NX);
+}
+
 /* Oriented value (no offset) of guard i at t on step s. */
 static double oriented(rk_work *k, rk_step *s, double t, int i, double o) {
   double y[NY], g[MAXG + 1];
-  state_at(k, s, t, y);
+  interpolate(k, s, t, y, NX);
   guards(k, t, y, g);
   return o * g[i];
 }
@@ -238,6 +279,7 @@ static void step_to(rk_work *k, rk_step *s, double t, double *y) {
   if (t == s->t0 + s->h) { memcpy(y, s->y1, sizeof(double) * NY); return; }
   memcpy(K[0], s->K[0], sizeof(double) * NY);
   stages(k, s->t0, s->y0, t - s->t0, K, y);
+  if (s->nk && s->kink[0] < t) kinked_quadratures(k, s, t, y + NX);  /* its stages straddle a kink */
 }
 
 /* The crossing of guard i in (a, right] on the interpolant of step s, refined by real steps.
@@ -306,6 +348,42 @@ static double locate(rk_work *k, rk_step *s, double a, double right, int i, doub
   return t;
 }
 
+enum { SAMPLES = 16 };
+
+/* The switching functions at SAMPLES + 1 points tk of step s's interpolant (s0: those at its start). */
+static void sample_switches(rk_work *k, rk_step *s, const double *s0, double tk[SAMPLES + 1],
+                            double v[SAMPLES + 1][MAXS + 1]) {
+  double y[NY];
+  for (int q = 0; q <= SAMPLES; q++) {  /* the ends and the interior samples */
+    tk[q] = q == SAMPLES ? s->t0 + s->h : s->t0 + s->h * q / SAMPLES;
+    if (q == 0) { memcpy(v[0], s0, sizeof(double) * NS[k->c->mode]); continue; }
+    interpolate(k, s, tk[q], y, NX);
+    switches(k, tk[q], y, v[q]);
+  }
+}
+
+/* The sign change of switching function j on step s's interpolant between lo (oriented value wlo > 0)
+ * and hi (whi <= 0), located to ~1e-13 s: Illinois, then bisection (a jumping switch); the bracket
+ * [*lo, *hi] (the old sign holds at *lo). */
+static void switch_zero(rk_work *k, rk_step *s, int j, double o, double *lo, double *hi, double wlo, double whi) {
+  double y[NY], u[MAXS + 1], tol = 1e-13 * fmax(1.0, fabs(*hi));
+  int side = 0;
+  for (int it = 0; it < 200 && *hi - *lo > tol; it++) {
+    double t = it < 30 ? *hi - whi * (*hi - *lo) / (whi - wlo) : 0.5 * (*lo + *hi);
+    if (!(t > *lo && t < *hi)) t = 0.5 * (*lo + *hi);
+    interpolate(k, s, t, y, NX);
+    switches(k, t, y, u);
+    double w = o * u[j];
+    if (w <= 0) { *hi = t; whi = w; if (side == -1) wlo *= 0.5; side = -1; }
+    else { *lo = t; wlo = w; if (side == 1) whi *= 0.5; side = 1; }
+  }
+}
+
+/* Does switching function j change sign between samples q and q + 1 (a zero sample keeps the sign)? */
+static int sign_change(double v[SAMPLES + 1][MAXS + 1], int q, int j) {
+  return v[q][j] != 0 && (v[q][j] > 0) != (v[q + 1][j] > 0);
+}
+
 /* The first sign change of a switching function on the (attempted) step s, sampled at SAMPLES + 1
  * points of its interpolant (the end excluded unless with_end) and located between two of them:
  * returns 1 and its bracket [*before, *after] (the old sign holds at *before, the new one at *after,
@@ -313,34 +391,19 @@ static double locate(rk_work *k, rk_step *s, double a, double right, int i, doub
  * (0 for the others). s0 holds the switching functions at the step start. */
 static int switch_time(rk_work *k, rk_step *s, const double *s0, int with_end, double *before, double *after,
                        double *sign) {
-  enum { SAMPLES = 16 };
-  double v[SAMPLES + 1][MAXS + 1], tk[SAMPLES + 1], y[NY], u[MAXS + 1], los[MAXS + 1], his[MAXS + 1];
+  double v[SAMPLES + 1][MAXS + 1], tk[SAMPLES + 1], los[MAXS + 1], his[MAXS + 1];
   int ns = NS[k->c->mode], found = 0, crossed[MAXS + 1] = {0};
-  for (int q = 0; q <= SAMPLES; q++) {  /* the ends and the interior samples */
-    tk[q] = q == SAMPLES ? s->t0 + s->h : s->t0 + s->h * q / SAMPLES;
-    if (q == 0) { memcpy(v[0], s0, sizeof(double) * ns); continue; }
-    state_at(k, s, tk[q], y);
-    switches(k, tk[q], y, v[q]);
-  }
+  sample_switches(k, s, s0, tk, v);
   int last = with_end ? SAMPLES : SAMPLES - 1;
   for (int j = 0; j < ns; j++) {
     int q = 0;
-    while (q < last && (v[q][j] == 0 || (v[q][j] > 0) == (v[q + 1][j] > 0))) q++;
+    while (q < last && !sign_change(v, q, j)) q++;
     if (q == last) continue;
-    double o = v[q][j] > 0 ? 1 : -1, lo = tk[q], hi = tk[q + 1], wlo = o * v[q][j], whi = o * v[q + 1][j];
-    double tol = 1e-13 * fmax(1.0, fabs(hi));
-    int side = 0;
-    for (int it = 0; it < 200 && hi - lo > tol; it++) {  /* Illinois, then bisection (a jumping switch) */
-      double t = it < 30 ? hi - whi * (hi - lo) / (whi - wlo) : 0.5 * (lo + hi);
-      if (!(t > lo && t < hi)) t = 0.5 * (lo + hi);
-      state_at(k, s, t, y);
-      switches(k, t, y, u);
-      double w = o * u[j];
-      if (w <= 0) { hi = t; whi = w; if (side == -1) wlo *= 0.5; side = -1; }
-      else { lo = t; wlo = w; if (side == 1) whi *= 0.5; side = 1; }
-    }
-    los[j] = lo; his[j] = hi; crossed[j] = 1;
-    if (!found || lo < *before) { *before = lo; found = 1; }
+    double o = v[q][j] > 0 ? 1 : -1;
+    los[j] = tk[q]; his[j] = tk[q + 1];
+    switch_zero(k, s, j, o, &los[j], &his[j], o * v[q][j], o * v[q + 1][j]);
+    crossed[j] = 1;
+    if (!found || los[j] < *before) { *before = los[j]; found = 1; }
   }
   /* past every switch located together with the first (coinciding switching functions) */
   *after = *before;
@@ -352,6 +415,30 @@ static int switch_time(rk_work *k, rk_step *s, const double *s0, int with_end, d
     }
   }
   return found;
+}
+
+/* An accepted step of a mode whose quadratures are integrated apart: its quadratures' kinks (every sign
+ * change of a switching function between the SAMPLES + 1 samples of its interpolant, located there, in
+ * order) and, if it has any, its end's quadratures from the pieces between them (the stages' quadrature
+ * rule straddles them). */
+static void find_kinks(rk_work *k, rk_step *s) {
+  double v[SAMPLES + 1][MAXS + 1], tk[SAMPLES + 1], s0[MAXS + 1];
+  int ns = NS[k->c->mode];
+  s->nk = 0;
+  if (ns == 0) return;
+  switches(k, s->t0, s->y0, s0);
+  sample_switches(k, s, s0, tk, v);
+  for (int q = 0; q < SAMPLES; q++)
+    for (int j = 0; j < ns; j++) {
+      if (!sign_change(v, q, j)) continue;
+      double o = v[q][j] > 0 ? 1 : -1, lo = tk[q], hi = tk[q + 1];
+      switch_zero(k, s, j, o, &lo, &hi, o * v[q][j], o * v[q + 1][j]);
+      int at = s->nk++;
+      k->c->kinks++;
+      while (at > 0 && s->kink[at - 1] > lo) { s->kink[at] = s->kink[at - 1]; at--; }
+      s->kink[at] = lo;
+    }
+  if (s->nk) kinked_quadratures(k, s, s->t0 + s->h, s->y1 + NX);
 }
 
 /* Evaluate guards at p->t (in step s; prev: the point before, NULL at the segment start) from
@@ -372,7 +459,7 @@ static void detect_values(rk_work *k, rk_point *p, const rk_point *prev, rk_step
         /* fell through zero (from it, at mode entry) unseen by the offset test */
         rk_fall *f = &k->fall[i];
         f->seen = 1; f->a = prev->t; f->b = p->t; f->n_out = prev->n_out;
-        f->step.t0 = s->t0; f->step.h = s->h; f->step.dense = 0;
+        f->step.t0 = s->t0; f->step.h = s->h; f->step.dense = 0; f->step.nk = 0;
         memcpy(f->step.y0, s->y0, sizeof(double) * NY);
         memcpy(f->step.K[0], s->K[0], sizeof(double) * NY);
       }
@@ -396,14 +483,15 @@ static void write_output(rk_call *c, double t, const double *y) {
 static double initial_step(rk_work *k, double t, const double *y, const double *f0, double span) {
   rk_call *c = k->c;
   double scale[NY], y1[NY], f1[NY], d[NY];
+  int n = controlled(c, NULL);
   for (int i = 0; i < NY; i++) scale[i] = c->atol + fabs(y[i]) * c->rtol;
-  double d0 = rms(y, scale), d1 = rms(f0, scale);
+  double d0 = rms(y, scale, n), d1 = rms(f0, scale, n);
   double h0 = (d0 < 1e-5 || d1 < 1e-5) ? 1e-6 : 0.01 * d0 / d1;
   h0 = fmin(h0, span);
   for (int i = 0; i < NY; i++) y1[i] = y[i] + h0 * f0[i];
   if (rhs(k, t + h0, y1, f1)) return h0 * 0.01;
   for (int i = 0; i < NY; i++) d[i] = f1[i] - f0[i];
-  double d2 = rms(d, scale) / h0, h1;
+  double d2 = rms(d, scale, n) / h0, h1;
   if (d1 <= 1e-15 && d2 <= 1e-15) h1 = fmax(1e-6, h0 * 1e-3);
   else h1 = pow(0.01 / fmax(d1, d2), 1.0 / 8);
   /* at least 1000 minimum steps: a state near zero would otherwise give a step below it */
@@ -452,13 +540,14 @@ static int segment(rk_call *c) {
       if (pending && t1 >= before - min_step) t1 = before;
       if (t1 >= c->t_final || c->t_final - t1 < min_step) t1 = c->t_final;
       int at_switch = pending && t1 == before;
-      s->t0 = t; s->h = t1 - t; s->dense = 0; s->serial = serial;
+      s->t0 = t; s->h = t1 - t; s->dense = 0; s->nk = 0; s->serial = serial;
       if (stages(&k, t, s->y0, s->h, s->K, s->y1)) {
         h = s->h * CRASH_FACTOR; rejected = 1; c->rejected++;
         continue;
       }
-      double err = error_norm(s, c->rtol, c->atol);
-      if (NS[c->mode] > 0) {
+      if (APART[c->mode]) find_kinks(&k, s);
+      double err = error_norm(s, c->rtol, c->atol, controlled(c, s));
+      if (NS[c->mode] > 0 && !APART[c->mode]) {
         double v[MAXS + 1];
         if (!have_s0) { switches(&k, t, s->y0, s0); have_s0 = 1; }
         switches(&k, t1, s->y1, v);
@@ -520,10 +609,12 @@ static int segment(rk_call *c) {
       if (npts < 3) npts++;
       rk_point *p = &pts[2];
       double y[NY];
-      state_at(&k, s, tp, y);
+      int output = lattice && c->output[c->next];
+      if (output) state_at(&k, s, tp, y);
+      else interpolate(&k, s, tp, y, NX);  /* for the guards only */
       p->t = tp; p->serial = serial;
       if (lattice) {
-        if (c->output[c->next]) write_output(c, tp, y);
+        if (output) write_output(c, tp, y);
         c->next++;
       }
       p->n_out = c->n_out;
@@ -575,6 +666,7 @@ static int segment(rk_call *c) {
         if (c->grazing[i] && f->seen && f->b <= a->t) {  /* its zero lies before a: locate it there */
           f->step.dense = 0;
           stages(&k, f->step.t0, f->step.y0, f->step.h, f->step.K, f->step.y1);
+          if (APART[c->mode]) find_kinks(&k, &f->step);
           te = locate(&k, &f->step, f->a, f->b, i, b->o[i], ytry);
           if (te < best) n_out = f->n_out;
         } else {

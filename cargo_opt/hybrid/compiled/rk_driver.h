@@ -43,7 +43,7 @@ typedef struct {
   /* results of a segment */
   double t_end;
   int guard;
-  long steps, rejected, rhs_evals, guard_evals, switch_evals, splits;
+  long steps, rejected, rhs_evals, guard_evals, switch_evals, splits, kinks;
 } rk_call;
 
 /* One field of rk_call: its name and byte offset. */

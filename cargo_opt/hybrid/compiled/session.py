@@ -154,4 +154,5 @@ class Session:
     def stats(self) -> dict[str, int]:
         c = self.call
         return {"steps": c.steps, "rejected_steps": c.rejected, "rhs_evaluations": c.rhs_evals,
-                "guard_evaluations": c.guard_evals, "switch_evaluations": c.switch_evals, "switch_splits": c.splits}
+                "guard_evaluations": c.guard_evals, "switch_evaluations": c.switch_evals, "switch_splits": c.splits,
+                "quadrature_kinks": c.kinks}

@@ -74,8 +74,9 @@ class SimulationResult:
     integrator calls and gives the wall time [s]; for CVODES also windows,
     location steps (integrations to trial times) and window retries after an
     integrator failure; for DOP853 steps, rejected steps (switch splits
-    included), right-hand-side, guard and switching-function evaluations and
-    switch splits.
+    included), right-hand-side, guard and switching-function evaluations,
+    switch splits and quadrature kinks (the two treatments of a switch in
+    :mod:`cargo_opt.hybrid.compiled`).
     """
 
     t: np.ndarray

@@ -40,13 +40,18 @@ class Simulator:
     stiff flows); ``max_num_steps`` caps CVODES steps per call (for DOP853:
     steps per ``window`` of integration). ``jit`` is the CVODES loop's
     choice of compiled evaluation (see ``CvodesFunctions``); ``jit=False``
-    also turns "dop853" into "adams". ``compiled`` names what is evaluated by
-    compiled code ("modes" for the compiled library).
+    also turns "dop853" into "adams". ``quadratures_apart`` (DOP853) lets a
+    mode with a smooth flow take a kinked step's quadratures from their
+    pieces between the kinks instead of splitting the steps at its
+    integrands' switches (:mod:`cargo_opt.hybrid.compiled`, "Switches"):
+    fewer steps at the same tolerance, slightly different numbers, so off by
+    default. ``compiled`` names what is evaluated by compiled code ("modes"
+    for the compiled library).
     """
 
     def __init__(self, system: HybridSystem, *, rtol: float = 1e-10, atol: float = 1e-12,
                  points_per_window: int = 120, method: str = "dop853", max_num_steps: int = 20000,
-                 jit: bool | None = None):
+                 jit: bool | None = None, quadratures_apart: bool = False):
         if method not in METHODS:
             raise ValueError(f"method must be one of {', '.join(map(repr, METHODS))}, not {method!r}")
         if points_per_window < 1:
@@ -59,7 +64,7 @@ class Simulator:
         if method == "dop853" and (jit is False or not _jit.enabled()):
             self.method = "adams"  # compiled integration needs the compiler: CVODES on the virtual machine
         self.max_num_steps = int(max_num_steps)
-        self.jit = jit
+        self.jit, self.quadratures_apart = jit, bool(quadratures_apart)
         # the CVODES loop's Functions: built only when used ("dop853" falls back to "adams")
         self.functions = CvodesFunctions(system, rtol=rtol, atol=atol, points_per_window=self.points_per_window,
                                          method="adams" if method == "dop853" else method,
@@ -75,8 +80,10 @@ class Simulator:
         if self._modes is None and self.method == "dop853":
             try:
                 # keyed by the builder too: a test's builder of another variant gets its own library
-                self._modes = _LIBRARIES.get(self.system, CompiledModes, lambda: CompiledModes(
-                    self.system, identity=system_identity(self.system)))
+                self._modes = _LIBRARIES.get(
+                    self.system, (CompiledModes, self.quadratures_apart),
+                    lambda: CompiledModes(self.system, identity=system_identity(self.system),
+                                          quadratures_apart=self.quadratures_apart))
                 self.compiled.add("modes")
             except Exception as err:  # noqa: BLE001 - any failure falls back to CVODES
                 _jit.fallback(f"compiled integration of {self.system.name!r}", "CVODES", err)
