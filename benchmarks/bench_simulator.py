@@ -32,8 +32,10 @@ whose TCOT and speed errors both meet it).
 run's samples and event log as arrays, no event objects; the metrics over
 whole columns) against ``protocol.run`` one at a time, interleaved in this
 process, with where a batched run's time goes (simulation in C, the static
-equilibrium it starts from, the post-processing); ``--batch-only`` skips
-the rest.
+equilibrium it starts from, the post-processing), and the simulation of a
+simulator whose quadratures' switches split the steps
+(``quadratures_apart=False``) against the default's; ``--batch-only``
+skips the rest.
 
 Run: ``python benchmarks/bench_simulator.py [--repeats 5] [--cpu 1] [--json FILE]``
 (about a minute; ``--quick`` for a shorter sweep). Wall times on a
@@ -152,6 +154,7 @@ def batched(count: int, repeats: int, rtol: float = EQUAL_RTOL) -> dict:
     batch solves the static equilibrium once (all its runs share it), the
     single runs once each.
     """
+    from cargo_opt.hybrid import Simulator
     from cargo_opt.models.cargo import CargoModel
     from cargo_opt.models.cargo.disturbances import DisturbedRun
     from cargo_opt.models.cargo.paper import protocol as running
@@ -161,10 +164,12 @@ def batched(count: int, repeats: int, rtol: float = EQUAL_RTOL) -> dict:
     settings = running.Protocol(cycles=CYCLES, analysed=ANALYSED, rtol=rtol, atol=atol_of(rtol))
     p = running.operating_vector(model, PAYLOAD, AMPLITUDE, FREQUENCY)
     sim = settings.simulator(model)
+    split = Simulator(model.system, rtol=sim.rtol, atol=sim.atol, quadratures_apart=False)
     x0 = equilibrium(model, p).state
     run = (x0, "roll", CYCLES / FREQUENCY, p)
     step = 1.0 / (FREQUENCY * settings.samples_per_cycle)
     logged, result = sim.run_batch([run], output_step=step)[0], sim.run(*run, output_step=step)
+    split.run(*run, output_step=step)  # its library loaded before the timing
 
     def analysed(simulated):
         return running.analyse(model, DisturbedRun(simulated, [(simulated.t.size, p)], []), p, settings)
@@ -176,6 +181,7 @@ def batched(count: int, repeats: int, rtol: float = EQUAL_RTOL) -> dict:
              "batched run": lambda: running.run_batch(model, [p] * count, settings),
              "single: simulation": lambda: [sim.run(*run, output_step=step) for _ in range(count)],
              "batched: simulation": lambda: sim.run_batch([run] * count, output_step=step),
+             "single, steps split: sim.": lambda: [split.run(*run, output_step=step) for _ in range(count)],
              "single: post-processing": lambda: [analysed(result) for _ in range(count)],
              "batched: post-processing": lambda: [analysed(logged) for _ in range(count)],
              "static equilibrium": lambda: [equilibrium(model, p) for _ in range(count)]}
@@ -188,6 +194,7 @@ def batched(count: int, repeats: int, rtol: float = EQUAL_RTOL) -> dict:
     out = {name: statistics.median(wall for wall, _ in values) for name, values in times.items()}
     out.update({f"{name} (cpu)": statistics.median(c for _, c in values) for name, values in times.items()})
     out["ratio"] = out["single run"] / out["batched run"]
+    out["ratio split/apart"] = out["single, steps split: sim."] / out["single: simulation"]
     out["ratio (cpu)"] = out["single run (cpu)"] / out["batched run (cpu)"]
     return out
 
@@ -198,6 +205,8 @@ def print_batched(numbers: dict, count: int, repeats: int) -> None:
     for name, value in numbers.items():
         if not name.startswith("ratio") and not name.endswith("(cpu)"):
             print(f"  {name:26s} {value * 1e3:7.2f} ms ({numbers[name + ' (cpu)'] * 1e3:6.2f} ms)")
+    print(f"  ratio split/apart        {numbers['ratio split/apart']:7.2f}x   (the simulation with the quadratures' "
+          "switches splitting the steps, against them integrated apart: the default)")
     print(f"  ratio single/batched     {numbers['ratio']:7.2f}x ({numbers['ratio (cpu)']:.2f}x)   (target: one run "
           f"<= 10 ms warm with its metrics: {numbers['batched run'] * 1e3 / 10:.2f} of it)")
 

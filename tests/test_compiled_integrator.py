@@ -154,7 +154,7 @@ def test_cargo_events_states_and_quadratures_agree_with_cvodes(cargo_runs):
     # windows restart there, and the kinks of |I| are left to its error test); DOP853's does not
     np.testing.assert_allclose(ours.q[:, charge] / scale[charge], cvodes.q[:, charge] / scale[charge], rtol=0,
                                atol=1e-6)
-    assert ours.stats["integrator_calls"] == 1 and ours.stats["switch_splits"] > 0
+    assert ours.stats["integrator_calls"] == 1 and ours.stats["quadrature_kinks"] > 0
 
 
 def test_quadratures_apart_agree_with_quadratures_under_the_error_control(cargo):
@@ -239,16 +239,20 @@ STALL_T0 = float.fromhex("0x1.ec4ec4ec4ec54p+0")  # [s] ≈ 1.923 = 5 / 2.6
 
 
 def stall_run(cargo, **options):
-    """One torque period from STALL_STATE; its t_final, t0 + 1/f, lies 3 ulps after a torque switch at 6/f."""
+    """One torque period from STALL_STATE; its t_final, t0 + 1/f, lies 3 ulps after a torque switch at 6/f.
+
+    The steps split at the quadratures' switches (the loop below needs a split).
+    """
     p = cargo.parameter_vector(payload_mass=100.0, amplitude=30.0, frequency=2.6)
-    return simulate(cargo.system, STALL_STATE, "roll", STALL_T0 + 1 / 2.6, p, t0=STALL_T0, rtol=1e-11, atol=1e-12,
-                    **options)
+    sim = Simulator(cargo.system, rtol=1e-11, atol=1e-12, quadratures_apart=False, **options)
+    return sim.run(STALL_STATE, "roll", STALL_T0 + 1 / 2.6, p, t0=STALL_T0)
 
 
 def test_a_switch_within_the_minimum_step_of_t_final_ends_the_run(cargo):
     # the switch was split off the last step, the step stretched back to t_final over it, the switch found
     # again: an endless loop in the C call
     ours, cvodes = stall_run(cargo), stall_run(cargo, method="adams")
+    assert ours.stats["switch_splits"] > 0
     assert ours.ok and cvodes.ok, (ours.message, cvodes.message)
     assert ours.t_final == cvodes.t_final == STALL_T0 + 1 / 2.6
     assert [(e.kind, e.mode_after) for e in ours.events] == [(e.kind, e.mode_after) for e in cvodes.events]
@@ -261,9 +265,7 @@ def test_a_step_that_makes_no_progress_ends_the_run_with_a_failure(cargo, monkey
     # the driver compiled without the t_final rule above (its macro RK_SPLIT_AT_T_FINAL): the bound on
     # attempts per step stops the loop
     monkeypatch.setattr(simulator, "CompiledModes", functools.partial(CompiledModes, defines=("RK_SPLIT_AT_T_FINAL",)))
-    sim = Simulator(cargo.system, rtol=1e-11, atol=1e-12, method="dop853")
-    p = cargo.parameter_vector(payload_mass=100.0, amplitude=30.0, frequency=2.6)
-    result = sim.run(STALL_STATE, "roll", STALL_T0 + 1 / 2.6, p, t0=STALL_T0)
+    result = stall_run(cargo, method="dop853")
     assert not result.ok and result.status == "integrator_failure"
     assert "no progress" in result.message and "'roll'" in result.message
     assert STALL_T0 < result.t_final < STALL_T0 + 1 / 2.6

@@ -1,5 +1,6 @@
 """The gait finder: starts, paths with step control, branches, and one answer per design whatever the path."""
 
+import dataclasses
 from types import SimpleNamespace
 
 import pytest
@@ -173,3 +174,26 @@ def test_the_single_point_finder_is_no_dearer_than_the_study_at_its_cells(two_wa
         optimum = find_optimum(model, payload, STUDY_OPTIONS, Protocol())
         assert optimum.verified, (index, optimum.message)
         assert optimum.result.tcot <= record["tcot"] * 1.005, (index, optimum.result.tcot, record["tcot"])
+
+
+@pytest.mark.heavy
+def test_an_nlp_that_stalls_from_the_scans_start_is_tried_again_from_the_groups_next_run(monkeypatch):
+    # IPOPT's path is sensitive to its start: the first scan start's NLP made to stall (one iteration), the
+    # finder solves the NLP once more from the same group's next run that shoots, and finds the optimum
+    from cargo_opt.optimisation import gait_finder
+
+    real, calls = gait_finder.minimise_tcot, []
+
+    def first_stalls(model, guess, p, options, *args, **kwargs):
+        calls.append(options.max_iterations)
+        if len(calls) == 1:
+            options = dataclasses.replace(options, max_iterations=1)
+        return real(model, guess, p, options, *args, **kwargs)
+
+    monkeypatch.setattr(gait_finder, "minimise_tcot", first_stalls)
+    model = cargo_model({})
+    optimum = find_optimum(model, 100.0, MinTcotOptions(nodes_per_segment=2), Protocol())
+    scans = [s for s in optimum.search["starts"] if s["kind"] == "scan"]
+    assert [s["status"] for s in scans[:2]] == ["not_converged", "optimal"], scans
+    assert scans[0]["label"] != scans[1]["label"]
+    assert optimum.verified, optimum.message

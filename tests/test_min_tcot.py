@@ -102,6 +102,34 @@ def test_the_nlp_jacobian_matches_finite_differences(model, start):
 
 
 @pytest.mark.heavy
+def test_an_nlp_that_stalls_from_phase_1s_point_is_solved_again_from_the_start(model, optimum, monkeypatch):
+    # where phase 1 lands on the feasible set is sensitive to round-off in the start; a stall from its point
+    # (here forced: one iteration) is followed by the NLP from the start itself. The margin rho <= 0.83, which
+    # the free optimum (0.854) violates, makes the NLP start with phase 1
+    least_violation, solve, landed, starts = MinTcotProblem.least_violation, MinTcotProblem.solve, [], []
+
+    def recorded(problem, x0):
+        raw = least_violation(problem, x0)
+        landed.append(raw["w"])
+        return raw
+
+    def stalls_from_phase_1(problem, warm=None, x0=None, settings=None):
+        from_phase_1 = any(x0 is w for w in landed)
+        starts.append("phase 1" if from_phase_1 else "start" if x0 is None else "other")
+        if from_phase_1:
+            settings = {**(settings or {}), "ipopt.max_iter": 1}
+        return solve(problem, warm, x0, settings)
+
+    monkeypatch.setattr(MinTcotProblem, "least_violation", recorded)
+    monkeypatch.setattr(MinTcotProblem, "solve", stalls_from_phase_1)
+    margin = dataclasses.replace(OPTIONS, max_spectral_radius=0.83)
+    result = minimise_tcot(model, optimum.gait.orbit.as_guess(), optimum.p, margin)
+    assert starts[-2:] == ["phase 1", "start"], starts
+    assert result.status == "optimal" and "attempt 2, from the start, without phase 1" in result.message
+    assert result.spectral_radius <= 0.83 + 1e-6 and result.ipopt["phase1"]["sigma"] <= 1e-6
+
+
+@pytest.mark.heavy
 def test_a_stability_margin_is_met_and_costs_tcot(model, optimum):
     """ρ ≤ 0.83 at 100 kg (the free optimum has 0.854): the margin is active, held by the Floquet multipliers."""
     margin = 0.83

@@ -296,22 +296,29 @@ class _Search:
                 self.starts.append({"kind": "scan", "sequence": group.sequence, "status": "skipped",
                                     "message": "a good optimum of this mode sequence was found already"})
                 continue
-            gait, start = self._shoot(group)
+            gait, start, position = self._shoot(group)
             if gait is None:
                 self._tried({"kind": "scan", "sequence": group.sequence}, "no_start",
                             f"no run of the group shoots to an orbit with flight ({start})")
                 continue
-            self._add(start, minimise_tcot(self.model, gait.orbit.as_guess(), gait.p, self.options))
+            result = minimise_tcot(self.model, gait.orbit.as_guess(), gait.p, self.options)
+            self._add(start, result)
+            if result.status == "not_converged":
+                # IPOPT's path is sensitive to its start (a change in the last digits of the orbit can decide
+                # between converging and stalling): once more from the group's next run that shoots
+                gait, start, _ = self._shoot(group, skip=position + 1)
+                if gait is not None:
+                    self._add(start, minimise_tcot(self.model, gait.orbit.as_guess(), gait.p, self.options))
         for group in scan.backward():
-            gait, start = self._shoot(group)
+            gait, start, _ = self._shoot(group)
             if gait is not None:
                 self.backward.append({**start, "tcot": abs(gait.metrics["tcot"]), "speed": gait.metrics["speed"],
                                       "spectral_radius": gait.stability.spectral_radius})
 
-    def _shoot(self, group: StartGroup) -> tuple[Gait | None, dict | str]:
+    def _shoot(self, group: StartGroup, skip: int = 0) -> tuple[Gait | None, dict | str, int]:
         started = time.perf_counter()
         try:
-            return shoot_group(self.model, [group], self.options, self.finder.shots_per_group)
+            return shoot_group(self.model, [group], self.options, self.finder.shots_per_group, skip)
         finally:
             self.timings["start_shots"] += time.perf_counter() - started
 
@@ -407,26 +414,28 @@ class _Search:
 
 
 def shoot_group(model: RunningRobot, groups: list[StartGroup], options: MinTcotOptions,
-                shots: int = 3) -> tuple[Gait | None, dict | str]:
-    """The first run of ``groups`` (at most ``shots`` each) that shoots to a periodic orbit with flight.
+                shots: int = 3, skip: int = 0) -> tuple[Gait | None, dict | str, int]:
+    """The first run of ``groups`` (their first ``shots`` runs each, the first ``skip`` of them left out) that
+    shoots to a periodic orbit with flight.
 
-    Returns the gait and its start record, or None and why none did.
+    Returns the gait, its start record and its position in its group, or None, why none did and -1.
     """
-    why = "no gait in the scan"
+    why = "no gait in the scan" if skip == 0 else "no further run of the group"
     for group in groups:
-        for run_start in group.starts[:shots]:
+        for position in range(skip, min(shots, len(group.starts))):
+            run_start = group.starts[position]
             gait = solve_gait(model, run_start.guess, run_start.p, options.shooting_options(model))
             if gait.success and "flight" in gait.orbit.sequence.modes:
-                return gait, _scan_start(run_start, group.direction)
+                return gait, _scan_start(run_start, group.direction), position
             why = f"A = {run_start.amplitude:g} N m, f = {run_start.frequency:.4g} Hz: {gait.message}"
-    return None, why
+    return None, why, -1
 
 
 def first_gait(model: RunningRobot, payload_mass: float, protocol: Any, options: MinTcotOptions,
                grid: ScanGrid | None = None) -> tuple[Gait | None, ScanResult]:
     """The first forward gait of a start scan at ``payload_mass`` [kg] as a periodic orbit, and the scan."""
     scan = scan_starts(model, payload_mass, protocol, grid, stop_at_first=True)
-    gait, _ = shoot_group(model, scan.forward()[:1], options)
+    gait, _, _ = shoot_group(model, scan.forward()[:1], options)
     return gait, scan
 
 

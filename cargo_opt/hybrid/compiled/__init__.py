@@ -22,9 +22,8 @@ one call, returning to Python only at the end (or every
   :func:`switching_functions`) are checked at 17 points of every attempted
   step's interpolant. Two treatments:
 
-  - *Quadratures apart* (``Simulator(quadratures_apart=True)``, for a
-    mode whose flow is smooth, so that
-    every switch is its quadratures': Cargo's drivetrain efficiency
+  - *Quadratures apart* (the default, for a mode whose flow is smooth, so
+    that every switch is its quadratures': Cargo's drivetrain efficiency
     branches, the |I| of the charge): every sign change is located on the
     interpolant (a *kink*); a step with kinks keeps only the state under
     the error control and takes its quadratures, at its end and wherever
@@ -32,8 +31,8 @@ one call, returning to Python only at the end (or every
     rules over the pieces between its kinks, with the state from the
     interpolant. A step without kinks keeps its quadratures under the error
     control (their integrands are smooth on it); a kink costs no rejection.
-  - *Steps split* (the default, and always for a flow that switches and a
-    variational system's): at the first sign change
+  - *Steps split* (``Simulator(quadratures_apart=False)``, and always for a
+    flow that switches and a variational system's): at the first sign change
     steps end just before the switch (all stages on one branch) until they
     reach it, and the next step starts just past it (within 1e-10 s, the
     state moved by an Euler step). A switch within the minimum step (10

@@ -132,8 +132,8 @@ class CompiledModes:
     ``quadratures_apart`` (a simulated system, neither ``switches`` nor
     ``switch_jumps`` given) lets every mode with a smooth flow integrate its
     quadratures apart from the steps' splitting (see
-    :mod:`cargo_opt.hybrid.compiled`, "Switches"); off (the default), their
-    switches split the steps as a flow's do.
+    :mod:`cargo_opt.hybrid.compiled`, "Switches"); off, their switches
+    split the steps as a flow's do.
     The driver is compiled with ``DRIVER_WARNINGS`` (its warnings are
     logged), the generated code without; the loaded library's ``rk_call``
     layout is checked against the ctypes mirror.
@@ -141,7 +141,7 @@ class CompiledModes:
 
     def __init__(self, system: HybridSystem, flags: tuple[str, ...] = jit.NATIVE_FLAGS, switch_jumps=None,
                  switches=None, identity: str | None = None, defines: tuple[str, ...] = (),
-                 quadratures_apart: bool = False):
+                 quadratures_apart: bool = True):
         self.system, self.switch_jumps, self.switches = system, switch_jumps, switches
         self.quadratures_apart = quadratures_apart and switches is None and switch_jumps is None
         self.mode_names = tuple(system.modes)

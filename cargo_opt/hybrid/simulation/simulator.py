@@ -44,14 +44,13 @@ class Simulator:
     mode with a smooth flow take a kinked step's quadratures from their
     pieces between the kinks instead of splitting the steps at its
     integrands' switches (:mod:`cargo_opt.hybrid.compiled`, "Switches"):
-    fewer steps at the same tolerance, slightly different numbers, so off by
-    default. ``compiled`` names what is evaluated by compiled code ("modes"
-    for the compiled library).
+    fewer steps at the same tolerance; False splits them. ``compiled`` names
+    what is evaluated by compiled code ("modes" for the compiled library).
     """
 
     def __init__(self, system: HybridSystem, *, rtol: float = 1e-10, atol: float = 1e-12,
                  points_per_window: int = 120, method: str = "dop853", max_num_steps: int = 20000,
-                 jit: bool | None = None, quadratures_apart: bool = False):
+                 jit: bool | None = None, quadratures_apart: bool = True):
         if method not in METHODS:
             raise ValueError(f"method must be one of {', '.join(map(repr, METHODS))}, not {method!r}")
         if points_per_window < 1:
