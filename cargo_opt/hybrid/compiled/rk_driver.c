@@ -107,14 +107,14 @@ static void switches(rk_work *k, double t, const double *y, double *v) {
   k->c->switch_evals++;
 }
 
-/* The components under error control (of step s; NULL: at a segment start): the state only on a kinked
- * step of a mode whose quadratures are integrated apart. */
-static int controlled(const rk_call *c, const rk_step *s) { return APART[c->mode] && s && s->nk ? NX : NY; }
+/* The components of step s under error control: the state only on a kinked step of a mode whose
+ * quadratures are integrated apart. */
+static int controlled(const rk_call *c, const rk_step *s) { return APART[c->mode] && s->nk ? NX : NY; }
 
-static double rms(const double *v, const double *scale, int n) {
+static double rms(const double *v, const double *scale) {
   double s = 0;
-  for (int i = 0; i < n; i++) s += (v[i] / scale[i]) * (v[i] / scale[i]);
-  return sqrt(s / n);
+  for (int i = 0; i < NY; i++) s += (v[i] / scale[i]) * (v[i] / scale[i]);
+  return sqrt(s / NY);
 }
 
 /* Stages 2..12 and the FSAL stage of a step of h from (t0, y0) with K[0] set; returns 1 if not finite. */
@@ -434,7 +434,6 @@ static void find_kinks(rk_work *k, rk_step *s) {
       double o = v[q][j] > 0 ? 1 : -1, lo = tk[q], hi = tk[q + 1];
       switch_zero(k, s, j, o, &lo, &hi, o * v[q][j], o * v[q + 1][j]);
       int at = s->nk++;
-      k->c->kinks++;
       while (at > 0 && s->kink[at - 1] > lo) { s->kink[at] = s->kink[at - 1]; at--; }
       s->kink[at] = lo;
     }
@@ -483,15 +482,14 @@ static void write_output(rk_call *c, double t, const double *y) {
 static double initial_step(rk_work *k, double t, const double *y, const double *f0, double span) {
   rk_call *c = k->c;
   double scale[NY], y1[NY], f1[NY], d[NY];
-  int n = controlled(c, NULL);
   for (int i = 0; i < NY; i++) scale[i] = c->atol + fabs(y[i]) * c->rtol;
-  double d0 = rms(y, scale, n), d1 = rms(f0, scale, n);
+  double d0 = rms(y, scale), d1 = rms(f0, scale);
   double h0 = (d0 < 1e-5 || d1 < 1e-5) ? 1e-6 : 0.01 * d0 / d1;
   h0 = fmin(h0, span);
   for (int i = 0; i < NY; i++) y1[i] = y[i] + h0 * f0[i];
   if (rhs(k, t + h0, y1, f1)) return h0 * 0.01;
   for (int i = 0; i < NY; i++) d[i] = f1[i] - f0[i];
-  double d2 = rms(d, scale, n) / h0, h1;
+  double d2 = rms(d, scale) / h0, h1;
   if (d1 <= 1e-15 && d2 <= 1e-15) h1 = fmax(1e-6, h0 * 1e-3);
   else h1 = pow(0.01 / fmax(d1, d2), 1.0 / 8);
   /* at least 1000 minimum steps: a state near zero would otherwise give a step below it */
@@ -595,6 +593,7 @@ static int segment(rk_call *c) {
     }
     if (status != REACHED) break;
     c->steps++;
+    c->kinks += s->nk;
     if (++steps > max_steps) { status = TOO_MANY_STEPS; break; }
     double t1 = s->t0 + s->h;
     /* detection points in (t, t1]: the lattice points there, and t1 */
