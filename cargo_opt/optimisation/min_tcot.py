@@ -468,22 +468,21 @@ def _minimise_tcot(model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options
             return _infeasible(model, problem, phase1, options, started)
     x0 = None if phase1 is None else phase1["w"]
     raw = problem.solve(warm, x0)
-    retried = attempt = None
+    retried = None  # how the second attempt differs, and how the first ended
     stalled = status_of(raw["return_status"]) == "not_converged"
     if stalled and phase1 is not None and phase1["sigma"] <= INFEASIBLE_VIOLATION:
         # phase 1 met the design rows (stalled or not), but at a point from which the NLP stalls: where on the
         # feasible set phase 1 lands is sensitive to round-off in the start (docs/optimisation.md); the NLP once
         # more from the start itself, IPOPT's own restoration phase taking care of its violation
-        retried = f"{raw['return_status']} after {raw['iterations']} iterations from phase 1's point"
-        attempt = "from the start, without phase 1"
+        retried = (f"from the start, without phase 1; before: {raw['return_status']} after {raw['iterations']} "
+                   "iterations from phase 1's point")
         raw = problem.solve(None, None)
     elif stalled and warm is not None:
         # a warm start that stalls (the earlier optimum's multipliers can lead IPOPT astray, and its path is
         # sensitive to round-off, as the co-design's) is solved once more cold with a second L-BFGS memory before
         # the NLP is reported as not converged; a cold solve that stalls is reported as it is (a second memory from
         # the same cold start hardly ever ends elsewhere: docs/optimisation.md)
-        retried = f"{raw['return_status']} after {raw['iterations']} iterations"
-        attempt = "a second L-BFGS memory"
+        retried = f"a second L-BFGS memory; before: {raw['return_status']} after {raw['iterations']} iterations"
         raw = problem.solve(None, warm.w if reused else x0, SECOND_MEMORY)
     solved = time.perf_counter()
     w, lam_g, lam_x = raw["w"], raw["lam_g"], raw["lam_x"]
@@ -498,7 +497,7 @@ def _minimise_tcot(model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options
     status = status_of(raw["return_status"])
     active = problem.active_constraints(w, lam_g, lam_x)
     boundary = any(a["kind"] in BOUNDARY_KINDS for a in active)
-    attempt = f" (attempt 2, {attempt}; before: {retried})" if retried else ""
+    attempt = f" (attempt 2, {retried})" if retried else ""
     message = f"IPOPT: {raw['return_status']} after {raw['iterations']} iterations{attempt}"
     result = MinTcotResult(payload, status, message,
                            raw["f"], problem.gait.actuation_at(w), p, ipopt, problem.shooting.sequence.describe(),

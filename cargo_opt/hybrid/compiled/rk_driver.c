@@ -417,10 +417,10 @@ static int switch_time(rk_work *k, rk_step *s, const double *s0, int with_end, d
   return found;
 }
 
-/* An accepted step of a mode whose quadratures are integrated apart: its quadratures' kinks (every sign
- * change of a switching function between the SAMPLES + 1 samples of its interpolant, located there, in
- * order) and, if it has any, its end's quadratures from the pieces between them (the stages' quadrature
- * rule straddles them). */
+/* An attempted step of a mode whose quadratures are integrated apart, before its error test (which
+ * leaves a kinked step's quadratures out): its quadratures' kinks (every sign change of a switching
+ * function between the SAMPLES + 1 samples of its interpolant, located there, in order) and, if it has
+ * any, its end's quadratures from the pieces between them (the stages' quadrature rule straddles them). */
 static void find_kinks(rk_work *k, rk_step *s) {
   double v[SAMPLES + 1][MAXS + 1], tk[SAMPLES + 1], s0[MAXS + 1];
   int ns = NS[k->c->mode];
