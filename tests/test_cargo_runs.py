@@ -81,7 +81,7 @@ def test_the_apex_of_a_ballistic_flight_is_found_between_its_samples():
     t = np.linspace(0.0, 0.1, 11)  # samples every 10 ms, the apex at 47.3 ms between two of them
     gap, rate = 0.004 - 4.905 * (t - 0.0473) ** 2, -9.81 * (t - 0.0473)
     empty = np.zeros((t.size, 0))
-    traj = Trajectory(t, np.array(["flight"] * t.size), empty, empty, gap, rate, gap, gap, gap, gap, empty)
+    traj = Trajectory(t, np.array(["flight"] * t.size), empty, gap, rate, gap, gap, gap, gap, empty)
     assert gap.max() < 0.004 - 3e-5
     assert apex_clearance(traj, np.array([0]), np.array([t.size]))[0] == pytest.approx(0.004, abs=1e-15)
     # in stance nothing is refined: a range without a flight sample has no clearance

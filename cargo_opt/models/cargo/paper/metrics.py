@@ -31,7 +31,6 @@ class Trajectory:
 
     t: np.ndarray  # [s]
     mode: np.ndarray  # mode name per sample
-    com: np.ndarray  # total COM (x, y, ẋ, ẏ) [m, m/s], shape (n, 4)
     q_paper: np.ndarray  # the paper's q1..q4, shape (n, 4)
     gap: np.ndarray  # foot clearance y_C − R − h [m]
     gap_rate: np.ndarray  # its rate, the foot's normal velocity [m/s]
@@ -45,40 +44,53 @@ class Trajectory:
 #: Sizes of the compiled maps that samples are evaluated in, the largest that fits first: a loop in compiled
 #: code per chunk, and only these few libraries to compile (once per machine) whatever the number of samples.
 CHUNKS = (512, 64, 8, 1)
+#: What each stacked output Function evaluates at a point: the model's functions in order (see :func:`_stacked`).
+#: ``points``, at event states and cycle bounds: the total COM (4), the paper's q (4), the hip (5), the energies (4)
+#: and the contact (3); ``samples``, at every output sample: the paper's q, the hip, the spring energy and the
+#: contact (the trajectory's series; the COM and the other energies, most of the work of ``points``, are not
+#: needed there).
+STACKS = {"points": ("total_com", "paper_q", "hip", "energy", "contact_kinematics"),
+          "samples": ("paper_q", "hip", "spring_energy", "contact_kinematics")}
 
 
-@functools.lru_cache(maxsize=4)
-def _point_function(model: CargoModel) -> ca.Function:
-    """(t, x, p) -> stacked COM (4), paper q (4), hip (5), energies (4), contact (3) at one point (SX)."""
+def _spring_energy(model: CargoModel, t, x, p):
+    return model.energy(t, x, p)[model.energy_names.index("spring")]
+
+
+@functools.lru_cache(maxsize=8)
+def _stacked(model: CargoModel, stack: str) -> ca.Function:
+    """(t, x, p) -> the outputs of :data:`STACKS` ``[stack]`` stacked, at one point (SX)."""
     t, x, p = model.system.symbols()
-    stacked = ca.vertcat(model.total_com(t, x, p), model.paper_q(t, x, p), model.hip(t, x, p),
-                         model.energy(t, x, p), model.contact_kinematics(t, x, p))
-    return ca.Function("samples", [t, x, p], [ca.densify(stacked)], {"cse": True})
+    parts = [_spring_energy(model, t, x, p) if name == "spring_energy" else getattr(model, name)(t, x, p)
+             for name in STACKS[stack]]
+    return ca.Function(stack, [t, x, p], [ca.densify(ca.vertcat(*parts))], {"cse": True})
 
 
-@functools.lru_cache(maxsize=16)
-def _sample_evaluator(model: CargoModel, n: int) -> Evaluator:
-    """The stacked outputs of :func:`_point_function` at n points: (t (n), X (8 × n), p) -> (20 × n).
+@functools.lru_cache(maxsize=32)
+def _stack_evaluator(model: CargoModel, stack: str, n: int) -> Evaluator:
+    """The stacked outputs of :func:`_stacked` at n points: (t (n), X (8 × n), p) -> (outputs × n).
 
     One map per model family (``CargoModel.family``: the design parameters
-    enter through p) and size (one of ``CHUNKS``), the whole map compiled
-    by the JIT unless it is off (the loop over the points in compiled code;
-    the same floating-point results as the virtual machine), evaluated
-    through buffers. Not thread-safe (shared buffers), as the simulator's
-    evaluators.
+    enter through p), stack and size (one of ``CHUNKS``), the whole map
+    compiled by the JIT unless it is off (the loop over the points in
+    compiled code; the same floating-point results as the virtual machine),
+    evaluated through buffers. Not thread-safe (shared buffers), as the
+    simulator's evaluators.
     """
-    mapped = _point_function(model).map(f"samples_{n}", "serial", n, [2], [])  # p shared
+    mapped = _stacked(model, stack).map(f"{stack}_{n}", "serial", n, [2], [])  # p shared
     return Evaluator(jit.compile_function(mapped) if jit.enabled() else mapped, ("i0", "i1", "i2"), ("o0",))
 
 
-def _evaluate_points(model: CargoModel, t: np.ndarray, x: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """The stacked outputs (20 × n) at n points t [s] (n), x (n × 8), in chunks of the ``CHUNKS`` sizes."""
+def _evaluate_points(model: CargoModel, t: np.ndarray, x: np.ndarray, p: np.ndarray, stack: str = "points"
+                     ) -> np.ndarray:
+    """The stacked outputs of ``stack`` (outputs × n) at n points t [s] (n), x (n × 8), in chunks of the
+    ``CHUNKS`` sizes."""
     out, start = [], 0
     while start < t.size:
         size = next(c for c in CHUNKS if c <= t.size - start)
-        out.append(_sample_evaluator(model.family, size)(t[start:start + size], x[start:start + size].T, p)[0])
+        out.append(_stack_evaluator(model.family, stack, size)(t[start:start + size], x[start:start + size].T, p)[0])
         start += size
-    return np.hstack(out) if out else np.zeros((20, 0))
+    return np.hstack(out) if out else np.zeros((_stacked(model.family, stack).size1_out(0), 0))
 
 
 def trajectory(model: CargoModel, result: SimulationResult, p: np.ndarray) -> Trajectory:
@@ -89,19 +101,18 @@ def trajectory(model: CargoModel, result: SimulationResult, p: np.ndarray) -> Tr
 def sampled_trajectory(model: CargoModel, t: np.ndarray, x: np.ndarray, mode, quadratures: np.ndarray,
                        p: np.ndarray) -> Trajectory:
     """The derived time series at samples t [s] of states x (n × 8) in modes ``mode`` (a run or an orbit)."""
-    values = _evaluate_points(model, t, x, p)
-    com, q_paper, hip, energy, contact = np.split(values, [4, 8, 13, 17])
+    values = _evaluate_points(model, t, x, p, "samples")
+    q_paper, hip, spring_energy, contact = np.split(values, [4, 9, 10])
     rest = model.parameters.spring_rest_angle
     return Trajectory(
         t=t,
         mode=np.asarray(mode),
-        com=com.T,
         q_paper=q_paper.T,
         gap=contact[0],
         gap_rate=contact[1],
         hip_deflection=hip[model.hip_names.index("angle")] - rest,
         spring_torque=hip[model.hip_names.index("spring_torque")],
-        spring_energy=energy[model.energy_names.index("spring")],
+        spring_energy=spring_energy[0],
         motor_speed=hip[model.hip_names.index("rate")] * model.parameters.gear_ratio,
         quadratures=quadratures,
     )
@@ -313,21 +324,25 @@ class CycleMetrics:
                 for k, v in asdict(self).items()}
 
 
-def cycle_metrics(result, traj: Trajectory, frequency: float, cycles: int) -> list[CycleMetrics]:
+def cycle_metrics(model: CargoModel, result, traj: Trajectory, p: np.ndarray, frequency: float, cycles: int
+                  ) -> list[CycleMetrics]:
     """Metrics of each of the ``cycles`` torque cycles (the output grid must contain k/f), over whole columns.
 
     ``result``: a SimulationResult or a
-    :class:`~cargo_opt.hybrid.simulation.LoggedRun` (its ``log`` is read).
+    :class:`~cargo_opt.hybrid.simulation.LoggedRun` (its ``log`` and its
+    samples' states are read: the COM at the cycle bounds, one vectorised
+    call at p).
     """
     period = 1.0 / frequency
     log, current_index = result.log, result.quadrature_names.index("current_charge")
     bounds = _samples_at(traj.t, np.arange(cycles + 1) * period)
+    com_x = _evaluate_points(model, traj.t[bounds], result.x[bounds], p)[0]
     i0, i1 = bounds[:-1], bounds[1:]
     start, end = np.arange(cycles) * period, np.arange(1, cycles + 1) * period
     flight = log.segment_mode == "flight"
     a, b = log.segment_start[flight], log.segment_end[flight]
     has_flight = np.any((a[None, :] < end[:, None]) & (b[None, :] > start[:, None]), axis=1)
-    speed = (traj.com[i1, 0] - traj.com[i0, 0]) / period
+    speed = (com_x[1:] - com_x[:-1]) / period
     current = (traj.quadratures[i1, current_index] - traj.quadratures[i0, current_index]) / period
     motor = _range_max(np.abs(traj.motor_speed), i0, i1 + 1)
     deflection = _range_max(np.abs(traj.hip_deflection), i0, i1 + 1)

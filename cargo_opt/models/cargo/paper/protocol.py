@@ -388,7 +388,7 @@ def analyse(model: CargoModel, disturbed: DisturbedRun, p: np.ndarray, protocol:
     traj = disturbed.trajectory(model)
     t_from = (protocol.cycles - protocol.analysed) / frequency
     steps = step_metrics(model, result, traj, p, t_from)
-    cycles = cycle_metrics(result, traj, frequency, protocol.cycles)
+    cycles = cycle_metrics(model, result, traj, p, frequency, protocol.cycles)
     label, reason = classify(model, steps, cycles, protocol)
     return RunResult(payload_mass, amplitude, frequency, label, reason, summarise(steps, cycles, protocol.analysed),
                      steps, cycles, keep, time.perf_counter() - started, p, disturbed.applied)
