@@ -75,6 +75,25 @@ def test_simulator_batches_return_the_runs_arrays_and_stopped_runs_as_results(mo
     assert stopped.message == alone.message
 
 
+def test_batched_runs_from_their_own_start_times_equal_the_runs_alone(model):
+    """Short runs from t0 > 0 (the hops of a rough-ground chain), without an output grid: every sample, the end,
+    and the event log built on first use, bit for bit."""
+    sim = protocol.Protocol().simulator(model)
+    p = protocol.operating_vector(model, 100.0, 30.0, 2.6)
+    standing = sim.run(equilibrium(model, p).state, "roll", 6.0, p, output_step=0.01)
+    starts = [(x, mode, float(t)) for x, mode, t in zip(standing.x[::40], standing.mode[::40], standing.t[::40])]
+    batched = sim.run_batch([(x, mode, t + 0.3, p) for x, mode, t in starts], t0=[t for *_, t in starts])
+    for (x, mode, t), logged in zip(starts, batched):
+        alone = sim.run(x, mode, t + 0.3, p, t0=t)
+        assert isinstance(logged, LoggedRun) and alone.ok
+        for name in ("t", "x", "q", "x_final"):
+            assert np.array_equal(getattr(alone, name), getattr(logged, name)), name
+        assert logged.mode_final == alone.mode_final and list(logged.mode) == list(alone.mode)
+        for field in dataclasses.fields(alone.log):
+            assert np.array_equal(getattr(alone.log, field.name), getattr(logged.log, field.name)), field.name
+    assert len({mode for _, mode, _ in starts}) >= 3 and sum(run.log.event_time.size for run in batched) >= len(starts)
+
+
 def test_runs_that_cannot_start_are_failed_runs_in_a_batch_as_alone(model):
     ps = [protocol.operating_vector(model, 100.0, 30.0, 2.6), protocol.operating_vector(model, 100.0, 30.0, 1e-6)]
     quick = protocol.Protocol(cycles=4, analysed=2)

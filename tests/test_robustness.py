@@ -11,7 +11,7 @@ import pytest
 from cargo_opt.cli import main
 from cargo_opt.hybrid.continuation import ContinuationOptions, continue_orbit
 from cargo_opt.models.cargo.paper.protocol import Protocol
-from cargo_opt.models.cargo.robustness.first_passage import RoughGround, rough_ground
+from cargo_opt.models.cargo.robustness.first_passage import Hops, RoughGround, rough_ground
 from cargo_opt.models.cargo.robustness.record import robustness_record
 from cargo_opt.models.cargo.robustness.runs import gait_run, gait_start
 from cargo_opt.models.cargo.robustness.sensitivity_norm import gait_sensitivity_norm
@@ -115,6 +115,24 @@ def test_the_robustness_record_of_the_minimum_tcot_gait_at_100_kg(capsys):
     # on the 2 mm hop bound: the paper's conditions break long before the robot stops hopping
     assert record["payload_range"]["limiting_condition"]["success"]["hi"]["condition"] == "hop height"
     assert record["max_step_down"]["success"] < 0.1 * record["max_step_down"]["hopping"]
+
+
+def test_hops_simulated_as_one_batch_end_as_each_hop_alone(cargo, reference_gait):
+    """The chain and Monte Carlo hop in batches: a batch's ends and failures are each hop's alone, bit for bit."""
+    hops = Hops(cargo, reference_gait.orbit, RoughGround("height", 0.004))
+    rng = np.random.default_rng(3)
+    starts = [(hops.start, "roll")]
+    for _ in range(5):  # states of a hop sequence, off the gait
+        end, failure = hops.hops([starts[-1]], [hops.draw(rng)])[0]
+        starts.append(end if failure is None else (hops.start, "roll"))
+    draws = [0.004 * k for k in (-3, -1, 0, 1, 2, 40)]  # the last a trip
+    batched = hops.hops(starts, draws)
+    assert batched[-1] == (None, "trip") and sum(failure is None for _, failure in batched) >= 4
+    for start, draw, (end, failure) in zip(starts, draws, batched):
+        alone, why = hops.hops([start], [draw])[0]
+        assert failure == why
+        if failure is None:
+            assert np.array_equal(end[0], alone[0]) and end[1] == alone[1]
 
 
 @pytest.mark.heavy

@@ -45,14 +45,15 @@ class Workspace:
         self.p, self.lattice, self.t = np.zeros(0), np.zeros(0), np.zeros(0)
         self.output_flags, self.mode = np.zeros(0, dtype=np.uint8), np.zeros(0, dtype=np.intc)
         self.x, self.q = np.zeros((0, nx)), np.zeros((0, nq))
-        self.pointers = {}
+        #: an rk_call holding only the buffers' C pointers, which every run's call starts as a copy of
+        self.template = RkCall()
         for name in self.FIXED:
             self._point(name)
 
     def _point(self, name: str) -> None:
-        """The C pointer of buffer ``name``, of the type its dtype asks for, under its rk_call field."""
+        """The C pointer of buffer ``name``, of the type its dtype asks for, in its rk_call field of the template."""
         buffer = getattr(self, name)
-        self.pointers[self.FIELD.get(name, name)] = pointer(buffer, _POINTER_TYPES[buffer.dtype])
+        setattr(self.template, self.FIELD.get(name, name), pointer(buffer, _POINTER_TYPES[buffer.dtype]))
 
     def fit(self, p_size: int, lattice_size: int, capacity: int) -> None:
         """Grow the per-run buffers to these sizes at least (at least doubling; a run uses only the first rows)."""
@@ -117,9 +118,7 @@ class Session:
         self.p[:], self.lattice[:], self.output_flags[:] = np.ravel(p), lattice, output
         for name in Workspace.FIXED + ("t", "x", "q", "mode"):
             setattr(self, name, getattr(work, name))
-        c = self.call = RkCall()
-        for name, value in work.pointers.items():
-            setattr(c, name, value)
+        c = self.call = RkCall.from_buffer_copy(work.template)
         c.n_lattice, c.capacity, c.log_capacity = self.lattice.size, capacity, log
         c.rtol, c.atol, c.event_tol, c.hmax, c.eps, c.outcome_tol = rtol, atol, event_tol, hmax, eps, OUTCOME_TOLERANCE
         c.t_final, c.max_steps, c.record_events = self.lattice[-1], max_steps, int(record_events)

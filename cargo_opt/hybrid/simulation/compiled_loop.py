@@ -10,6 +10,7 @@ objects, for post-processing over whole columns.
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
@@ -120,26 +121,37 @@ def run_batch(sim: Simulator, modes: CompiledModes, runs: Sequence[tuple], setti
 
 def _logged(sim: Simulator, session: Session, t0: float, x0: np.ndarray, wall: float,
             tables: tuple[np.ndarray, np.ndarray]) -> LoggedRun:
-    """A completed session's samples and event log as arrays (the rows :func:`_result` turns into objects);
-    ``tables``: :func:`_guard_tables` of the system."""
-    system, names, nx, nq = sim.system, session.modes.mode_names, sim.system.nx, session.modes.nq
+    """A completed session's samples as arrays, its end, and its event log as arrays built on first use (the rows
+    :func:`_result` turns into objects); ``tables``: :func:`_guard_tables` of the system."""
+    system, names, nx = sim.system, session.modes.mode_names, sim.system.nx
     labels = np.array(names, dtype=object)
+    c = session.call
+    x_final, q_final = session.y[:nx].copy(), session.y[nx:].copy()
+    rows = [column[0] if len(column) == 1 else np.concatenate(column) for column in zip(*session.rows)]
+    make_log = functools.partial(_run_log, session.log, session.modes.nq, labels, tables, t0, x0, c.mode, float(c.t),
+                                 x_final, q_final)
+    return LoggedRun(t=rows[0], x=rows[1], mode=labels[rows[3]], q=rows[2], x_final=x_final,
+                     mode_final=names[c.mode], quadrature_names=system.quadrature_names, make_log=make_log,
+                     stats={**session.stats, "events": sum(chunk[0].size for chunk in session.log),
+                            "wall_time": time.perf_counter() - wall})
+
+
+def _run_log(chunks: list[tuple[np.ndarray, ...]], nq: int, labels: np.ndarray, tables: tuple[np.ndarray, np.ndarray],
+             t0: float, x0: np.ndarray, mode_final: int, t_final: float, x_final: np.ndarray,
+             q_final: np.ndarray) -> RunLog:
+    """The RunLog of a completed run from its event log's chunks (:attr:`Session.log`) and where it started and
+    ended (mode by index)."""
+    nx = x0.size
     empty = (np.zeros(0), *(np.zeros(0, dtype=np.intc) for _ in range(4)), np.zeros((0, nx)), np.zeros((0, nx)),
              np.zeros((0, nq)))
     times, guards, before, _after, chosen, x_before, x_after, quadratures = (
-        [np.concatenate(column) for column in zip(*session.log)] if session.log else empty)
+        [np.concatenate(column) for column in zip(*chunks)] if chunks else empty)
     kinds, outcomes = tables
-    c = session.call
-    x_final, q_final = session.y[:nx].copy(), session.y[nx:].copy()
-    log = RunLog(event_time=times, event_kind=kinds[before, guards], event_guard=guards.astype(int),
-                 event_outcome=outcomes[before, guards, chosen], event_x_before=x_before, event_x_after=x_after,
-                 segment_mode=labels[np.append(before, c.mode)], segment_start=np.append(t0, times),
-                 segment_end=np.append(times, float(c.t)), segment_x_start=np.vstack([x0, x_after]),
-                 segment_x_end=np.vstack([x_before, x_final]), segment_quadratures=np.vstack([quadratures, q_final]))
-    rows = [column[0] if len(column) == 1 else np.concatenate(column) for column in zip(*session.rows)]
-    return LoggedRun(t=rows[0], x=rows[1], mode=labels[rows[3]], q=rows[2], log=log,
-                     quadrature_names=system.quadrature_names,
-                     stats={**session.stats, "events": int(times.size), "wall_time": time.perf_counter() - wall})
+    return RunLog(event_time=times, event_kind=kinds[before, guards], event_guard=guards.astype(int),
+                  event_outcome=outcomes[before, guards, chosen], event_x_before=x_before, event_x_after=x_after,
+                  segment_mode=labels[np.append(before, mode_final)], segment_start=np.append(t0, times),
+                  segment_end=np.append(times, t_final), segment_x_start=np.vstack([x0, x_after]),
+                  segment_x_end=np.vstack([x_before, x_final]), segment_quadratures=np.vstack([quadratures, q_final]))
 
 
 def _guard_tables(system, names: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:

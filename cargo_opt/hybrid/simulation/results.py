@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -157,17 +158,29 @@ class RunLog:
 
 @dataclass
 class LoggedRun:
-    """A completed run's output grid (as in :class:`SimulationResult`, ``mode`` an object array of names) and
-    its :class:`RunLog`: what :func:`~cargo_opt.hybrid.simulation.compiled_loop.run_batch` returns instead of a
-    SimulationResult, without per-event objects."""
+    """A completed run's output grid (as in :class:`SimulationResult`, ``mode`` an object array of names), where
+    it ended, and its :class:`RunLog`: what :func:`~cargo_opt.hybrid.simulation.compiled_loop.run_batch` returns
+    instead of a SimulationResult, without per-event objects.
+
+    ``make_log`` builds the log on first use of :attr:`log` (a short run
+    read only for its samples and its end, as a hop of a rough-ground
+    chain, never needs it).
+    """
 
     t: np.ndarray
     x: np.ndarray
     mode: np.ndarray
     q: np.ndarray
-    log: RunLog
+    x_final: np.ndarray
+    mode_final: str
     quadrature_names: tuple[str, ...]
+    make_log: Callable[[], RunLog] = field(repr=False, compare=False)
     stats: dict[str, float] = field(default_factory=dict)
 
     #: A LoggedRun is always a completed run (a stopped one is returned as its SimulationResult).
     ok = True
+
+    @cached_property
+    def log(self) -> RunLog:
+        """The run's events and segments as arrays."""
+        return self.make_log()

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from cargo_opt.hybrid import jit as _jit
@@ -119,30 +121,31 @@ class Simulator:
             return run_compiled(self, modes, grid, settings, p, float(t0), x0, mode, float(t_final))
         return CvodesRun(self, grid, settings, p).execute(float(t0), x0, mode, float(t_final))
 
-    def run_batch(self, runs, *, output_step: float | None = None, window: float = 0.5, max_events: int = 10000,
-                  event_time_tol: float = 1e-10, zeno_events: int = 50, zeno_window: float = 1e-6,
-                  guard_zero_tol: float = 1e-9) -> list[LoggedRun | SimulationResult]:
-        """Many runs with one set of settings: ``runs`` holds (x0, mode, t_final [s], p) per run (t0 = 0).
+    def run_batch(self, runs, *, t0: float | Sequence[float] = 0.0, output_step: float | None = None,
+                  window: float = 0.5, max_events: int = 10000, event_time_tol: float = 1e-10, zeno_events: int = 50,
+                  zeno_window: float = 1e-6, guard_zero_tol: float = 1e-9) -> list[LoggedRun | SimulationResult]:
+        """Many runs with one set of settings: ``runs`` holds (x0, mode, t_final [s], p) per run.
 
-        ``output_step`` [s] is one number for all runs, or one per run (a
-        sequence). With the compiled library a completed run comes back as a
+        ``t0`` [s] (each run's start) and ``output_step`` [s] are one number
+        for all runs, or one per run (a sequence). With the compiled library
+        a completed run comes back as a
         :class:`~cargo_opt.hybrid.simulation.results.LoggedRun` (its samples
         and event log as arrays, no per-event objects), a stopped one as its
         SimulationResult; without it (CVODES) every run is a
         SimulationResult of :meth:`run`. The numbers are :meth:`run`'s.
         """
-        steps = (list(output_step) if isinstance(output_step, (list, tuple, np.ndarray))
-                 else [output_step] * len(runs))
+        steps, starts = (list(value) if isinstance(value, (list, tuple, np.ndarray)) else [value] * len(runs)
+                         for value in (output_step, t0))
         options = dict(window=window, max_events=max_events, event_time_tol=event_time_tol,
                        zeno_events=zeno_events, zeno_window=zeno_window, guard_zero_tol=guard_zero_tol)
         modes = self.compiled_modes()
         if modes is None:
-            return [self.run(x0, mode, t_final, p, output_step=step, **options)
-                    for (x0, mode, t_final, p), step in zip(runs, steps)]
+            return [self.run(x0, mode, t_final, p, t0=start, output_step=step, **options)
+                    for (x0, mode, t_final, p), step, start in zip(runs, steps, starts)]
         checked = []
-        for (x0, mode, t_final, p), step in zip(runs, steps):
-            grid, settings, p, x0 = self._checked(x0, mode, t_final, p, 0.0, step, **options)
-            checked.append((grid, p, 0.0, x0, mode, float(t_final)))
+        for (x0, mode, t_final, p), step, start in zip(runs, steps, starts):
+            grid, settings, p, x0 = self._checked(x0, mode, t_final, p, start, step, **options)
+            checked.append((grid, p, float(start), x0, mode, float(t_final)))
         return run_batch(self, modes, checked, settings) if checked else []
 
     def _checked(self, x0, mode: str, t_final: float, p, t0: float, output_step: float | None, window: float,

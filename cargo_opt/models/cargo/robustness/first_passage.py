@@ -48,7 +48,16 @@ on them.
 **Monte Carlo.** ``runs`` hop sequences from the gait's section state on
 independently drawn ground, each until its first failure (at most
 ``max_hops``; a run that reaches it is counted as censored): the mean and
-its 95 % confidence interval, mean ± 1.96·s/√runs.
+its 95 % confidence interval, mean ± 1.96·s/√runs. Each sequence draws from
+its own random stream (spawned from ``seed``), so that a sequence's ground
+does not depend on how long the others last and all of them hop together,
+one batch of runs per hop.
+
+The hops are simulated in batches (the chain's grid states
+``CHAIN_BATCH`` at a time, their first legs and then all their draws'
+second legs; the Monte Carlo sequences one hop at a time), through
+:meth:`~cargo_opt.hybrid.simulation.Simulator.run_batch`: the same runs,
+with less work per run.
 """
 
 from __future__ import annotations
@@ -69,6 +78,8 @@ from cargo_opt.models.cargo.robustness.stride_map import apex_section
 KINDS = {"height": ("ground_height", "m"), "friction": ("friction_coefficient", "-")}
 #: Drawn friction coefficients stay at least this far above tan|γ|.
 FRICTION_FLOOR = 1e-3
+#: Grid states of the chain whose hops are simulated as one batch of runs (the second legs: this times the draws).
+CHAIN_BATCH = 64
 #: The rolling state's coordinates, by name.
 ROLL_STATES = ("theta2", "theta1", "dtheta2", "dtheta1")
 
@@ -152,59 +163,74 @@ class Hops:
         x[self.state_index["dx_C"]] = -self.radius * r[ROLL_STATES.index("dtheta2")]
         return x
 
-    def to_apex(self, x: np.ndarray, mode: str):
-        """The first leg of a hop, to the apex phase: the run, or the failure (a str)."""
-        run = self.sim.run(x, mode, self.t_apex, self.p, t0=self.t0)
-        if not run.ok:
-            return "simulation"
-        if run.mode_final != "flight":
-            return "no flight at the apex phase"
-        return run
+    def to_apex(self, starts: list[tuple[np.ndarray, str]]) -> list:
+        """The first legs of hops from (state, mode) each, to the apex phase, as one batch of runs: each leg's
+        run, or its failure (a str)."""
+        runs = self.sim.run_batch([(x, mode, self.t_apex, self.p) for x, mode in starts], t0=self.t0)
+        return [("simulation" if not run.ok else "no flight at the apex phase" if run.mode_final != "flight"
+                 else run) for run in runs]
 
     def clearance(self, leg) -> float:
         """The foot's clearance [m] at the end of the first leg."""
         return float(leg.x_final[self.state_index["y_C"]] - self.ground_level)
 
-    def com(self, x: np.ndarray) -> float:
-        """The forward position [m] of the robot's centre of mass at state x."""
-        return float(self.model.evaluate(self.model.total_com, x, self.p)[0])
+    def com(self, states: np.ndarray) -> np.ndarray:
+        """The forward position [m] of the robot's centre of mass at each state (a row of ``states``)."""
+        states = np.asarray(states, float).reshape(-1, len(self.state_index))
+        if not len(states):
+            return np.zeros(0)
+        return np.asarray(self.model.total_com(0.0, states.T, self.p))[0]  # mapped over the columns
 
-    def finish(self, x: np.ndarray, leg, draw: float, com_start: float | None = None
-               ) -> tuple[tuple[np.ndarray, str] | None, str | None]:
-        """The second leg with one draw (Δh [m] or μ): ((next state, its mode), None) or (None, the failure).
-
-        ``com_start``: :meth:`com` at x where the caller has it (the draws from one state share it).
-        """
-        p = self.p.copy()
+    def finish(self, legs: list[tuple[np.ndarray, object, float, float]]
+               ) -> list[tuple[tuple[np.ndarray, str] | None, str | None]]:
+        """The second legs, as one batch of runs, each from (its hop's start state x, its first leg, a draw
+        (Δh [m] or μ), the :meth:`com` at x): ((next state, its mode), None) or (None, the failure) each."""
+        out: list = [None] * len(legs)
+        pending, runs = [], []
+        for k, (_, leg, draw, _) in enumerate(legs):
+            p = self.p.copy()
+            if self.ground.kind == "height":
+                if draw >= self.clearance(leg):
+                    out[k] = (None, "trip")
+                    continue
+                p[self.index] = self.nominal + draw
+            else:
+                p[self.index] = max(draw, self.floor)
+            pending.append(k)
+            runs.append((leg.x_final, "flight", self.t0 + self.period, p))
+        finished = self.sim.run_batch(runs, t0=self.t_apex)
+        ends = np.array([run.x_final for run in finished if run.ok]).reshape(-1, len(self.state_index))
         if self.ground.kind == "height":
-            if draw >= self.clearance(leg):
-                return None, "trip"
-            p[self.index] = self.nominal + draw
-        else:
-            p[self.index] = max(draw, self.floor)
-        run = self.sim.run(leg.x_final, "flight", self.t0 + self.period, p, t0=self.t_apex)
-        if not run.ok:
-            return None, "simulation"
-        x_next = run.x_final.copy()
-        if self.ground.kind == "height":
-            x_next[self.state_index["y_C"]] -= draw
-        deflection = max(self._deflection(leg.x), self._deflection(run.x))
-        travel = self.com(x_next) - (self.com(x) if com_start is None else com_start)
-        x_next[self.state_index["x_C"]] = 0.0
-        if travel <= 0:
-            return None, "forward speed"
-        if deflection > self.hip_limit:
-            return None, "hip deflection"
-        return (x_next, run.mode_final), None
+            ends[:, self.state_index["y_C"]] -= [legs[k][2] for k, run in zip(pending, finished) if run.ok]
+        travel = iter(self.com(ends) - [legs[k][3] for k, run in zip(pending, finished) if run.ok])
+        ends = iter(ends)
+        for k, run in zip(pending, finished):
+            if not run.ok:
+                out[k] = (None, "simulation")
+                continue
+            x_next, moved = next(ends), next(travel)
+            x_next[self.state_index["x_C"]] = 0.0
+            deflection = max(self._deflection(legs[k][1].x), self._deflection(run.x))
+            out[k] = ((None, "forward speed") if moved <= 0 else (None, "hip deflection")
+                      if deflection > self.hip_limit else ((x_next, run.mode_final), None))
+        return out
 
     def _deflection(self, x: np.ndarray) -> float:
         return float(np.abs(self.hip_offset + x[:, self.state_index["theta1"]]
                             - x[:, self.state_index["theta2"]]).max())
 
-    def hop(self, x: np.ndarray, mode: str, draw: float) -> tuple[tuple[np.ndarray, str] | None, str | None]:
-        """One whole hop: ((next state, its mode), None) or (None, the failure)."""
-        leg = self.to_apex(x, mode)
-        return (None, leg) if isinstance(leg, str) else self.finish(x, leg, draw)
+    def hops(self, starts: list[tuple[np.ndarray, str]], draws: list[float]
+             ) -> list[tuple[tuple[np.ndarray, str] | None, str | None]]:
+        """Whole hops from (state, mode) each with its draw, as two batches of runs: ((next state, its mode),
+        None) or (None, the failure) each."""
+        legs = self.to_apex(starts)
+        out: list = [(None, leg) if isinstance(leg, str) else None for leg in legs]
+        going = [k for k, leg in enumerate(legs) if not isinstance(leg, str)]
+        coms = self.com([starts[k][0] for k in going])
+        for k, end in zip(going, self.finish([(starts[k][0], legs[k], draws[k], com)
+                                              for k, com in zip(going, coms)])):
+            out[k] = end
+        return out
 
     def draw(self, rng: np.random.Generator) -> float:
         """One draw of the ground: Δh [m] or μ."""
@@ -232,7 +258,7 @@ class _Whitening:
         rng = np.random.default_rng(seed)
         x, mode, states = hops.start, "roll", []
         for _ in range(pilot):
-            end, failure = hops.hop(x, mode, hops.draw(rng))
+            end, failure = hops.hops([(x, mode)], [hops.draw(rng)])[0]
             x, mode = (hops.start, "roll") if failure is not None else end
             if failure is None:
                 states.append(x[hops.roll])
@@ -274,18 +300,21 @@ def chain_mfpt(model: CargoModel, orbit: ShootingResult, ground: RoughGround, op
     failure = np.zeros(size)
     met: dict[str, int] = {}
     left_roll = 0
-    for i, u in enumerate(grid):
-        x = hops.rolling(linear.centre + linear.whiten @ u)
-        leg = hops.to_apex(x, "roll")
-        if isinstance(leg, str):
-            failure[i], met[leg] = 1.0, met.get(leg, 0) + 1
-            continue
-        limit = hops.clearance(leg) / ground.sigma if ground.kind == "height" else math.inf
-        draws, probability = _draw_cells(limit, options.nodes, ground.sigma, hops.nominal * (ground.kind == "friction"))
-        failure[i] += 1.0 - probability.sum()
-        start = hops.com(x)
-        for draw, chance in zip(draws, probability):
-            end, reason = hops.finish(x, leg, float(draw), start)
+    for chunk in range(0, size, CHAIN_BATCH):  # the grid states' hops in batches of runs
+        indices = range(chunk, min(size, chunk + CHAIN_BATCH))
+        states = [hops.rolling(linear.centre + linear.whiten @ grid[i]) for i in indices]
+        coms = hops.com(states)
+        seconds = []  # (grid state, draw's probability) of each second leg, and the leg's arguments
+        for i, x, leg, com in zip(indices, states, hops.to_apex([(x, "roll") for x in states]), coms):
+            if isinstance(leg, str):
+                failure[i], met[leg] = 1.0, met.get(leg, 0) + 1
+                continue
+            limit = hops.clearance(leg) / ground.sigma if ground.kind == "height" else math.inf
+            draws, probability = _draw_cells(limit, options.nodes, ground.sigma,
+                                             hops.nominal * (ground.kind == "friction"))
+            failure[i] += 1.0 - probability.sum()
+            seconds += [((i, chance), (x, leg, float(draw), com)) for draw, chance in zip(draws, probability)]
+        for ((i, chance), _), (end, reason) in zip(seconds, hops.finish([leg for _, leg in seconds])):
             if reason is not None:
                 failure[i] += chance
                 met[reason] = met.get(reason, 0) + 1
@@ -318,20 +347,23 @@ def monte_carlo_mfpt(model: CargoModel, orbit: ShootingResult, ground: RoughGrou
                      max_hops: int = 5000, seed: int = 1) -> dict:
     """The Monte Carlo record (module docs): mean hops to failure, its 95 % interval, failures by reason."""
     hops = Hops(model, orbit, ground)
-    rng = np.random.default_rng(seed)
-    counts, reasons, censored = [], {}, 0
-    for _ in range(runs):
-        x, mode, n = hops.start, "roll", 0
-        while n < max_hops:
-            n += 1
-            end, failure = hops.hop(x, mode, hops.draw(rng))
+    generators = [np.random.default_rng(stream) for stream in np.random.SeedSequence(seed).spawn(runs)]
+    at, counts, reasons, censored = [(hops.start, "roll")] * runs, [0] * runs, {}, 0
+    going = list(range(runs))
+    while going:  # every run still going hops once, the hops as one batch
+        draws = [hops.draw(generators[k]) for k in going]
+        ends = hops.hops([at[k] for k in going], draws)
+        still = []
+        for k, (end, failure) in zip(going, ends):
+            counts[k] += 1
             if failure is not None:
                 reasons[failure] = reasons.get(failure, 0) + 1
-                break
-            x, mode = end
-        else:
-            censored += 1
-        counts.append(n)
+            elif counts[k] >= max_hops:
+                censored += 1
+            else:
+                at[k] = end
+                still.append(k)
+        going = still
     counts = np.array(counts, float)
     mean, half = float(counts.mean()), 1.96 * float(counts.std(ddof=1)) / math.sqrt(runs)
     return {"mfpt": mean, "ci95": [mean - half, mean + half], "runs": runs, "censored": censored,
