@@ -121,6 +121,21 @@ def test_sampler_and_transition_matrix(cargo, flows, segments):
                                                                                         :cargo.system.nx])
 
 
+def test_samples_of_an_interval_come_from_one_run_and_equal_cvodes(cargo, flows, segments):
+    """Orbit samples: one run over the node interval, the samples from its dense output; the last is the node
+    flow's own value to the bit, every one CVODES's at tight tolerances to the integrator's accuracy."""
+    p, pieces = segments
+    cvodes = flows_for(cargo.system, integrator="cvodes", rtol=1e-12, atol=1e-12)
+    nx = cargo.system.nx
+    for segment in pieces:
+        x0, p_aug = _interval(p, segment)
+        samples = flows.samples(segment.mode, x0, p_aug, 25)
+        assert samples.shape == (nx, 25)
+        assert np.array_equal(samples[:, -1], flows.values(segment.mode, x0, p_aug)[:nx])
+        reference = np.asarray(cvodes.sampler(segment.mode, 25)(x0=x0, p=p_aug)["xf"])
+        assert np.max(np.abs(samples - reference)) < 1e-8
+
+
 def test_a_negative_interval_is_integrated_backwards(cargo, flows, segments):
     """Trial points past a sequence boundary have negative durations: forward then backward returns to the start."""
     p, pieces = segments

@@ -53,6 +53,7 @@ import numpy as np
 
 from cargo_opt.hybrid.buffers import Evaluator
 from cargo_opt.hybrid.compiled import FAILURES, REACHED, CompiledModes, Session, switching_functions, system_identity
+from cargo_opt.hybrid.compiled.session import shared_workspace
 from cargo_opt.hybrid.node_flows.callbacks import NumericFunction, Step
 from cargo_opt.hybrid.node_flows.cvodes import CvodesFlows
 from cargo_opt.hybrid.system import HybridSystem, Mode
@@ -78,9 +79,10 @@ class _Integrator:
     def __init__(self, system: HybridSystem, rtol: float, atol: float, max_steps: int, switch_jumps=None,
                  switches=None, identity: str | None = None):
         self.library = CompiledModes(system, switch_jumps=switch_jumps, switches=switches, identity=identity)
+        self.settings = dict(rtol=rtol, atol=atol, event_tol=1e-10, eps=1e-9, max_steps=max_steps, max_events=1,
+                             zeno_events=1, zeno_window=1e-6)
         self.session = Session(self.library, system.default_parameters, np.zeros(1), np.zeros(1), record_events=False,
-                               rtol=rtol, atol=atol, event_tol=1e-10, hmax=np.inf, eps=1e-9, max_steps=max_steps,
-                               max_events=1, zeno_events=1, zeno_window=1e-6)
+                               hmax=np.inf, **self.settings)
 
     def __call__(self, mode: str, y0: np.ndarray, p: np.ndarray, tau: float, h: float) -> np.ndarray:
         if not h >= 0:
@@ -92,11 +94,30 @@ class _Integrator:
         s.lattice[0] = c.t_final = tau + h
         c.hmax = h
         c.n_out = c.n_log = c.n_events = 0
-        status = s.run(mode, tau, y0)
+        self._check(s.run(mode, tau, y0), mode, tau, h)
+        return s.y.copy()
+
+    def sampled(self, mode: str, y0: np.ndarray, p: np.ndarray, tau: float, h: float, n: int) -> np.ndarray:
+        """y (n × len(y0)) at τ + h·k/n, k = 1 … n: one run over the interval, the same steps as
+        :meth:`__call__`'s (the last row is its y(τ + h)), the others from the steps' dense output."""
+        if not h >= 0:
+            raise ValueError(f"node interval of negative length {h!r} s")
+        if h == 0:
+            return np.tile(np.asarray(y0, dtype=float), (n, 1))
+        lattice = tau + h * np.arange(1, n + 1) / n
+        lattice[-1] = tau + h
+        session = Session(self.library, p, lattice, np.ones(n, dtype=bool), record_events=False, hmax=h,
+                          workspace=shared_workspace(self.library, 1), **self.settings)
+        self._check(session.run(mode, tau, y0), mode, tau, h)
+        rows = np.concatenate([x for _, x, _, _ in session.rows])
+        rows[-1] = session.y  # exactly the run's end (the output row interpolates the last step at its end)
+        return rows
+
+    @staticmethod
+    def _check(status: int, mode: str, tau: float, h: float) -> None:
         if status != REACHED:
             raise RuntimeError(f"{mode} interval from t = {tau:.9g} s over {h:.3g} s: {INTEGRATION_FAILED} "
                                f"({FAILURES.get(status, status)})")
-        return s.y.copy()
 
 
 #: The words of a node interval the compiled driver could not integrate: CasADi passes an error raised in a
@@ -266,12 +287,7 @@ class CompiledFlows:
         p, tau, h = p_aug[:-2], float(p_aug[-2]), float(p_aug[-1])
         if h < 0:
             return np.asarray(self._cvodes().sampler(mode, n)(x0=x0, p=p_aug)["xf"])
-        states, y = [], np.concatenate([x0, np.zeros(self.nq)])
-        for k in range(n):
-            start = tau + h * k / n
-            y = self.nominal(mode, y, p, start, tau + h * (k + 1) / n - start)
-            states.append(y[:self.nx])
-        return np.column_stack(states)
+        return self.nominal.sampled(mode, np.concatenate([x0, np.zeros(self.nq)]), p, tau, h, n)[:, :self.nx].T
 
     def step(self, mode: str) -> ca.Function:
         """(x0, p_aug) → (xf, qf) of ``mode`` over one node interval (see ``NodeFlows.step``)."""
