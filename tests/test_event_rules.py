@@ -4,7 +4,8 @@
 entering a mode) and ``system.first_admissible`` (which outcome an event
 takes) are the Python statement of the rules; the CVODES loop calls them, and
 the compiled driver's own ``rk_entry_rule`` and ``rk_first_admissible`` are
-compared with them here on many guard configurations, at and around zero.
+compared with them here on many guard configurations, at and around zero;
+its ``rk_guard_values`` (the orbit checks' guards) with the guards' Functions.
 The driver compiles without warnings, its status codes come from its header,
 and a ctypes mirror out of step with ``rk_call`` is refused at load time.
 """
@@ -135,3 +136,25 @@ def test_a_guard_clearly_past_zero_at_entry_fires_whatever_its_rate(driver):
         fire = entry_rule(np.array([value]), np.array([rate]), np.array([direction]), TAU, EPS).fire
         assert fire == (0 if g < 0 and abs(g) > EPS + abs(r) * TAU else None), (g, r, direction)
     assert entry_rule(np.array([-0.5]), np.array([1e3]), np.array([0]), TAU, EPS).fire is None
+
+
+def test_the_compiled_guard_values_equal_the_guard_functions_along_a_run(cargo):
+    """An orbit's samples are checked against its guards by the simulator's compiled code: the same values as the
+    guards' CasADi Functions (to round-off) in every mode, on the states of a run through every mode."""
+    from cargo_opt.hybrid.simulation import simulator_for
+    from cargo_opt.models.cargo.paper.protocol import Protocol, run
+
+    result = run(cargo, 100.0, 30.0, 2.6, Protocol(cycles=8, analysed=4), keep_simulation=True)
+    sim, p = result.simulation, result.p
+    compiled = simulator_for(cargo.system).compiled_modes()
+    modes = np.asarray(sim.mode)
+    assert set(modes) >= {"flight", "roll", "slip_forward"}
+    for mode in set(modes):
+        t, x = sim.t[modes == mode], sim.x[modes == mode]
+        values = compiled.guard_values(mode, t, x, p)
+        for index, guard in enumerate(cargo.system.modes[mode].guards):
+            reference = np.asarray(guard.function.map(t.size)(t[None, :], x.T, p)).ravel()
+            # to round-off on the guard's own scale, as the orbit checks' tolerance is (a friction guard μN − |T|
+            # cancels near zero)
+            scale = max(1.0, float(np.max(np.abs(reference))))
+            assert np.max(np.abs(values[:, index] - reference)) <= 1e-12 * scale, (mode, guard.kind)

@@ -180,6 +180,19 @@ class CompiledModes:
         self.run = self.library.rk_run
         self.run.argtypes = [ctypes.POINTER(interface.RkCall)]
         self.run.restype = ctypes.c_int
+        self._guard_values = self.library.rk_guard_values
+        self._guard_values.argtypes = [ctypes.c_int, ctypes.c_long] + [interface.DOUBLE_P] * 4
+        self._guard_values.restype = None
+
+    def guard_values(self, mode: str, t: np.ndarray, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """The guards of ``mode`` (in its order) at times t [s] (n) and states x (n × nx), by the compiled code:
+        (n × the mode's guards)."""
+        t, x = np.ascontiguousarray(t, dtype=float), np.ascontiguousarray(x, dtype=float).reshape(-1, self.nx)
+        p = np.ascontiguousarray(p, dtype=float)
+        out = np.zeros((t.size, len(self.system.modes[mode].guards)))
+        if out.size:
+            self._guard_values(self.mode_index[mode], t.size, *(interface.pointer(a) for a in (t, x, p, out)))
+        return out
 
     def _generate(self) -> tuple[str, list[ca.Function]]:
         """C code of every mode's right-hand side, switching functions, guards, guard rates and outcomes."""

@@ -847,3 +847,16 @@ int rk_run(rk_call *c) {
     c->fire = c->guard;
   }
 }
+
+/* The guards of mode at n points (t[i], x[i * NX ...]) into g[i * NG[mode] ...], by the simulator's own code:
+ * the checks of a solved orbit's samples (cargo_opt.hybrid.shooting.checks). */
+void rk_guard_values(int mode, long n, const double *t, const double *x, const double *p, double *g) {
+  rk_call c;
+  rk_work k;
+  memset(&c, 0, sizeof c);
+  c.p = p;
+  c.mode = mode;
+  k.c = &c;
+  k.ng = NG[mode];
+  for (long i = 0; i < n; i++) guards(&k, t[i], x + i * NX, g + i * NG[mode]);
+}

@@ -65,4 +65,7 @@ int rk_entry_rule(int ng, const int *dir, const double *g, const double *r, doub
                   int *two_sided, int *armed, int *grazing, double *offset);
 int rk_first_admissible(int n_out, const int *sizes, const double *adm, double tol);
 
+/* The guard values of a mode at n points (t, x row-major n x NX) into g (n x the mode's guards). */
+void rk_guard_values(int mode, long n, const double *t, const double *x, const double *p, double *g);
+
 #endif

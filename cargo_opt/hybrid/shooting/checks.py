@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from cargo_opt.hybrid.simulation import simulator_for
 from cargo_opt.hybrid.system import is_admissible
 
 if TYPE_CHECKING:
@@ -33,11 +34,14 @@ def check_guards(problem: ShootingProblem, pieces, starts: np.ndarray, p: np.nda
     (no grazing).
     """
     system, seq, opts = problem.system, problem.sequence, problem.options
+    compiled = simulator_for(system).compiled_modes()  # the simulator's library: its guards in compiled code
     found = []
     for j, (mode, (t, x)) in enumerate(zip(seq.modes, pieces)):
         firing = seq.transitions[j].guard_index if j < len(seq.transitions) else None
+        every = compiled.guard_values(mode, t, x, p) if compiled is not None else None
         for index, guard in enumerate(system.modes[mode].guards):
-            values = np.asarray(guard.function.map(len(t))(t[None, :], x.T, p)).ravel()
+            values = (every[:, index] if every is not None
+                      else np.asarray(guard.function.map(len(t))(t[None, :], x.T, p)).ravel())
             orientation = -guard.direction if guard.direction else np.sign(values[np.argmax(np.abs(values))])
             w = orientation * values
             tol = opts.guard_tolerance * max(1.0, float(np.max(np.abs(values))))
