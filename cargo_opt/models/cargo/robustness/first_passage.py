@@ -181,13 +181,12 @@ class Hops:
             return np.zeros(0)
         return np.asarray(self.model.total_com(0.0, states.T, self.p))[0]  # mapped over the columns
 
-    def finish(self, legs: list[tuple[np.ndarray, object, float, float]]
-               ) -> list[tuple[tuple[np.ndarray, str] | None, str | None]]:
-        """The second legs, as one batch of runs, each from (its hop's start state x, its first leg, a draw
-        (Δh [m] or μ), the :meth:`com` at x): ((next state, its mode), None) or (None, the failure) each."""
+    def finish(self, legs: list[tuple[object, float, float]]) -> list[tuple[tuple[np.ndarray, str] | None, str | None]]:
+        """The second legs, as one batch of runs, each from (its hop's first leg, a draw (Δh [m] or μ), the
+        :meth:`com` at the hop's start): ((next state, its mode), None) or (None, the failure) each."""
         out: list = [None] * len(legs)
         pending, runs = [], []
-        for k, (_, leg, draw, _) in enumerate(legs):
+        for k, (leg, draw, _) in enumerate(legs):
             p = self.p.copy()
             if self.ground.kind == "height":
                 if draw >= self.clearance(leg):
@@ -198,19 +197,19 @@ class Hops:
                 p[self.index] = max(draw, self.floor)
             pending.append(k)
             runs.append((leg.x_final, "flight", self.t0 + self.period, p))
-        finished = self.sim.run_batch(runs, t0=self.t_apex)
-        ends = np.array([run.x_final for run in finished if run.ok]).reshape(-1, len(self.state_index))
-        if self.ground.kind == "height":
-            ends[:, self.state_index["y_C"]] -= [legs[k][2] for k, run in zip(pending, finished) if run.ok]
-        travel = iter(self.com(ends) - [legs[k][3] for k, run in zip(pending, finished) if run.ok])
-        ends = iter(ends)
-        for k, run in zip(pending, finished):
-            if not run.ok:
+        done = []
+        for k, run in zip(pending, self.sim.run_batch(runs, t0=self.t_apex)):
+            if run.ok:
+                done.append((k, run))
+            else:
                 out[k] = (None, "simulation")
-                continue
-            x_next, moved = next(ends), next(travel)
-            x_next[self.state_index["x_C"]] = 0.0
-            deflection = max(self._deflection(legs[k][1].x), self._deflection(run.x))
+        ends = np.array([run.x_final for _, run in done]).reshape(-1, len(self.state_index))
+        if self.ground.kind == "height":  # relative to the new ground
+            ends[:, self.state_index["y_C"]] -= [legs[k][1] for k, _ in done]
+        travel = self.com(ends) - [legs[k][2] for k, _ in done]
+        ends[:, self.state_index["x_C"]] = 0.0
+        for (k, run), x_next, moved in zip(done, ends, travel):
+            deflection = max(self._deflection(legs[k][0].x), self._deflection(run.x))
             out[k] = ((None, "forward speed") if moved <= 0 else (None, "hip deflection")
                       if deflection > self.hip_limit else ((x_next, run.mode_final), None))
         return out
@@ -227,8 +226,7 @@ class Hops:
         out: list = [(None, leg) if isinstance(leg, str) else None for leg in legs]
         going = [k for k, leg in enumerate(legs) if not isinstance(leg, str)]
         coms = self.com([starts[k][0] for k in going])
-        for k, end in zip(going, self.finish([(starts[k][0], legs[k], draws[k], com)
-                                              for k, com in zip(going, coms)])):
+        for k, end in zip(going, self.finish([(legs[k], draws[k], com) for k, com in zip(going, coms)])):
             out[k] = end
         return out
 
@@ -305,7 +303,7 @@ def chain_mfpt(model: CargoModel, orbit: ShootingResult, ground: RoughGround, op
         states = [hops.rolling(linear.centre + linear.whiten @ grid[i]) for i in indices]
         coms = hops.com(states)
         seconds = []  # (grid state, draw's probability) of each second leg, and the leg's arguments
-        for i, x, leg, com in zip(indices, states, hops.to_apex([(x, "roll") for x in states]), coms):
+        for i, leg, com in zip(indices, hops.to_apex([(x, "roll") for x in states]), coms):
             if isinstance(leg, str):
                 failure[i], met[leg] = 1.0, met.get(leg, 0) + 1
                 continue
@@ -313,7 +311,7 @@ def chain_mfpt(model: CargoModel, orbit: ShootingResult, ground: RoughGround, op
             draws, probability = _draw_cells(limit, options.nodes, ground.sigma,
                                              hops.nominal * (ground.kind == "friction"))
             failure[i] += 1.0 - probability.sum()
-            seconds += [((i, chance), (x, leg, float(draw), com)) for draw, chance in zip(draws, probability)]
+            seconds += [((i, chance), (leg, float(draw), com)) for draw, chance in zip(draws, probability)]
         for ((i, chance), _), (end, reason) in zip(seconds, hops.finish([leg for _, leg in seconds])):
             if reason is not None:
                 failure[i] += chance
