@@ -178,6 +178,7 @@ def folder(tmp_path_factory):
     return tmp_path_factory.mktemp("fuzz")
 
 
+@pytest.mark.heavy  # 150 examples: about 5 s on 2 cores
 @FUZZ
 @given(data=documents)
 def test_random_structures_are_valid_or_one_problem_error(data, folder):
@@ -211,6 +212,7 @@ def test_random_bytes_are_one_problem_error(raw, folder):
     assert_valid_or_one_message(path)
 
 
+@pytest.mark.heavy  # 150 examples: about 5 s on 2 cores
 @FUZZ
 @given(data=documents | mutated_problems())
 def test_the_validate_command_exits_0_or_2_with_one_line(data, folder):
