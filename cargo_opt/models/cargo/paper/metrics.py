@@ -54,6 +54,7 @@ STACKS = {"points": ("total_com", "paper_q", "hip", "energy", "contact_kinematic
 
 
 def _spring_energy(model: CargoModel, t, x, p):
+    """The spring's energy [J] alone, the entry of ``model.energy`` the trajectory's series need."""
     return model.energy(t, x, p)[model.energy_names.index("spring")]
 
 
