@@ -86,3 +86,23 @@ def test_the_finder_confirms_the_first_failed_payload_and_a_good_gait_there_cont
     assert found["capacity"] == 150.0 and found["limited_by"]["payload_mass"] == 151.0
     assert confirmed[0] == 138.0 and confirmed[-1] == 151.0 and 150.0 in confirmed
     assert len(found["trials"]) < 30
+
+
+def test_a_branch_started_where_the_margin_binds_skips_the_free_nlp_and_finds_the_same_optimum(start):
+    """From an optimum that needed the margin row (rho_max below the free optimum's rho), the branch's first solve
+    with ``margin_binds`` goes straight to the NLP with the row: the same optimum as the solve that tries the NLP
+    without the row first (which ends outside the margin), without that NLP."""
+    model, result = start
+    options = MinTcotOptions(protocol_filter="report", max_spectral_radius=result.spectral_radius - 0.01)
+    guess, p0 = result.gait.orbit.as_guess(), model.parameter_vector(payload_mass=100.0, **result.actuation)
+    needed = minimise_tcot(model, guess, p0, options)
+    assert needed.success and needed.ipopt["margin_row"] and "free_spectral_radius" in needed.ipopt
+    starts = {}
+    for binds in (False, True):
+        branch = PayloadBranch(model, options, Protocol())
+        starts[binds] = branch.start(100.0, needed.gait.orbit.as_guess(), needed.actuation, margin_binds=binds)
+        assert starts[binds].good and starts[binds].result.ipopt["margin_row"]
+    assert "free_spectral_radius" in starts[False].result.ipopt
+    assert "free_spectral_radius" not in starts[True].result.ipopt
+    assert math.isclose(starts[True].result.tcot, starts[False].result.tcot, rel_tol=1e-12)
+    assert math.isclose(starts[True].result.spectral_radius, options.max_spectral_radius, abs_tol=1e-6)

@@ -150,8 +150,8 @@ def capacity_point(context: dict, point: dict) -> dict:
         branch = followed.get("branch")
         if branch is None or last["payload_mass"] not in branch.optima:  # the search's start, or a confirmed gait
             branch = followed["branch"] = PayloadBranch(model, options, protocol)
-            if not branch.start(last["payload_mass"], OrbitGuess.from_record(last["orbit"]),
-                                last["actuation"]).good:
+            if not branch.start(last["payload_mass"], OrbitGuess.from_record(last["orbit"]), last["actuation"],
+                                bool((last.get("ipopt") or {}).get("margin_row"))).good:
                 return finder(payload, last)
         record = branch.solve(payload).as_dict()
         record.update(design=dict(design), stage="capacity", sources=[], continued_from=record["start"].get("from"))

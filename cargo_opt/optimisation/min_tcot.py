@@ -385,12 +385,13 @@ def checked_gait(model: RobotModel, gait: GaitBlocks, w: np.ndarray, p: np.ndarr
 
 
 def minimise_tcot(model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options: MinTcotOptions | None = None,
-                  warm: MinTcotResult | None = None, parametric: tuple[str, ...] = ()) -> MinTcotResult:
+                  warm: MinTcotResult | None = None, parametric: tuple[str, ...] = (),
+                  margin_binds: bool = False) -> MinTcotResult:
     """:func:`_minimise_tcot`, a node interval the integrator cannot take (a start far outside the model's
     range, e.g. a payload of 10⁵ kg) reported as a failed solve (``"integration_failed"``) instead of raised."""
     started = time.perf_counter()
     try:
-        return _minimise_tcot(model, guess, p0, options, warm, parametric)
+        return _minimise_tcot(model, guess, p0, options, warm, parametric, margin_binds)
     except RuntimeError as err:  # CasADi prefixes the node flow's own message with where it passed it on
         reason = re.search(rf"\S+ interval from t = [^\n]*{INTEGRATION_FAILED}[^\n]*", str(err))
         if reason is None:
@@ -404,7 +405,8 @@ def minimise_tcot(model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options:
 
 
 def _minimise_tcot(model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options: MinTcotOptions | None = None,
-                   warm: MinTcotResult | None = None, parametric: tuple[str, ...] = ()) -> MinTcotResult:
+                   warm: MinTcotResult | None = None, parametric: tuple[str, ...] = (),
+                   margin_binds: bool = False) -> MinTcotResult:
     """The minimum-TCOT gait of ``guess``'s mode sequence, from ``guess`` at parameters p0 (see the module docs).
 
     The guess need not be an exact orbit (a settled simulation's cycle will
@@ -436,13 +438,19 @@ def _minimise_tcot(model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options
     NLP, solves it again instead of building it anew: a continuation in the
     payload (:mod:`cargo_opt.optimisation.design_capacity`).
 
+    ``margin_binds``: the caller knows that the optimum without the margin
+    lies outside it here (``guess`` is an optimum at these parameters that
+    needed the row), so the NLP with the margin is solved at once, from
+    ``guess`` as it would be after the free NLP, which is skipped.
+
     With ``options.sensitivities``, an optimal result carries the optimum's
     derivatives in those parameters
     (:func:`cargo_opt.optimisation.sensitivities.optimum_sensitivities`).
     """
     options = options or MinTcotOptions()
     free = None
-    if options.max_spectral_radius is not None and not (warm is not None and warm.ipopt.get("margin_row")):
+    if options.max_spectral_radius is not None and not margin_binds \
+            and not (warm is not None and warm.ipopt.get("margin_row")):
         free = minimise_tcot(model, guess, p0, dataclasses.replace(options, max_spectral_radius=None), warm,
                              parametric)
         if free.success and free.spectral_radius <= options.max_spectral_radius:

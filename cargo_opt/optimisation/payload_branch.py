@@ -60,10 +60,12 @@ class PayloadBranch:
         self.optima: dict[float, MinTcotResult] = {}
         self.events: list[dict] = []
 
-    def start(self, payload: float, orbit_guess, actuation: dict) -> PayloadOptimum:
-        """The branch's first optimum at ``payload`` [kg] from a known optimum's orbit and actuation (a record's)."""
+    def start(self, payload: float, orbit_guess, actuation: dict, margin_binds: bool = False) -> PayloadOptimum:
+        """The branch's first optimum at ``payload`` [kg] from a known optimum's orbit and actuation (a record's);
+        ``margin_binds``: that optimum needed the margin row (its NLP is solved with the row at once)."""
         p0 = self.model.parameter_vector(payload_mass=payload, **actuation)
-        result = minimise_tcot(self.model, orbit_guess, p0, self.options, parametric=(PAYLOAD,))
+        result = minimise_tcot(self.model, orbit_guess, p0, self.options, parametric=(PAYLOAD,),
+                               margin_binds=margin_binds)
         return self._verified(payload, orbit_guess, result, {"kind": "branch start", "payload_mass": payload})
 
     def solve(self, payload: float) -> PayloadOptimum:
