@@ -185,6 +185,33 @@ def test_a_local_process_pool_gives_the_same_records_as_one_process(tmp_path):
     assert CALLS == list(range(8))  # the pool's calls happened in the worker processes, not here
 
 
+def children(record):
+    """A binary tree of points: each finished point x lets 2x + 1 and 2x + 2 start, up to x = 14."""
+    x = record["point"]["x"]
+    return [{"x": c, "label": f"p{c}"} for c in (2 * x + 1, 2 * x + 2) if c < 15]
+
+
+def test_followed_points_start_from_finished_ones_once_each_and_resume_from_the_log(tmp_path, monkeypatch):
+    """From one point, ``follow`` adds every point of the tree as its parent finishes (in this process, in a pool);
+    an interrupted sweep resumes computing only the points missing from the log, its own followers included."""
+    reference = run_sweep(square, POINTS[:1], CONTEXT, tmp_path / "reference.jsonl", Executor(workers=1),
+                          follow=children, total=15)
+    assert [r["point"]["x"] for r in reference.records] == list(range(15)) == CALLS
+    assert reference.computed == 15 and reference.records[5]["status"] == "failed"
+    CALLS.clear()
+    pooled = run_sweep(square, POINTS[:1], CONTEXT, tmp_path / "pooled.jsonl", Executor(workers=2), follow=children)
+    assert sorted(without_times(pooled.records), key=lambda r: r["point"]["x"]) == without_times(reference.records)
+    log = tmp_path / "sweep.jsonl"
+    monkeypatch.setattr(sys.modules[__name__], "INTERRUPT_AT", 6)
+    with pytest.raises(SweepInterrupted):
+        run_sweep(square, POINTS[:1], CONTEXT, log, Executor(workers=1), follow=children)
+    monkeypatch.undo()
+    CALLS.clear()
+    resumed = run_sweep(square, POINTS[:1], CONTEXT, log, Executor(workers=1), follow=children)
+    assert sorted(CALLS) == list(range(6, 15)) and (resumed.computed, resumed.reused) == (9, 6)
+    assert sorted(without_times(resumed.records), key=lambda r: r["point"]["x"]) == without_times(reference.records)
+
+
 SLOW_SWEEP = """
 import sys, time
 from cargo_opt.analysis.sweep import Executor, SweepInterrupted, run_sweep

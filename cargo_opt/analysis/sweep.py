@@ -53,6 +53,15 @@ at a time (:func:`evaluate_batch`; a batch that raises is evaluated point by
 point, so that each error is its point's), and the log holds one record per
 point as before. In this process and on dask points go one at a time.
 
+**Points that follow.** ``run_sweep(..., follow=f)`` calls ``f(record)`` in
+this process for every finished record (those already in the log first,
+in point order) and evaluates the points it returns as well, as soon as
+they are returned: a sweep of points that start from others' results
+(each grid point of a continuation once its neighbours are done) keeps
+every worker busy without waiting for a whole wave to finish. The result
+holds the records of the given points, then of the followed ones in the
+order they came.
+
 **Ctrl-C** stops cleanly at any moment: points not started are cancelled,
 points already started in a local pool finish and are logged (about one per
 worker, one batch with a ``batch`` worker; a second Ctrl-C stops at once), the worker processes are ended, and
@@ -68,7 +77,9 @@ A progress bar (tqdm) goes to stderr when stderr is a terminal.
 
 from __future__ import annotations
 
+import collections
 import concurrent.futures
+import contextlib
 import json
 import multiprocessing
 import resource
@@ -79,7 +90,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 
 from cargo_opt import interrupts
 from cargo_opt.analysis.sweep_log import SweepError, Worker, _append, _header, _normalised, point_key, read_log
@@ -185,8 +196,16 @@ computed_noise: dict[str, int] = {}
 class _InProcess:
     """Evaluate one point after the other in this process."""
 
+    def __init__(self):
+        self.queue: collections.deque = collections.deque()
+
     def results(self, worker: Worker, context: dict, points: Sequence[dict]) -> Iterator[dict]:
-        return (evaluate(worker, context, point) for point in points)
+        self.queue.extend(points)
+        while self.queue:
+            yield evaluate(worker, context, self.queue.popleft())
+
+    def add(self, worker: Worker, context: dict, points: Sequence[dict]) -> None:
+        self.queue.extend(points)
 
     def stop(self) -> Iterator[dict]:
         return iter(())
@@ -231,20 +250,25 @@ class _LocalPool:
             mp_context.set_forkserver_preload(["cargo_opt.analysis.ignore_sigint"])
             from multiprocessing import resource_tracker  # it unblocks SIGINT after starting: start it first
             resource_tracker.ensure_running()
-        masked = threading.current_thread() is threading.main_thread()
-        if masked:
-            signal.pthread_sigmask(signal.SIG_BLOCK, set(interrupts.STOP_SIGNALS))
-        try:
+        with _stop_signals_blocked():
             self.pool = concurrent.futures.ProcessPoolExecutor(self.executor.worker_count, mp_context=mp_context,
                                                                initializer=interrupts.worker_started)
-            if getattr(worker, "batch", None) is not None:
-                self.pending = {self.pool.submit(evaluate_batch, worker, context, points[i:i + BATCH])
-                                for i in range(0, len(points), BATCH)}
-            else:
-                self.pending = {self.pool.submit(evaluate, worker, context, point) for point in points}
-        finally:
-            if masked:  # a Ctrl-C that came meanwhile is delivered now, to the handler of results()
-                signal.pthread_sigmask(signal.SIG_UNBLOCK, set(interrupts.STOP_SIGNALS))
+            self._submit(worker, context, points)
+
+    def _submit(self, worker: Worker, context: dict, points: Sequence[dict]) -> None:
+        if getattr(worker, "batch", None) is not None:
+            self.pending.update(self.pool.submit(evaluate_batch, worker, context, points[i:i + BATCH])
+                                for i in range(0, len(points), BATCH))
+        else:
+            self.pending.update(self.pool.submit(evaluate, worker, context, point) for point in points)
+
+    def add(self, worker: Worker, context: dict, points: Sequence[dict]) -> None:
+        """More points for the running pool (a process it starts for them starts without SIGINT, as in _start);
+        none after a Ctrl-C."""
+        if self.interrupts:
+            return
+        with _stop_signals_blocked():
+            self._submit(worker, context, points)
 
     def results(self, worker: Worker, context: dict, points: Sequence[dict]) -> Iterator[dict]:
         # a process started with a stop signal ignored (nohup, a background job of a script) keeps ignoring it
@@ -306,6 +330,20 @@ class _LocalPool:
         self.pool = None
 
 
+@contextlib.contextmanager
+def _stop_signals_blocked():
+    """Stop signals blocked in this (main) thread meanwhile: a process started now starts without them; one that
+    came meanwhile is delivered at the end, to the handler of the caller."""
+    masked = threading.current_thread() is threading.main_thread()
+    if masked:
+        signal.pthread_sigmask(signal.SIG_BLOCK, set(interrupts.STOP_SIGNALS))
+    try:
+        yield
+    finally:
+        if masked:
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, set(interrupts.STOP_SIGNALS))
+
+
 class _Dask:
     """A ``distributed`` client: of the scheduler at ``address``, or of a LocalCluster started here."""
 
@@ -329,14 +367,19 @@ class _Dask:
         self.points: dict[str, dict] = {}  # future key -> point
 
     def results(self, worker: Worker, context: dict, points: Sequence[dict]) -> Iterator[dict]:
+        self.stream = self.distributed.as_completed()
+        self.add(worker, context, points)
+        return self._completed()
+
+    def add(self, worker: Worker, context: dict, points: Sequence[dict]) -> None:
         for point in points:
             future = self.client.submit(evaluate, worker, context, point, pure=False)
             self.points[future.key] = point
             self.pending.append(future)
-        return self._completed()
+            self.stream.add(future)
 
     def _completed(self) -> Iterator[dict]:
-        for future in self.distributed.as_completed(self.pending):
+        for future in self.stream:
             self.pending.remove(future)
             try:
                 yield future.result()
@@ -369,12 +412,16 @@ def _session(executor: Executor):
 
 def run_sweep(worker: Worker, points: Sequence[Mapping[str, Any]], context: Mapping[str, Any], log: str | Path,
               executor: Executor | None = None, progress: bool | None = None,
-              description: str = "points") -> SweepResult:
+              description: str = "points", follow: Callable[[dict], Sequence[Mapping[str, Any]]] | None = None,
+              total: int | None = None) -> SweepResult:
     """Evaluate ``worker(context, point)`` at every point not yet in ``log``; records in point order.
 
     ``progress``: show a progress bar on stderr (None: only when stderr is a
-    terminal). Raises :class:`SweepInterrupted` on Ctrl-C (the finished points
-    stay in the log) and :class:`SweepError` if the log cannot be used.
+    terminal). ``follow(record) -> points``: more points, evaluated as they
+    are returned (module docs); ``total``: how many points the sweep will
+    have with them (the progress bar's length). Raises
+    :class:`SweepInterrupted` on Ctrl-C (the finished points stay in the log)
+    and :class:`SweepError` if the log cannot be used.
     """
     started = time.perf_counter()
     executor = executor or Executor()
@@ -388,15 +435,36 @@ def run_sweep(worker: Worker, points: Sequence[Mapping[str, Any]], context: Mapp
     check_result = getattr(worker, "check_result", None)  # the worker's own check of a logged result's fields
     done = read_log(log, header, check_result)
     wanted = set(keys)
-    reused = sum(key in done for key in keys)
+
+    def followed(record: dict) -> list[dict]:
+        """The new points that ``record`` lets start (those already logged followed on at once)."""
+        fresh, queue = [], [record]
+        while follow is not None and queue:
+            for point in follow(queue.pop(0)):
+                point = json.loads(point_key(point))
+                key = point_key(point)
+                if key in wanted:
+                    continue
+                wanted.add(key)
+                points.append(point), keys.append(key)
+                if key in done:
+                    queue.append(done[key])
+                else:
+                    fresh.append(point)
+        return fresh
+
     todo = [p for p, key in zip(points, keys) if key not in done]
+    for key in list(keys):
+        if key in done:
+            todo.extend(followed(done[key]))
+    reused = sum(key in done for key in keys)
     computed = 0
     if todo:
         from tqdm import tqdm  # here, not at the top: the command line starts without it
 
         log.parent.mkdir(parents=True, exist_ok=True)
         fresh = not log.exists() or log.stat().st_size == 0
-        bar = tqdm(total=len(points), initial=reused, desc=description, unit="pt", file=sys.stderr,
+        bar = tqdm(total=max(total or 0, len(points)), initial=reused, desc=description, unit="pt", file=sys.stderr,
                    disable=(not sys.stderr.isatty()) if progress is None else not progress, dynamic_ncols=True)
         session = _session(executor)
         try:
@@ -414,6 +482,10 @@ def run_sweep(worker: Worker, points: Sequence[Mapping[str, Any]], context: Mapp
                         done.setdefault(parsed["key"], parsed)
                     computed += 1
                     bar.update()
+                    more = followed(parsed)
+                    if more:
+                        bar.total = max(bar.total, len(points))
+                        session.add(worker, context, more)
 
                 try:
                     for raw in session.results(worker, context, todo):

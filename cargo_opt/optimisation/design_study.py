@@ -16,8 +16,11 @@ and both simulator verdicts). The stages:
    starts from the optima of its neighbours in the previous wave (all of
    them, the good ones cheapest first, each carried along a path with step
    control), and only where none gives an optimum from the start scan; the
-   finder stops at the first verified optimum within the margin. The
-   points of a wave are independent and run in parallel.
+   finder stops at the first verified optimum within the margin. Each
+   point starts as soon as its inner neighbours at its payload are solved
+   (``run_sweep(..., follow=...)``), not when the whole previous wave is:
+   the same points from the same sources, with no worker idle at the end
+   of a wave.
 3. **One answer per cell** (:mod:`cargo_opt.optimisation.design_repair`):
    passes that solve a cell again from every good neighbour (and
    capacity trial) that is cheaper beyond the jump rule or holds another
@@ -61,6 +64,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from cargo_opt.analysis.sweep import Executor, SweepResult, run_sweep
+from cargo_opt.analysis.sweep_log import point_key
 from cargo_opt.hybrid.shooting import OrbitGuess
 from cargo_opt.optimisation.co_design import CoDesignOptions, CoDesignResult, co_design
 from cargo_opt.optimisation.design_options import Objective
@@ -238,10 +242,11 @@ class _Run:
         self.passes: list[dict] = []
         self.peak_rss_mb: float | None = None
 
-    def evaluate(self, worker, points: list[dict], executor, description: str) -> list[dict]:
+    def evaluate(self, worker, points: list[dict], executor, description: str, follow=None,
+                 total: int | None = None) -> list[dict]:
         done: SweepResult = run_sweep(worker, points, self.context,
                                       self.log if worker is design_point else self.capacity_log, executor,
-                                      progress=self.progress, description=description)
+                                      progress=self.progress, description=description, follow=follow, total=total)
         self.computed, self.reused = self.computed + done.computed, self.reused + done.reused
         peaks = [r["peak_rss_mb"] for r in done.records if r.get("peak_rss_mb") is not None]
         if peaks:
@@ -282,18 +287,34 @@ class _Run:
             previous = record if record.get("optimal") else previous
 
     def waves(self, waves: list[list[tuple[int, ...]]], seed: tuple[int, ...]) -> None:
-        for number, wave in enumerate(waves[1:], 1):
-            jobs = []
-            for index in wave:
-                inner = [n for n in self.grid.neighbours(index) if _distance(n, seed) < _distance(index, seed)]
-                for payload in self.payloads:
-                    sources = _ranked([self.records[(n, payload)] for n in inner])
-                    point = self.point(index, payload, sources, "grid", Effort.FIRST.value, True)
-                    point["path_solves"] = WAVE_PATH_SOLVES
-                    jobs.append(((index, payload), point))
-            for (cell, _), record in zip(jobs, self.solve_cells(jobs, self.executor,
-                                                                f"design study: wave {number}/{len(waves) - 1}")):
-                self.records[cell] = record
+        """Every cell beyond the seed, each from its inner neighbours' optima at its payload, started once they are
+        all solved (module docs)."""
+        inner = {index: [n for n in self.grid.neighbours(index) if _distance(n, seed) < _distance(index, seed)]
+                 for wave in waves for index in wave}
+        outer = {index: [n for n in inner if index in inner[n]] for index in inner}
+        cells: dict[str, tuple] = {}
+
+        def point_at(index, payload) -> dict:
+            sources = _ranked([self.records[(n, payload)] for n in inner[index]])
+            point = {**self.point(index, payload, sources, "grid", Effort.FIRST.value, True),
+                     "path_solves": WAVE_PATH_SOLVES}
+            cells[point_key(point)] = (index, payload)
+            return point
+
+        def follow(raw: dict) -> list[dict]:
+            index, payload = cell = cells[raw["key"]]
+            record = _outcome(raw, raw["point"])
+            self.history.setdefault(cell, []).append(record)
+            self.records[cell] = record
+            return [point_at(n, payload) for n in outer[index]
+                    if all((m, payload) in self.records for m in inner[n])]
+
+        first = [point_at(index, payload) for index in waves[1] for payload in self.payloads] if len(waves) > 1 \
+            else []
+        self.evaluate(design_point, first, self.executor, "design study: grid", follow,
+                      total=sum(map(len, waves[1:])) * len(self.payloads))
+        order = [(index, payload) for wave in waves for index in wave for payload in self.payloads]
+        self.records = {cell: self.records[cell] for cell in order}  # in wave order, whichever finished first
 
     def repair(self, label: str) -> None:
         """Passes of the one-answer-per-cell rule (:mod:`cargo_opt.optimisation.design_repair`) until none changes."""
