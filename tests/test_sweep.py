@@ -212,6 +212,14 @@ def test_followed_points_start_from_finished_ones_once_each_and_resume_from_the_
     assert sorted(without_times(resumed.records), key=lambda r: r["point"]["x"]) == without_times(reference.records)
 
 
+def test_followed_points_reach_a_dask_cluster_too(tmp_path):
+    reference = run_sweep(square, POINTS[:1], CONTEXT, tmp_path / "reference.jsonl", Executor(workers=1),
+                          follow=children)
+    dask = run_sweep(square, POINTS[:1], CONTEXT, tmp_path / "dask.jsonl", Executor("dask", workers=2),
+                     follow=children)
+    assert sorted(without_times(dask.records), key=lambda r: r["point"]["x"]) == without_times(reference.records)
+
+
 SLOW_SWEEP = """
 import sys, time
 from cargo_opt.analysis.sweep import Executor, SweepInterrupted, run_sweep
