@@ -1,6 +1,16 @@
 """Shared fixtures and builders: one Cargo model per test session, a tight reference integrator,
 the vibrating table's and the kicked hopper's closed-form orbits, the 100 kg reference gait, the quick
-forms of the shipped problems solved once per session, and synthetic design results for the report tests."""
+forms of the shipped problems solved once per session, and synthetic design results for the report tests.
+
+OpenBLAS's kernel is pinned to its Haswell (AVX2) one before numpy, scipy or CasADi load it, for this
+process and the commands the tests start: with the AVX-512 kernels it picks by itself on such CPUs the
+last bits of the eigenvalue and matrix computations differ, and two of the suite's hardest NLPs (the
+robust co-design's quick form, the Fourier torque under a margin of 0.9) take other IPOPT paths that
+end at the iteration limit (docs/optimisation.md, "Round-off and the solver's path")."""
+
+import os
+
+os.environ.setdefault("OPENBLAS_CORETYPE", "Haswell")
 
 import contextlib
 import io

@@ -88,6 +88,7 @@ def test_the_finder_confirms_the_first_failed_payload_and_a_good_gait_there_cont
     assert len(found["trials"]) < 30
 
 
+@pytest.mark.heavy
 def test_a_branch_started_where_the_margin_binds_skips_the_free_nlp_and_finds_the_same_optimum(start):
     """From an optimum that needed the margin row (rho_max below the free optimum's rho), the branch's first solve
     with ``margin_binds`` goes straight to the NLP with the row: the same optimum as the solve that tries the NLP

@@ -44,6 +44,7 @@ import numpy as np
 import scipy.linalg
 
 from cargo_opt.hybrid.monodromy_derivative import MonodromyDerivative
+from cargo_opt.hybrid.node_flows.callbacks import guarded, vector, write
 from cargo_opt.hybrid.shooting import ShootingProblem
 
 
@@ -137,8 +138,14 @@ class _Radius(ca.Callback):
     def get_sparsity_out(self, i):
         return ca.Sparsity.dense(1, 1)
 
-    def eval(self, args):
-        return [self.margin.evaluate(np.asarray(args[0], float).ravel(), gradient=False)[0]]
+    def has_eval_buffer(self):
+        return True
+
+    def eval_buffer(self, args, res):
+        return guarded(self, self._eval, args, res)
+
+    def _eval(self, args, res):
+        write(res[0], self.margin.evaluate(vector(args[0]), gradient=False)[0])
 
     def has_jacobian(self):
         return True
@@ -167,6 +174,11 @@ class _RadiusJacobian(ca.Callback):
     def get_sparsity_out(self, i):
         return self.pattern
 
-    def eval(self, args):
-        gradient = self.margin.evaluate(np.asarray(args[0], float).ravel())[1]
-        return [ca.DM(self.pattern, gradient)]
+    def has_eval_buffer(self):
+        return True
+
+    def eval_buffer(self, args, res):
+        return guarded(self, self._eval, args, res)
+
+    def _eval(self, args, res):
+        write(res[0], self.margin.evaluate(vector(args[0]))[1])  # the nonzeros: the columns of z and a, in order
