@@ -235,15 +235,31 @@ def test_a_payload_sweep_interrupted_inside_ipopt_logs_only_finished_payloads_an
     assert (out / "table.csv").read_bytes() == expected
 
 
-@pytest.mark.parametrize("words, after", [
-    (("min-tcot", "--payload", "100"), 0.8),
-    (("min-tcot", "--payload", "100"), 1.6),
-    (("co-design", "--payloads", "100,150"), 8.0),
+@pytest.fixture(scope="module")
+def duration():
+    """The wall time [s] of one uninterrupted run of ``cargo-opt WORDS`` here, measured once per command: the
+    moments to interrupt at are fractions of it (a fixed moment can come after the end on a fast machine)."""
+    measured = {}
+
+    def of(words: tuple[str, ...]) -> float:
+        if words not in measured:
+            started = time.perf_counter()
+            command(*words).communicate(timeout=TIMEOUT)
+            measured[words] = time.perf_counter() - started
+        return measured[words]
+    return of
+
+
+@pytest.mark.parametrize("words, fraction", [
+    (("min-tcot", "--payload", "100"), 0.35),
+    (("min-tcot", "--payload", "100"), 0.65),
+    (("co-design", "--payloads", "100,150"), 0.4),
 ])
-def test_min_tcot_and_co_design_interrupted_inside_ipopt_exit_130(words, after):
+def test_min_tcot_and_co_design_interrupted_inside_ipopt_exit_130(words, fraction, duration):
     """Issue 23, 1: ``min-tcot --payload 100`` with SIGINT at 0.7-1.8 s exited 130, 0, 3
     (NonIpopt_Exception_Thrown), 1 with a traceback, or -2; ``co-design`` likewise. (The 20 repetitions of each
     that the issue asks for: ``python benchmarks/interrupt_probe.py min-tcot 20`` and ``co-design 20``.)"""
+    after = fraction * duration(words)
     process = command(*words)
     time.sleep(after)
     assert process.poll() is None, "ended before the moment to interrupt it came"
