@@ -13,7 +13,7 @@ def _run(stop: PhaseOneStop, values) -> list[int]:
     answers = []
     for value in values:
         args["f"] = ca.DM(float(value))
-        answers.append(stop.eval([args[name] for name in ca.nlpsol_out()])[0])
+        answers.append(int(stop(*[args[name] for name in ca.nlpsol_out()])))
     return answers
 
 

@@ -27,6 +27,8 @@ from __future__ import annotations
 
 import casadi as ca
 
+from cargo_opt.hybrid.node_flows.callbacks import guarded, vector, write
+
 #: Iterations over which a Σσ that hardly falls counts as stalled.
 STALL_WINDOW = 25
 #: Fall of the least Σσ over STALL_WINDOW iterations, relative to its value, at or below which phase 1 stalls.
@@ -68,10 +70,16 @@ class PhaseOneStop(ca.Callback):
         name = ca.nlpsol_out(i)
         return ca.Sparsity.dense(size[name]) if name in size else ca.Sparsity(0, 0)
 
-    def eval(self, arg):
-        f = float(arg[_F])
+    def has_eval_buffer(self):
+        return True
+
+    def eval_buffer(self, args, res):  # buffers, guarded as the node flows' (a Ctrl-C here is no SystemError)
+        return guarded(self, self._eval, args, res)
+
+    def _eval(self, args, res):
+        f = float(vector(args[_F])[0])
         self.least.append(min(f, self.least[-1]) if self.least else f)
         if len(self.least) > STALL_WINDOW:
             before, now = self.least[-1 - STALL_WINDOW], self.least[-1]
             self.stalled = before - now <= STALL_FRACTION * max(abs(before), SIGMA_FLOOR)
-        return [int(self.stalled)]
+        write(res[0], float(self.stalled))
