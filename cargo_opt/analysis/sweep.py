@@ -446,7 +446,8 @@ def run_sweep(worker: Worker, points: Sequence[Mapping[str, Any]], context: Mapp
                 if key in wanted:
                     continue
                 wanted.add(key)
-                points.append(point), keys.append(key)
+                points.append(point)
+                keys.append(key)
                 if key in done:
                     queue.append(done[key])
                 else:

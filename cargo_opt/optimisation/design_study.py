@@ -260,10 +260,13 @@ class _Run:
         if not jobs:
             return []
         raws = self.evaluate(design_point, [point for _, point in jobs], executor, description)
-        outcomes = [_outcome(raw, point) for (_, point), raw in zip(jobs, raws)]
-        for (cell, _), record in zip(jobs, outcomes):
-            self.history.setdefault(cell, []).append(record)
-        return outcomes
+        return [self._solved(cell, raw, point) for (cell, point), raw in zip(jobs, raws)]
+
+    def _solved(self, cell, raw: dict, point: dict) -> dict:
+        """The record of ``raw`` (a log record for ``point``), kept in the cell's history."""
+        record = _outcome(raw, point)
+        self.history.setdefault(cell, []).append(record)
+        return record
 
     def point(self, index, payload, sources: list[dict], stage: str, effort: str, scan: bool,
               anchor_path: bool = False) -> dict:
@@ -303,9 +306,7 @@ class _Run:
 
         def follow(raw: dict) -> list[dict]:
             index, payload = cell = cells[raw["key"]]
-            record = _outcome(raw, raw["point"])
-            self.history.setdefault(cell, []).append(record)
-            self.records[cell] = record
+            self.records[cell] = self._solved(cell, raw, raw["point"])
             return [point_at(n, payload) for n in outer[index]
                     if all((m, payload) in self.records for m in inner[n])]
 
