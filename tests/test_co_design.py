@@ -91,13 +91,31 @@ def test_the_co_design_is_no_worse_than_the_paper_and_every_gait_is_verified():
     assert dataclasses.asdict(options.nlp)["max_spectral_radius"] == record["max_spectral_radius"]
 
 
+def test_over_the_whole_design_box_the_joint_nlp_converges_and_every_gait_is_verified():
+    """100 and 150 kg in the robot's default design box (0.5-2x the stiffness, R 0.25-0.7 m): a path through
+    negative curvature of the Lagrangian, where BFGS skips its updates and crawls (both BFGS attempts ended at
+    the iteration limit on an AVX-512 machine); the SR1 update, tried first, converges to an interior design
+    cheaper than the paper's, every gait verified."""
+    options = CoDesignOptions(payloads=PAYLOADS, nlp=MinTcotOptions(max_spectral_radius=0.95))
+    record = co_design(cargo_model(PAPER.as_dict()), options).as_dict()
+    assert record["ipopt"]["attempts"][0]["settings"] == co_design_module.SR1_UPDATE
+    assert record["status"] == "optimal" and record["verified"], record["message"]
+    assert record["objective"] < record["baseline_objective"]
+    for name, (low, high) in record["design_bounds"].items():
+        assert low < record["design"][name] < high
+    for row in record["payloads"]:
+        assert row["spectral_radius"] <= 0.95 + 1e-6
+
+
 def test_a_joint_nlp_that_does_not_converge_is_solved_again_with_the_next_settings(monkeypatch):
     """The first settings stop IPOPT after 3 iterations (as a stalled path ends): the second solve from the same
-    start converges to the co-design the first settings alone reach, and both attempts are reported."""
+    start, with the settings the co-design tries first, converges to the co-design those alone reach, and both
+    attempts are reported."""
     box = {name: (0.9 * value, 1.1 * value) for name, value in DESIGN.items()}
     options = CoDesignOptions(payloads=PAYLOADS, bounds=box, nlp=MinTcotOptions(max_spectral_radius=0.95))
     direct = co_design(cargo_model(PAPER.as_dict()), options)
-    monkeypatch.setattr(co_design_module, "JOINT_NLP_SETTINGS", ({"ipopt.max_iter": 3}, {}))
+    first = co_design_module.JOINT_NLP_SETTINGS[0]
+    monkeypatch.setattr(co_design_module, "JOINT_NLP_SETTINGS", ({"ipopt.max_iter": 3}, first))
     retried = co_design(cargo_model(PAPER.as_dict()), options)
     assert [a["return_status"] for a in retried.ipopt["attempts"]] == ["Maximum_Iterations_Exceeded",
                                                                        direct.ipopt["return_status"]]

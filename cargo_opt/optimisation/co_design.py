@@ -63,8 +63,8 @@ from cargo_opt.optimisation.gait_nlp import GaitBlocks
 from cargo_opt.optimisation.gait_finder import find_optimum
 from cargo_opt.optimisation.min_tcot import BOUNDARY_KINDS, MinTcotOptions, checked_gait
 from cargo_opt.optimisation.nlp_layout import NlpLayout, VariableKind, share_actuation, worst_of
-from cargo_opt.optimisation.nlp_solve import (IPOPT_KEYS, OPTIMAL, SECOND_MEMORY, ipopt_options, solve_layout,
-                                              status_of, unscaled_measures)
+from cargo_opt.optimisation.nlp_solve import (IPOPT_KEYS, OPTIMAL, SECOND_MEMORY, SR1_UPDATE, ipopt_options,
+                                              solve_layout, status_of, unscaled_measures)
 from cargo_opt.optimisation.optimum import PayloadOptimum
 from cargo_opt.optimisation.options import ProtocolFilter
 from cargo_opt.optimisation.scenarios import ScenarioOptions, robust_optimum, scenario_objective
@@ -81,12 +81,13 @@ def no_higher(objective: float, reference: float) -> bool:
     return objective <= reference * (1 + OBJECTIVE_TOLERANCE)
 
 
-#: IPOPT settings (over the NLP's own) tried in turn for the joint NLP. Its path from the start
-#: design is long (through designs where the margin rows of several gaits bind) and sensitive
-#: to round-off: with one L-BFGS memory it can stall where another passes, and the other way
-#: round on another path (docs/optimisation.md). A second memory from the same start is tried
-#: before the co-design is reported as not converged (or infeasible).
-JOINT_NLP_SETTINGS = ({}, SECOND_MEMORY)
+#: IPOPT settings (over the NLP's own) tried in turn for the joint NLP, each from the same start, before the
+#: co-design is reported as not converged (or infeasible). Its path from the start design is long (through
+#: designs where the margin rows of several gaits bind) and crosses regions of negative curvature of the
+#: Lagrangian, where the BFGS update is skipped and the path crawls: the SR1 update first, then BFGS with the
+#: default and a second memory (a BFGS path is sensitive to round-off: one memory can stall where another
+#: passes; docs/optimisation.md).
+JOINT_NLP_SETTINGS = (SR1_UPDATE, {}, SECOND_MEMORY)
 
 
 @dataclass(frozen=True)

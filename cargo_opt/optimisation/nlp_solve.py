@@ -48,6 +48,12 @@ def ipopt_options(options: MinTcotOptions) -> dict:
 #: L-BFGS memory (the path can stall with one memory where another passes, and the other way round).
 SECOND_MEMORY = {"ipopt.limited_memory_max_history": 20}
 
+#: IPOPT's symmetric-rank-one update instead of BFGS. Where the Lagrangian's curvature along IPOPT's steps is
+#: negative, BFGS skips its update (it can only hold positive curvature) and, after two skips, restarts its memory:
+#: its model stays a multiple of the identity and the path crawls in steps of constant length whatever the memory
+#: (docs/optimisation.md, "The co-design's Hessian"). SR1 keeps such curvature and IPOPT corrects the inertia.
+SR1_UPDATE = {"ipopt.limited_memory_update_type": "sr1"}
+
 
 def warm_start_options() -> dict:
     """IPOPT's settings for a start at an earlier optimum's point and multipliers."""
