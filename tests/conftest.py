@@ -4,9 +4,9 @@ forms of the shipped problems solved once per session, and synthetic design resu
 
 OpenBLAS's kernel is pinned to its Haswell (AVX2) one before numpy, scipy or CasADi load it, for this
 process and the commands the tests start: with the AVX-512 kernels it picks by itself on such CPUs the
-last bits of the eigenvalue and matrix computations differ, and one of the suite's hardest NLPs (the
-Fourier torque under a margin of 0.9) takes another IPOPT path that fails its check
-(docs/optimisation.md, "Round-off and the solver's path")."""
+last bits of the eigenvalue and matrix computations differ and IPOPT takes other paths through the
+hardest NLPs, so the pin makes the suite check the same paths on every machine (docs/optimisation.md,
+"Round-off and the solver's path")."""
 
 import os
 

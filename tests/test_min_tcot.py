@@ -17,6 +17,7 @@ from cargo_opt.exit_codes import ExitCode
 from cargo_opt.models.cargo import CargoParameters
 from cargo_opt.optimisation.min_tcot import MinTcotOptions, MinTcotProblem, minimise_tcot
 from cargo_opt.optimisation.nlp_layout import ConstraintKind
+from cargo_opt.optimisation.nlp_solve import SECOND_MEMORY
 from cargo_opt.optimisation.gait_finder import find_optimum, first_gait
 from cargo_opt.optimisation.payload_sweep import payload_sweep
 
@@ -99,6 +100,27 @@ def test_the_nlp_jacobian_matches_finite_differences(model, start):
     direction = rng.standard_normal(w.size) * np.maximum(np.abs(w), 1e-2) * 1e-6
     central = (problem.values(w + direction)["g"] - problem.values(w - direction)["g"]) / 2
     assert np.max(np.abs(central - exact @ direction)) <= 1e-6 * max(1.0, np.max(np.abs(central)))
+
+
+def test_a_warm_start_that_ipopt_calls_infeasible_is_solved_again_cold(model, optimum, monkeypatch):
+    # IPOPT's verdict of infeasibility from a warm start says where its path went (the earlier optimum's
+    # multipliers can lead it astray): here forced on the warm solve of the optimum's own NLP, which the cold
+    # retry with the second L-BFGS memory solves to the same optimum
+    solve, starts = MinTcotProblem.solve, []
+
+    def infeasible_when_warm(problem, warm=None, x0=None, settings=None):
+        starts.append(("warm" if problem.fits(warm) else "cold", dict(settings or {})))
+        raw = solve(problem, warm, x0, settings)
+        if problem.fits(warm):
+            raw["return_status"] = "Infeasible_Problem_Detected"
+        return raw
+
+    monkeypatch.setattr(MinTcotProblem, "solve", infeasible_when_warm)
+    result = minimise_tcot(model, optimum.gait.orbit.as_guess(), optimum.p, OPTIONS, warm=optimum)
+    assert [kind for kind, _ in starts] == ["warm", "cold"] and starts[1][1] == SECOND_MEMORY
+    assert result.status == "optimal", result.message
+    assert "attempt 2, a second L-BFGS memory; before: Infeasible_Problem_Detected" in result.message
+    assert result.tcot == pytest.approx(optimum.tcot, rel=1e-7)
 
 
 @pytest.mark.heavy

@@ -485,11 +485,12 @@ def _minimise_tcot(model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options
         retried = (f"from the start, without phase 1; before: {raw['return_status']} after {raw['iterations']} "
                    "iterations from phase 1's point")
         raw = problem.solve(None, None)
-    elif stalled and warm is not None:
-        # a warm start that stalls (the earlier optimum's multipliers can lead IPOPT astray, and its path is
-        # sensitive to round-off, as the co-design's) is solved once more cold with a second L-BFGS memory before
-        # the NLP is reported as not converged; a cold solve that stalls is reported as it is (a second memory from
-        # the same cold start hardly ever ends elsewhere: docs/optimisation.md)
+    elif warm is not None and (stalled or status_of(raw["return_status"]) == "infeasible"):
+        # a warm start that stalls or that IPOPT's own restoration calls infeasible (the earlier optimum's
+        # multipliers can lead IPOPT astray, and its path is sensitive to round-off, as the co-design's: its verdict
+        # says where that path went, not that no gait exists) is solved once more cold with a second L-BFGS memory
+        # before the NLP is reported as it ended; a cold solve that stalls is reported as it is (a second memory
+        # from the same cold start hardly ever ends elsewhere: docs/optimisation.md)
         retried = f"a second L-BFGS memory; before: {raw['return_status']} after {raw['iterations']} iterations"
         raw = problem.solve(None, warm.w if reused else x0, SECOND_MEMORY)
     solved = time.perf_counter()
