@@ -34,9 +34,10 @@ Start and baseline
     ``improvement`` = (baseline − objective) / baseline.
 
 Solve
-    IPOPT with the L-BFGS Hessian from the start; a solve that does not
-    converge is repeated from the same start with the next settings of
-    :data:`JOINT_NLP_SETTINGS` (every attempt is reported).
+    IPOPT with a limited-memory Hessian from the start, its SR1 update first;
+    a solve that does not converge is repeated from the same start with the
+    next settings of :data:`JOINT_NLP_SETTINGS` (BFGS with two memories;
+    every attempt is reported).
 
 Proof
     every payload's gait at the co-designed design (and at the paper's) is
