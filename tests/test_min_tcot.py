@@ -15,7 +15,7 @@ from cargo_opt.models.cargo.paper.protocol import Protocol
 from cargo_opt.cli import main
 from cargo_opt.exit_codes import ExitCode
 from cargo_opt.models.cargo import CargoParameters
-from cargo_opt.optimisation.min_tcot import MinTcotOptions, MinTcotProblem, minimise_tcot
+from cargo_opt.optimisation.min_tcot import RETRY_START_VIOLATION, MinTcotOptions, MinTcotProblem, minimise_tcot
 from cargo_opt.optimisation.nlp_layout import ConstraintKind
 from cargo_opt.optimisation.nlp_solve import SECOND_MEMORY
 from cargo_opt.optimisation.gait_finder import find_optimum, first_gait
@@ -102,24 +102,35 @@ def test_the_nlp_jacobian_matches_finite_differences(model, start):
     assert np.max(np.abs(central - exact @ direction)) <= 1e-6 * max(1.0, np.max(np.abs(central)))
 
 
-def test_a_warm_start_that_ipopt_calls_infeasible_is_solved_again_cold(model, optimum, monkeypatch):
-    # IPOPT's verdict of infeasibility from a warm start says where its path went (the earlier optimum's
-    # multipliers can lead it astray): here forced on the warm solve of the optimum's own NLP, which the cold
-    # retry with the second L-BFGS memory solves to the same optimum
+@pytest.mark.parametrize("verdict, start_violation, retried", [
+    ("Infeasible_Problem_Detected", None, True),  # IPOPT's own verdict from a warm start: where its path went
+    ("Maximum_Iterations_Exceeded", None, True),  # a stalled warm start
+    ("Maximum_Iterations_Exceeded", 2 * RETRY_START_VIOLATION, False),  # from a point far from the rows: as it is
+], ids=["infeasible", "stalled", "stalled far from the rows"])
+def test_a_warm_start_that_fails_near_the_rows_is_solved_again_cold(model, optimum, monkeypatch, verdict,
+                                                                     start_violation, retried):
+    # the verdict forced on the warm solve of the optimum's own NLP (which starts on its rows); the cold retry with
+    # the second L-BFGS memory solves it to the same optimum, unless the start is said to violate the rows by more
+    # than a retry has ever recovered from
     solve, starts = MinTcotProblem.solve, []
 
-    def infeasible_when_warm(problem, warm=None, x0=None, settings=None):
+    def failing_when_warm(problem, warm=None, x0=None, settings=None):
         starts.append(("warm" if problem.fits(warm) else "cold", dict(settings or {})))
         raw = solve(problem, warm, x0, settings)
         if problem.fits(warm):
-            raw["return_status"] = "Infeasible_Problem_Detected"
+            raw["return_status"] = verdict
+            raw["start_infeasibility"] = start_violation if start_violation is not None else raw["start_infeasibility"]
         return raw
 
-    monkeypatch.setattr(MinTcotProblem, "solve", infeasible_when_warm)
+    monkeypatch.setattr(MinTcotProblem, "solve", failing_when_warm)
     result = minimise_tcot(model, optimum.gait.orbit.as_guess(), optimum.p, OPTIONS, warm=optimum)
+    if not retried:
+        assert [kind for kind, _ in starts] == ["warm"] and result.status != "optimal"
+        assert "attempt 2" not in result.message
+        return
     assert [kind for kind, _ in starts] == ["warm", "cold"] and starts[1][1] == SECOND_MEMORY
     assert result.status == "optimal", result.message
-    assert "attempt 2, a second L-BFGS memory; before: Infeasible_Problem_Detected" in result.message
+    assert f"attempt 2, a second L-BFGS memory; before: {verdict}" in result.message
     assert result.tcot == pytest.approx(optimum.tcot, rel=1e-7)
 
 

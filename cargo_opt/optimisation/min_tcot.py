@@ -119,6 +119,12 @@ from cargo_opt.optimisation.sensitivities import optimum_sensitivities
 __all__ = ["MinTcotOptions", "MinTcotProblem", "MinTcotResult", "minimise_tcot", "Hessian",
            "OPTIMAL", "BOUNDARY_KINDS"]
 
+#: Largest violation of the NLP's rows at a warm start (IPOPT's primal infeasibility at its first iterate) from
+#: which a warm solve that stalls or is declared infeasible is solved again cold from the same point: in two
+#: design studies none of the 48 such retries from a point violating the rows by more than this converged (the
+#: largest violation of one that did: 0.39), and 19 of the 69 from closer did (docs/optimisation.md, "Phase 1
+#: and a stalled solve").
+RETRY_START_VIOLATION = 0.5
 #: Least relative violation σ* above which phase 1 declares the design constraints infeasible.
 INFEASIBLE_VIOLATION = 1e-6
 #: Names of the constraint kinds that keep the mode sequence (an active one: the optimum is on its boundary).
@@ -485,12 +491,15 @@ def _minimise_tcot(model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options
         retried = (f"from the start, without phase 1; before: {raw['return_status']} after {raw['iterations']} "
                    "iterations from phase 1's point")
         raw = problem.solve(None, None)
-    elif warm is not None and (stalled or status_of(raw["return_status"]) == "infeasible"):
+    elif warm is not None and (stalled or status_of(raw["return_status"]) == "infeasible") \
+            and raw["start_infeasibility"] <= RETRY_START_VIOLATION:
         # a warm start that stalls or that IPOPT's own restoration calls infeasible (the earlier optimum's
         # multipliers can lead IPOPT astray, and its path is sensitive to round-off, as the co-design's: its verdict
-        # says where that path went, not that no gait exists) is solved once more cold with a second L-BFGS memory
-        # before the NLP is reported as it ended; a cold solve that stalls is reported as it is (a second memory
-        # from the same cold start hardly ever ends elsewhere: docs/optimisation.md)
+        # says where that path went, not that no gait exists) is solved once more cold with a second L-BFGS memory,
+        # from the same point, before the NLP is reported as it ended, unless that point is far from the rows (or
+        # IPOPT could not evaluate it: no first iterate, a NaN start violation, which no retry has recovered from); a
+        # cold solve that stalls is reported as it is (a second memory from the same cold start hardly ever ends
+        # elsewhere: docs/optimisation.md)
         retried = f"a second L-BFGS memory; before: {raw['return_status']} after {raw['iterations']} iterations"
         raw = problem.solve(None, warm.w if reused else x0, SECOND_MEMORY)
     solved = time.perf_counter()

@@ -63,7 +63,8 @@ def warm_start_options() -> dict:
 
 def run_ipopt(nlp: dict, options: dict, start: dict, lbx, ubx, lbg, ubg, p=None, solver: ca.Function | None = None
               ) -> dict:
-    """One IPOPT solve: point, multipliers, IPOPT's status and its own final infeasibilities, the Functions it used.
+    """One IPOPT solve: point, multipliers, IPOPT's status, its own infeasibilities (the primal one also at its start,
+    the rows' largest violation there), the Functions it used.
 
     ``solver``: the IPOPT Function of ``nlp`` with ``options`` when one was built before (see :func:`solve_layout`).
     """
@@ -78,6 +79,7 @@ def run_ipopt(nlp: dict, options: dict, start: dict, lbx, ubx, lbg, ubg, p=None,
             "lam_x": np.asarray(sol["lam_x"]).ravel(), "f": float(sol["f"]),
             "return_status": stats["return_status"], "iterations": int(stats["iter_count"]),
             "primal_infeasibility": float(iterations["inf_pr"][-1]) if iterations.get("inf_pr") else math.nan,
+            "start_infeasibility": float(iterations["inf_pr"][0]) if iterations.get("inf_pr") else math.nan,
             "dual_infeasibility": float(iterations["inf_du"][-1]) if iterations.get("inf_du") else math.nan,
             "solve_time": time.perf_counter() - started, "options": options,
             "jacobian": solver.get_function("nlp_jac_g"), "gradient": solver.get_function("nlp_grad_f")}
