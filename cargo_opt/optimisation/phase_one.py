@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from cargo_opt.hybrid.node_flows.callbacks import guarded, vector, write
+from cargo_opt.hybrid.node_flows.callbacks import GuardedCallback, vector, write
 
 #: Iterations over which a Σσ that hardly falls counts as stalled.
 STALL_WINDOW = 25
@@ -40,7 +40,7 @@ SIGMA_FLOOR = 1e-8
 _F = ca.nlpsol_out().index("f")
 
 
-class PhaseOneStop(ca.Callback):
+class PhaseOneStop(GuardedCallback):  # guarded: a Ctrl-C in it is no SystemError
     """IPOPT's iteration callback for phase 1 of ``nx`` unknowns and ``ng`` rows: stop when Σσ stalls.
 
     After the solve, ``stalled`` says whether it ended so.
@@ -69,12 +69,6 @@ class PhaseOneStop(ca.Callback):
         size = {"f": 1, "x": self.nx, "lam_x": self.nx, "g": self.ng, "lam_g": self.ng}
         name = ca.nlpsol_out(i)
         return ca.Sparsity.dense(size[name]) if name in size else ca.Sparsity(0, 0)
-
-    def has_eval_buffer(self):
-        return True
-
-    def eval_buffer(self, args, res):  # buffers, guarded as the node flows' (a Ctrl-C here is no SystemError)
-        return guarded(self, self._eval, args, res)
 
     def _eval(self, args, res):
         f = float(vector(args[_F])[0])

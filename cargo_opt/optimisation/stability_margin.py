@@ -44,7 +44,7 @@ import numpy as np
 import scipy.linalg
 
 from cargo_opt.hybrid.monodromy_derivative import MonodromyDerivative
-from cargo_opt.hybrid.node_flows.callbacks import guarded, vector, write
+from cargo_opt.hybrid.node_flows.callbacks import GuardedCallback, vector, write
 from cargo_opt.hybrid.shooting import ShootingProblem
 
 
@@ -117,7 +117,7 @@ class StabilityMargin:
         return self.cache[key]
 
 
-class _Radius(ca.Callback):
+class _Radius(GuardedCallback):
     """w → ρ (1 × 1), its Jacobian nonzero in the columns of z and a."""
 
     def __init__(self, margin: StabilityMargin, name: str):
@@ -138,12 +138,6 @@ class _Radius(ca.Callback):
     def get_sparsity_out(self, i):
         return ca.Sparsity.dense(1, 1)
 
-    def has_eval_buffer(self):
-        return True
-
-    def eval_buffer(self, args, res):
-        return guarded(self, self._eval, args, res)
-
     def _eval(self, args, res):
         write(res[0], self.margin.evaluate(vector(args[0]), gradient=False)[0])
 
@@ -155,7 +149,7 @@ class _Radius(ca.Callback):
         return self._jacobian
 
 
-class _RadiusJacobian(ca.Callback):
+class _RadiusJacobian(GuardedCallback):
     def __init__(self, margin: StabilityMargin, name: str, opts: dict):
         ca.Callback.__init__(self)
         self.margin = margin
@@ -173,12 +167,6 @@ class _RadiusJacobian(ca.Callback):
 
     def get_sparsity_out(self, i):
         return self.pattern
-
-    def has_eval_buffer(self):
-        return True
-
-    def eval_buffer(self, args, res):
-        return guarded(self, self._eval, args, res)
 
     def _eval(self, args, res):
         write(res[0], self.margin.evaluate(vector(args[0]))[1])  # the nonzeros: the columns of z and a, in order

@@ -12,7 +12,7 @@ reports a failed evaluation). CasADi also prints the Python traceback
 (through ``sys.excepthook``) and a dump of the Callback's inputs (through
 ``sys.stderr``) for every such evaluation: 65 tracebacks and 1600 lines on
 the stderr of a design study that succeeded. So each Callback evaluation runs
-through :func:`guarded`: the exception is raised unchanged (the callers see
+through :func:`guarded` (:class:`GuardedCallback`): the exception is raised unchanged (the callers see
 exactly what they saw before), counted in :data:`failures` by type (the
 result's provenance reports the counts), and marked, so that the excepthook
 installed here prints nothing for it; the input dump that CasADi prints
@@ -89,7 +89,19 @@ def _install_hook() -> None:
     sys.excepthook = quiet
 
 
-class Step(ca.Callback):
+class GuardedCallback(ca.Callback):
+    """A Callback evaluated through CasADi's buffers and :func:`guarded` (counted, quiet failures; a stop signal
+    ends it): a subclass defines ``_eval(args, res)``, reading its inputs with :func:`vector` and writing its
+    outputs with :func:`write`."""
+
+    def has_eval_buffer(self):
+        return True
+
+    def eval_buffer(self, args, res):
+        return guarded(self, self._eval, args, res)
+
+
+class Step(GuardedCallback):
     """The Callback of one mode's node-interval map (see :class:`CompiledFlows`)."""
 
     def __init__(self, flows: CompiledFlows, mode: str):
@@ -116,12 +128,6 @@ class Step(ca.Callback):
     def get_sparsity_out(self, i):
         return ca.Sparsity.dense(self.flows.nx if i == 0 else self.flows.nq, 1)
 
-    def has_eval_buffer(self):
-        return True
-
-    def eval_buffer(self, args, res):
-        return guarded(self, self._eval, args, res)
-
     def _eval(self, args, res):
         y = self.flows.values(self.mode, vector(args[0]), vector(args[1]))
         write(res[0], y[:self.flows.nx])
@@ -135,7 +141,7 @@ class Step(ca.Callback):
         return self._jacobian
 
 
-class StepJacobian(ca.Callback):
+class StepJacobian(GuardedCallback):
     """∂(xf, qf)/∂(x0, p) of one mode's node-interval map, in CasADi's Jacobian layout."""
 
     def __init__(self, flows: CompiledFlows, mode: str, name: str, opts: dict):
@@ -161,12 +167,6 @@ class StepJacobian(ca.Callback):
         return ca.Sparsity.triplet(rows, self.flows.np + 2, [r for _ in columns for r in range(rows)],
                                    [c for c in columns for _ in range(rows)])
 
-    def has_eval_buffer(self):
-        return True
-
-    def eval_buffer(self, args, res):
-        return guarded(self, self._eval, args, res)
-
     def _eval(self, args, res):
         nx, flows = self.flows.nx, self.flows
         jac = flows.jacobian(self.mode, vector(args[0]), vector(args[1]))
@@ -175,7 +175,7 @@ class StepJacobian(ca.Callback):
             write(buffer, block)
 
 
-class NumericFunction(ca.Callback):
+class NumericFunction(GuardedCallback):
     """A numeric CasADi Function without derivatives: named dense inputs and outputs, evaluated by ``evaluate``."""
 
     def __init__(self, name: str, inputs: list[tuple[str, int]], outputs: list[tuple[str, tuple[int, int]]],
@@ -201,12 +201,6 @@ class NumericFunction(ca.Callback):
 
     def get_sparsity_out(self, i):
         return ca.Sparsity.dense(*self.outputs[i][1])
-
-    def has_eval_buffer(self):
-        return True
-
-    def eval_buffer(self, args, res):
-        return guarded(self, self._eval, args, res)
 
     def _eval(self, args, res):
         for buffer, value in zip(res, self.evaluate(*(vector(a) for a in args))):
