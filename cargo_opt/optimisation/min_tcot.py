@@ -483,15 +483,15 @@ def _minimise_tcot(model: RobotModel, guess: OrbitGuess, p0: np.ndarray, options
     x0 = None if phase1 is None else phase1["w"]
     raw = problem.solve(warm, x0)
     retried = None  # how the second attempt differs, and how the first ended
-    stalled = status_of(raw["return_status"]) == "not_converged"
-    if stalled and phase1 is not None and phase1["sigma"] <= INFEASIBLE_VIOLATION:
+    ended = status_of(raw["return_status"])
+    if ended == "not_converged" and phase1 is not None and phase1["sigma"] <= INFEASIBLE_VIOLATION:
         # phase 1 met the design rows (stalled or not), but at a point from which the NLP stalls: where on the
         # feasible set phase 1 lands is sensitive to round-off in the start (docs/optimisation.md); the NLP once
         # more from the start itself, IPOPT's own restoration phase taking care of its violation
         retried = (f"from the start, without phase 1; before: {raw['return_status']} after {raw['iterations']} "
                    "iterations from phase 1's point")
         raw = problem.solve(None, None)
-    elif warm is not None and (stalled or status_of(raw["return_status"]) == "infeasible") \
+    elif warm is not None and ended in ("not_converged", "infeasible") \
             and raw["start_infeasibility"] <= RETRY_START_VIOLATION:
         # a warm start that stalls or that IPOPT's own restoration calls infeasible (the earlier optimum's
         # multipliers can lead IPOPT astray, and its path is sensitive to round-off, as the co-design's: its verdict
